@@ -1,0 +1,160 @@
+"""The serial arm: forward and reverse displacement analysis and the Jacobian (eqs. 13-25).
+
+Positions m in the base frame (frame 0: swing pivot, z0 up), angles rad, last axis 4
+for joint angles; leading axes are batch axes.  The bucket angle phi is eq. 16's: the
+angle of x4 below the horizontal measured from the -x1 side, in [-pi/2, 3 pi/2); the
+report's second atan2 branch (bucket curled up tight against the stick, x1.x4 < 0 and
+y1.x4 > 0) gives phi in [-pi/2, 0).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .geometry import Geometry
+from .linkage import TWO_PI, _Math, _split
+
+HALF_PI = 0.5 * math.pi
+
+
+class UnreachableError(ValueError):
+    """A bucket target no pose inside the strokes reaches."""
+
+
+def bucket_angle(ops, psi):
+    """phi of eq. 16 from psi = theta_2 + theta_3 + theta_4, the direction of x4 in
+    the x1-y1 plane: phi = atan2(y1.x4, x1.x4) + pi, or - pi on the curled branch."""
+    phi = ops.arctan2(ops.sin(psi), ops.cos(psi)) + math.pi
+    return ops.where(phi >= 1.5 * math.pi, phi - TWO_PI, phi)
+
+
+def forward_kinematics(geom: Geometry, theta):
+    """Bucket tip position p_04^0 (…, 3) and bucket angle phi (…) from theta (…, 4).
+
+    Eqs. 13-14 multiplied out for Table 1 (alpha = 90, 0, 0, 0 deg; d2 = d3 = d4 = 0):
+    the planar chain in the x1-y1 plane, swung about z0 by theta_1; phi by eq. 16.
+    """
+    (t1, t2, t3, t4), ops, pack = _split(theta, 4, "joint angles")
+    a, d = geom.dh.a, geom.dh.d
+    t23 = t2 + t3
+    t234 = t23 + t4
+    r = a[0] + a[1] * ops.cos(t2) + a[2] * ops.cos(t23) + a[3] * ops.cos(t234)
+    z = d[0] + a[1] * ops.sin(t2) + a[2] * ops.sin(t23) + a[3] * ops.sin(t234)
+    p = pack([r * ops.cos(t1), r * ops.sin(t1), z])
+    phi = bucket_angle(ops, t234)
+    return p, (phi if ops is _Math else np.asarray(phi))
+
+
+def dh_transform(theta, a, alpha, d):
+    """A_i^{i-1} of eq. 13, (…, 4, 4)."""
+    theta = np.asarray(theta, dtype=float)
+    ct, st = np.cos(theta), np.sin(theta)
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    T = np.zeros(theta.shape + (4, 4))
+    T[..., 0, 0], T[..., 0, 1], T[..., 0, 2], T[..., 0, 3] = ct, -st * ca, st * sa, a * ct
+    T[..., 1, 0], T[..., 1, 1], T[..., 1, 2], T[..., 1, 3] = st, ct * ca, -ct * sa, a * st
+    T[..., 2, 1], T[..., 2, 2], T[..., 2, 3] = sa, ca, d
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def frames(geom: Geometry, theta) -> np.ndarray:
+    """The frames 0..4 in the base frame, (…, 5, 4, 4): A_1^0 A_2^1 … (eq. 14)."""
+    theta = np.asarray(theta, dtype=float)
+    out = np.empty(theta.shape[:-1] + (5, 4, 4))
+    out[..., 0, :, :] = np.eye(4)
+    for i in range(4):
+        A = dh_transform(theta[..., i], geom.dh.a[i], geom.dh.alpha[i], geom.dh.d[i])
+        out[..., i + 1, :, :] = out[..., i, :, :] @ A
+    return out
+
+
+def jacobian(geom: Geometry, theta) -> np.ndarray:
+    """Geometric Jacobian of the bucket tip, (…, 6, 4): rows v (m/s), omega (rad/s) in
+    the base frame; column j = [z_{j-1} x (p_4 - p_{j-1}); z_{j-1}] (revolute, eq. 95-96)."""
+    T = frames(geom, theta)
+    z = T[..., :4, :3, 2]
+    o = T[..., :4, :3, 3]
+    tip = T[..., 4:5, :3, 3]
+    Jv = np.cross(z, tip - o)
+    return np.concatenate([np.swapaxes(Jv, -1, -2), np.swapaxes(z, -1, -2)], axis=-2)
+
+
+def _wrap_near(ops, angle, centre):
+    """angle + 2 pi k closest to centre."""
+    return centre + ops.arctan2(ops.sin(angle - centre), ops.cos(angle - centre))
+
+
+def reverse_kinematics(geom: Geometry, p, phi, check: bool = True):
+    """Joint angles (…, 4) for a bucket tip position p (…, 3) and bucket angle phi (…).
+
+    Eqs. 17-25.  The swing of eq. 17 is taken inside the swing arc (a tip behind the
+    swing axis gives theta_1 + pi by atan2 and a negative horizontal distance); theta_2
+    and theta_4 are put in the branch of the joint range.  With ``check`` (default) a
+    target outside the arm's reach, or one that needs a joint outside the range its
+    cylinder strokes allow, raises UnreachableError.
+    """
+    (px, py, pz), ops, pack = _split(p, 3, "tip position")
+    phi_arr = np.asarray(phi, dtype=float)
+    if ops is _Math:
+        if phi_arr.ndim != 0:
+            raise ValueError(f"bucket angle: expected a scalar for one target, got {phi_arr.shape}")
+        phi = float(phi_arr)
+        finite = all(math.isfinite(v) for v in (px, py, pz, phi))
+    else:
+        phi = phi_arr
+        finite = bool(np.all(np.isfinite(np.asarray(p))) and np.all(np.isfinite(phi)))
+    if not finite:
+        raise ValueError("reverse kinematics: target is not finite")
+    a, d = geom.dh.a, geom.dh.d
+    lo, hi = geom.joint_range
+    t1 = ops.arctan2(py, px)  # eq. 17
+    t1 = ops.where(t1 > HALF_PI, t1 - math.pi, ops.where(t1 <= -HALF_PI, t1 + math.pi, t1))
+    r = px * ops.cos(t1) + py * ops.sin(t1)
+    # Eq. 18: wrist O3 in frame 1 (x4 points at phi + pi in the x1-y1 plane).
+    wx = r - a[0] + a[3] * ops.cos(phi)
+    wy = pz - d[0] + a[3] * ops.sin(phi)
+    r13 = ops.sqrt(wx * wx + wy * wy)  # eq. 19
+    th_31x1 = ops.arctan2(wy, wx)  # eq. 20
+    c321 = (a[1] ** 2 + a[2] ** 2 - r13 * r13) / (2.0 * a[1] * a[2])
+    c213 = (a[1] ** 2 + r13 * r13 - a[2] ** 2) / (2.0 * a[1] * ops.where(r13 > 0, r13, 1.0))
+    if check:
+        bad = np.abs(np.asarray(c321)) > 1.0
+        if np.any(bad):
+            reach = float(np.max(np.asarray(r13)[...] if ops is not _Math else r13))
+            raise UnreachableError(
+                f"target out of reach: wrist O3 {reach:.4f} m from the boom pivot, the "
+                f"boom and stick span [{abs(a[1] - a[2]):.4f}, {a[1] + a[2]:.4f}] m")
+    th_321 = ops.arccos(ops.clip(c321, -1.0, 1.0))  # eq. 21
+    th_213 = ops.arccos(ops.clip(c213, -1.0, 1.0))  # eq. 22
+    t2 = _wrap_near(ops, th_31x1 + th_213, 0.5 * (lo[1] + hi[1]))  # eq. 23
+    t3 = math.pi + th_321  # eq. 24
+    t4 = _wrap_near(ops, phi - t2 - t3 + 3.0 * math.pi, 0.5 * (lo[3] + hi[3]))  # eq. 25
+    theta = pack([t1, t2, t3, t4])
+    if check:
+        _check_joint_range(geom, theta)
+    return theta
+
+
+def _check_joint_range(geom: Geometry, theta, tol: float = 1e-9) -> None:
+    lo, hi = geom.joint_range
+    th = np.asarray(theta)
+    bad = (th < lo - tol) | (th > hi + tol)
+    if np.any(bad):
+        idx = np.argwhere(bad)[0]
+        j = int(idx[-1])
+        names = ("swing", "boom", "stick", "bucket")
+        raise UnreachableError(
+            f"target needs {names[j]} angle {math.degrees(th[tuple(idx)]):.3f} deg, outside "
+            f"[{math.degrees(lo[j]):.3f}, {math.degrees(hi[j]):.3f}] deg that its "
+            f"cylinder strokes allow")
+
+
+def cylinders_to_pose(geom: Geometry, y, check: bool = True):
+    """Joint angles, tip position and bucket angle from one reading of the cylinders."""
+    from .linkage import cylinders_to_joints
+
+    theta = cylinders_to_joints(geom, y, check)
+    p, phi = forward_kinematics(geom, theta)
+    return theta, p, phi

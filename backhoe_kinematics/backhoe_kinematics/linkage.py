@@ -1,0 +1,383 @@
+"""Cylinder space <-> joint space and the actuator statics (report eqs. 1-12, 26-89).
+
+Every function takes the :class:`~backhoe_kinematics.geometry.Geometry` and arrays whose
+last axis is the cylinder index (5, the message order) or the joint index (4); leading
+axes are batch axes.  A single sample (shape ``(5,)`` or ``(4,)``) runs on ``math``
+scalars instead of numpy, the same code with another backend, because numpy's per-call
+overhead dominates one sample.  Lengths m, angles rad, forces N, torques N m.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .geometry import CYLINDER_NAMES, Geometry
+
+TWO_PI = 2.0 * math.pi
+
+
+class StrokeError(ValueError):
+    """Cylinder lengths that are not finite or lie outside the strokes."""
+
+
+class _Np:
+    """Array backend."""
+
+    cos, sin, sqrt, arccos, arctan2, abs = np.cos, np.sin, np.sqrt, np.arccos, np.arctan2, np.abs
+    where, clip, minimum = staticmethod(np.where), staticmethod(np.clip), staticmethod(np.minimum)
+
+
+class _Math:
+    """Scalar backend: the same operations on Python floats."""
+
+    cos, sin, sqrt, arccos, arctan2, abs = math.cos, math.sin, math.sqrt, math.acos, math.atan2, abs
+
+    @staticmethod
+    def where(cond, a, b):
+        return a if cond else b
+
+    @staticmethod
+    def clip(x, lo, hi):
+        return lo if x < lo else hi if x > hi else x
+
+    minimum = staticmethod(min)
+
+
+def _split(x, n, what):
+    """Columns of x (last axis n) and the backend and packer for them."""
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim == 0 or arr.shape[-1] != n:
+        raise ValueError(f"{what}: last axis must have length {n}, got shape {arr.shape}")
+    if arr.ndim == 1:
+        return [float(v) for v in arr], _Math, np.array
+    return [arr[..., i] for i in range(n)], _Np, lambda cols: np.stack(cols, axis=-1)
+
+
+def _cosine_angle(ops, p, q, opposite):
+    """Angle between sides p and q of a triangle whose third side is ``opposite``."""
+    return ops.arccos(ops.clip((p * p + q * q - opposite * opposite) / (2.0 * p * q), -1.0, 1.0))
+
+
+def _side(ops, p, q, angle):
+    """Third side of a triangle with sides p, q enclosing ``angle`` (law of cosines)."""
+    return ops.sqrt(p * p + q * q - 2.0 * p * q * ops.cos(angle))
+
+
+def _rot(ops, angle, v):
+    c, s = ops.cos(angle), ops.sin(angle)
+    return (c * v[0] - s * v[1], s * v[0] + c * v[1])
+
+
+def _cross(u, v):
+    return u[0] * v[1] - u[1] * v[0]
+
+
+def check_lengths(geom: Geometry, y, tolerance: float = 0.0) -> np.ndarray:
+    """Return y as an array, or raise StrokeError naming the first bad cylinder.
+
+    ``tolerance`` (m) accepts readings that far beyond a stroke end (sensor noise at
+    the end stops); callers that accept them should clamp with :func:`clamp_lengths`.
+    """
+    cyl = geom.cylinders
+    if isinstance(y, (list, tuple, np.ndarray)) and np.ndim(y) == 1 and len(y) == 5:
+        # One reading: plain floats are several times faster than numpy here.
+        ok = all(lo - tolerance <= float(v) <= hi + tolerance
+                 for v, lo, hi in zip(y, cyl.min_lengths, cyl.max_lengths))
+        if ok:
+            return np.asarray(y, dtype=float)
+    arr = np.asarray(y, dtype=float)
+    if arr.ndim == 0 or arr.shape[-1] != 5:
+        raise StrokeError(f"cylinder lengths: expected last axis 5, got shape {arr.shape}")
+    lo = geom.cylinders.min_length - tolerance
+    hi = geom.cylinders.max_length + tolerance
+    bad = ~np.isfinite(arr) | (arr < lo) | (arr > hi)
+    if bad.any():
+        idx = np.argwhere(bad)[0]
+        i = int(idx[-1])
+        val = arr[tuple(idx)]
+        where = "" if arr.ndim == 1 else f" (sample {tuple(int(k) for k in idx[:-1])}, {int(bad.any(-1).sum())} bad)"
+        if not math.isfinite(val):
+            raise StrokeError(f"cylinder {CYLINDER_NAMES[i]}: length is {val}{where}")
+        raise StrokeError(
+            f"cylinder {CYLINDER_NAMES[i]}: length {val:.6f} m outside its stroke "
+            f"[{geom.cylinders.min_length[i]:.6f}, {geom.cylinders.max_length[i]:.6f}] m{where}"
+        )
+    return arr
+
+
+def clamp_lengths(geom: Geometry, y) -> np.ndarray:
+    """Clip lengths onto the strokes (after :func:`check_lengths` with a tolerance)."""
+    return np.clip(np.asarray(y, dtype=float), geom.cylinders.min_length, geom.cylinders.max_length)
+
+
+# ---------------------------------------------------------------------------------------
+# Cylinders -> joints (eqs. 1-12)
+
+
+def _swing_candidates(lk, ops, y1, y2):
+    """Both swing cylinders' estimates of theta_1 and their weights (eqs. 1-2).
+
+    theta_K0J comes from eq. 1 as arccos, which folds angles above 180 deg; so does
+    theta_J'0K' for cylinder 2.  theta_K0J + theta_J'0K' = 2 beta (eqs. 27, 30), so at
+    most one of them is past 180 deg: of the three readings (both unfolded, cylinder 1
+    folded, cylinder 2 folded) the one on which the two cylinders agree is taken.
+    Returns (estimate from cyl 1, estimate from cyl 2, weight 1, weight 2, disagreement).
+    """
+    beta = lk.beta_swing
+    a1 = _cosine_angle(ops, lk.r_0K, lk.r_0J, y1)  # theta_K0J (eq. 1), folded
+    a2 = _cosine_angle(ops, lk.r_0K, lk.r_0J, y2)  # theta_J'0K', folded
+    t1, t1f = a1 - beta, TWO_PI - a1 - beta  # eq. 2: theta_1 = theta_K0J - theta_K0Q - theta_MJ0
+    t2, t2f = beta - a2, beta - TWO_PI + a2  # mirror of eq. 2 for cylinder 2
+    e0, e1, e2 = ops.abs(t1 - t2), ops.abs(t1f - t2), ops.abs(t1 - t2f)
+    c1 = ops.where(e1 < ops.minimum(e0, e2), t1f, t1)
+    c2 = ops.where(e2 < ops.minimum(e0, e1), t2f, t2)
+    # Weight each by its sensitivity (dy/dtheta ~ sin), so a cylinder near its dead
+    # point (J, O0, K in line) does not spoil the estimate.
+    w1, w2 = ops.sin(a1) ** 2, ops.sin(a2) ** 2
+    return c1, c2, w1, w2, ops.minimum(ops.minimum(e0, e1), e2)
+
+
+def cylinders_to_joints(geom: Geometry, y, check: bool = True):
+    """Joint angles theta (…, 4) from cylinder lengths y (…, 5) by eqs. 1-12.
+
+    Raises StrokeError for a NaN or a length outside its stroke (``check=False`` skips
+    that for callers that already checked).
+    """
+    if check:
+        check_lengths(geom, y)
+    (y1, y2, y3, y4, y5), ops, pack = _split(y, 5, "cylinder lengths")
+    lk = geom.linkage
+    c1, c2, w1, w2, _ = _swing_candidates(lk, ops, y1, y2)
+    th1 = (w1 * c1 + w2 * c2) / (w1 + w2)
+    # Boom, eqs. 3-4.
+    th_A1B = _cosine_angle(ops, lk.r_1A, lk.r_1B, y3)
+    th2 = math.pi - lk.theta_01A - lk.sense_boom * th_A1B - lk.theta_B12
+    # Stick, eqs. 5-6.
+    th_C2D = _cosine_angle(ops, lk.r_2C, lk.r_2D, y4)
+    th3 = 3.0 * math.pi - lk.theta_12C - lk.sense_stick * th_C2D - lk.theta_D23
+    # Bucket, eqs. 7-12.
+    H = _bucket_H(lk, ops, y5)
+    th4 = _bucket_theta4(lk, ops, H)
+    return pack([th1, th2, th3, th4])
+
+
+def _bucket_H(lk, ops, y5):
+    """Pin H in frame 3 from the bucket cylinder length (eqs. 7-9).
+
+    theta_EFH from eq. 7; eq. 8 turns the ray F->E by -theta_EFH onto F->H; H is then
+    placed with coordinates instead of eqs. 9-10's second cosine law, which loses the
+    sign of theta_F3H when H crosses the line O3-F.
+    """
+    F, E = lk.pin_F, lk.pin_E
+    th_EFH = _cosine_angle(ops, lk.r_EF, lk.r_FH, y5)
+    eps = math.atan2(E[1] - F[1], E[0] - F[0])
+    ang = eps - th_EFH
+    return (F[0] + lk.r_FH * ops.cos(ang), F[1] + lk.r_FH * ops.sin(ang))
+
+
+def _bucket_theta4(lk, ops, H):
+    """theta_4 from H (eqs. 9-12)."""
+    F = lk.pin_F
+    th_F3H = ops.arctan2(_cross(H, F), H[0] * F[0] + H[1] * F[1])  # signed, eq. 10
+    r_3H = ops.sqrt(H[0] * H[0] + H[1] * H[1])  # eq. 9
+    th_H3G = _cosine_angle(ops, r_3H, lk.r_3G, lk.r_GH)  # eq. 11
+    return 3.0 * math.pi - th_F3H - th_H3G - lk.theta_G34 - lk.theta_23F  # eq. 12
+
+
+def bucket_points(geom: Geometry, y5):
+    """Pins H and G and theta_4 in frame 3 for a bucket cylinder length (scalar)."""
+    lk = geom.linkage
+    H = _bucket_H(lk, _Math, float(y5))
+    th4 = _bucket_theta4(lk, _Math, H)
+    G = _rot(_Math, th4, lk.pin_G)
+    return np.array(H), np.array(G), th4
+
+
+def swing_disagreement(geom: Geometry, y) -> np.ndarray:
+    """How far apart the two swing cylinders put theta_1, rad (…)."""
+    (y1, y2, *_), ops, _ = _split(y, 5, "cylinder lengths")
+    return np.asarray(_swing_candidates(geom.linkage, ops, y1, y2)[4])
+
+
+# ---------------------------------------------------------------------------------------
+# Joints -> cylinders (eqs. 26-43)
+
+
+def joints_to_cylinders(geom: Geometry, theta, check: bool = True):
+    """Cylinder lengths y (…, 5) for joint angles theta (…, 4), eqs. 26-43.
+
+    With ``check`` (default) a pose the strokes cannot reach raises StrokeError; lengths
+    within 1e-9 m of a stroke end are put on it (round-off of a round trip).
+    """
+    (t1, t2, t3, t4), ops, pack = _split(theta, 4, "joint angles")
+    lk = geom.linkage
+    # Swing, eqs. 26-31.
+    th_K0J = lk.theta_MJ0 + t1 + math.pi / 2.0 - lk.theta_10K  # eqs. 26-27
+    th_J0K = lk.theta_MJ0 - t1 + math.pi / 2.0 - lk.theta_10K  # eqs. 29-30
+    y1 = _side(ops, lk.r_0J, lk.r_0K, th_K0J)  # eq. 28
+    y2 = _side(ops, lk.r_0J, lk.r_0K, th_J0K)  # eq. 31
+    # Boom, eqs. 32-33 (cos is even: the sense of theta_A1B does not matter here).
+    y3 = _side(ops, lk.r_1A, lk.r_1B, math.pi - lk.theta_01A - t2 - lk.theta_B12)
+    # Stick, eqs. 34-35.
+    y4 = _side(ops, lk.r_2C, lk.r_2D, math.pi - lk.theta_D23 - lk.theta_12C - t3)
+    # Bucket, eqs. 36-43: G from theta_4, H where the circles about F and G meet, on the
+    # side of FG fixed by the four-bar's assembly mode, then y5 = |EH|.
+    G = _rot(ops, t4, lk.pin_G)
+    F, E = lk.pin_F, lk.pin_E
+    dx, dy = G[0] - F[0], G[1] - F[1]
+    dist = ops.sqrt(dx * dx + dy * dy)
+    along = (lk.r_FH**2 - lk.r_GH**2 + dist * dist) / (2.0 * dist)
+    h2 = lk.r_FH**2 - along * along
+    h = geom.bucket_mode * ops.sqrt(ops.where(h2 > 0.0, h2, 0.0))
+    Hx = F[0] + (along * dx - h * dy) / dist
+    Hy = F[1] + (along * dy + h * dx) / dist
+    y5 = ops.sqrt((Hx - E[0]) ** 2 + (Hy - E[1]) ** 2)
+    y = pack([y1, y2, y3, y4, y5])
+    if check:
+        if np.any(np.asarray(h2) < 0.0):
+            raise StrokeError("bucket angle outside what the bucket linkage can assemble")
+        if not np.all(np.isfinite(theta)):
+            raise StrokeError("joint angles are not finite")
+        tol = 1e-9
+        check_lengths(geom, y, tolerance=tol)
+        y = clamp_lengths(geom, y)
+    return y
+
+
+# ---------------------------------------------------------------------------------------
+# Statics (eqs. 44-89)
+
+
+def cylinder_moment_arms(geom: Geometry, y, check: bool = True):
+    """Torque per unit rod force, (…, 5): d y_i / d theta_j of the joint cylinder i drives.
+
+    Entries: swing cylinders 1 and 2 about z0 (eqs. 44-50), boom about z1 (53-57), stick
+    about z2 (58-63), bucket about z3 through the four-bar (64-89).  By virtual work this
+    is also the cylinder Jacobian: y_dot_i = arm_i * theta_dot_j.
+    """
+    if check:
+        check_lengths(geom, y)
+    (y1, y2, y3, y4, y5), ops, pack = _split(y, 5, "cylinder lengths")
+    lk = geom.linkage
+    c1, c2, w1, w2, _ = _swing_candidates(lk, ops, y1, y2)
+    th1 = (w1 * c1 + w2 * c2) / (w1 + w2)
+    # Swing (eqs. 44-50), in the base frame seen from above: K = r_QK x1 + p_1K_z z1.
+    s1, co1 = ops.sin(th1), ops.cos(th1)
+    Kx, Ky = lk.r_QK * co1 + lk.p_1K_z * s1, lk.r_QK * s1 - lk.p_1K_z * co1
+    Kpx, Kpy = lk.r_QK * co1 - lk.p_1K_z * s1, lk.r_QK * s1 + lk.p_1K_z * co1
+    arm1 = _cross((Kx, Ky), (Kx + lk.r_0M, Ky + lk.r_JM)) / y1  # p_0K x f_r1 . z0, eq. 50
+    arm2 = _cross((Kpx, Kpy), (Kpx + lk.r_0M, Kpy - lk.r_JM)) / y2
+    # Boom (eqs. 53-57): the rod pushes B away from A; moment about O1.
+    th_A1B = _cosine_angle(ops, lk.r_1A, lk.r_1B, y3)
+    th2 = math.pi - lk.theta_01A - lk.sense_boom * th_A1B - lk.theta_B12
+    A = lk.pin_A
+    B = _rot(ops, th2, lk.pin_B)
+    arm3 = _cross(B, (B[0] - A[0], B[1] - A[1])) / y3
+    # Stick (eqs. 58-63): the rod pushes D away from C; moment about O2.
+    th_C2D = _cosine_angle(ops, lk.r_2C, lk.r_2D, y4)
+    th3 = 3.0 * math.pi - lk.theta_12C - lk.sense_stick * th_C2D - lk.theta_D23
+    C = lk.pin_C
+    D = _rot(ops, th3, lk.pin_D)
+    arm4 = _cross(D, (D[0] - C[0], D[1] - C[1])) / y4
+    # Bucket (eqs. 64-89): balance pin H between the rod (E->H), link FH and link GH
+    # (eqs. 84-85), then the moment of link GH's force on the bucket at G about O3.
+    H = _bucket_H(lk, ops, y5)
+    th4 = _bucket_theta4(lk, ops, H)
+    G = _rot(ops, th4, lk.pin_G)
+    F, E = lk.pin_F, lk.pin_E
+    u_rod = ((H[0] - E[0]) / y5, (H[1] - E[1]) / y5)
+    u_HF = ((F[0] - H[0]) / lk.r_FH, (F[1] - H[1]) / lk.r_FH)
+    u_HG = ((G[0] - H[0]) / lk.r_GH, (G[1] - H[1]) / lk.r_GH)
+    det = _cross(u_HF, u_HG)
+    tension_GH = -_cross(u_HF, u_rod) / det  # per unit rod force, eq. 85
+    arm5 = _cross(G, (-tension_GH * u_HG[0], -tension_GH * u_HG[1]))  # eqs. 86-89
+    return pack([arm1, arm2, arm3, arm4, arm5])
+
+
+def cylinder_forces_to_joint_torques(geom: Geometry, y, f, check: bool = True):
+    """Joint torques tau (…, 4) from rod forces f (…, 5; + pushing the rod out), eqs. 44-89.
+
+    The report's eq. 49 uses |f_r|; here the sign is kept, so a pulling cylinder gives
+    the opposite torque.  Internal forces through the joint axes do no work and are
+    left out, as in the report.
+    """
+    arm = np.asarray(cylinder_moment_arms(geom, y, check))
+    f = np.asarray(f, dtype=float)
+    if f.shape[-1:] != (5,):
+        raise ValueError(f"rod forces: last axis must have length 5, got shape {f.shape}")
+    t = arm * f
+    return np.stack([t[..., 0] + t[..., 1], t[..., 2], t[..., 3], t[..., 4]], axis=-1)
+
+
+def cylinder_rates_to_joint_rates(geom: Geometry, y, ydot, check: bool = True):
+    """Joint rates theta_dot (…, 4) from cylinder rates y_dot (…, 5), rad/s.
+
+    theta_dot_1 is the least-squares fit of both swing cylinders' rates.
+    """
+    arm = np.asarray(cylinder_moment_arms(geom, y, check))
+    yd = np.asarray(ydot, dtype=float)
+    if yd.shape[-1:] != (5,):
+        raise ValueError(f"cylinder rates: last axis must have length 5, got shape {yd.shape}")
+    g1, g2 = arm[..., 0], arm[..., 1]
+    w1 = (g1 * yd[..., 0] + g2 * yd[..., 1]) / (g1 * g1 + g2 * g2)
+    return np.stack([w1, yd[..., 2] / arm[..., 2], yd[..., 3] / arm[..., 3],
+                     yd[..., 4] / arm[..., 4]], axis=-1)
+
+
+# ---------------------------------------------------------------------------------------
+# What the strokes allow
+
+
+def linkage_margins(geom: Geometry, i: int, ys) -> np.ndarray:
+    """Smallest transmission sine along cylinder i's lengths ys (2, 3 or 4 = boom, stick,
+    bucket): 0 at a dead point, where the cylinder can no longer turn its joint."""
+    lk = geom.linkage
+    ys = np.asarray(ys, dtype=float)
+    cos_arg = {
+        2: (lk.r_1A, lk.r_1B),
+        3: (lk.r_2C, lk.r_2D),
+        4: (lk.r_EF, lk.r_FH),
+    }[i]
+    raw = (cos_arg[0] ** 2 + cos_arg[1] ** 2 - ys**2) / (2 * cos_arg[0] * cos_arg[1])
+    margin = np.sqrt(np.clip(1.0 - raw**2, 0.0, None))
+    margin = np.where(np.abs(raw) > 1.0, -1.0, margin)
+    if i != 4:
+        return margin
+    out = np.empty_like(ys)
+    F = np.array(lk.pin_F)
+    for k, y5 in enumerate(ys):
+        H, G, _ = bucket_points(geom, y5)
+        hf, hg, g3 = F - H, G - H, -G
+        s_toggle = abs(_cross(hf, hg)) / (np.linalg.norm(hf) * np.linalg.norm(hg))
+        s_dead = abs(_cross(-hg, g3)) / (np.linalg.norm(hg) * np.linalg.norm(g3))
+        out[k] = min(margin[k], s_toggle, s_dead)
+    return out
+
+
+def stroke_joint_range(geom: Geometry) -> tuple:
+    """(min, max) arrays of joint angles reachable within the strokes, rad."""
+    lk, cyl = geom.linkage, geom.cylinders
+    beta = lk.beta_swing
+
+    def fold(y):
+        return _cosine_angle(_Math, lk.r_0K, lk.r_0J, float(y))
+
+    # Each swing cylinder's closed length ends the arc on its side; its maximum ends it
+    # on the other side only if the cylinder cannot reach the dead point J-O0-K.
+    dead = lk.r_0J + lk.r_0K
+    lo1, hi1 = fold(cyl.min_length[0]) - beta, beta - fold(cyl.min_length[1])
+    if cyl.max_length[1] < dead:
+        lo1 = max(lo1, beta - fold(cyl.max_length[1]))
+    if cyl.max_length[0] < dead:
+        hi1 = min(hi1, fold(cyl.max_length[0]) - beta)
+    ends = cylinders_to_joints(
+        geom, np.array([[cyl.max_length[0], cyl.max_length[1], *cyl.min_length[2:]],
+                        [cyl.max_length[0], cyl.max_length[1], *cyl.max_length[2:]]]),
+        check=False)
+    lo = np.minimum(ends[0], ends[1])
+    hi = np.maximum(ends[0], ends[1])
+    lo[0], hi[0] = lo1, hi1
+    lo.setflags(write=False)
+    hi.setflags(write=False)
+    return lo, hi
