@@ -221,17 +221,9 @@ def joints_to_cylinders(geom: Geometry, theta, check: bool = True):
     y3 = _side(ops, lk.r_1A, lk.r_1B, math.pi - lk.theta_01A - t2 - lk.theta_B12)
     # Stick, eqs. 34-35.
     y4 = _side(ops, lk.r_2C, lk.r_2D, math.pi - lk.theta_D23 - lk.theta_12C - t3)
-    # Bucket, eqs. 36-43: G from theta_4, H where the circles about F and G meet, on the
-    # side of FG fixed by the four-bar's assembly mode, then y5 = |EH|.
-    G = _rot(ops, t4, lk.pin_G)
-    F, E = lk.pin_F, lk.pin_E
-    dx, dy = G[0] - F[0], G[1] - F[1]
-    dist = ops.sqrt(dx * dx + dy * dy)
-    along = (lk.r_FH**2 - lk.r_GH**2 + dist * dist) / (2.0 * dist)
-    h2 = lk.r_FH**2 - along * along
-    h = geom.bucket_mode * ops.sqrt(ops.where(h2 > 0.0, h2, 0.0))
-    Hx = F[0] + (along * dx - h * dy) / dist
-    Hy = F[1] + (along * dy + h * dx) / dist
+    # Bucket, eqs. 36-43, then y5 = |EH| (eq. 43).
+    (Hx, Hy), h2 = _bucket_H_inverse(geom, ops, t4)
+    E = lk.pin_E
     y5 = ops.sqrt((Hx - E[0]) ** 2 + (Hy - E[1]) ** 2)
     y = pack([y1, y2, y3, y4, y5])
     if check:
@@ -243,6 +235,27 @@ def joints_to_cylinders(geom: Geometry, theta, check: bool = True):
         check_lengths(geom, y, tolerance=tol)
         y = clamp_lengths(geom, y)
     return y
+
+
+def _bucket_H_inverse(geom, ops, t4):
+    """Pin H in frame 3 for a bucket angle (eqs. 36-42): G from theta_4, H where the
+    circles about F (r_FH) and G (r_GH) meet, on the side of FG fixed by the four-bar's
+    assembly mode.  This replaces the report's branch on theta_4 + theta_G34 > 2 pi.
+    Returns (H, h2); h2 < 0 means the four-bar cannot close at that angle."""
+    lk = geom.linkage
+    G = _rot(ops, t4, lk.pin_G)
+    F = lk.pin_F
+    dx, dy = G[0] - F[0], G[1] - F[1]
+    dist = ops.sqrt(dx * dx + dy * dy)
+    along = (lk.r_FH**2 - lk.r_GH**2 + dist * dist) / (2.0 * dist)
+    h2 = lk.r_FH**2 - along * along
+    h = geom.bucket_mode * ops.sqrt(ops.where(h2 > 0.0, h2, 0.0))
+    return (F[0] + (along * dx - h * dy) / dist, F[1] + (along * dy + h * dx) / dist), h2
+
+
+def bucket_H_from_theta4(geom: Geometry, theta4: float) -> tuple:
+    """Pin H (frame 3, m) for one bucket angle theta_4."""
+    return _bucket_H_inverse(geom, _Math, float(theta4))[0]
 
 
 # ---------------------------------------------------------------------------------------

@@ -1,0 +1,201 @@
+"""``ros2 run backhoe_kinematics cylinder_to_joint``: cylinder sensors -> joint states.
+
+Subscribes /backhoe/cylinders/state (backhoe_interfaces/CylinderState) and publishes
+/backhoe/joint_states (sensor_msgs/JointState), /backhoe/bucket/state (BucketState),
+/backhoe/bucket/pose (PoseStamped), /backhoe/markers (MarkerArray) and /diagnostics.
+All the arithmetic is :func:`backhoe_kinematics.sensing.arm_state`; this file only does
+ROS.  A bad reading is dropped, counted and reported; nothing NaN is ever published.
+"""
+from __future__ import annotations
+
+import math
+import sys
+
+import rclpy
+from backhoe_interfaces.msg import BucketState, CylinderState
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Point, PoseStamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import Marker, MarkerArray
+
+from .figure import stick_figure
+from .geometry import LINK_NAMES, GeometryError, load_geometry
+from .sensing import SensorError, arm_state, rotation_to_quaternion
+
+REASONS = ("not_finite", "out_of_stroke", "swing_disagree", "internal")
+RECENT_DROP_S = 1.0  # a drop keeps the status at ERROR this long
+
+
+class CylinderToJoint(Node):
+    def __init__(self, **kwargs):
+        super().__init__("cylinder_to_joint", **kwargs)
+        self.declare_parameter("geometry", "jd47")
+        self.declare_parameter("frame_id", "backhoe_base")
+        self.declare_parameter("stroke_tolerance", 0.002)  # m accepted past a stroke end
+        self.declare_parameter("swing_tolerance", math.radians(2.0))  # rad between swing cylinders
+        self.declare_parameter("stale_timeout", 0.1)  # s without a reading -> STALE
+        self.declare_parameter("marker_rate", 10.0)  # Hz
+        self.declare_parameter("diagnostic_period", 1.0)  # s between periodic diagnostics
+        p = self.get_parameter
+        self.geom = load_geometry(p("geometry").value)
+        self.frame_id = str(p("frame_id").value)
+        self.stroke_tolerance = float(p("stroke_tolerance").value)
+        self.swing_tolerance = float(p("swing_tolerance").value)
+        self.stale_timeout = float(p("stale_timeout").value)
+        marker_rate = float(p("marker_rate").value)
+        self.marker_period_ns = int(1e9 / marker_rate) if marker_rate > 0 else None
+
+        self.pub_joints = self.create_publisher(JointState, "/backhoe/joint_states", 10)
+        self.pub_bucket = self.create_publisher(BucketState, "/backhoe/bucket/state", 10)
+        self.pub_pose = self.create_publisher(PoseStamped, "/backhoe/bucket/pose", 10)
+        self.pub_markers = self.create_publisher(MarkerArray, "/backhoe/markers", 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(CylinderState, "/backhoe/cylinders/state", self.on_state, 10)
+
+        self.received = 0
+        self.published = 0
+        self.dropped = dict.fromkeys(REASONS, 0)
+        self.last_input_ns = None
+        self.last_drop = None  # (ns, reason, message)
+        self.last_marker_ns = 0
+        self.last_status = None
+        self.last_diag_ns = 0
+        self.diag_period_ns = int(float(p("diagnostic_period").value) * 1e9)
+        self.create_timer(min(0.05, self.stale_timeout / 2), self.check_status)
+        self.get_logger().info(
+            f"geometry {self.geom.name} ({self.geom.source}), frame {self.frame_id}")
+
+    # -- input ---------------------------------------------------------------------
+    def on_state(self, msg: CylinderState) -> None:
+        now = self.get_clock().now().nanoseconds
+        self.received += 1
+        self.last_input_ns = now
+        try:
+            st = arm_state(self.geom, msg.length, msg.velocity, msg.force,
+                           self.stroke_tolerance, self.swing_tolerance)
+            if not all(map(math.isfinite, (*st.theta, *st.theta_dot, *st.tau, *st.tip,
+                                            st.phi, *st.tip_velocity, *st.tip_force))):
+                raise SensorError("internal", "computed a non-finite state")
+        except SensorError as exc:
+            self.drop(now, exc.reason, str(exc))
+            return
+        except Exception as exc:  # never die on a message; report it instead
+            self.drop(now, "internal", f"{type(exc).__name__}: {exc}")
+            return
+        self.publish(msg.header.stamp, st)
+        if self.marker_period_ns is not None and now - self.last_marker_ns >= self.marker_period_ns:
+            self.last_marker_ns = now
+            self.pub_markers.publish(self.markers(msg.header.stamp, st.theta))
+
+    def drop(self, now_ns: int, reason: str, message: str) -> None:
+        self.dropped[reason] += 1
+        self.last_drop = (now_ns, reason, message)
+        self.get_logger().warning(f"dropped a cylinder state ({reason}): {message}",
+                                  throttle_duration_sec=1.0)
+        self.check_status()
+
+    # -- output --------------------------------------------------------------------
+    def publish(self, stamp, st) -> None:
+        js = JointState()
+        js.header.stamp = stamp
+        js.header.frame_id = self.frame_id
+        js.name = list(LINK_NAMES)
+        js.position = [float(v) for v in st.theta]
+        js.velocity = [float(v) for v in st.theta_dot]
+        js.effort = [float(v) for v in st.tau]
+        self.pub_joints.publish(js)
+
+        bs = BucketState()
+        bs.header = js.header
+        bs.tip_position.x, bs.tip_position.y, bs.tip_position.z = (float(v) for v in st.tip)
+        bs.bucket_angle = st.phi
+        bs.tip_velocity.x, bs.tip_velocity.y, bs.tip_velocity.z = (float(v) for v in st.tip_velocity)
+        bs.tip_force.x, bs.tip_force.y, bs.tip_force.z = (float(v) for v in st.tip_force)
+        self.pub_bucket.publish(bs)
+
+        ps = PoseStamped()
+        ps.header = js.header
+        ps.pose.position = bs.tip_position
+        q = rotation_to_quaternion(st.R04)
+        ps.pose.orientation.x, ps.pose.orientation.y, ps.pose.orientation.z, ps.pose.orientation.w = q
+        self.pub_pose.publish(ps)
+        self.published += 1
+
+    def markers(self, stamp, theta) -> MarkerArray:
+        fig = stick_figure(self.geom, theta)
+        out = MarkerArray()
+
+        def marker(ns, kind, scale, rgba, pts):
+            m = Marker()
+            m.header.stamp = stamp
+            m.header.frame_id = self.frame_id
+            m.ns, m.id, m.type, m.action = ns, 0, kind, Marker.ADD
+            m.pose.orientation.w = 1.0
+            m.scale.x = m.scale.y = m.scale.z = scale
+            m.color.r, m.color.g, m.color.b, m.color.a = rgba
+            m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in pts]
+            out.markers.append(m)
+
+        marker("arm", Marker.LINE_STRIP, 0.04, (1.0, 0.8, 0.0, 1.0), fig["joints"])
+        marker("joints", Marker.SPHERE_LIST, 0.06, (0.2, 0.2, 0.2, 1.0), fig["joints"])
+        marker("cylinders", Marker.LINE_LIST, 0.025, (0.1, 0.4, 0.9, 1.0),
+               fig["cylinders"].reshape(-1, 3))
+        marker("bucket_links", Marker.LINE_LIST, 0.02, (0.5, 0.5, 0.5, 1.0),
+               fig["bucket_links"].reshape(-1, 3))
+        return out
+
+    # -- diagnostics ---------------------------------------------------------------
+    def status(self, now_ns: int) -> tuple:
+        if self.last_input_ns is None:
+            return DiagnosticStatus.STALE, "no cylinder state received yet"
+        age = (now_ns - self.last_input_ns) * 1e-9
+        if age > self.stale_timeout:
+            return DiagnosticStatus.STALE, f"cylinder state stale: last {age:.3f} s ago"
+        if self.last_drop is not None and (now_ns - self.last_drop[0]) * 1e-9 < RECENT_DROP_S:
+            return DiagnosticStatus.ERROR, f"dropped ({self.last_drop[1]}): {self.last_drop[2]}"
+        return DiagnosticStatus.OK, "ok"
+
+    def check_status(self) -> None:
+        now = self.get_clock().now().nanoseconds
+        level, message = self.status(now)
+        changed = (level, message.split(":")[0]) != self.last_status
+        if level == DiagnosticStatus.STALE and self.last_status != (level, message.split(":")[0]):
+            self.get_logger().warning(message, throttle_duration_sec=1.0)
+        if changed or now - self.last_diag_ns >= self.diag_period_ns:
+            self.last_status = (level, message.split(":")[0])
+            self.last_diag_ns = now
+            st = DiagnosticStatus(level=level, name="backhoe_kinematics: cylinder_to_joint",
+                                  message=message, hardware_id=f"backhoe/{self.geom.name}")
+            values = {"received": self.received, "published": self.published,
+                      **{f"dropped_{k}": v for k, v in self.dropped.items()}}
+            if self.last_drop is not None:
+                values["last_drop_reason"] = self.last_drop[1]
+            st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+            arr = DiagnosticArray()
+            arr.header.stamp = self.get_clock().now().to_msg()
+            arr.status = [st]
+            self.pub_diag.publish(arr)
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    try:
+        node = CylinderToJoint()
+    except GeometryError as exc:
+        print(f"cylinder_to_joint: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
