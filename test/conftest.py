@@ -1,0 +1,111 @@
+"""Shared fixtures: machines, sample sets over the stroke box, and a real rclpy context
+on a domain of its own for each test (no DDS traffic leaves loopback)."""
+from __future__ import annotations
+
+import itertools
+import os
+import threading
+
+import numpy as np
+import pytest
+
+# Before anything starts rclpy: discovery stays on this machine.
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+import backhoe_kinematics as bk  # noqa: E402
+
+MACHINES = ("jd47", "bobcat435")
+_domain = itertools.count(1 + (os.getpid() % 40) * 5)
+
+
+@pytest.fixture(scope="session", params=MACHINES)
+def geom(request):
+    return bk.load_geometry(request.param)
+
+
+def stroke_samples(geom, n_grid=7, n_swing=13, n_random=20000, seed=0):
+    """Cylinder lengths over the whole stroke box: a grid of the boom, stick and bucket
+    strokes (ends included) at swing angles across the arc, plus uniform random samples.
+    The swing cylinders are one degree of freedom: their lengths come from theta_1."""
+    lo, hi = geom.joint_range
+    c = geom.cylinders
+    rng = np.random.default_rng(seed)
+    axes = [np.linspace(c.min_length[i], c.max_length[i], n_grid) for i in (2, 3, 4)]
+    swing = np.linspace(lo[0], hi[0], n_swing)
+    grid = np.array(np.meshgrid(swing, *axes, indexing="ij")).reshape(4, -1).T
+    rand = np.column_stack([rng.uniform(lo[0], hi[0], n_random)] +
+                           [rng.uniform(c.min_length[i], c.max_length[i], n_random) for i in (2, 3, 4)])
+    pts = np.vstack([grid, rand])
+    theta1 = np.zeros((len(pts), 4))
+    theta1[:, 0] = pts[:, 0]
+    y_swing = bk.joints_to_cylinders(geom, theta1 * [1, 0, 0, 0] + _mid_planar(geom))[:, :2]
+    return np.column_stack([y_swing, pts[:, 1:]])
+
+
+def _mid_planar(geom):
+    lo, hi = geom.joint_range
+    mid = 0.5 * (lo + hi)
+    mid[0] = 0.0
+    return mid
+
+
+@pytest.fixture(scope="session")
+def samples(geom):
+    return stroke_samples(geom)
+
+
+class RosEnv:
+    """A context on its own ROS_DOMAIN_ID with an executor spinning in a thread."""
+
+    def __init__(self):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.domain_id = next(_domain) % 230
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=self.domain_id)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self.nodes = []
+
+    def _spin(self):
+        while not self._stop.is_set() and self.context.ok():
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def add(self, node):
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def start(self):
+        self._thread.start()
+
+    def close(self):
+        # Stop and join the executor before shutting rclpy down (ros2-from-pypi.md).
+        self._stop.set()
+        self._thread.join(timeout=5)
+        for n in self.nodes:
+            self.executor.remove_node(n)
+            n.destroy_node()
+        self.executor.shutdown()
+        self.context.try_shutdown()
+
+
+@pytest.fixture
+def ros():
+    env = RosEnv()
+    yield env
+    env.close()
+
+
+def wait_for(predicate, timeout=5.0, period=0.005):
+    """Poll predicate until true or timeout; return its last value."""
+    import time
+
+    end = time.monotonic() + timeout
+    while True:
+        value = predicate()
+        if value or time.monotonic() > end:
+            return value
+        time.sleep(period)
