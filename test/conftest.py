@@ -84,7 +84,8 @@ class RosEnv:
     def close(self):
         # Stop and join the executor before shutting rclpy down (ros2-from-pypi.md).
         self._stop.set()
-        self._thread.join(timeout=5)
+        if self._thread.is_alive():
+            self._thread.join(timeout=5)
         for n in self.nodes:
             self.executor.remove_node(n)
             n.destroy_node()

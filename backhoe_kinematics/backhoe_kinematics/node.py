@@ -38,6 +38,7 @@ class CylinderToJoint(Node):
         self.declare_parameter("stale_timeout", 0.1)  # s without a reading -> STALE
         self.declare_parameter("marker_rate", 10.0)  # Hz
         self.declare_parameter("diagnostic_period", 1.0)  # s between periodic diagnostics
+        self.declare_parameter("queue_depth", 100)  # readings buffered if the node falls behind
         p = self.get_parameter
         self.geom = load_geometry(p("geometry").value)
         self.frame_id = str(p("frame_id").value)
@@ -46,13 +47,14 @@ class CylinderToJoint(Node):
         self.stale_timeout = float(p("stale_timeout").value)
         marker_rate = float(p("marker_rate").value)
         self.marker_period_ns = int(1e9 / marker_rate) if marker_rate > 0 else None
+        depth = int(p("queue_depth").value)
 
-        self.pub_joints = self.create_publisher(JointState, "/backhoe/joint_states", 10)
-        self.pub_bucket = self.create_publisher(BucketState, "/backhoe/bucket/state", 10)
-        self.pub_pose = self.create_publisher(PoseStamped, "/backhoe/bucket/pose", 10)
+        self.pub_joints = self.create_publisher(JointState, "/backhoe/joint_states", depth)
+        self.pub_bucket = self.create_publisher(BucketState, "/backhoe/bucket/state", depth)
+        self.pub_pose = self.create_publisher(PoseStamped, "/backhoe/bucket/pose", depth)
         self.pub_markers = self.create_publisher(MarkerArray, "/backhoe/markers", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(CylinderState, "/backhoe/cylinders/state", self.on_state, 10)
+        self.create_subscription(CylinderState, "/backhoe/cylinders/state", self.on_state, depth)
 
         self.received = 0
         self.published = 0

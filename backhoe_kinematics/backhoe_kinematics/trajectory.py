@@ -1,0 +1,92 @@
+"""The report's desired digging trajectory: a digging cycle in the machine's space.
+
+Waypoints of the bucket tip (horizontal distance r from the swing axis and height z,
+m, base frame), bucket angle phi (eq. 16, rad) and swing theta_1 (rad), joined by
+minimum-jerk blends so that velocity and acceleration are zero at every waypoint.
+The default cycle is laid out for the JD 47 (ground 14 in = 0.3556 m below the boom
+pivot); ``scale`` stretches it in r and z for a bigger machine.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    name: str
+    r: float  # m
+    z: float  # m
+    phi: float  # rad
+    swing: float  # rad
+    duration: float  # s, from the previous waypoint
+
+
+_D = math.radians
+DIGGING_CYCLE = (
+    Waypoint("ready", 1.8, 0.0, _D(30), 0.0, 0.0),
+    Waypoint("reach out", 2.7, -0.2, _D(150), 0.0, 2.0),
+    Waypoint("plunge", 2.5, -0.9, _D(120), 0.0, 1.5),
+    Waypoint("drag", 1.6, -1.0, _D(60), 0.0, 2.0),
+    Waypoint("curl", 1.3, -0.7, _D(-20), 0.0, 1.5),
+    Waypoint("lift", 1.6, 0.1, _D(-10), 0.0, 1.5),
+    Waypoint("swing", 1.6, 0.1, _D(-10), _D(60), 1.5),
+    Waypoint("dump", 1.6, 0.1, _D(35), _D(60), 1.0),
+    Waypoint("swing back", 1.6, 0.1, _D(35), 0.0, 1.5),
+    Waypoint("return", 1.8, 0.0, _D(30), 0.0, 1.0),
+)
+
+
+def _min_jerk(s):
+    return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+def _min_jerk_rate(s):
+    return 30.0 * s * s * (1.0 - s) ** 2
+
+
+class Trajectory:
+    """Tip position, bucket angle and their rates as functions of time (s)."""
+
+    def __init__(self, waypoints=DIGGING_CYCLE, scale: float = 1.0):
+        self.waypoints = tuple(waypoints)
+        self.times = np.cumsum([w.duration for w in self.waypoints])
+        self._q = np.array([[w.r * scale, w.z * scale, w.phi, w.swing] for w in self.waypoints])
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1])
+
+    def phase(self, t: float) -> str:
+        """Name of the waypoint being approached at time t."""
+        k = int(np.searchsorted(self.times, t, side="right"))
+        return self.waypoints[min(k, len(self.waypoints) - 1)].name
+
+    def _rzps(self, t):
+        t = np.clip(np.asarray(t, dtype=float), 0.0, self.duration)
+        k = np.clip(np.searchsorted(self.times, t, side="right"), 1, len(self.times) - 1)
+        t0, t1 = self.times[k - 1], self.times[k]
+        s = (t - t0) / (t1 - t0)
+        q0, q1 = self._q[k - 1], self._q[k]
+        dq = q1 - q0
+        q = q0 + _min_jerk(s)[..., None] * dq
+        qd = (_min_jerk_rate(s) / (t1 - t0))[..., None] * dq
+        return q, qd
+
+    def sample(self, t):
+        """(tip position (…, 3) m, phi (…) rad, tip velocity (…, 3) m/s) at times t."""
+        q, qd = self._rzps(t)
+        r, z, phi, sw = (q[..., i] for i in range(4))
+        rd, zd, _, swd = (qd[..., i] for i in range(4))
+        c, s = np.cos(sw), np.sin(sw)
+        p = np.stack([r * c, r * s, z], axis=-1)
+        v = np.stack([rd * c - r * s * swd, rd * s + r * c * swd, zd], axis=-1)
+        return p, phi, v
+
+
+def digging_cycle(scale: float = 1.0) -> Trajectory:
+    """The default digging cycle (reach out, plunge, drag, curl, lift, swing, dump,
+    swing back, return), ``scale`` times the JD 47's size."""
+    return Trajectory(DIGGING_CYCLE, scale)
