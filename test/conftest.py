@@ -33,20 +33,11 @@ def stroke_samples(geom, n_grid=7, n_swing=13, n_random=20000, seed=0):
     axes = [np.linspace(c.min_length[i], c.max_length[i], n_grid) for i in (2, 3, 4)]
     swing = np.linspace(lo[0], hi[0], n_swing)
     grid = np.array(np.meshgrid(swing, *axes, indexing="ij")).reshape(4, -1).T
-    rand = np.column_stack([rng.uniform(lo[0], hi[0], n_random)] +
-                           [rng.uniform(c.min_length[i], c.max_length[i], n_random) for i in (2, 3, 4)])
-    pts = np.vstack([grid, rand])
-    theta1 = np.zeros((len(pts), 4))
-    theta1[:, 0] = pts[:, 0]
-    y_swing = bk.joints_to_cylinders(geom, theta1 * [1, 0, 0, 0] + _mid_planar(geom))[:, :2]
-    return np.column_stack([y_swing, pts[:, 1:]])
-
-
-def _mid_planar(geom):
-    lo, hi = geom.joint_range
-    mid = 0.5 * (lo + hi)
-    mid[0] = 0.0
-    return mid
+    theta = np.zeros((len(grid), 4)) + 0.5 * (lo + hi)
+    theta[:, 0] = grid[:, 0]
+    y_swing = bk.joints_to_cylinders(geom, theta)[:, :2]
+    return np.vstack([np.column_stack([y_swing, grid[:, 1:]]),
+                      bk.random_cylinder_lengths(geom, n_random, rng)])
 
 
 @pytest.fixture(scope="session")

@@ -9,6 +9,7 @@ import pytest
 import backhoe_kinematics as bk
 from backhoe_kinematics.arm import frames
 from backhoe_kinematics.linkage import _cosine_angle, _Math
+from backhoe_kinematics.pinocchio_arm import pinocchio_model
 from conftest import stroke_samples
 
 TOL = 1e-9
@@ -117,19 +118,8 @@ def test_fk_against_the_dh_product_and_pinocchio(geom, samples):
     T = frames(geom, theta)[:, 4]
     np.testing.assert_allclose(T[:, :3, 3], p, atol=1e-12)
 
-    model = pin.Model()
-    parent, placement = 0, pin.SE3.Identity()
-    for i in range(4):
-        jid = model.addJoint(parent, pin.JointModelRZ(), placement, f"j{i + 1}")
-        a, alpha, d = geom.dh.a[i], geom.dh.alpha[i], geom.dh.d[i]
-        # DH: Rot_z(theta) Trans_z(d) Trans_x(a) Rot_x(alpha), the joint is Rot_z.
-        Rx = np.array([[1, 0, 0], [0, math.cos(alpha), -math.sin(alpha)],
-                       [0, math.sin(alpha), math.cos(alpha)]])
-        placement = pin.SE3(Rx, np.array([a, 0.0, d]))
-        parent = jid
-    model.addFrame(pin.Frame("tip", parent, 0, placement, pin.FrameType.OP_FRAME))
+    model, fid = pinocchio_model(geom)
     data = model.createData()
-    fid = model.getFrameId("tip")
     for th, pt, ph, Tk in zip(theta, p, phi, T):
         pin.framesForwardKinematics(model, data, th)
         M = data.oMf[fid]
@@ -246,3 +236,30 @@ def test_samples_cover_the_box(geom):
     s = stroke_samples(geom, n_random=1000)
     c = geom.cylinders
     assert np.allclose(s.min(0)[2:], c.min_length[2:]) and np.allclose(s.max(0)[2:], c.max_length[2:])
+
+
+def test_arm_state_against_the_general_formulas(geom, samples):
+    """The node's per-message core (plain floats, Jv taken apart by hand) against the
+    numpy Jacobian, least squares and the DH frame product."""
+    from backhoe_kinematics.sensing import SensorError, arm_state
+
+    rng = np.random.default_rng(5)
+    for y in samples[::1500]:
+        yd = rng.normal(scale=0.05, size=5)
+        f = rng.normal(scale=1e4, size=5)
+        st = arm_state(geom, y, yd, f)
+        theta = bk.cylinders_to_joints(geom, y)
+        np.testing.assert_allclose(st.theta, theta, atol=1e-14)
+        np.testing.assert_allclose(st.theta_dot, bk.cylinder_rates_to_joint_rates(geom, y, yd), atol=1e-12)
+        np.testing.assert_allclose(st.tau, bk.cylinder_forces_to_joint_torques(geom, y, f), atol=1e-8)
+        Jv = bk.jacobian(geom, theta)[:3]
+        np.testing.assert_allclose(st.tip_velocity, Jv @ st.theta_dot, atol=1e-12)
+        F = np.linalg.lstsq(Jv.T, st.tau, rcond=None)[0]
+        np.testing.assert_allclose(st.tip_force, F, rtol=1e-8, atol=1e-6)
+        np.testing.assert_allclose(st.R04, frames(geom, theta)[4, :3, :3], atol=1e-14)
+    with pytest.raises(SensorError) as err:
+        arm_state(geom, samples[0], [0.0, 0.0, float("nan"), 0.0, 0.0], np.zeros(5))
+    assert err.value.reason == "not_finite"
+    with pytest.raises(SensorError) as err:
+        arm_state(geom, samples[0][:3], np.zeros(5), np.zeros(5))
+    assert err.value.reason == "not_finite" and "expected 5" in str(err.value)

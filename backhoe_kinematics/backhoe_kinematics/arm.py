@@ -72,13 +72,45 @@ def frames(geom: Geometry, theta) -> np.ndarray:
 
 def jacobian(geom: Geometry, theta) -> np.ndarray:
     """Geometric Jacobian of the bucket tip, (…, 6, 4): rows v (m/s), omega (rad/s) in
-    the base frame; column j = [z_{j-1} x (p_4 - p_{j-1}); z_{j-1}] (revolute, eq. 95-96)."""
-    T = frames(geom, theta)
-    z = T[..., :4, :3, 2]
-    o = T[..., :4, :3, 3]
-    tip = T[..., 4:5, :3, 3]
-    Jv = np.cross(z, tip - o)
-    return np.concatenate([np.swapaxes(Jv, -1, -2), np.swapaxes(z, -1, -2)], axis=-2)
+    the base frame; column j = [z_{j-1} x (p_4 - p_{j-1}); z_{j-1}] (revolute, eqs.
+    95-96).  Multiplied out for Table 1: z0 is up, z1 = z2 = z3 = (s1, -c1, 0), and
+    z1 x (dr x1 + dz z0) = dr z0 - dz x1 for a point dr out and dz up from the joint."""
+    (t1, t2, t3, t4), ops, pack = _split(theta, 4, "joint angles")
+    a = geom.dh.a
+    c1, s1 = ops.cos(t1), ops.sin(t1)
+    t23 = t2 + t3
+    t234 = t23 + t4
+    # Tip relative to O1, O2, O3 in the arm's plane (out, up).
+    r3, z3 = a[3] * ops.cos(t234), a[3] * ops.sin(t234)
+    r2, z2 = r3 + a[2] * ops.cos(t23), z3 + a[2] * ops.sin(t23)
+    r1, z1 = r2 + a[1] * ops.cos(t2), z2 + a[1] * ops.sin(t2)
+    r0 = r1 + a[0]
+    zero, one = 0.0 * t1, 0.0 * t1 + 1.0
+    rows = [
+        [-r0 * s1, -z1 * c1, -z2 * c1, -z3 * c1],
+        [r0 * c1, -z1 * s1, -z2 * s1, -z3 * s1],
+        [zero, r1, r2, r3],
+        [zero, s1, s1, s1],
+        [zero, -c1, -c1, -c1],
+        [one, zero, zero, zero],
+    ]
+    if ops is _Math:
+        return np.array(rows)
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
+def bucket_rotation(geom: Geometry, theta) -> np.ndarray:
+    """R_4^0 of eq. 15, (…, 3, 3), multiplied out for Table 1: x4 and y4 turn by
+    psi = theta_2 + theta_3 + theta_4 in the x1-y1 plane, z4 = z1."""
+    (t1, t2, t3, t4), ops, _ = _split(theta, 4, "joint angles")
+    c1, s1 = ops.cos(t1), ops.sin(t1)
+    psi = t2 + t3 + t4
+    cp, sp = ops.cos(psi), ops.sin(psi)
+    zero = 0.0 * t1
+    rows = [[cp * c1, -sp * c1, s1], [cp * s1, -sp * s1, -c1], [sp, cp, zero]]
+    if ops is _Math:
+        return np.array(rows)
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
 
 
 def _wrap_near(ops, angle, centre):

@@ -342,6 +342,20 @@ def cylinder_rates_to_joint_rates(geom: Geometry, y, ydot, check: bool = True):
 # What the strokes allow
 
 
+def random_cylinder_lengths(geom: Geometry, n: int, rng) -> np.ndarray:
+    """n readings uniform over the stroke box, (n, 5): boom, stick and bucket lengths
+    uniform in their strokes, the two swing cylinders from a swing angle uniform in the
+    arc (they are one degree of freedom)."""
+    lo, hi = geom.joint_range
+    c = geom.cylinders
+    theta = np.zeros((n, 4)) + 0.5 * (lo + hi)
+    theta[:, 0] = rng.uniform(lo[0], hi[0], n)
+    y = np.asarray(joints_to_cylinders(geom, theta))
+    for i in (2, 3, 4):
+        y[:, i] = rng.uniform(c.min_length[i], c.max_length[i], n)
+    return y
+
+
 def linkage_margins(geom: Geometry, i: int, ys) -> np.ndarray:
     """Smallest transmission sine along cylinder i's lengths ys (2, 3 or 4 = boom, stick,
     bucket): 0 at a dead point, where the cylinder can no longer turn its joint."""

@@ -56,6 +56,11 @@ class CylinderToJoint(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(CylinderState, "/backhoe/cylinders/state", self.on_state, depth)
 
+        js, bs, ps = JointState(), BucketState(), PoseStamped()
+        js.name = list(LINK_NAMES)
+        js.header.frame_id = bs.header.frame_id = ps.header.frame_id = self.frame_id
+        self._out = (js, bs, ps)
+        self._markers = None
         self.received = 0
         self.published = 0
         self.dropped = dict.fromkeys(REASONS, 0)
@@ -100,53 +105,50 @@ class CylinderToJoint(Node):
 
     # -- output --------------------------------------------------------------------
     def publish(self, stamp, st) -> None:
-        js = JointState()
-        js.header.stamp = stamp
-        js.header.frame_id = self.frame_id
-        js.name = list(LINK_NAMES)
-        js.position = [float(v) for v in st.theta]
-        js.velocity = [float(v) for v in st.theta_dot]
-        js.effort = [float(v) for v in st.tau]
+        # The three messages are made once and refilled: publish() copies them out.
+        js, bs, ps = self._out
+        js.header.stamp = bs.header.stamp = ps.header.stamp = stamp
+        js.position = st.theta.tolist()
+        js.velocity = st.theta_dot.tolist()
+        js.effort = st.tau.tolist()
         self.pub_joints.publish(js)
-
-        bs = BucketState()
-        bs.header = js.header
-        bs.tip_position.x, bs.tip_position.y, bs.tip_position.z = (float(v) for v in st.tip)
+        bs.tip_position.x, bs.tip_position.y, bs.tip_position.z = st.tip.tolist()
         bs.bucket_angle = st.phi
-        bs.tip_velocity.x, bs.tip_velocity.y, bs.tip_velocity.z = (float(v) for v in st.tip_velocity)
-        bs.tip_force.x, bs.tip_force.y, bs.tip_force.z = (float(v) for v in st.tip_force)
+        bs.tip_velocity.x, bs.tip_velocity.y, bs.tip_velocity.z = st.tip_velocity.tolist()
+        bs.tip_force.x, bs.tip_force.y, bs.tip_force.z = st.tip_force.tolist()
         self.pub_bucket.publish(bs)
-
-        ps = PoseStamped()
-        ps.header = js.header
         ps.pose.position = bs.tip_position
-        q = rotation_to_quaternion(st.R04)
-        ps.pose.orientation.x, ps.pose.orientation.y, ps.pose.orientation.z, ps.pose.orientation.w = q
+        o = ps.pose.orientation
+        o.x, o.y, o.z, o.w = rotation_to_quaternion(st.R04)
         self.pub_pose.publish(ps)
         self.published += 1
 
     def markers(self, stamp, theta) -> MarkerArray:
+        """The arm as lines; the MarkerArray is built once and its points refilled."""
         fig = stick_figure(self.geom, theta)
-        out = MarkerArray()
-
-        def marker(ns, kind, scale, rgba, pts):
-            m = Marker()
+        if self._markers is None:
+            self._markers = MarkerArray()
+            for ns, kind, scale, rgba, n in (
+                    ("arm", Marker.LINE_STRIP, 0.04, (1.0, 0.8, 0.0, 1.0), 5),
+                    ("joints", Marker.SPHERE_LIST, 0.06, (0.2, 0.2, 0.2, 1.0), 5),
+                    ("cylinders", Marker.LINE_LIST, 0.025, (0.1, 0.4, 0.9, 1.0), 10),
+                    ("bucket_links", Marker.LINE_LIST, 0.02, (0.5, 0.5, 0.5, 1.0), 4)):
+                m = Marker()
+                m.header.frame_id = self.frame_id
+                m.ns, m.id, m.type, m.action = ns, 0, kind, Marker.ADD
+                m.pose.orientation.w = 1.0
+                m.scale.x = m.scale.y = m.scale.z = scale
+                m.color.r, m.color.g, m.color.b, m.color.a = rgba
+                m.points = [Point() for _ in range(n)]
+                self._markers.markers.append(m)
+        arm, joints, cylinders, links = self._markers.markers
+        for m, pts in ((arm, fig["joints"]), (joints, fig["joints"]),
+                       (cylinders, fig["cylinders"].reshape(-1, 3)),
+                       (links, fig["bucket_links"].reshape(-1, 3))):
             m.header.stamp = stamp
-            m.header.frame_id = self.frame_id
-            m.ns, m.id, m.type, m.action = ns, 0, kind, Marker.ADD
-            m.pose.orientation.w = 1.0
-            m.scale.x = m.scale.y = m.scale.z = scale
-            m.color.r, m.color.g, m.color.b, m.color.a = rgba
-            m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in pts]
-            out.markers.append(m)
-
-        marker("arm", Marker.LINE_STRIP, 0.04, (1.0, 0.8, 0.0, 1.0), fig["joints"])
-        marker("joints", Marker.SPHERE_LIST, 0.06, (0.2, 0.2, 0.2, 1.0), fig["joints"])
-        marker("cylinders", Marker.LINE_LIST, 0.025, (0.1, 0.4, 0.9, 1.0),
-               fig["cylinders"].reshape(-1, 3))
-        marker("bucket_links", Marker.LINE_LIST, 0.02, (0.5, 0.5, 0.5, 1.0),
-               fig["bucket_links"].reshape(-1, 3))
-        return out
+            for p, xyz in zip(m.points, pts.tolist()):
+                p.x, p.y, p.z = xyz
+        return self._markers
 
     # -- diagnostics ---------------------------------------------------------------
     def status(self, now_ns: int) -> tuple:

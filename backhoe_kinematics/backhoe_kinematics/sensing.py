@@ -9,10 +9,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .arm import forward_kinematics, frames, jacobian
+from .arm import bucket_rotation, forward_kinematics
 from .geometry import Geometry
-from .linkage import (StrokeError, check_lengths, clamp_lengths, cylinder_moment_arms,
-                      cylinders_to_joints, swing_disagreement)
+from .linkage import (StrokeError, check_lengths, cylinder_moment_arms, cylinders_to_joints,
+                      swing_disagreement)
 
 
 class SensorError(ValueError):
@@ -48,20 +48,15 @@ def arm_state(geom: Geometry, length, velocity, force, stroke_tolerance: float =
     Lengths within ``stroke_tolerance`` (m) beyond a stroke end are put on it; beyond
     that, or NaN anywhere, or swing cylinders whose theta_1 differ by more than
     ``swing_tolerance`` (rad), raise SensorError and nothing is computed.
+    Runs on plain floats: it is the node's per-message work (1 kHz).
     """
-    y = np.asarray(length, dtype=float)
-    yd = np.asarray(velocity, dtype=float)
-    f = np.asarray(force, dtype=float)
-    for name, arr in (("length", y), ("velocity", yd), ("force", f)):
-        if arr.shape != (5,):
-            raise SensorError("not_finite", f"cylinder {name}: expected 5 values, got {arr.shape}")
-        if not np.all(np.isfinite(arr)):
-            raise SensorError("not_finite", f"cylinder {name} is not finite: {arr.tolist()}")
+    y, yd, f = _floats("length", length), _floats("velocity", velocity), _floats("force", force)
     try:
         check_lengths(geom, y, tolerance=stroke_tolerance)
     except StrokeError as exc:
         raise SensorError("out_of_stroke", str(exc)) from None
-    y = clamp_lengths(geom, y)
+    c = geom.cylinders
+    y = [min(max(v, lo), hi) for v, lo, hi in zip(y, c.min_lengths, c.max_lengths)]
     gap = float(swing_disagreement(geom, y))
     if gap > swing_tolerance:
         raise SensorError(
@@ -69,21 +64,62 @@ def arm_state(geom: Geometry, length, velocity, force, stroke_tolerance: float =
             f"swing cylinders disagree on the swing angle by {math.degrees(gap):.2f} deg "
             f"(tolerance {math.degrees(swing_tolerance):.2f} deg): lengths {y[0]:.4f}, {y[1]:.4f} m")
     theta = cylinders_to_joints(geom, y, check=False)
-    arm = np.asarray(cylinder_moment_arms(geom, y, check=False))
+    arm = cylinder_moment_arms(geom, y, check=False)
     # Velocity (virtual work: y_dot_i = arm_i theta_dot_j); swing: least squares of both.
     w1 = (arm[0] * yd[0] + arm[1] * yd[1]) / (arm[0] ** 2 + arm[1] ** 2)
-    theta_dot = np.array([w1, yd[2] / arm[2], yd[3] / arm[3], yd[4] / arm[4]])
-    t = arm * f
-    tau = np.array([t[0] + t[1], t[2], t[3], t[4]])
+    theta_dot = (w1, yd[2] / arm[2], yd[3] / arm[3], yd[4] / arm[4])
+    tau = (arm[0] * f[0] + arm[1] * f[1], arm[2] * f[2], arm[3] * f[3], arm[4] * f[4])
     tip, phi = forward_kinematics(geom, theta)
-    J = jacobian(geom, theta)
-    Jv = J[:3]
-    tip_velocity = Jv @ theta_dot
-    # Statics tau = Jv^T F: the tip force that explains the joint torques best.
-    tip_force = np.linalg.lstsq(Jv.T, tau, rcond=1e-9)[0]
-    R04 = frames(geom, theta)[4, :3, :3]
-    return ArmState(theta=theta, theta_dot=theta_dot, tau=tau, tip=np.asarray(tip), phi=float(phi),
-                    tip_velocity=tip_velocity, tip_force=tip_force, R04=R04)
+    tip_velocity, tip_force = _tip_rates_and_force(geom, theta, theta_dot, tau)
+    return ArmState(theta=np.asarray(theta), theta_dot=np.array(theta_dot), tau=np.array(tau),
+                    tip=np.asarray(tip), phi=float(phi), tip_velocity=tip_velocity,
+                    tip_force=tip_force, R04=bucket_rotation(geom, theta))
+
+
+def _floats(name, values) -> list:
+    try:
+        out = [float(v) for v in values]
+    except (TypeError, ValueError):
+        raise SensorError("not_finite", f"cylinder {name}: not a list of numbers") from None
+    if len(out) != 5:
+        raise SensorError("not_finite", f"cylinder {name}: expected 5 values, got {len(out)}")
+    if not all(map(math.isfinite, out)):
+        raise SensorError("not_finite", f"cylinder {name} is not finite: {out}")
+    return out
+
+
+def _tip_rates_and_force(geom, theta, theta_dot, tau):
+    """v = Jv theta_dot and the least-squares F of tau = Jv^T F, with Jv of
+    :func:`~backhoe_kinematics.arm.jacobian` taken apart: the swing joint sees only the
+    tangential force, r0 F_t; joints 2-4 see the in-plane force, -z_k F_r + r_k F_z,
+    for the tip at (r_k, z_k) from joint k (normal equations of that 3x2 system)."""
+    t1, t2, t3, t4 = theta
+    a = geom.dh.a
+    t23, t234 = t2 + t3, t2 + t3 + t4
+    r3, z3 = a[3] * math.cos(t234), a[3] * math.sin(t234)
+    r2, z2 = r3 + a[2] * math.cos(t23), z3 + a[2] * math.sin(t23)
+    r1, z1 = r2 + a[1] * math.cos(t2), z2 + a[1] * math.sin(t2)
+    r0 = r1 + a[0]
+    c1, s1 = math.cos(t1), math.sin(t1)
+    v_t = r0 * theta_dot[0]
+    v_r = -(z1 * theta_dot[1] + z2 * theta_dot[2] + z3 * theta_dot[3])
+    v_z = r1 * theta_dot[1] + r2 * theta_dot[2] + r3 * theta_dot[3]
+    velocity = np.array([v_r * c1 - v_t * s1, v_r * s1 + v_t * c1, v_z])
+    # In-plane: minimise sum_k (-z_k F_r + r_k F_z - tau_k)^2.
+    zz = z1 * z1 + z2 * z2 + z3 * z3
+    rr = r1 * r1 + r2 * r2 + r3 * r3
+    rz = r1 * z1 + r2 * z2 + r3 * z3
+    bz = -(z1 * tau[1] + z2 * tau[2] + z3 * tau[3])
+    br = r1 * tau[1] + r2 * tau[2] + r3 * tau[3]
+    det = zz * rr - rz * rz
+    if det > 1e-12 * (zz + rr) ** 2:
+        F_r = (rr * bz + rz * br) / det
+        F_z = (rz * bz + zz * br) / det
+    else:  # stick and bucket in line with the boom: only the common component is known
+        F_r, F_z = 0.0, 0.0
+    F_t = tau[0] / r0 if abs(r0) > 1e-9 else 0.0  # tip on the swing axis: no lever
+    force = np.array([F_r * c1 - F_t * s1, F_r * s1 + F_t * c1, F_z])
+    return velocity, force
 
 
 def rotation_to_quaternion(R: np.ndarray) -> tuple:

@@ -1,0 +1,30 @@
+"""The arm of Table 1 as a Pinocchio model (kinematics only; needs `pin`).
+
+Used to check forward_kinematics against an independent implementation and to
+benchmark against it.  Pinocchio is imported here only, so the rest of the package
+runs without it.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def pinocchio_model(geom):
+    """(model, tip frame id): four revolute-z joints, each joint's placement the
+    previous DH link's Trans_z(d) Trans_x(a) Rot_x(alpha) (eq. 13 = Rot_z(theta) times
+    that), the tip frame after link 4."""
+    import pinocchio as pin
+
+    model = pin.Model()
+    parent, placement = 0, pin.SE3.Identity()
+    for i in range(4):
+        parent = model.addJoint(parent, pin.JointModelRZ(), placement, f"joint{i + 1}")
+        a, alpha, d = geom.dh.a[i], geom.dh.alpha[i], geom.dh.d[i]
+        rx = np.array([[1.0, 0.0, 0.0],
+                       [0.0, math.cos(alpha), -math.sin(alpha)],
+                       [0.0, math.sin(alpha), math.cos(alpha)]])
+        placement = pin.SE3(rx, np.array([a, 0.0, d]))
+    fid = model.addFrame(pin.Frame("bucket_tip", parent, 0, placement, pin.FrameType.OP_FRAME))
+    return model, fid

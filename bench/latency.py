@@ -1,0 +1,106 @@
+"""Latency CylinderState in -> JointState out at 1 kHz, for the bench."""
+from __future__ import annotations
+
+import itertools
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from backhoe_interfaces.msg import CylinderState
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+import backhoe_kinematics as bk
+from ros2run import ros2_run, stop
+
+HERE = Path(__file__).resolve().parent
+_domain = itertools.count(150 + os.getpid() % 20)
+
+
+class Driver(Node):
+    """Publishes cylinder states at `rate` Hz from a timer, stamped with the wall
+    clock; records when each JointState with that stamp comes back."""
+
+    def __init__(self, context, rows, rate=1000.0):
+        super().__init__("bench_driver", context=context)
+        self.rows = rows
+        self.pub = self.create_publisher(CylinderState, "/backhoe/cylinders/state", 100)
+        self.create_subscription(JointState, "/backhoe/joint_states", self.on_joints, 100)
+        self.sent, self.back = 0, {}
+        self.running = False
+        self.timer = self.create_timer(1.0 / rate, self.tick)
+
+    def tick(self):
+        if not self.running:
+            return
+        msg = CylinderState()
+        msg.length = self.rows[self.sent % len(self.rows)]
+        now = time.time_ns()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now, 1_000_000_000)
+        self.pub.publish(msg)
+        self.sent += 1
+
+    def on_joints(self, msg):
+        t = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self.back[t] = time.time_ns() - t
+
+
+def run_latency(what: str, where: str, seconds: float) -> dict:
+    geom = bk.load_geometry("jd47")
+    rng = np.random.default_rng(0)
+    rows = [list(map(float, y)) for y in bk.random_cylinder_lengths(geom, 1000, rng)]
+    domain = next(_domain)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    executor = SingleThreadedExecutor(context=ctx)
+    driver = Driver(ctx, rows)
+    executor.add_node(driver)
+    proc, local = None, None
+    try:
+        if where == "one process":
+            if what == "bare relay":
+                from relay import Relay
+
+                local = Relay(context=ctx)
+            else:
+                from backhoe_kinematics.node import CylinderToJoint
+
+                local = CylinderToJoint(context=ctx)
+            executor.add_node(local)
+        elif what == "bare relay":
+            env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+            proc = subprocess.Popen([sys.executable, str(HERE / "relay.py")], env=env, start_new_session=True)
+        else:
+            proc = ros2_run("backhoe_kinematics", "cylinder_to_joint", domain_id=domain)
+        end = time.monotonic() + 20
+        while not (driver.pub.get_subscription_count() and driver.count_publishers("/backhoe/joint_states")):
+            executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() > end:
+                raise RuntimeError(f"{what} ({where}) never connected")
+        t_end = time.monotonic() + 0.5
+        while time.monotonic() < t_end:  # let both directions finish matching
+            executor.spin_once(timeout_sec=0.01)
+        driver.running = True
+        t_end = time.monotonic() + seconds
+        while time.monotonic() < t_end:
+            executor.spin_once(timeout_sec=0.01)
+        driver.running = False
+        t_end = time.monotonic() + 1.0
+        while time.monotonic() < t_end and len(driver.back) < driver.sent:
+            executor.spin_once(timeout_sec=0.01)
+    finally:
+        executor.shutdown()
+        driver.destroy_node()
+        if local is not None:
+            local.destroy_node()
+        ctx.try_shutdown()
+        if proc is not None:
+            stop(proc)
+    lat = np.array(list(driver.back.values())) * 1e-6
+    return {"p50_ms": float(np.percentile(lat, 50)), "p99_ms": float(np.percentile(lat, 99)),
+            "sent": driver.sent, "lost": driver.sent - len(lat), "rate_hz": driver.sent / seconds}

@@ -1,0 +1,44 @@
+#!/usr/bin/env python3
+"""The floor a node of ours is measured against: a bare rclpy relay that takes a
+CylinderState and publishes a JointState with the same stamp, computing nothing."""
+from __future__ import annotations
+
+import os
+import sys
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+import rclpy  # noqa: E402
+from backhoe_interfaces.msg import CylinderState  # noqa: E402
+from rclpy.executors import ExternalShutdownException  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+
+class Relay(Node):
+    def __init__(self, **kwargs):
+        super().__init__("bare_relay", **kwargs)
+        self.pub = self.create_publisher(JointState, "/backhoe/joint_states", 100)
+        self.create_subscription(CylinderState, "/backhoe/cylinders/state", self.on_state, 100)
+
+    def on_state(self, msg):
+        out = JointState()
+        out.header = msg.header
+        self.pub.publish(out)
+
+
+def main() -> int:
+    rclpy.init()
+    node = Relay()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,137 @@
+#!/usr/bin/env python3
+"""make bench: the kinematics benchmarks, side by side in one run.
+
+1. One sample cylinders -> joints -> tip pose (us; goal <= 20 us), beside Pinocchio's
+   forwardKinematics and the Robotics Toolbox for Python's fkine on the same arm
+   (those two start from joint angles: they have no linkage).
+2. Batch throughput of cylinders -> joints -> tip pose (goal >= 1 M samples/s).
+3. The cylinder_to_joint node's latency CylinderState in -> JointState out at 1 kHz,
+   p50 and p99, in one process and across processes, beside a bare rclpy relay
+   measured the same way in the same run (goals: p99 <= 2 ms in one process; across
+   processes within 1.5x of the relay), and messages lost (goal 0).
+
+Everything on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import threading
+import time
+from pathlib import Path
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "tools"))
+sys.path.insert(0, str(HERE))
+
+import numpy as np  # noqa: E402
+
+import backhoe_kinematics as bk  # noqa: E402
+
+
+def per_call_us(fn, n=20000, repeat=5):
+    """Best of `repeat` runs of n calls, us per call."""
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            fn()
+        best = min(best, (time.perf_counter() - t0) / n)
+    return best * 1e6
+
+
+def bench_single(geom):
+    from backhoe_kinematics.pinocchio_arm import pinocchio_model
+
+    lo, hi = geom.joint_range
+    theta = 0.4 * lo + 0.6 * hi
+    y = bk.joints_to_cylinders(geom, theta)
+
+    def ours():
+        th = bk.cylinders_to_joints(geom, y)
+        return bk.forward_kinematics(geom, th)
+
+    out = {"ours: cylinders -> joints -> tip pose": per_call_us(ours),
+           "ours: joints -> tip pose (forward_kinematics)": per_call_us(lambda: bk.forward_kinematics(geom, theta))}
+    import pinocchio as pin
+
+    model, fid = pinocchio_model(geom)
+    data = model.createData()
+
+    def pino():
+        pin.forwardKinematics(model, data, theta)
+        pin.updateFramePlacement(model, data, fid)
+        return data.oMf[fid]
+
+    out["pinocchio: forwardKinematics + frame (joints -> tip)"] = per_call_us(pino)
+    try:
+        import roboticstoolbox as rtb
+
+        links = [rtb.RevoluteDH(a=float(geom.dh.a[i]), alpha=float(geom.dh.alpha[i]), d=float(geom.dh.d[i]))
+                 for i in range(4)]
+        robot = rtb.DHRobot(links, name=geom.name)
+        T = robot.fkine(theta)
+        assert np.allclose(T.t, bk.forward_kinematics(geom, theta)[0], atol=1e-9)
+        out["rtb: DHRobot.fkine (joints -> tip)"] = per_call_us(lambda: robot.fkine(theta), n=2000)
+    except ImportError as exc:
+        out["rtb: DHRobot.fkine (joints -> tip)"] = f"not installed ({exc})"
+    return out
+
+
+def bench_batch(geom, n=1_000_000):
+    y = bk.random_cylinder_lengths(geom, n, np.random.default_rng(0))
+    bk.forward_kinematics(geom, bk.cylinders_to_joints(geom, y[:1000]))  # warm up
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        th = bk.cylinders_to_joints(geom, y)
+        bk.forward_kinematics(geom, th)
+        best = min(best, time.perf_counter() - t0)
+    return {"batch samples": n, "batch samples/s": n / best}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=5.0, help="per latency run")
+    ap.add_argument("--json", type=Path, help="also write the figures here")
+    args = ap.parse_args()
+    geom = bk.load_geometry("jd47")
+    results = {}
+    print("== one sample (best of 5 x 20000 calls)")
+    for k, v in bench_single(geom).items():
+        results[k + " [us]"] = v
+        print(f"  {k:55s} {v if isinstance(v, str) else f'{v:8.2f} us'}")
+    print("== batch")
+    b = bench_batch(geom)
+    results.update(b)
+    print(f"  cylinders -> joints -> tip pose, {b['batch samples']} samples: {b['batch samples/s'] / 1e6:.2f} M samples/s")
+    print(f"== latency at 1 kHz, {args.seconds:g} s per run (CylinderState in -> JointState out)")
+    from latency import run_latency
+
+    for where in ("one process", "across processes"):
+        for what in ("bare relay", "cylinder_to_joint"):
+            r = run_latency(what, where, args.seconds)
+            results[f"latency {what}, {where}"] = r
+            print(f"  {what:18s} {where:17s} p50 {r['p50_ms']:6.3f} ms  p99 {r['p99_ms']:6.3f} ms  "
+                  f"sent {r['sent']}  lost {r['lost']}")
+    one = results["latency cylinder_to_joint, one process"]
+    node = results["latency cylinder_to_joint, across processes"]
+    relay = results["latency bare relay, across processes"]
+    print("== against the goals")
+    print(f"  one sample {results['ours: cylinders -> joints -> tip pose [us]']:.2f} us (goal <= 20 us)")
+    print(f"  batch {b['batch samples/s'] / 1e6:.2f} M samples/s (goal >= 1 M/s)")
+    print(f"  one process p99 {one['p99_ms']:.3f} ms (goal <= 2 ms)")
+    print(f"  across processes p99 {node['p99_ms']:.3f} ms vs relay {relay['p99_ms']:.3f} ms: "
+          f"{node['p99_ms'] / relay['p99_ms']:.2f}x (goal <= 1.5x)")
+    lost = sum(v["lost"] for k, v in results.items() if k.startswith("latency"))
+    print(f"  messages lost {lost} (goal 0)")
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=2, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
