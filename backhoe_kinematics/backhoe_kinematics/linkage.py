@@ -146,8 +146,14 @@ def cylinders_to_joints(geom: Geometry, y, check: bool = True):
     """
     if check:
         check_lengths(geom, y)
-    (y1, y2, y3, y4, y5), ops, pack = _split(y, 5, "cylinder lengths")
-    lk = geom.linkage
+    cols, ops, pack = _split(y, 5, "cylinder lengths")
+    th1, th2, th3, th4, _ = _joint_angles(geom.linkage, ops, cols)
+    return pack([th1, th2, th3, th4])
+
+
+def _joint_angles(lk, ops, cols):
+    """theta_1..4 and pin H (frame 3) from the five lengths (eqs. 1-12)."""
+    y1, y2, y3, y4, y5 = cols
     c1, c2, w1, w2, _ = _swing_candidates(lk, ops, y1, y2)
     th1 = (w1 * c1 + w2 * c2) / (w1 + w2)
     # Boom, eqs. 3-4.
@@ -159,7 +165,7 @@ def cylinders_to_joints(geom: Geometry, y, check: bool = True):
     # Bucket, eqs. 7-12.
     H = _bucket_H(lk, ops, y5)
     th4 = _bucket_theta4(lk, ops, H)
-    return pack([th1, th2, th3, th4])
+    return th1, th2, th3, th4, H
 
 
 def _bucket_H(lk, ops, y5):
@@ -271,10 +277,10 @@ def cylinder_moment_arms(geom: Geometry, y, check: bool = True):
     """
     if check:
         check_lengths(geom, y)
-    (y1, y2, y3, y4, y5), ops, pack = _split(y, 5, "cylinder lengths")
+    cols, ops, pack = _split(y, 5, "cylinder lengths")
+    y1, y2, y3, y4, y5 = cols
     lk = geom.linkage
-    c1, c2, w1, w2, _ = _swing_candidates(lk, ops, y1, y2)
-    th1 = (w1 * c1 + w2 * c2) / (w1 + w2)
+    th1, th2, th3, th4, H = _joint_angles(lk, ops, cols)
     # Swing (eqs. 44-50), in the base frame seen from above: K = r_QK x1 + p_1K_z z1.
     s1, co1 = ops.sin(th1), ops.cos(th1)
     Kx, Ky = lk.r_QK * co1 + lk.p_1K_z * s1, lk.r_QK * s1 - lk.p_1K_z * co1
@@ -282,21 +288,15 @@ def cylinder_moment_arms(geom: Geometry, y, check: bool = True):
     arm1 = _cross((Kx, Ky), (Kx + lk.r_0M, Ky + lk.r_JM)) / y1  # p_0K x f_r1 . z0, eq. 50
     arm2 = _cross((Kpx, Kpy), (Kpx + lk.r_0M, Kpy - lk.r_JM)) / y2
     # Boom (eqs. 53-57): the rod pushes B away from A; moment about O1.
-    th_A1B = _cosine_angle(ops, lk.r_1A, lk.r_1B, y3)
-    th2 = math.pi - lk.theta_01A - lk.sense_boom * th_A1B - lk.theta_B12
     A = lk.pin_A
     B = _rot(ops, th2, lk.pin_B)
     arm3 = _cross(B, (B[0] - A[0], B[1] - A[1])) / y3
     # Stick (eqs. 58-63): the rod pushes D away from C; moment about O2.
-    th_C2D = _cosine_angle(ops, lk.r_2C, lk.r_2D, y4)
-    th3 = 3.0 * math.pi - lk.theta_12C - lk.sense_stick * th_C2D - lk.theta_D23
     C = lk.pin_C
     D = _rot(ops, th3, lk.pin_D)
     arm4 = _cross(D, (D[0] - C[0], D[1] - C[1])) / y4
     # Bucket (eqs. 64-89): balance pin H between the rod (E->H), link FH and link GH
     # (eqs. 84-85), then the moment of link GH's force on the bucket at G about O3.
-    H = _bucket_H(lk, ops, y5)
-    th4 = _bucket_theta4(lk, ops, H)
     G = _rot(ops, th4, lk.pin_G)
     F, E = lk.pin_F, lk.pin_E
     u_rod = ((H[0] - E[0]) / y5, (H[1] - E[1]) / y5)
