@@ -164,11 +164,13 @@ class CylinderToJoint(Node):
     def check_status(self) -> None:
         now = self.get_clock().now().nanoseconds
         level, message = self.status(now)
-        changed = (level, message.split(":")[0]) != self.last_status
-        if level == DiagnosticStatus.STALE and self.last_status != (level, message.split(":")[0]):
+        # Compare without the numbers after the colon, so a growing age is no change.
+        key = (level, message.split(":")[0])
+        changed = key != self.last_status
+        if changed and level == DiagnosticStatus.STALE:
             self.get_logger().warning(message, throttle_duration_sec=1.0)
         if changed or now - self.last_diag_ns >= self.diag_period_ns:
-            self.last_status = (level, message.split(":")[0])
+            self.last_status = key
             self.last_diag_ns = now
             st = DiagnosticStatus(level=level, name="backhoe_kinematics: cylinder_to_joint",
                                   message=message, hardware_id=f"backhoe/{self.geom.name}")

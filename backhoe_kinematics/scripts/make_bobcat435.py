@@ -31,7 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from backhoe_kinematics.geometry import geometry_from_dict, load_geometry  # noqa: E402
-from paramfile import DEG, IN, PSI, links_yaml, num, vec, write  # noqa: E402
+from paramfile import DEG, IN, links_yaml, num, vec, write  # noqa: E402
 
 # machines.md, Bobcat 435 table (inches, degrees where stated).
 a1, a2, a3, a4, d1 = 31.5423, 104.0, 54.0, 34.6133, -1.68
