@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import rclpy
 from backhoe_interfaces.msg import CylinderState
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -27,10 +28,14 @@ class Driver(Node):
     clock; records when each JointState with that stamp comes back."""
 
     def __init__(self, context, rows, rate=1000.0):
-        super().__init__("bench_driver", context=context)
+        # The harness keeps its own footprint in the executor small: no parameter
+        # services, no QoS-event handlers.
+        super().__init__("bench_driver", context=context, start_parameter_services=False)
         self.rows = rows
-        self.pub = self.create_publisher(CylinderState, "/backhoe/cylinders/state", 100)
-        self.create_subscription(JointState, "/backhoe/joint_states", self.on_joints, 100)
+        self.pub = self.create_publisher(CylinderState, "/backhoe/cylinders/state", 100,
+                                         event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+        self.create_subscription(JointState, "/backhoe/joint_states", self.on_joints, 100,
+                                 event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
         self.sent, self.back = 0, {}
         self.running = False
         self.timer = self.create_timer(1.0 / rate, self.tick)

@@ -10,6 +10,7 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 import rclpy  # noqa: E402
 from backhoe_interfaces.msg import CylinderState  # noqa: E402
+from rclpy.event_handler import PublisherEventCallbacks  # noqa: E402
 from rclpy.executors import ExternalShutdownException  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -18,7 +19,9 @@ from sensor_msgs.msg import JointState  # noqa: E402
 class Relay(Node):
     def __init__(self, **kwargs):
         super().__init__("bare_relay", **kwargs)
-        self.pub = self.create_publisher(JointState, "/backhoe/joint_states", 100)
+        # Publisher set up as cylinder_to_joint's are, so that only the work differs.
+        self.pub = self.create_publisher(JointState, "/backhoe/joint_states", 100,
+                                         event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
         self.create_subscription(CylinderState, "/backhoe/cylinders/state", self.on_state, 100)
 
     def on_state(self, msg):

@@ -94,7 +94,8 @@ def bench_batch(geom, n=1_000_000):
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=5.0, help="per latency run")
+    ap.add_argument("--seconds", type=float, default=4.0, help="per latency run")
+    ap.add_argument("--runs", type=int, default=3, help="latency runs per case")
     ap.add_argument("--json", type=Path, help="also write the figures here")
     args = ap.parse_args()
     geom = bk.load_geometry("jd47")
@@ -107,15 +108,24 @@ def main() -> int:
     b = bench_batch(geom)
     results.update(b)
     print(f"  cylinders -> joints -> tip pose, {b['batch samples']} samples: {b['batch samples/s'] / 1e6:.2f} M samples/s")
-    print(f"== latency at 1 kHz, {args.seconds:g} s per run (CylinderState in -> JointState out)")
+    print(f"== latency at 1 kHz (CylinderState in -> JointState out), {args.runs} runs of "
+          f"{args.seconds:g} s each, interleaved; median of the runs' p50 and p99")
     from latency import run_latency
 
-    for where in ("one process", "across processes"):
-        for what in ("bare relay", "cylinder_to_joint"):
-            r = run_latency(what, where, args.seconds)
-            results[f"latency {what}, {where}"] = r
-            print(f"  {what:18s} {where:17s} p50 {r['p50_ms']:6.3f} ms  p99 {r['p99_ms']:6.3f} ms  "
-                  f"sent {r['sent']}  lost {r['lost']}")
+    cases = [(what, where) for where in ("one process", "across processes")
+             for what in ("bare relay", "cylinder_to_joint")]
+    runs = {case: [] for case in cases}
+    for _ in range(args.runs):  # interleaved, so that a noisy spell hits every case
+        for case in cases:
+            runs[case].append(run_latency(*case, args.seconds))
+    for (what, where), rs in runs.items():
+        r = {"p50_ms": float(np.median([x["p50_ms"] for x in rs])),
+             "p99_ms": float(np.median([x["p99_ms"] for x in rs])),
+             "p99_runs_ms": [round(x["p99_ms"], 3) for x in rs],
+             "sent": sum(x["sent"] for x in rs), "lost": sum(x["lost"] for x in rs)}
+        results[f"latency {what}, {where}"] = r
+        print(f"  {what:18s} {where:17s} p50 {r['p50_ms']:6.3f} ms  p99 {r['p99_ms']:6.3f} ms "
+              f"(runs {r['p99_runs_ms']})  sent {r['sent']}  lost {r['lost']}")
     one = results["latency cylinder_to_joint, one process"]
     node = results["latency cylinder_to_joint, across processes"]
     relay = results["latency bare relay, across processes"]

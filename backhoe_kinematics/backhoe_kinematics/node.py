@@ -15,6 +15,7 @@ import rclpy
 from backhoe_interfaces.msg import BucketState, CylinderState
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, PoseStamped
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -49,11 +50,19 @@ class CylinderToJoint(Node):
         self.marker_period_ns = int(1e9 / marker_rate) if marker_rate > 0 else None
         depth = int(p("queue_depth").value)
 
-        self.pub_joints = self.create_publisher(JointState, "/backhoe/joint_states", depth)
-        self.pub_bucket = self.create_publisher(BucketState, "/backhoe/bucket/state", depth)
-        self.pub_pose = self.create_publisher(PoseStamped, "/backhoe/bucket/pose", depth)
-        self.pub_markers = self.create_publisher(MarkerArray, "/backhoe/markers", 10)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        # No QoS-event handlers on the publishers: each is one more waitable that the
+        # executor rebuilds its wait set with on every message, and the subscribers'
+        # side reports incompatible QoS or types anyway.
+        quiet = PublisherEventCallbacks(use_default_callbacks=False)
+
+        def pub(kind, topic, n):
+            return self.create_publisher(kind, topic, n, event_callbacks=quiet)
+
+        self.pub_joints = pub(JointState, "/backhoe/joint_states", depth)
+        self.pub_bucket = pub(BucketState, "/backhoe/bucket/state", depth)
+        self.pub_pose = pub(PoseStamped, "/backhoe/bucket/pose", depth)
+        self.pub_markers = pub(MarkerArray, "/backhoe/markers", 10)
+        self.pub_diag = pub(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(CylinderState, "/backhoe/cylinders/state", self.on_state, depth)
 
         js, bs, ps = JointState(), BucketState(), PoseStamped()
