@@ -1,0 +1,80 @@
+"""The Lagrangian model of the arm (eqs. 90-111), built with Pinocchio.
+
+M(q) q_dd + V(q, q_d) + G(q) = tau   (eq. 109)
+
+The bodies are the geometry's links: link i's mass, COM (DH frame i, from its origin)
+and inertia about the COM (frame-i axes), attached to joint i, whose Pinocchio frame is
+the DH frame i-1 turned by theta_i; DH frame i sits at Trans_z(d_i) Trans_x(a_i)
+Rot_x(alpha_i) from it (eq. 13).  Gravity is geom.gravity along -z0 (eq. 92).
+SI units: q rad, tau N m.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def _dh_offset(pin, a, alpha, d):
+    rx = np.array([[1.0, 0.0, 0.0],
+                   [0.0, math.cos(alpha), -math.sin(alpha)],
+                   [0.0, math.sin(alpha), math.cos(alpha)]])
+    return pin.SE3(rx, np.array([a, 0.0, d]))
+
+
+class BackhoeModel:
+    """Pinocchio model of the four links, with the report's M, V, G and forward dynamics."""
+
+    def __init__(self, geom):
+        import pinocchio as pin
+
+        self.pin = pin
+        self.geom = geom
+        model = pin.Model()
+        model.gravity = pin.Motion(np.array([0.0, 0.0, -geom.gravity]), np.zeros(3))
+        parent, placement = 0, pin.SE3.Identity()
+        for i, link in enumerate(geom.links):
+            jid = model.addJoint(parent, pin.JointModelRZ(), placement, f"{link.name}_joint")
+            offset = _dh_offset(pin, geom.dh.a[i], geom.dh.alpha[i], geom.dh.d[i])
+            body = pin.Inertia(link.mass, np.asarray(link.com, dtype=float),
+                               np.asarray(link.inertia, dtype=float))
+            model.appendBodyToJoint(jid, offset.act(body), pin.SE3.Identity())
+            model.addJointFrame(jid)
+            model.addBodyFrame(link.name, jid, offset, -1)
+            parent, placement = jid, offset
+        self.tip_frame = model.addFrame(
+            pin.Frame("bucket_tip", parent, 0, placement, pin.FrameType.OP_FRAME))
+        self.model = model
+        self.data = model.createData()
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """M(q) of eq. 100, 4x4 kg m^2 (CRBA; Pinocchio fills the upper triangle)."""
+        M = self.pin.crba(self.model, self.data, np.asarray(q, dtype=float))
+        return np.triu(M) + np.triu(M, 1).T
+
+    def velocity_terms(self, q, qd) -> np.ndarray:
+        """V(q, q_d) of eq. 110: Coriolis and centripetal torques, N m."""
+        q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+        return self.pin.rnea(self.model, self.data, q, qd, np.zeros(4)) - self.gravity(q)
+
+    def gravity(self, q) -> np.ndarray:
+        """G(q) of eq. 111, N m."""
+        return self.pin.computeGeneralizedGravity(self.model, self.data, np.asarray(q, dtype=float)).copy()
+
+    def forward_dynamics(self, q, qd, tau) -> np.ndarray:
+        """q_dd of eq. 109 (articulated-body algorithm), rad/s^2."""
+        return self.pin.aba(self.model, self.data, np.asarray(q, dtype=float),
+                            np.asarray(qd, dtype=float), np.asarray(tau, dtype=float)).copy()
+
+    def coriolis_matrix(self, q, qd) -> np.ndarray:
+        """C(q, q_d) with V = C q_d and M_dot - 2 C skew-symmetric."""
+        return self.pin.computeCoriolisMatrix(self.model, self.data, np.asarray(q, dtype=float),
+                                              np.asarray(qd, dtype=float)).copy()
+
+    def energy(self, q, qd) -> float:
+        """Kinetic plus potential energy (eqs. 101, 92), J; U = 0 at z0 = 0."""
+        q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+        kinetic = 0.5 * qd @ self.mass_matrix(q) @ qd
+        self.pin.centerOfMass(self.model, self.data, q)
+        mass = sum(l.mass for l in self.geom.links)
+        return float(kinetic + mass * self.geom.gravity * self.data.com[0][2])

@@ -1,0 +1,29 @@
+# Hydraulics and soil of the simulated Bobcat 435 (backhoe_dynamics).  SI units; the
+# GT excavator simulator's startup file (shared/reference/machines.md) where it gives a
+# value, otherwise as the JD 47's file.
+geometry: bobcat435
+hydraulics:
+  bulk_modulus: 1.0342e+9  # Pa: 150000 psi, GT file
+  tank_pressure: 3.0e+5  # Pa: estimate (see jd47.yaml)
+  pump_flow: 7.5e-4  # m^3/s: 18 cc/rev at 2500 rpm, GT file
+  valve_pressure_drop: 2.0e+6  # Pa: as jd47.yaml
+  position_gain: 15.0  # 1/m: as jd47.yaml
+  line_volume_head: [1.5e-3, 1.5e-3, 2.0e-3, 1.5e-3, 3.0e-3]  # m^3: GT file (swing entries for the borrowed swing cylinders)
+  line_volume_rod: [1.5e-3, 1.5e-3, 3.0e-3, 2.0e-3, 3.5e-3]  # m^3: GT file
+  leakage: 6.0e-13  # m^3/(s Pa): GT file
+  coulomb_friction: [1450.0, 1450.0, 15300.0, 1450.0, 100.0]  # N: GT file (swing as stick)
+  viscous_friction: [19300.0, 19300.0, 1260.0, 19300.0, 28800.0]  # N s/m: GT file (swing as stick)
+  relief_conductance: 1.0e-9  # m^3/(s Pa): as jd47.yaml
+  end_stop_stiffness: 5.0e+7  # N/m: as jd47.yaml
+  end_stop_damping: 2.0e+5  # N s/m: as jd47.yaml
+  spool_time_constant: 0.05  # s: proportional valve spool lag (typical 30-80 ms; estimate)
+  friction_speed: 0.002  # m/s: as jd47.yaml
+soil:
+  ground_height: -0.6756  # m: the JD 47's 14 in scaled by 1.9, the machines' size ratio (estimate)
+  stiffness: 4.0e+5  # N/m: estimate
+  damping: 8.0e+3  # N s/m: estimate
+  cutting_coefficient: 6.0e+4  # N/m: estimate
+  cutting_speed_ref: 0.3  # m/s
+  speed_epsilon: 0.01  # m/s
+# Rest pose (rad): tip 3.42 m out at boom-pivot height, bucket angle 30 deg.
+rest_pose: [0.0, 0.521291, 5.108976, 4.31811]

@@ -1,0 +1,36 @@
+# Hydraulics and soil of the simulated JD 47 (backhoe_dynamics).  SI units; sources
+# beside each value.  Where the JD 47 has no published figure, the Georgia Tech
+# excavator simulator's startup file (Bobcat 435, partly Purdue excavator data, quoted
+# in shared/reference/machines.md) is used and scaled as stated: ESTIMATES.
+geometry: jd47
+hydraulics:
+  bulk_modulus: 1.0342e+9  # Pa: 150000 psi, GT simulator startup file
+  tank_pressure: 3.0e+5  # Pa: 3 bar return-line pressure (estimate; that file's 30 bar would hold loads up by itself)
+  pump_flow: 5.0e-4  # m^3/s = 30 L/min: estimate for the JD 4200-4410 tractors' hydraulic pump
+  valve_pressure_drop: 2.0e+6  # Pa: load-sensing margin; a fully open valve passes pump_flow at this drop (typical 20 bar)
+  position_gain: 15.0  # 1/m: full spool at 67 mm of error; with the spool lag the loop is at least critically damped for every cylinder (1 >= 4 lag gain v_max)
+  # Oil volumes between valve and piston, m^3: the GT file's Bobcat figures (swing 15/15,
+  # boom 20/30, stick 15/20, bucket 30/35 e-4 m^3) scaled by 0.45, the ratio of the two
+  # machines' boom-cylinder piston areas (2.75 in vs 3.75 in bore).
+  line_volume_head: [6.75e-4, 6.75e-4, 9.0e-4, 6.75e-4, 1.35e-3]
+  line_volume_rod: [6.75e-4, 6.75e-4, 1.35e-3, 9.0e-4, 1.575e-3]
+  leakage: 6.0e-13  # m^3/(s Pa): internal leakage, GT simulator startup file
+  # Friction: the GT file's Bobcat values (Coulomb boom 1.53e+4, stick 1.45e+3, bucket 1e+2 N)
+  # are for a 3.5 t machine; taken here at 10 % for the smaller seals (estimate), swing as stick.
+  coulomb_friction: [145.0, 145.0, 1530.0, 145.0, 10.0]
+  viscous_friction: [1930.0, 1930.0, 126.0, 1930.0, 2880.0]  # N s/m: GT file values / 10 (estimate)
+  relief_conductance: 1.0e-9  # m^3/(s Pa): 1 L/s per MPa over the relief setting (stiff relief; numerical choice)
+  end_stop_stiffness: 5.0e+7  # N/m: steel end stop (numerical choice; under 2 mm at relief force)
+  end_stop_damping: 2.0e+5  # N s/m: dissipates only while moving into the stop
+  spool_time_constant: 0.05  # s: proportional valve spool lag (typical 30-80 ms; estimate)
+  friction_speed: 0.002  # m/s: Coulomb friction smoothed over 2 mm/s (numerical choice)
+soil:
+  ground_height: -0.3556  # m: 14 in below the boom pivot (dealer spec: boom pivot 14 in above ground)
+  stiffness: 2.0e+5  # N/m: vertical resistance per metre of penetration (estimate, loose loam)
+  damping: 4.0e+3  # N s/m: vertical, only while pushing in (estimate)
+  cutting_coefficient: 3.0e+4  # N/m: horizontal cutting resistance per metre of depth at rest (estimate)
+  cutting_speed_ref: 0.3  # m/s: the cutting resistance doubles at this speed along the ground (estimate)
+  speed_epsilon: 0.01  # m/s: resistance builds up over 1 cm/s (smoothing, numerical choice)
+# Rest pose (rad, report convention): the digging cycle's 'ready' waypoint, tip 1.8 m out
+# at boom-pivot height, bucket angle 30 deg (reverse kinematics, eqs. 17-25).
+rest_pose: [0.0, 0.63223, 4.958062, 4.358085]

@@ -1,0 +1,242 @@
+"""backhoe_dynamics core: the Lagrangian model against the report, and the hydraulics."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import backhoe_kinematics as bk
+from backhoe_dynamics import (BackhoeModel, Command, Simulator, integrate_free,
+                              load_dynamics_params, soil_force)
+from backhoe_kinematics.arm import frames
+
+
+@pytest.fixture(scope="module", params=["jd47", "bobcat435"])
+def machine(request):
+    geom = bk.load_geometry(request.param)
+    return geom, BackhoeModel(geom)
+
+
+def _poses(geom, n=40, seed=0):
+    lo, hi = geom.joint_range
+    return lo + (hi - lo) * np.random.default_rng(seed).random((n, 4))
+
+
+def _appendix_planar(geom, q):
+    """M(2..4, 2..4) and G(2..4) as printed in the report's appendix (Matlab output),
+    with p_i the COM of link i from joint axis i (frame-i axes) and I_i33 about it."""
+    a, L, g = geom.dh.a, geom.links, geom.gravity
+    p = {i: L[i - 1].com + np.array([a[i - 1], 0.0, 0.0]) for i in (2, 3, 4)}
+    m2, m3, m4 = L[1].mass, L[2].mass, L[3].mass
+    p2x, p2y = p[2][:2]
+    p3x, p3y = p[3][:2]
+    p4x, p4y = p[4][:2]
+    I233, I333, I433 = L[1].inertia[2, 2], L[2].inertia[2, 2], L[3].inertia[2, 2]
+    a2, a3 = a[1], a[2]
+    _, q2, q3, q4 = q
+    c, s = math.cos, math.sin
+    M22 = (m2*p2y**2+m2*p2x**2+m3*a2**2+m3*p3y**2+m3*p3x**2+I433+I233-2*m3*p3y*a2*s(q3)
+           + 2*m3*p3x*a2*c(q3)+I333+m4*a2**2+m4*p4x**2+m4*a3**2+m4*p4y**2+2*m4*a3*a2*c(q3)
+           - 2*m4*p4y*a3*s(q4)+2*m4*p4x*a3*c(q4)+2*m4*p4x*a2*c(q4+q3)-2*m4*p4y*a2*s(q4+q3))
+    M23 = (m3*p3y**2+m3*a2*p3x*c(q3)+I433+m4*a2*p4x*c(q4+q3)-2*m4*p4y*a3*s(q4)
+           + 2*m4*p4x*a3*c(q4)+m4*p4y**2+m4*a3**2+m4*p4x**2-m4*a2*p4y*s(q4+q3)
+           + m4*a2*a3*c(q3)+I333+m3*p3x**2-m3*a2*p3y*s(q3))
+    M24 = (m4*p4x**2+I433+m4*a3*p4x*c(q4)-m4*a3*p4y*s(q4)+m4*p4y**2+m4*a2*p4x*c(q4+q3)
+           - m4*a2*p4y*s(q4+q3))
+    M33 = (m4*p4y**2+m4*p4x**2+m4*a3**2+2*m4*p4x*a3*c(q4)-2*m4*p4y*a3*s(q4)+I433+I333
+           + m3*p3x**2+m3*p3y**2)
+    M34 = m4*a3*p4x*c(q4)-m4*a3*p4y*s(q4)+I433+m4*p4x**2+m4*p4y**2
+    M44 = m4*p4y**2+I433+m4*p4x**2
+    G2 = (m2*g*c(q2)*p2x-m2*g*s(q2)*p2y+m3*g*p3x*c(q3+q2)-m3*g*p3y*s(q3+q2)+m3*g*c(q2)*a2
+          - m4*g*p4y*s(q4+q3+q2)+m4*g*a3*c(q3+q2)+m4*g*c(q2)*a2+m4*g*p4x*c(q4+q3+q2))
+    G3 = (m3*g*p3x*c(q3+q2)-m3*g*p3y*s(q3+q2)+m4*g*p4x*c(q4+q3+q2)
+          - m4*g*p4y*s(q4+q3+q2)+m4*g*a3*c(q3+q2))
+    G4 = m4*g*p4x*c(q4+q3+q2)-m4*g*p4y*s(q4+q3+q2)
+    M = np.array([[M22, M23, M24], [M23, M33, M34], [M24, M34, M44]])
+    return M, np.array([G2, G3, G4])
+
+
+def test_planar_terms_against_the_report_appendix(machine):
+    geom, model = machine
+    for q in _poses(geom):
+        M_ref, G_ref = _appendix_planar(geom, q)
+        np.testing.assert_allclose(model.mass_matrix(q)[1:, 1:], M_ref, rtol=1e-10, atol=1e-9)
+        np.testing.assert_allclose(model.gravity(q)[1:], G_ref, rtol=1e-10, atol=1e-9)
+        assert abs(model.gravity(q)[0]) < 1e-9  # G(1) = 0: swing axis vertical
+
+
+def test_mass_matrix_is_eq_100(machine):
+    """M = sum_i Jv_i^T m_i Jv_i + Jw_i^T I_i Jw_i, link Jacobians at the COMs (eqs. 93-100)."""
+    geom, model = machine
+    for q in _poses(geom, 15):
+        T = frames(geom, q)
+        M = np.zeros((4, 4))
+        for i, link in enumerate(geom.links):
+            R, o = T[i + 1][:3, :3], T[i + 1][:3, 3]
+            c = o + R @ link.com
+            Jv, Jw = np.zeros((3, 4)), np.zeros((3, 4))
+            for j in range(i + 1):
+                z, oj = T[j][:3, 2], T[j][:3, 3]
+                Jv[:, j] = np.cross(z, c - oj)
+                Jw[:, j] = z
+            I0 = R @ link.inertia @ R.T
+            M += link.mass * Jv.T @ Jv + Jw.T @ I0 @ Jw
+        np.testing.assert_allclose(model.mass_matrix(q), M, rtol=1e-10, atol=1e-9)
+
+
+def test_mass_matrix_spd_and_mdot_minus_2c_skew(machine):
+    geom, model = machine
+    rng = np.random.default_rng(2)
+    for q in _poses(geom, 15):
+        M = model.mass_matrix(q)
+        assert np.allclose(M, M.T) and np.linalg.eigvalsh(M).min() > 0
+        qd = rng.normal(size=4)
+        h = 1e-6
+        Mdot = (model.mass_matrix(q + h * qd) - model.mass_matrix(q - h * qd)) / (2 * h)
+        C = model.coriolis_matrix(q, qd)
+        S = Mdot - 2 * C
+        assert np.max(np.abs(S + S.T)) < 1e-5 * max(1.0, np.max(np.abs(Mdot)))
+        np.testing.assert_allclose(C @ qd, model.velocity_terms(q, qd), atol=1e-9)
+        # And eq. 109: forward dynamics inverts M qdd + V + G = tau.
+        tau = rng.normal(scale=100.0, size=4)
+        qdd = model.forward_dynamics(q, qd, tau)
+        np.testing.assert_allclose(M @ qdd + model.velocity_terms(q, qd) + model.gravity(q), tau,
+                                   atol=1e-8)
+
+
+def test_energy_is_conserved_by_rk4_at_1ms(machine):
+    geom, model = machine
+    lo, hi = geom.joint_range
+    q0 = 0.5 * (lo + hi)
+    E = integrate_free(model, q0, np.array([0.3, 0.5, -0.5, 1.0]), 10.0, 1e-3)
+    assert np.max(np.abs(E - E[0])) / abs(E[0]) < 1e-4
+
+
+@pytest.fixture(scope="module")
+def jd47():
+    return bk.load_geometry("jd47"), load_dynamics_params("jd47")
+
+
+def _run(sim, seconds, record=None):
+    out = []
+    for _ in range(int(round(seconds / 1e-3))):
+        sim.step(1e-3)
+        if record is not None:
+            out.append(record(sim))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("i, end", [(2, "max"), (2, "min"), (3, "max"), (3, "min"), (4, "max"), (4, "min")])
+def test_step_reaches_the_setpoint_within_the_speed_limit(jd47, i, end):
+    geom, params = jd47
+    sim = Simulator(geom, params, soil_enabled=False)
+    c = geom.cylinders
+    y0 = sim.readout()[0]
+    target = y0.copy()
+    target[i] = c.max_length[i] - 0.005 if end == "max" else c.min_length[i] + 0.005
+    sim.set_command(Command(target, np.zeros(5)))
+    y = _run(sim, 5.0, lambda s: s.readout()[0][i])
+    v = np.abs(np.diff(y)) / 1e-3
+    # Pump-limited speed: all the pump's flow into the inlet chamber.
+    area = sim.A_h[i] if end == "max" else sim.A_r[i]
+    v_limit = params.hydraulics.pump_flow / area
+    # The oil column's compliance lets an overrunning load run briefly ahead (<= 15 %).
+    assert v.max() <= 1.15 * v_limit
+    assert abs(y[-1] - target[i]) < 1e-3
+    assert y.min() >= c.min_length[i] and y.max() <= c.max_length[i]  # never into the stops
+    assert np.max(np.abs(np.asarray(sim.readout()[0])[[2, 3, 4]] - target[[2, 3, 4]])) < 2e-3
+
+
+def test_setpoint_past_the_stroke_is_refused(jd47):
+    geom, params = jd47
+    sim = Simulator(geom, params, soil_enabled=False)
+    good = Command(sim.readout()[0], np.zeros(5))
+    sim.set_command(good)
+    for k, bad in ((3, geom.cylinders.max_length[3] + 0.01), (2, float("nan"))):
+        length = good.length.copy()
+        length[k] = bad
+        with pytest.raises(bk.StrokeError):
+            sim.set_command(Command(length, np.zeros(5)))
+        np.testing.assert_array_equal(sim.command.length, good.length)  # old command kept
+
+
+def test_holding_a_loaded_pose_sags_no_more_than_the_oil_compresses(jd47):
+    """Valves closed, an extra 2 kN hung on the tip: each cylinder gives by what the oil's
+    bulk modulus allows for the added force (plus the leakage over the time)."""
+    geom, params = jd47
+    hyd = params.hydraulics
+    sim = Simulator(geom, params, soil_enabled=False)
+    _run(sim, 0.2)
+    y_before, _, f_before, _ = sim.readout()
+    load = np.array([0.0, 0.0, -2000.0])
+    base = sim.derivative
+
+    def loaded(x, command):
+        dx, f, y, yd, F = base(x, command)
+        q, qd = x[:4], x[4:8]
+        Jv = bk.jacobian(geom, q)[:3]
+        _, ff, *_ = base(x, command)
+        arm = np.asarray(bk.cylinder_moment_arms(geom, y, check=False))
+        t = arm * ff
+        tau = np.array([t[0] + t[1], t[2], t[3], t[4]]) + Jv.T @ load
+        dx[4:8] = sim.model.forward_dynamics(q, qd, tau)
+        return dx, f, y, yd, F
+
+    sim.derivative = loaded
+    _run(sim, 3.0)
+    y_after, yd, f_after, _ = sim.readout()
+    assert np.max(np.abs(yd)) < 1e-3  # it holds: no motion left
+    c = geom.cylinders
+    for i in (2, 3, 4):
+        # Series stiffness of the two oil columns at this length.
+        V_h = hyd.line_volume_head[i] + sim.A_h[i] * (y_before[i] - c.min_length[i])
+        V_r = hyd.line_volume_rod[i] + sim.A_r[i] * (c.max_length[i] - y_before[i])
+        k = hyd.bulk_modulus * (sim.A_h[i] ** 2 / V_h + sim.A_r[i] ** 2 / V_r)
+        df = abs(f_after[i] - f_before[i])
+        leak = hyd.leakage * 2 * c.relief_pressure * 3.2 / sim.A_r[i]  # the most leakage could do
+        sag = abs(y_after[i] - y_before[i])
+        assert df > 10.0  # the load reached this cylinder
+        assert sag <= 1.2 * df / k + leak
+
+
+def test_soil_resists_more_with_depth_and_speed(jd47):
+    _, params = jd47
+    soil = params.soil
+    g = soil.ground_height
+    above = soil_force(soil, np.array([2.0, 0.0, g + 0.01]), np.array([-0.2, 0.0, -0.1]))
+    assert np.all(above == 0)  # air
+    shallow = soil_force(soil, np.array([2.0, 0.0, g - 0.1]), np.array([-0.2, 0.0, 0.0]))
+    deep = soil_force(soil, np.array([2.0, 0.0, g - 0.3]), np.array([-0.2, 0.0, 0.0]))
+    fast = soil_force(soil, np.array([2.0, 0.0, g - 0.3]), np.array([-0.6, 0.0, 0.0]))
+    assert deep[2] > shallow[2] > 0  # pushes the tip up
+    assert deep[0] > shallow[0] > 0  # against the drag toward the machine
+    assert fast[0] > deep[0]
+
+
+def test_bucket_driven_into_the_soil_feels_it(jd47):
+    """Plunge the tip below the ground with the stick: the soil force at the tip rises with
+    depth; lifted out again, it is zero."""
+    geom, params = jd47
+    sim = Simulator(geom, params)
+    y0 = sim.readout()[0]
+    down = y0.copy()
+    down[2] = geom.cylinders.max_length[2] - 0.01  # extending the boom lowers it
+    sim.set_command(Command(down, np.zeros(5)))
+    rec = _run(sim, 4.0, lambda s: (bk.forward_kinematics(geom, s.theta)[0][2], s.readout()[3][2]))
+    z, Fz = rec[:, 0], rec[:, 1]
+    below = z < params.soil.ground_height
+    assert below.any() and np.all(Fz[~below] == 0)
+    depth = params.soil.ground_height - z[below]
+    assert np.corrcoef(depth, Fz[below])[0, 1] > 0.9
+    sim.set_command(Command(y0, np.zeros(5)))
+    _run(sim, 4.0)
+    assert bk.forward_kinematics(geom, sim.theta)[0][2] > params.soil.ground_height
+    assert np.all(sim.readout()[3] == 0)
+
+
+def test_malformed_dynamics_file_is_a_clear_error(tmp_path):
+    bad = tmp_path / "d.yaml"
+    bad.write_text("geometry: jd47\nhydraulics: {bulk_modulus: 1.0e9}\nsoil: {}\n")
+    with pytest.raises(bk.GeometryError, match="d.yaml"):
+        load_dynamics_params(bad)
