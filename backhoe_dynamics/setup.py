@@ -19,4 +19,9 @@ setup(
     maintainer_email="backhoe-lab@example.org",
     description="Lagrangian model, hydraulic cylinders and soil of the backhoe.",
     license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "dynamics_sim = backhoe_dynamics.node:main",
+        ],
+    },
 )

@@ -1,7 +1,7 @@
 """backhoe_dynamics: the Lagrangian model (Pinocchio) and the simulated machine.
 
-Work in progress (issue 3): the model, the hydraulic cylinders and the soil are here;
-the ROS node `dynamics_sim` is not written yet.
+The ROS-free core (model, hydraulic cylinders, soil, simulator) and the node
+`ros2 run backhoe_dynamics dynamics_sim` around it.
 """
 from .model import BackhoeModel
 from .params import DynamicsParams, load_dynamics_params

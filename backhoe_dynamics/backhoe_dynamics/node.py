@@ -1,0 +1,204 @@
+"""``ros2 run backhoe_dynamics dynamics_sim``: the simulated machine, a hardware stand-in.
+
+Subscribes /backhoe/cylinders/command (CylinderCommand).  Runs the Simulator at
+``physics_rate`` (1 kHz), paced to wall time times ``time_scale``; publishes what the
+sensors would read, /backhoe/cylinders/state (CylinderState) at ``publish_rate``, with
+optional noise and quantisation, and the ground truth /backhoe/sim/joint_states and
+/backhoe/sim/bucket/state.  Without a command for ``command_timeout`` s the valves close
+and the arm holds.  A command outside the strokes, NaN or of the wrong size is refused
+with a diagnostic; the simulation never integrates a NaN.
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+import rclpy
+from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+import backhoe_kinematics as bk
+from backhoe_kinematics.geometry import LINK_NAMES, GeometryError
+
+from .params import load_dynamics_params
+from .sim import Command, Simulator
+
+MAX_CATCH_UP_S = 0.05  # wall time the physics may fall behind before it skips ahead
+
+
+class DynamicsSim(Node):
+    def __init__(self, **kwargs):
+        super().__init__("dynamics_sim", **kwargs)
+        dp = self.declare_parameter
+        dp("geometry", "jd47")
+        dp("dynamics", "")  # hydraulics/soil file; empty: the one named like the geometry
+        dp("initial_joint_angles", [0.0])  # rad; [0.0] (one value) means the file's rest pose
+        dp("physics_rate", 1000.0)  # Hz
+        dp("publish_rate", 500.0)  # Hz
+        dp("time_scale", 1.0)  # simulated seconds per wall second
+        dp("command_timeout", 0.1)  # s without a command -> valves closed
+        dp("soil", True)
+        dp("noise_length", 0.0)  # m, standard deviation of the length sensors' noise
+        dp("noise_velocity", 0.0)  # m/s
+        dp("noise_force", 0.0)  # N
+        dp("quantisation_length", 0.0)  # m, the length sensors' resolution (0: none)
+        dp("frame_id", "backhoe_base")
+        p = lambda name: self.get_parameter(name).value  # noqa: E731
+        self.geom = bk.load_geometry(p("geometry"))
+        self.params = load_dynamics_params(p("dynamics") or self.geom.name)
+        if self.params.geometry != self.geom.name:
+            raise GeometryError(f"{self.params.source} is for {self.params.geometry}, not {self.geom.name}")
+        theta0 = list(p("initial_joint_angles"))
+        theta0 = None if len(theta0) == 1 else np.array(theta0, dtype=float)
+        self.sim = Simulator(self.geom, self.params, theta0, soil_enabled=bool(p("soil")))
+        self.dt = 1.0 / float(p("physics_rate"))
+        self.time_scale = float(p("time_scale"))
+        self.timeout = float(p("command_timeout"))
+        self.noise = (float(p("noise_length")), float(p("noise_velocity")), float(p("noise_force")))
+        self.quantum = float(p("quantisation_length"))
+        self.frame_id = p("frame_id")
+        self.rng = np.random.default_rng()
+
+        quiet = PublisherEventCallbacks(use_default_callbacks=False)
+        self.pub_state = self.create_publisher(CylinderState, "/backhoe/cylinders/state", 100,
+                                               event_callbacks=quiet)
+        self.pub_joints = self.create_publisher(JointState, "/backhoe/sim/joint_states", 100,
+                                                event_callbacks=quiet)
+        self.pub_bucket = self.create_publisher(BucketState, "/backhoe/sim/bucket/state", 100,
+                                                event_callbacks=quiet)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10, event_callbacks=quiet)
+        self.create_subscription(CylinderCommand, "/backhoe/cylinders/command", self.on_command, 10)
+
+        self.sim_time = 0.0
+        self.last_command_wall = None
+        self.commands = 0
+        self.refused = 0
+        self.last_refusal = None
+        self.skipped = 0.0
+        self.wall0 = time.monotonic()
+        self.create_timer(1.0 / float(p("publish_rate")), self.tick)
+        self.create_timer(1.0, self.publish_diagnostics)
+        self.get_logger().info(
+            f"simulating {self.geom.name} ({self.params.source}) at {1 / self.dt:g} Hz, "
+            f"time scale {self.time_scale:g}")
+
+    def on_command(self, msg: CylinderCommand) -> None:
+        try:
+            self.sim.set_command(Command(np.array(msg.length, dtype=float),
+                                         np.array(msg.velocity, dtype=float)))
+        except (ValueError, TypeError) as exc:
+            self.refused += 1
+            self.last_refusal = str(exc)
+            self.get_logger().warning(f"refused a cylinder command: {exc}", throttle_duration_sec=1.0)
+            self.publish_diagnostics()
+            return
+        self.commands += 1
+        self.last_command_wall = time.monotonic()
+
+    def tick(self) -> None:
+        target = (time.monotonic() - self.wall0) * self.time_scale
+        if target - self.sim_time > MAX_CATCH_UP_S * self.time_scale:
+            # Too far behind (the machine is too slow for this time scale): skip ahead
+            # rather than run ever later, and say so in the diagnostics.
+            self.skipped += target - self.sim_time - self.dt
+            self.sim_time = target - self.dt
+        # Command age in simulated seconds (wall time scaled: skipped time is not age).
+        stale = (self.last_command_wall is None
+                 or (time.monotonic() - self.last_command_wall) * self.time_scale > self.timeout)
+        if stale and self.sim.command.active:
+            self.sim.command = Command(self.sim.command.length, np.zeros(5), active=False)
+        try:
+            while self.sim_time + self.dt <= target + 1e-12:
+                self.sim.step(self.dt)
+                self.sim_time += self.dt
+        except FloatingPointError as exc:
+            self.get_logger().error(f"{exc}; valves closed", throttle_duration_sec=1.0)
+            self.sim.command = Command(self.sim.command.length, np.zeros(5), active=False)
+            return
+        self.publish()
+
+    def publish(self) -> None:
+        y, yd, f, F_soil = self.sim.readout()
+        stamp = self.get_clock().now().to_msg()
+        c = self.geom.cylinders
+        y_meas = np.clip(y, c.min_length, c.max_length)  # the sensors end at the end stops
+        if any(self.noise):
+            y_meas = y_meas + self.rng.normal(0.0, self.noise[0], 5)
+            yd = yd + self.rng.normal(0.0, self.noise[1], 5)
+            f = f + self.rng.normal(0.0, self.noise[2], 5)
+        if self.quantum > 0:
+            y_meas = np.round(y_meas / self.quantum) * self.quantum
+        msg = CylinderState()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self.frame_id
+        msg.length, msg.velocity, msg.force = y_meas.tolist(), yd.tolist(), f.tolist()
+        self.pub_state.publish(msg)
+
+        theta, theta_dot = self.sim.theta, self.sim.theta_dot
+        js = JointState()
+        js.header = msg.header
+        js.name = list(LINK_NAMES)
+        js.position, js.velocity = theta.tolist(), theta_dot.tolist()
+        t = np.asarray(bk.cylinder_moment_arms(self.geom, y, check=False)) * f
+        js.effort = [t[0] + t[1], t[2], t[3], t[4]]
+        self.pub_joints.publish(js)
+
+        tip, phi = bk.forward_kinematics(self.geom, theta)
+        v = bk.jacobian(self.geom, theta)[:3] @ theta_dot
+        bs = BucketState()
+        bs.header = msg.header
+        bs.tip_position.x, bs.tip_position.y, bs.tip_position.z = (float(x) for x in tip)
+        bs.bucket_angle = float(phi)
+        bs.tip_velocity.x, bs.tip_velocity.y, bs.tip_velocity.z = (float(x) for x in v)
+        # Ground truth of what the bucket pushes on: minus the soil's force on it.
+        bs.tip_force.x, bs.tip_force.y, bs.tip_force.z = (float(-x) for x in F_soil)
+        self.pub_bucket.publish(bs)
+
+    def publish_diagnostics(self) -> None:
+        active = self.sim.command.active
+        if self.last_refusal is not None and self.refused:
+            level, message = DiagnosticStatus.ERROR, f"refused a command: {self.last_refusal}"
+        elif self.last_command_wall is None:
+            level, message = DiagnosticStatus.WARN, "no command yet: valves closed, holding"
+        elif not active:
+            level, message = DiagnosticStatus.WARN, "command timed out: valves closed, holding"
+        else:
+            level, message = DiagnosticStatus.OK, "ok"
+        st = DiagnosticStatus(level=level, name="backhoe_dynamics: dynamics_sim", message=message,
+                              hardware_id=f"sim/{self.geom.name}")
+        values = {"sim_time": f"{self.sim_time:.3f}", "commands": self.commands,
+                  "refused": self.refused, "valves": "open" if active else "closed",
+                  "skipped_s": f"{self.skipped:.3f}"}
+        st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [st]
+        self.pub_diag.publish(arr)
+        self.last_refusal = None
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    try:
+        node = DynamicsSim()
+    except (GeometryError, ValueError) as exc:
+        print(f"dynamics_sim: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,127 @@
+"""dynamics_sim and cylinder_to_joint together: real rclpy, in this process, no launch."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from backhoe_interfaces.msg import CylinderCommand, CylinderState
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+
+import backhoe_kinematics as bk
+from backhoe_dynamics.node import DynamicsSim
+from backhoe_kinematics.node import CylinderToJoint
+from conftest import wait_for
+
+
+class Operator(Node):
+    def __init__(self, context):
+        super().__init__("operator", context=context)
+        self.pub = self.create_publisher(CylinderCommand, "/backhoe/cylinders/command", 10)
+        self.states, self.truth, self.measured, self.diags = [], {}, {}, []
+        self.create_subscription(CylinderState, "/backhoe/cylinders/state", self.states.append, 100)
+        key = lambda m: (m.header.stamp.sec, m.header.stamp.nanosec)  # noqa: E731
+        self.create_subscription(JointState, "/backhoe/sim/joint_states",
+                                 lambda m: self.truth.__setitem__(key(m), m), 100)
+        self.create_subscription(JointState, "/backhoe/joint_states",
+                                 lambda m: self.measured.__setitem__(key(m), m), 100)
+        self.create_subscription(DiagnosticArray, "/diagnostics",
+                                 lambda m: self.diags.extend(m.status), 100)
+
+    def command(self, length, velocity=(0.0,) * 5):
+        msg = CylinderCommand()
+        msg.length = [float(v) for v in length]
+        msg.velocity = [float(v) for v in velocity]
+        self.pub.publish(msg)
+
+    def hold_for(self, seconds, length, rate=50.0, until=None):
+        """Command `length` at `rate` for `seconds`, or until `until()` is true."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.command(length)
+            time.sleep(1.0 / rate)
+            if until is not None and until():
+                return True
+        return until is None
+
+
+@pytest.fixture
+def rig(ros):
+    # 100 Hz of sensor readings (not the default 500) so that three nodes and the test in
+    # one Python process leave the 1 kHz physics its real time on two cores.
+    sim = ros.add(DynamicsSim(context=ros.context, parameter_overrides=[
+        Parameter("geometry", value="jd47"), Parameter("publish_rate", value=100.0)]))
+    kin = ros.add(CylinderToJoint(context=ros.context))
+    op = ros.add(Operator(ros.context))
+    ros.start()
+    assert wait_for(lambda: len(op.states) > 10 and len(op.measured) > 10, timeout=10)
+    return sim, kin, op
+
+
+def test_kinematics_node_reproduces_the_sim_ground_truth(rig):
+    sim, kin, op = rig
+    geom = sim.geom
+    y0 = np.array(op.states[-1].length)
+    target = y0.copy()
+    target[3] += 0.08  # move the stick, so that the comparison is not of a still arm
+    op.hold_for(1.0, target)
+    common = sorted(set(op.truth) & set(op.measured))
+    assert len(common) > 60
+    err = max(np.max(np.abs(np.array(op.truth[k].position) - np.array(op.measured[k].position)))
+              for k in common)
+    assert err < 1e-6
+    moving = [k for k in common if abs(op.truth[k].velocity[2]) > 0.05]
+    assert moving, "the stick never moved"
+    verr = max(np.max(np.abs(np.array(op.truth[k].velocity) - np.array(op.measured[k].velocity)))
+               for k in moving)
+    assert verr < 1e-6
+    assert geom.name == "jd47"
+
+
+def test_step_command_is_followed_and_a_bad_one_refused(rig):
+    sim, kin, op = rig
+    c = sim.geom.cylinders
+    y0 = np.array(op.states[-1].length)
+    target = y0.copy()
+    target[4] = y0[4] - 0.1  # bucket
+    t0 = time.monotonic()
+    assert op.hold_for(8.0, target, until=lambda: abs(op.states[-1].length[4] - target[4]) < 1e-3)
+    # 0.1 m at the pump-limited 0.21 m/s, then the servo law's approach (about 2 s; the
+    # margin is for a loaded 2-core machine running three nodes in one process).
+    assert time.monotonic() - t0 < 5.0
+    op.hold_for(0.3, target)
+    lengths = np.array([s.length for s in op.states])
+    assert np.all(lengths >= c.min_length - 1e-12) and np.all(lengths <= c.max_length + 1e-12)
+    # Past the stroke: refused with a diagnostic, the machine keeps the last good command.
+    bad = target.copy()
+    bad[2] = c.max_length[2] + 0.05
+    n = len(op.diags)
+    boom_before = op.states[-1].length[2]
+    op.hold_for(0.3, bad)
+    assert wait_for(lambda: any("refused" in d.message for d in op.diags[n:]), timeout=2)
+    assert sim.refused > 0
+    np.testing.assert_allclose(sim.sim.command.length, target)
+    # The boom did not go for it (it may settle by a millimetre or two when its valve
+    # closes on the command timeout: the oil compresses under the held load).
+    assert abs(op.states[-1].length[2] - boom_before) < 3e-3
+
+
+def test_without_commands_the_valves_close_and_the_arm_holds(rig):
+    sim, kin, op = rig
+    y0 = np.array(op.states[-1].length)
+    target = y0.copy()
+    target[3] -= 0.1
+    op.hold_for(0.3, target)  # stop while the stick is on its way
+    assert sim.sim.command.active
+    assert wait_for(lambda: not sim.sim.command.active, timeout=1.0)
+    time.sleep(0.5)
+    v = np.array(op.states[-1].velocity)
+    assert np.max(np.abs(v)) < 2e-3
+    before = np.array(op.states[-1].length)
+    time.sleep(0.5)
+    after = np.array(op.states[-1].length)
+    assert np.max(np.abs(after - before)) < 1e-3  # holds (leakage sag only)
+    assert wait_for(lambda: any("timed out" in d.message for d in op.diags), timeout=2)
