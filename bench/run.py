@@ -126,6 +126,13 @@ def main() -> int:
         results[f"latency {what}, {where}"] = r
         print(f"  {what:18s} {where:17s} p50 {r['p50_ms']:6.3f} ms  p99 {r['p99_ms']:6.3f} ms "
               f"(runs {r['p99_runs_ms']})  sent {r['sent']}  lost {r['lost']}")
+    print("== dynamics (jd47)")
+    from dynamics import run as run_dynamics
+
+    dyn = run_dynamics()
+    for k, v in dyn.items():
+        print(f"  {k:70s} {v if isinstance(v, str) else f'{v:10.4g}'}")
+    results.update(dyn)
     one = results["latency cylinder_to_joint, one process"]
     node = results["latency cylinder_to_joint, across processes"]
     relay = results["latency bare relay, across processes"]
@@ -137,6 +144,7 @@ def main() -> int:
           f"{node['p99_ms'] / relay['p99_ms']:.2f}x (goal <= 1.5x)")
     lost = sum(v["lost"] for k, v in results.items() if k.startswith("latency"))
     print(f"  messages lost {lost} (goal 0)")
+    print(f"  dynamics real-time factor at 1 kHz {dyn['real-time factor at 1 kHz: ours']:.2f}x (goal >= 20x)")
     if args.json:
         args.json.write_text(json.dumps(results, indent=2, default=float))
     return 0
