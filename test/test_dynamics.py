@@ -176,10 +176,8 @@ def test_holding_a_loaded_pose_sags_no_more_than_the_oil_compresses(jd47):
         dx, f, y, yd, F = base(x, command)
         q, qd = x[:4], x[4:8]
         Jv = bk.jacobian(geom, q)[:3]
-        _, ff, *_ = base(x, command)
         arm = np.asarray(bk.cylinder_moment_arms(geom, y, check=False))
-        t = arm * ff
-        tau = np.array([t[0] + t[1], t[2], t[3], t[4]]) + Jv.T @ load
+        tau = bk.joint_torques(arm, f) + Jv.T @ load
         dx[4:8] = sim.model.forward_dynamics(q, qd, tau)
         return dx, f, y, yd, F
 

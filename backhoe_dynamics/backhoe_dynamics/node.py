@@ -144,8 +144,7 @@ class DynamicsSim(Node):
         js.header = msg.header
         js.name = list(LINK_NAMES)
         js.position, js.velocity = theta.tolist(), theta_dot.tolist()
-        t = np.asarray(bk.cylinder_moment_arms(self.geom, y, check=False)) * f
-        js.effort = [t[0] + t[1], t[2], t[3], t[4]]
+        js.effort = bk.cylinder_forces_to_joint_torques(self.geom, y, f, check=False).tolist()
         self.pub_joints.publish(js)
 
         tip, phi = bk.forward_kinematics(self.geom, theta)

@@ -129,8 +129,7 @@ class Simulator:
         k, b = hyd.end_stop_stiffness, hyd.end_stop_damping
         f += np.where(under > 0, k * under - b * np.minimum(yd, 0.0), 0.0)
         f -= np.where(over > 0, k * over + b * np.maximum(yd, 0.0), 0.0)
-        t = arm * f
-        tau = np.array([t[0] + t[1], t[2], t[3], t[4]])
+        tau = bk.joint_torques(arm, f)
         # Soil at the tip, through J^T.
         F_soil = np.zeros(3)
         if self.soil_enabled:

@@ -9,12 +9,14 @@ from .geometry import (CYLINDER_NAMES, LINK_NAMES, Geometry, GeometryError,
                        available_geometries, load_geometry)
 from .linkage import (StrokeError, check_lengths, clamp_lengths, cylinder_forces_to_joint_torques,
                       cylinder_moment_arms, cylinder_rates_to_joint_rates, cylinders_to_joints,
-                      joints_to_cylinders, random_cylinder_lengths, swing_disagreement)
+                      joint_torques, joints_to_cylinders, random_cylinder_lengths,
+                      swing_disagreement)
 
 __all__ = [
     "CYLINDER_NAMES", "LINK_NAMES", "Geometry", "GeometryError", "StrokeError",
     "UnreachableError", "available_geometries", "check_lengths", "clamp_lengths",
     "cylinder_forces_to_joint_torques", "cylinder_moment_arms", "cylinder_rates_to_joint_rates",
-    "cylinders_to_joints", "forward_kinematics", "frames", "jacobian", "joints_to_cylinders",
+    "cylinders_to_joints", "forward_kinematics", "frames", "jacobian", "joint_torques",
+    "joints_to_cylinders",
     "load_geometry", "random_cylinder_lengths", "reverse_kinematics", "swing_disagreement",
 ]

@@ -315,11 +315,16 @@ def cylinder_forces_to_joint_torques(geom: Geometry, y, f, check: bool = True):
     the opposite torque.  Internal forces through the joint axes do no work and are
     left out, as in the report.
     """
-    arm = np.asarray(cylinder_moment_arms(geom, y, check))
     f = np.asarray(f, dtype=float)
     if f.shape[-1:] != (5,):
         raise ValueError(f"rod forces: last axis must have length 5, got shape {f.shape}")
-    t = arm * f
+    return joint_torques(np.asarray(cylinder_moment_arms(geom, y, check)), f)
+
+
+def joint_torques(arm, f) -> np.ndarray:
+    """tau (…, 4) from moment arms (…, 5) and rod forces (…, 5): both swing cylinders
+    turn joint 1 (eq. 50), each other cylinder its own joint (eqs. 57, 63, 89)."""
+    t = np.asarray(arm) * np.asarray(f)
     return np.stack([t[..., 0] + t[..., 1], t[..., 2], t[..., 3], t[..., 4]], axis=-1)
 
 

@@ -68,7 +68,7 @@ def arm_state(geom: Geometry, length, velocity, force, stroke_tolerance: float =
     # Velocity (virtual work: y_dot_i = arm_i theta_dot_j); swing: least squares of both.
     w1 = (arm[0] * yd[0] + arm[1] * yd[1]) / (arm[0] ** 2 + arm[1] ** 2)
     theta_dot = (w1, yd[2] / arm[2], yd[3] / arm[3], yd[4] / arm[4])
-    tau = (arm[0] * f[0] + arm[1] * f[1], arm[2] * f[2], arm[3] * f[3], arm[4] * f[4])
+    tau = (arm[0] * f[0] + arm[1] * f[1], arm[2] * f[2], arm[3] * f[3], arm[4] * f[4])  # joint_torques
     tip, phi = forward_kinematics(geom, theta)
     tip_velocity, tip_force = _tip_rates_and_force(geom, theta, theta_dot, tau)
     return ArmState(theta=np.asarray(theta), theta_dot=np.array(theta_dot), tau=np.array(tau),
