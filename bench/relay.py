@@ -18,8 +18,9 @@ from sensor_msgs.msg import JointState  # noqa: E402
 
 class Relay(Node):
     def __init__(self, **kwargs):
-        super().__init__("bare_relay", **kwargs)
-        # Publisher set up as cylinder_to_joint's are, so that only the work differs.
+        super().__init__("bare_relay", start_parameter_services=False, **kwargs)
+        # Set up as cylinder_to_joint is (no parameter services, no publisher QoS-event
+        # handlers), so that only the work differs.
         self.pub = self.create_publisher(JointState, "/backhoe/joint_states", 100,
                                          event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
         self.create_subscription(CylinderState, "/backhoe/cylinders/state", self.on_state, 100)

@@ -31,6 +31,10 @@ RECENT_DROP_S = 1.0  # a drop keeps the status at ERROR this long
 
 class CylinderToJoint(Node):
     def __init__(self, **kwargs):
+        # Parameters are read once, at start (--ros-args -p ...); the node offers no
+        # parameter services: six services are six more entities in every wait of the
+        # executor at 1 kHz, for nothing a restart would not do (see make bench).
+        kwargs.setdefault("start_parameter_services", False)
         super().__init__("cylinder_to_joint", **kwargs)
         self.declare_parameter("geometry", "jd47")
         self.declare_parameter("frame_id", "backhoe_base")
