@@ -147,14 +147,15 @@ def cylinders_to_joints(geom: Geometry, y, check: bool = True):
     if check:
         check_lengths(geom, y)
     cols, ops, pack = _split(y, 5, "cylinder lengths")
-    th1, th2, th3, th4, _ = _joint_angles(geom.linkage, ops, cols)
+    th1, th2, th3, th4, _, _ = _joint_angles(geom.linkage, ops, cols)
     return pack([th1, th2, th3, th4])
 
 
 def _joint_angles(lk, ops, cols):
-    """theta_1..4 and pin H (frame 3) from the five lengths (eqs. 1-12)."""
+    """theta_1..4, pin H (frame 3) and the swing cylinders' disagreement (rad) from the
+    five lengths (eqs. 1-12)."""
     y1, y2, y3, y4, y5 = cols
-    c1, c2, w1, w2, _ = _swing_candidates(lk, ops, y1, y2)
+    c1, c2, w1, w2, gap = _swing_candidates(lk, ops, y1, y2)
     th1 = (w1 * c1 + w2 * c2) / (w1 + w2)
     # Boom, eqs. 3-4.
     th_A1B = _cosine_angle(ops, lk.r_1A, lk.r_1B, y3)
@@ -165,7 +166,7 @@ def _joint_angles(lk, ops, cols):
     # Bucket, eqs. 7-12.
     H = _bucket_H(lk, ops, y5)
     th4 = _bucket_theta4(lk, ops, H)
-    return th1, th2, th3, th4, H
+    return th1, th2, th3, th4, H, gap
 
 
 def _bucket_H(lk, ops, y5):
@@ -278,9 +279,21 @@ def cylinder_moment_arms(geom: Geometry, y, check: bool = True):
     if check:
         check_lengths(geom, y)
     cols, ops, pack = _split(y, 5, "cylinder lengths")
+    return pack(_statics(geom.linkage, ops, cols)[1])
+
+
+def solve_reading(geom: Geometry, y) -> tuple:
+    """One reading (5,) in one pass: (theta (4,), moment arms (5,), swing disagreement
+    rad), plain floats, no stroke check.  The per-message core of the sensor node."""
+    cols = [float(v) for v in y]
+    theta, arm, gap = _statics(geom.linkage, _Math, cols)
+    return theta, arm, gap
+
+
+def _statics(lk, ops, cols):
+    """(theta_1..4, the five moment arms, swing disagreement)."""
     y1, y2, y3, y4, y5 = cols
-    lk = geom.linkage
-    th1, th2, th3, th4, H = _joint_angles(lk, ops, cols)
+    th1, th2, th3, th4, H, gap = _joint_angles(lk, ops, cols)
     # Swing (eqs. 44-50), in the base frame seen from above: K = r_QK x1 + p_1K_z z1.
     s1, co1 = ops.sin(th1), ops.cos(th1)
     Kx, Ky = lk.r_QK * co1 + lk.p_1K_z * s1, lk.r_QK * s1 - lk.p_1K_z * co1
@@ -305,7 +318,7 @@ def cylinder_moment_arms(geom: Geometry, y, check: bool = True):
     det = _cross(u_HF, u_HG)
     tension_GH = -_cross(u_HF, u_rod) / det  # per unit rod force, eq. 85
     arm5 = _cross(G, (-tension_GH * u_HG[0], -tension_GH * u_HG[1]))  # eqs. 86-89
-    return pack([arm1, arm2, arm3, arm4, arm5])
+    return (th1, th2, th3, th4), [arm1, arm2, arm3, arm4, arm5], gap
 
 
 def cylinder_forces_to_joint_torques(geom: Geometry, y, f, check: bool = True):

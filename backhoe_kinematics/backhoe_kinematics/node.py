@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 
 import rclpy
 from backhoe_interfaces.msg import BucketState, CylinderState
@@ -89,7 +90,7 @@ class CylinderToJoint(Node):
 
     # -- input ---------------------------------------------------------------------
     def on_state(self, msg: CylinderState) -> None:
-        now = self.get_clock().now().nanoseconds
+        now = time.monotonic_ns()
         self.received += 1
         self.last_input_ns = now
         try:
@@ -175,7 +176,7 @@ class CylinderToJoint(Node):
         return DiagnosticStatus.OK, "ok"
 
     def check_status(self) -> None:
-        now = self.get_clock().now().nanoseconds
+        now = time.monotonic_ns()
         level, message = self.status(now)
         # Compare without the numbers after the colon, so a growing age is no change.
         key = (level, message.split(":")[0])

@@ -11,8 +11,7 @@ import numpy as np
 
 from .arm import bucket_rotation, forward_kinematics
 from .geometry import Geometry
-from .linkage import (StrokeError, check_lengths, cylinder_moment_arms, cylinders_to_joints,
-                      swing_disagreement)
+from .linkage import StrokeError, check_lengths, solve_reading
 
 
 class SensorError(ValueError):
@@ -57,14 +56,12 @@ def arm_state(geom: Geometry, length, velocity, force, stroke_tolerance: float =
         raise SensorError("out_of_stroke", str(exc)) from None
     c = geom.cylinders
     y = [min(max(v, lo), hi) for v, lo, hi in zip(y, c.min_lengths, c.max_lengths)]
-    gap = float(swing_disagreement(geom, y))
+    theta, arm, gap = solve_reading(geom, y)
     if gap > swing_tolerance:
         raise SensorError(
             "swing_disagree",
             f"swing cylinders disagree on the swing angle by {math.degrees(gap):.2f} deg "
             f"(tolerance {math.degrees(swing_tolerance):.2f} deg): lengths {y[0]:.4f}, {y[1]:.4f} m")
-    theta = cylinders_to_joints(geom, y, check=False)
-    arm = cylinder_moment_arms(geom, y, check=False)
     # Velocity (virtual work: y_dot_i = arm_i theta_dot_j); swing: least squares of both.
     w1 = (arm[0] * yd[0] + arm[1] * yd[1]) / (arm[0] ** 2 + arm[1] ** 2)
     theta_dot = (w1, yd[2] / arm[2], yd[3] / arm[3], yd[4] / arm[4])
