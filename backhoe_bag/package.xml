@@ -1,0 +1,21 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>backhoe_bag</name>
+  <version>0.1.0</version>
+  <description>Recording the backhoe suite to rosbag2/MCAP bags, and the tools around them.</description>
+  <maintainer email="backhoe-lab@example.org">Backhoe lab</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>backhoe_interfaces</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <!-- pip packages on the lab PC (no rosdep keys): mcap, rosbags -->
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

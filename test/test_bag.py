@@ -1,0 +1,205 @@
+"""backhoe_bag: record -> read back, SIGKILL -> reindex, damaged bags; real rclpy."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
+
+from backhoe_bag.bagfile import BagError, BagWriter, read_messages, reindex
+from backhoe_bag.cli import info_text
+from backhoe_bag.record import Recorder
+from backhoe_bag.types import typestore
+from conftest import wait_for
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+from ros2run import ros2_run, stop  # noqa: E402
+
+TOPICS = {
+    "/backhoe/cylinders/state": CylinderState,
+    "/backhoe/cylinders/command": CylinderCommand,
+    "/backhoe/bucket/state": BucketState,
+    "/backhoe/joint_states": JointState,
+    "/backhoe/bucket/pose": PoseStamped,
+    "/haptic/force_feedback": WrenchStamped,
+    "/haptic/enable": Bool,
+    "/diagnostics": DiagnosticArray,
+}
+
+
+def _sample(cls, k):
+    m = cls()
+    if hasattr(m, "header"):
+        m.header.stamp.sec, m.header.frame_id = k, f"frame{k}"
+    if cls is CylinderState:
+        m.length = [0.5 + 0.001 * k] * 5
+    elif cls is CylinderCommand:
+        m.velocity = [0.01 * k] * 5
+    elif cls is BucketState:
+        m.bucket_angle = 0.1 * k
+    elif cls is JointState:
+        m.name = ["swing", "boom", "stick", "bucket"][: k % 5]
+        m.position = [0.1 * k] * len(m.name)
+    elif cls is PoseStamped:
+        m.pose.position.x = float(k)
+    elif cls is WrenchStamped:
+        m.wrench.force.z = -float(k)
+    elif cls is Bool:
+        m.data = bool(k % 2)
+    elif cls is DiagnosticArray:
+        m.status = [DiagnosticStatus(name=f"s{k}", message="x" * (k % 7))]
+    return m
+
+
+class Source(Node):
+    """Publishes every suite type; a raw subscriber keeps the bytes DDS delivered."""
+
+    def __init__(self, context):
+        super().__init__("source", context=context)
+        self.pubs = {t: self.create_publisher(c, t, 100) for t, c in TOPICS.items()}
+        self.raw = {t: [] for t in TOPICS}
+        for t, c in TOPICS.items():
+            self.create_subscription(c, t, lambda d, t=t: self.raw[t].append(bytes(d)), 100, raw=True)
+
+
+def test_record_reads_back_byte_identical_for_every_type(ros, tmp_path):
+    from mcap_ros2.reader import read_ros2_messages
+    from rosbags.highlevel import AnyReader
+
+    out = tmp_path / "session"
+    rec = ros.add(Recorder(context=ros.context, parameter_overrides=[Parameter("output", value=str(out))]))
+    src = ros.add(Source(ros.context))
+    ros.start()
+    for t, pub in src.pubs.items():
+        assert wait_for(lambda pub=pub: pub.get_subscription_count() >= 2, timeout=10), t
+    n = 40
+    for k in range(n):
+        for t, pub in src.pubs.items():
+            pub.publish(_sample(TOPICS[t], k))
+        time.sleep(0.002)
+    assert wait_for(lambda: all(rec.bag.counts.get(t, 0) == n for t in TOPICS)
+                    and all(len(v) == n for v in src.raw.values()), timeout=10), rec.report()
+    rec.bag.close()
+    # rosbags: same bytes, same order, for every topic; and the types decode.
+    with AnyReader([out], default_typestore=typestore()) as reader:
+        got = {t: [] for t in TOPICS}
+        for conn, _, raw in reader.messages():
+            got[conn.topic].append(bytes(raw))
+            reader.deserialize(raw, conn.msgtype)
+        assert {c.topic: c.msgtype for c in reader.connections} == {
+            t: f"{c.__module__.split('.')[0]}/msg/{c.__name__}" for t, c in TOPICS.items()}
+    for t in TOPICS:
+        assert got[t] == src.raw[t], t
+    # A second reader, mcap's own with its ROS 2 support, decodes them too.
+    decoded = {}
+    for m in read_ros2_messages(str(out / f"{out.name}_0.mcap")):
+        decoded.setdefault(m.channel.topic, []).append(m.ros_msg)
+    assert {t: len(v) for t, v in decoded.items()} == {t: n for t in TOPICS}
+    assert [m.length[0] for m in decoded["/backhoe/cylinders/state"]] == pytest.approx(
+        [0.5 + 0.001 * k for k in range(n)])
+    text = info_text(out)
+    assert f"Messages:          {n * len(TOPICS)}" in text and "backhoe_interfaces/msg/BucketState" in text
+    assert rec.report().endswith("lost 0")
+
+
+def test_sigkill_loses_at_most_a_second_and_reindex_mends_the_bag(ros, tmp_path):
+    out = tmp_path / "killed"
+    proc = ros2_run("backhoe_bag", "record", "--ros-args", "-p", f"output:={out}",
+                    domain_id=ros.domain_id, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    node = ros.add(Node("killer_source", context=ros.context))
+    pub = node.create_publisher(CylinderState, "/backhoe/cylinders/state", 100)
+    ros.start()
+    try:
+        assert wait_for(lambda: pub.get_subscription_count() > 0, timeout=15)
+        time.sleep(0.3)
+        sent = []
+        t_end = time.monotonic() + 3.0
+        k = 0
+        while time.monotonic() < t_end:
+            m = CylinderState()
+            m.header.stamp.sec = k
+            pub.publish(m)
+            sent.append((time.monotonic(), k))
+            k += 1
+            time.sleep(0.005)
+        t_kill = time.monotonic()
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=5)
+    finally:
+        stop(proc)
+    assert not (out / "metadata.yaml").exists()  # killed: nothing closed the bag
+    r = subprocess.run([str(Path(_exe("reindex"))), str(out)], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert (out / "metadata.yaml").exists()
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([out], default_typestore=typestore()) as reader:
+        have = {reader.deserialize(raw, c.msgtype).header.stamp.sec for c, _, raw in reader.messages()}
+    must = {k for t, k in sent if t < t_kill - 1.0}
+    assert must and must <= have, f"lost {len(must - have)} of the messages older than 1 s"
+
+
+def _exe(name):
+    from ros2run import executable
+
+    return executable("backhoe_bag", name)
+
+
+def _small_bag(tmp_path, n=300):
+    bag = BagWriter(tmp_path / "b", flush_period=0.0)
+    bag.add_topic("/backhoe/cylinders/state", "backhoe_interfaces/msg/CylinderState", "")
+    from rclpy.serialization import serialize_message
+
+    for k in range(n):
+        m = CylinderState()
+        m.header.stamp.sec = k
+        bag.write("/backhoe/cylinders/state", serialize_message(m), 1_000_000 + k)
+    bag.close()
+    return tmp_path / "b"
+
+
+def test_damaged_bag_is_a_clear_error_and_reindex_keeps_what_is_readable(tmp_path):
+    bag = _small_bag(tmp_path)
+    mcap = bag / "b_0.mcap"
+    data = bytearray(mcap.read_bytes())
+    cut = int(len(data) * 0.6)
+    mcap.write_bytes(bytes(data[:cut]))
+    with pytest.raises(BagError, match=r"b_0\.mcap.*byte \d+"):
+        list(read_messages(mcap))
+    result = reindex(bag)
+    assert result["error"] and 0 < sum(result["counts"].values()) < 300
+    assert len(list(read_messages(mcap))) == sum(result["counts"].values())  # whole again
+    # Garbage in the middle of another bag: same, a clear error and a partial recovery.
+    bag2 = _small_bag(tmp_path / "two")
+    mcap2 = bag2 / "b_0.mcap"
+    data = bytearray(mcap2.read_bytes())
+    mid = len(data) // 2
+    data[mid:mid + 64] = os.urandom(64)
+    mcap2.write_bytes(bytes(data))
+    with pytest.raises(BagError, match="b_0.mcap"):
+        list(read_messages(mcap2))
+    result = reindex(bag2)
+    assert 0 < sum(result["counts"].values()) < 300
+
+
+def test_unwritable_output_is_a_clear_error(tmp_path):
+    f = tmp_path / "file"
+    f.write_text("x")
+    with pytest.raises(BagError, match="cannot create"):
+        BagWriter(f / "bag")
+    existing = tmp_path / "existing"
+    existing.mkdir()
+    with pytest.raises(BagError, match="already exists"):
+        BagWriter(existing)
