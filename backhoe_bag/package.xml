@@ -11,6 +11,9 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>backhoe_interfaces</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>backhoe_kinematics</exec_depend>
   <!-- pip packages on the lab PC (no rosdep keys): mcap, rosbags -->
 
   <test_depend>python3-pytest</test_depend>

@@ -21,6 +21,8 @@ setup(
             "record = backhoe_bag.record:main",
             "info = backhoe_bag.cli:info_main",
             "reindex = backhoe_bag.cli:reindex_main",
+            "replay = backhoe_bag.replay:main",
+            "plot = backhoe_bag.plot:main",
         ],
     },
 )

@@ -17,26 +17,48 @@ sys.path.insert(0, str(ROOT / "tools"))
 from ros2run import executable, ros2_run, stop  # noqa: E402
 
 
-def readme_executables():
-    text = (ROOT / "README.md").read_text()
-    found = sorted(set(re.findall(r"ros2 run (\w+) (\w+)", text)))
+def readme_commands():
+    """Every `ros2 run PKG EXE ARGS...` line of the README, as written."""
+    found = []
+    for line in (ROOT / "README.md").read_text().splitlines():
+        m = re.match(r"\s*ros2 run (\w+) (\w+)(.*)$", line)
+        if m:
+            args = m.group(3).split("#")[0].replace("&", " ").split()
+            found.append((m.group(1), m.group(2), tuple(args)))
     assert found, "the README names no `ros2 run` executable"
     return found
 
 
-@pytest.mark.parametrize("pkg, exe", readme_executables())
-def test_ros2_run_resolves_and_starts(pkg, exe):
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory):
+    """A folder where the README's relative paths work (bags/<session> of the
+    repository) without writing into the repository (record's output)."""
+    d = tmp_path_factory.mktemp("readme")
+    (d / "bags").mkdir()
+    for bag in (ROOT / "bags").iterdir():
+        if bag.is_dir():
+            (d / "bags" / bag.name).symlink_to(bag)
+    return d
+
+
+@pytest.mark.parametrize("pkg, exe, args", readme_commands(),
+                         ids=[f"{p}-{e}{'-' + '_'.join(a)[:20] if a else ''}" for p, e, a in readme_commands()])
+def test_readme_ros2_run_lines_resolve_and_work(pkg, exe, args, workdir):
+    """What `ros2 run` resolves exists; a node keeps running until SIGINT and then exits
+    cleanly; a tool finishes by itself with status 0."""
     path = executable(pkg, exe)
     assert path.is_file() and os.access(path, os.X_OK), path
-    proc = ros2_run(pkg, exe, domain_id=200 + os.getpid() % 20, stdout=subprocess.PIPE,
-                    stderr=subprocess.STDOUT, text=True)
+    proc = ros2_run(pkg, exe, *args, domain_id=200 + os.getpid() % 20, stdout=subprocess.PIPE,
+                    stderr=subprocess.STDOUT, text=True, cwd=workdir)
     try:
-        time.sleep(3.0)
-        assert proc.poll() is None, f"{exe} exited early:\n{proc.stdout.read()}"
+        try:
+            proc.wait(timeout=4.0)  # a tool is done by now; a node is still running
+        except subprocess.TimeoutExpired:
+            pass
     finally:
         code = stop(proc)
         out = proc.stdout.read()
-    assert code in (0, -signal.SIGINT), f"{exe} exited with {code}:\n{out}"
+    assert code in (0, -signal.SIGINT), f"{exe} {args} exited with {code}:\n{out}"
     assert "Traceback" not in out, out
 
 

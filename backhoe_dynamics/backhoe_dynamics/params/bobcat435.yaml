@@ -20,9 +20,9 @@ hydraulics:
   friction_speed: 0.002  # m/s: as jd47.yaml
 soil:
   ground_height: -0.6756  # m: the JD 47's 14 in scaled by 1.9, the machines' size ratio (estimate)
-  stiffness: 4.0e+5  # N/m: estimate
+  stiffness: 4.0e+4  # N/m: estimate (4x the JD 47, a machine 1.9x its size)
   damping: 8.0e+3  # N s/m: estimate
-  cutting_coefficient: 6.0e+4  # N/m: estimate
+  cutting_coefficient: 4.0e+4  # N/m: estimate
   cutting_speed_ref: 0.3  # m/s
   speed_epsilon: 0.01  # m/s
 # Rest pose (rad): tip 3.42 m out at boom-pivot height, bucket angle 30 deg.

@@ -26,9 +26,9 @@ hydraulics:
   friction_speed: 0.002  # m/s: Coulomb friction smoothed over 2 mm/s (numerical choice)
 soil:
   ground_height: -0.3556  # m: 14 in below the boom pivot (dealer spec: boom pivot 14 in above ground)
-  stiffness: 2.0e+5  # N/m: vertical resistance per metre of penetration (estimate, loose loam)
-  damping: 4.0e+3  # N s/m: vertical, only while pushing in (estimate)
-  cutting_coefficient: 3.0e+4  # N/m: horizontal cutting resistance per metre of depth at rest (estimate)
+  stiffness: 1.0e+4  # N/m: vertical resistance per metre of penetration (estimate, loose loam; the JD 47 pushes about 7 kN down at full reach)
+  damping: 2.0e+3  # N s/m: vertical, only while pushing in (estimate)
+  cutting_coefficient: 1.0e+4  # N/m: horizontal cutting resistance per metre of depth at rest (estimate)
   cutting_speed_ref: 0.3  # m/s: the cutting resistance doubles at this speed along the ground (estimate)
   speed_epsilon: 0.01  # m/s: resistance builds up over 1 cm/s (smoothing, numerical choice)
 # Rest pose (rad, report convention): the digging cycle's 'ready' waypoint, tip 1.8 m out

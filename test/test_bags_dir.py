@@ -1,0 +1,112 @@
+"""The sessions in bags/: a second reader accepts them, and the kinematics node fed their
+cylinder states gives back the joint states they recorded."""
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from backhoe_interfaces.msg import CylinderState
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from backhoe_bag.bagfile import BagWriter
+from backhoe_kinematics.node import CylinderToJoint
+from conftest import wait_for
+
+ROOT = Path(__file__).resolve().parents[1]
+BAGS = sorted(p.parent for p in (ROOT / "bags").glob("*/metadata.yaml"))
+sys.path.insert(0, str(ROOT / "tools"))
+
+
+def test_there_is_a_session():
+    assert BAGS, "bags/ holds no recorded session"
+
+
+def _messages(bag, topic):
+    from mcap_ros2.reader import read_ros2_messages
+
+    mcap = next(bag.glob("*.mcap"))
+    return [m for m in read_ros2_messages(str(mcap)) if m.channel.topic == topic]
+
+
+@pytest.mark.parametrize("bag", BAGS, ids=[b.name for b in BAGS])
+def test_bag_is_read_by_mcap_ros2_and_rosbags(bag):
+    from mcap_ros2.reader import read_ros2_messages
+    from rosbags.highlevel import AnyReader
+
+    from backhoe_bag.types import typestore
+
+    n_mcap = sum(1 for _ in read_ros2_messages(str(next(bag.glob("*.mcap")))))
+    with AnyReader([bag], default_typestore=typestore()) as reader:
+        n_rosbags = sum(1 for _ in reader.messages())
+        assert reader.message_count == n_rosbags
+    assert n_mcap == n_rosbags > 1000
+
+
+@pytest.mark.parametrize("bag", BAGS, ids=[b.name for b in BAGS])
+def test_replaying_cylinder_states_reproduces_the_recorded_joint_states(ros, bag):
+    recorded = {(m.ros_msg.header.stamp.sec, m.ros_msg.header.stamp.nanosec): np.array(m.ros_msg.position)
+                for m in _messages(bag, "/backhoe/joint_states")}
+    states = [m.ros_msg for m in _messages(bag, "/backhoe/cylinders/state")]
+    assert len(recorded) > 1000 and len(states) > 1000
+    node = ros.add(CylinderToJoint(context=ros.context))
+    probe = ros.add(Node("bag_probe", context=ros.context))
+    pub = probe.create_publisher(CylinderState, "/backhoe/cylinders/state", 100)
+    got = {}
+    probe.create_subscription(JointState, "/backhoe/joint_states",
+                              lambda m: got.__setitem__((m.header.stamp.sec, m.header.stamp.nanosec),
+                                                        np.array(m.position)), 100)
+    ros.start()
+    assert wait_for(lambda: pub.get_subscription_count() > 0 and node.pub_joints.get_subscription_count() > 0)
+    keys = [(s.header.stamp.sec, s.header.stamp.nanosec) for s in states if
+            (s.header.stamp.sec, s.header.stamp.nanosec) in recorded][::4]
+    by_key = {(s.header.stamp.sec, s.header.stamp.nanosec): s for s in states}
+    for i, k in enumerate(keys):
+        src = by_key[k]
+        msg = CylinderState()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = k
+        msg.length, msg.velocity, msg.force = list(src.length), list(src.velocity), list(src.force)
+        pub.publish(msg)
+        wait_for(lambda: len(got) >= i - 3, timeout=2)
+    assert wait_for(lambda: len(got) == len(keys), timeout=5), (len(got), len(keys))
+    err = max(float(np.max(np.abs(got[k] - recorded[k]))) for k in keys)
+    assert err < 1e-9
+
+
+def test_replay_keeps_the_recorded_timing(ros, tmp_path):
+    """10 ms apart in the bag, 10 ms apart again (within 1 ms) when replayed."""
+    from rclpy.serialization import serialize_message
+
+    bag = BagWriter(tmp_path / "timing", flush_period=0.0)
+    bag.add_topic("/backhoe/cylinders/state", "backhoe_interfaces/msg/CylinderState", "")
+    n, spacing = 150, 10_000_000
+    for k in range(n):
+        m = CylinderState()
+        m.header.stamp.sec = k
+        bag.write("/backhoe/cylinders/state", serialize_message(m), 1_000_000_000 + k * spacing)
+    bag.close()
+    got = {}
+    probe = ros.add(Node("timing_probe", context=ros.context))
+    probe.create_subscription(CylinderState, "/backhoe/cylinders/state",
+                              lambda m: got.__setitem__(m.header.stamp.sec, time.perf_counter()), 200)
+    ros.start()
+    from ros2run import ros2_run, stop
+
+    proc = ros2_run("backhoe_bag", "replay", str(tmp_path / "timing"), domain_id=ros.domain_id,
+                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        stop(proc)
+    assert proc.returncode == 0, out
+    assert wait_for(lambda: len(got) >= n - 1, timeout=5), (len(got), out)
+    ks = sorted(got)
+    dt = np.diff([got[k] for k in ks]) / np.diff(ks)  # s per recorded step
+    err = np.abs(dt - spacing * 1e-9)
+    # Measured at a subscriber, so DDS delivery jitter is in it too (on this 2-core
+    # machine a few intervals in a hundred exceed 1 ms when other tests load it).
+    assert np.median(err) < 3e-4 and np.percentile(err, 90) < 1e-3, np.percentile(err, [50, 90, 100])
