@@ -203,3 +203,80 @@ def test_unwritable_output_is_a_clear_error(tmp_path):
     existing.mkdir()
     with pytest.raises(BagError, match="already exists"):
         BagWriter(existing)
+
+
+def test_split_by_size_and_duration_and_every_reader_sees_all_files(tmp_path):
+    from rclpy.serialization import serialize_message
+    from rosbags.highlevel import AnyReader
+
+    for kw in ({"split_size": 20_000}, {"split_duration": 0.5}):
+        out = tmp_path / next(iter(kw))
+        bag = BagWriter(out, flush_period=0.0, **kw)
+        # (CylinderState: rclpy's serialize_message pads some types, JointState among
+        # them, with junk bytes that rosbags rightly refuses; the recorder stores what DDS
+        # delivered instead.)
+        bag.add_topic("/backhoe/cylinders/state", "backhoe_interfaces/msg/CylinderState", "")
+        for k in range(400):
+            m = CylinderState()
+            m.header.stamp.sec = k
+            m.length = [float(k)] * 5
+            bag.write("/backhoe/cylinders/state", serialize_message(m), 1_000_000_000 + k * 5_000_000)
+        bag.close()
+        files = sorted(out.glob("*.mcap"))
+        assert len(files) >= 3, kw
+        with AnyReader([out], default_typestore=typestore()) as reader:
+            secs = [reader.deserialize(raw, c.msgtype).header.stamp.sec for c, _, raw in reader.messages()]
+        assert secs == list(range(400))
+        assert "Messages:          400" in info_text(out)
+        (out / "metadata.yaml").unlink()
+        assert reindex(out)["counts"] == {"/backhoe/cylinders/state": 400}
+        assert "Messages:          400" in info_text(out)
+
+
+def test_replay_skips_unknown_types_with_a_warning(ros, tmp_path):
+    from mcap.writer import Writer
+    from rclpy.serialization import serialize_message
+
+    from backhoe_bag.bagfile import FileStats, TopicStats, write_metadata
+
+    bag = tmp_path / "mixed"
+    bag.mkdir()
+    with open(bag / "mixed_0.mcap", "wb") as f:
+        w = Writer(f)
+        w.start(profile="ros2", library="test")
+        unknown = w.register_schema("foo_msgs/msg/Bar", "ros2msg", b"int32 x\n")
+        known = w.register_schema("std_msgs/msg/Bool", "ros2msg", b"bool data\n")
+        cu = w.register_channel("/haptic/bar", "cdr", unknown)
+        ck = w.register_channel("/haptic/enable", "cdr", known)
+        for k in range(20):
+            w.add_message(cu, 1_000_000_000 + k * 10_000_000, b"\x00\x01\x00\x00\x07\x00\x00\x00",
+                          1_000_000_000 + k * 10_000_000)
+            w.add_message(ck, 1_000_000_000 + k * 10_000_000, serialize_message(Bool(data=True)),
+                          1_000_000_000 + k * 10_000_000)
+        w.finish()
+    fs = FileStats("mixed_0.mcap", 1_000_000_000, 1_190_000_000, 40)
+    write_metadata(bag, [fs], {"/haptic/bar": TopicStats("foo_msgs/msg/Bar", "", "", 20),
+                               "/haptic/enable": TopicStats("std_msgs/msg/Bool", "", "", 20)})
+    got = []
+    probe = ros.add(Node("replay_probe", context=ros.context))
+    probe.create_subscription(Bool, "/haptic/enable", got.append, 100)
+    ros.start()
+    proc = ros2_run("backhoe_bag", "replay", str(bag), domain_id=ros.domain_id,
+                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        stop(proc)
+    assert proc.returncode == 0, out
+    assert "/haptic/bar" in out and "unknown" in out
+    assert wait_for(lambda: len(got) == 20, timeout=5)
+
+
+def test_plot_writes_the_report_figures(tmp_path):
+    from backhoe_bag.plot import plot
+
+    bag = Path(__file__).resolve().parents[1] / "bags" / "dig_cycle_sim_jd47"
+    written = plot(bag, tmp_path, "jd47", ground=-0.3556)
+    assert {p.name for p in written} == {"cylinders.png", "forces.png", "joints.png", "tip_path.png"}
+    for p in written:
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000

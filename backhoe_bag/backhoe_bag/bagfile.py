@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
@@ -29,66 +29,111 @@ class TopicStats:
     type: str
     qos: str
     type_hash: str
-    channel_id: int
     count: int = 0
 
 
 @dataclass
-class BagWriter:
-    path: Path
-    compression: str = "none"  # or "zstd"
-    flush_period: float = 0.5  # s
-    _topics: dict = field(default_factory=dict)
+class FileStats:
+    name: str
+    start_ns: int | None = None
+    end_ns: int | None = None
+    count: int = 0
 
-    def __post_init__(self):
-        self.path = Path(self.path)
+    def add(self, t: int) -> None:
+        self.start_ns = t if self.start_ns is None else min(self.start_ns, t)
+        self.end_ns = t if self.end_ns is None else max(self.end_ns, t)
+        self.count += 1
+
+
+class BagWriter:
+    """Writes one bag; ``split_size`` (bytes) and ``split_duration`` (s) start a new MCAP
+    file when exceeded (0: never)."""
+
+    def __init__(self, path, compression: str = "none", flush_period: float = 0.5,
+                 split_size: int = 0, split_duration: float = 0.0):
+        self.path = Path(path)
+        comp = {"none": CompressionType.NONE, "zstd": CompressionType.ZSTD}.get(compression)
+        if comp is None:
+            raise BagError(f"compression must be 'none' or 'zstd', not {compression!r}")
         if self.path.exists():
             raise BagError(f"{self.path}: already exists; refusing to overwrite a bag")
         try:
             self.path.mkdir(parents=True)
-            self.mcap_name = f"{self.path.name}_0.mcap"
-            self._file = open(self.path / self.mcap_name, "wb")
         except OSError as exc:
             raise BagError(f"{self.path}: cannot create the bag: {exc}") from exc
-        comp = {"none": CompressionType.NONE, "zstd": CompressionType.ZSTD}.get(self.compression)
-        if comp is None:
-            raise BagError(f"compression must be 'none' or 'zstd', not {self.compression!r}")
-        self._writer = Writer(self._file, chunk_size=256 * 1024, compression=comp)
-        self._writer.start(profile="ros2", library="backhoe_bag")
-        self._schemas = {}
-        self.start_ns = None
-        self.end_ns = None
-        self._last_flush = time.monotonic()
+        self._compression = comp
+        self.flush_period = flush_period
+        self.split_size, self.split_duration = int(split_size), float(split_duration)
+        self._topics = {}  # topic -> TopicStats
+        self._schema_text = {}  # type -> (ros2msg text, hash)
+        self.files = []
         self.closed = False
+        self._open_file()
+
+    def _open_file(self) -> None:
+        stats = FileStats(f"{self.path.name}_{len(self.files)}.mcap")
+        try:
+            self._file = open(self.path / stats.name, "wb")
+        except OSError as exc:
+            raise BagError(f"{self.path / stats.name}: cannot create: {exc}") from exc
+        self._writer = Writer(self._file, chunk_size=256 * 1024, compression=self._compression)
+        self._writer.start(profile="ros2", library="backhoe_bag")
+        self._schema_ids, self._channel_ids = {}, {}
+        self.files.append(stats)
+        for topic in self._topics:
+            self._register(topic)
+        self._last_flush = time.monotonic()
+
+    def _register(self, topic: str) -> None:
+        st = self._topics[topic]
+        if st.type not in self._schema_ids:
+            text = self._schema_text[st.type][0]
+            self._schema_ids[st.type] = self._writer.register_schema(
+                name=st.type, encoding="ros2msg", data=text.encode())
+        self._channel_ids[topic] = self._writer.register_channel(
+            topic=topic, message_encoding="cdr", schema_id=self._schema_ids[st.type],
+            metadata={"offered_qos_profiles": st.qos})
 
     def add_topic(self, topic: str, msg_type: str, qos_yaml: str) -> None:
         """Register a topic (type like 'sensor_msgs/msg/JointState')."""
         if topic in self._topics:
             return
-        if msg_type not in self._schemas:
-            text, type_hash = schema_for(msg_type)
-            self._schemas[msg_type] = (self._writer.register_schema(
-                name=msg_type, encoding="ros2msg", data=text.encode()), type_hash)
-        sid, type_hash = self._schemas[msg_type]
-        cid = self._writer.register_channel(topic=topic, message_encoding="cdr", schema_id=sid,
-                                            metadata={"offered_qos_profiles": qos_yaml})
-        self._topics[topic] = TopicStats(msg_type, qos_yaml, type_hash, cid)
+        if msg_type not in self._schema_text:
+            self._schema_text[msg_type] = schema_for(msg_type)
+        self._topics[topic] = TopicStats(msg_type, qos_yaml, self._schema_text[msg_type][1])
+        self._register(topic)
+
+    def _finish_file(self) -> None:
+        self._writer.finish()
+        self._file.flush()
+        os.fsync(self._file.fileno())
+        self._file.close()
 
     def write(self, topic: str, data: bytes, log_time_ns: int) -> None:
         st = self._topics[topic]
+        cur = self.files[-1]
         try:
-            self._writer.add_message(st.channel_id, log_time_ns, bytes(data), log_time_ns, st.count)
+            if cur.count and ((self.split_size and self._file.tell() >= self.split_size) or
+                              (self.split_duration and
+                               log_time_ns - cur.start_ns >= self.split_duration * 1e9)):
+                self._finish_file()
+                self._open_file()
+                cur = self.files[-1]
+            self._writer.add_message(self._channel_ids[topic], log_time_ns, bytes(data),
+                                     log_time_ns, st.count)
             st.count += 1
-            self.start_ns = log_time_ns if self.start_ns is None else min(self.start_ns, log_time_ns)
-            self.end_ns = log_time_ns if self.end_ns is None else max(self.end_ns, log_time_ns)
+            cur.add(log_time_ns)
             if time.monotonic() - self._last_flush >= self.flush_period:
                 self.flush()
         except OSError as exc:  # full disk, yanked drive: say so, loudly
-            raise BagError(f"{self.path / self.mcap_name}: write failed: {exc}") from exc
+            raise BagError(f"{self.path / cur.name}: write failed: {exc}") from exc
 
     def flush(self) -> None:
         """End the open chunk and hand it to the OS (survives a SIGKILL of this process)."""
-        self._writer.flush()
+        try:
+            self._writer.flush()
+        except OSError as exc:
+            raise BagError(f"{self.path / self.files[-1].name}: write failed: {exc}") from exc
         self._last_flush = time.monotonic()
 
     @property
@@ -99,41 +144,35 @@ class BagWriter:
         if self.closed:
             return
         try:
-            self._writer.finish()
-            self._file.flush()
-            os.fsync(self._file.fileno())
-            self._file.close()
-            write_metadata(self.path, self.mcap_name, {
-                t: (s.type, s.qos, s.type_hash, s.count) for t, s in self._topics.items()},
-                self.start_ns or 0, self.end_ns or 0)
+            self._finish_file()
+            write_metadata(self.path, self.files, self._topics)
         except OSError as exc:
             raise BagError(f"{self.path}: could not finish the bag: {exc}") from exc
         self.closed = True
 
 
-def write_metadata(bag: Path, mcap_name: str, topics: dict, start_ns: int, end_ns: int) -> None:
-    """metadata.yaml of a rosbag2 (version 9) bag with one MCAP file.
-
-    topics: name -> (type, offered_qos_profiles yaml, type hash, message count).
-    """
-    total = sum(t[3] for t in topics.values())
-    duration = max(0, end_ns - start_ns)
+def write_metadata(bag: Path, files: list, topics: dict) -> None:
+    """metadata.yaml of a rosbag2 (version 9) bag: files (FileStats), topics (TopicStats)."""
+    used = [f for f in files if f.count] or files[:1]
+    start = min((f.start_ns for f in used if f.start_ns is not None), default=0)
+    end = max((f.end_ns for f in used if f.end_ns is not None), default=0)
     info = {
         "version": 9,
         "storage_identifier": "mcap",
-        "duration": {"nanoseconds": duration},
-        "starting_time": {"nanoseconds_since_epoch": start_ns},
-        "message_count": total,
+        "duration": {"nanoseconds": max(0, end - start)},
+        "starting_time": {"nanoseconds_since_epoch": start},
+        "message_count": sum(t.count for t in topics.values()),
         "topics_with_message_count": [
-            {"topic_metadata": {"name": name, "type": typ, "serialization_format": "cdr",
-                                "offered_qos_profiles": qos, "type_description_hash": h},
-             "message_count": n}
-            for name, (typ, qos, h, n) in sorted(topics.items())],
+            {"topic_metadata": {"name": name, "type": t.type, "serialization_format": "cdr",
+                                "offered_qos_profiles": t.qos, "type_description_hash": t.type_hash},
+             "message_count": t.count}
+            for name, t in sorted(topics.items())],
         "compression_format": "",
         "compression_mode": "",
-        "relative_file_paths": [mcap_name],
-        "files": [{"path": mcap_name, "starting_time": {"nanoseconds_since_epoch": start_ns},
-                   "duration": {"nanoseconds": duration}, "message_count": total}],
+        "relative_file_paths": [f.name for f in files],
+        "files": [{"path": f.name, "starting_time": {"nanoseconds_since_epoch": f.start_ns or 0},
+                   "duration": {"nanoseconds": (f.end_ns or 0) - (f.start_ns or 0)},
+                   "message_count": f.count} for f in files],
         "custom_data": {},
         "ros_distro": "jazzy",
     }
@@ -176,35 +215,52 @@ def read_messages(mcap_path: Path):
                            f"{type(exc).__name__}: {exc}") from exc
 
 
-def reindex(bag: Path) -> dict:
-    """Make a bag whole again from what its MCAP still holds (like ``ros2 bag reindex``):
-    a new MCAP with an index and a summary, and metadata.yaml.  Returns the counts per
-    topic and the error that ended the readable part (or None)."""
-    bag = Path(bag)
-    files = sorted(bag.glob("*.mcap"))
+def mcap_files(bag: Path) -> list:
+    """The bag's MCAP files in split order (<name>_0.mcap, <name>_1.mcap, ...)."""
+    def index(p):
+        tail = p.stem.rsplit("_", 1)[-1]
+        return int(tail) if tail.isdigit() else 0
+
+    files = sorted(Path(bag).glob("*.mcap"), key=index)
     if not files:
         raise BagError(f"{bag}: no .mcap file in it")
-    src = files[0]
-    tmp_dir = bag.parent / f".{bag.name}.reindex"
-    if tmp_dir.exists():
-        import shutil
+    return files
 
-        shutil.rmtree(tmp_dir)
-    out = BagWriter(tmp_dir, flush_period=3600.0)
-    error = None
-    try:
-        for topic, typ, t, data, qos in read_messages(src):
-            out.add_topic(topic, typ, qos)
-            out.write(topic, data, t)
-    except BagError as exc:
-        error = str(exc)
-    out.close()
-    new_mcap = tmp_dir / out.mcap_name
-    new_mcap.replace(src)
-    stats = {t: s for t, s in out._topics.items()}
-    write_metadata(bag, src.name, {t: (s.type, s.qos, s.type_hash, s.count) for t, s in stats.items()},
-                   out.start_ns or 0, out.end_ns or 0)
+
+def bag_messages(bag: Path):
+    """(topic, type, log_time_ns, data, qos_yaml) of every file of a bag, file by file."""
+    for f in mcap_files(bag):
+        yield from read_messages(f)
+
+
+def reindex(bag: Path) -> dict:
+    """Make a bag whole again from what its MCAP files still hold (like ``ros2 bag
+    reindex``): each file rewritten with its index and summary, then metadata.yaml.
+    Returns the counts per topic and the errors that ended a readable part."""
     import shutil
 
-    shutil.rmtree(tmp_dir)
-    return {"counts": {t: s.count for t, s in stats.items()}, "error": error}
+    bag = Path(bag)
+    topics, files, errors = {}, [], []
+    for src in mcap_files(bag):
+        tmp_dir = bag.parent / f".{bag.name}.reindex"
+        shutil.rmtree(tmp_dir, ignore_errors=True)
+        out = BagWriter(tmp_dir, flush_period=3600.0)
+        try:
+            for topic, typ, t, data, qos in read_messages(src):
+                out.add_topic(topic, typ, qos)
+                out.write(topic, data, t)
+        except BagError as exc:
+            errors.append(str(exc))
+        out.close()
+        (tmp_dir / out.files[0].name).replace(src)
+        shutil.rmtree(tmp_dir)
+        stats = out.files[0]
+        stats.name = src.name
+        files.append(stats)
+        for name, st in out._topics.items():
+            if name in topics:
+                topics[name].count += st.count
+            else:
+                topics[name] = st
+    write_metadata(bag, files, topics)
+    return {"counts": {t: s.count for t, s in topics.items()}, "error": "; ".join(errors) or None}

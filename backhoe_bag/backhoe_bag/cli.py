@@ -6,7 +6,7 @@ from pathlib import Path
 
 import yaml
 
-from .bagfile import BagError, read_messages, reindex
+from .bagfile import BagError, bag_messages, mcap_files, reindex
 
 
 def info_text(bag: Path) -> str:
@@ -22,10 +22,8 @@ def info_text(bag: Path) -> str:
         files = m["relative_file_paths"]
     else:
         counts, types, times = {}, {}, []
-        files = [p.name for p in sorted(bag.glob("*.mcap"))]
-        if not files:
-            raise BagError(f"{bag}: neither metadata.yaml nor an .mcap file")
-        for topic, typ, t, _, _ in read_messages(bag / files[0]):
+        files = [p.name for p in mcap_files(bag)]
+        for topic, typ, t, _, _ in bag_messages(bag):
             counts[topic] = counts.get(topic, 0) + 1
             types[topic] = typ
             times.append(t)

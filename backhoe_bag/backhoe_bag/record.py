@@ -42,11 +42,14 @@ class Recorder(Node):
         self.declare_parameter("regex", DEFAULT_REGEX)
         self.declare_parameter("compression", "none")  # or zstd
         self.declare_parameter("flush_period", 0.5)  # s
+        self.declare_parameter("split_size", 0)  # bytes per MCAP file, 0: no split
+        self.declare_parameter("split_duration", 0.0)  # s per MCAP file, 0: no split
         p = lambda n: self.get_parameter(n).value  # noqa: E731
         out = p("output") or str(Path("bags") / datetime.now().strftime("session_%Y%m%d_%H%M%S"))
         self.topics = [t for t in p("topics") if t]
         self.regex = re.compile(p("regex"))
-        self.bag = BagWriter(Path(out), compression=p("compression"), flush_period=float(p("flush_period")))
+        self.bag = BagWriter(Path(out), compression=p("compression"), flush_period=float(p("flush_period")),
+                             split_size=int(p("split_size")), split_duration=float(p("split_duration")))
         self.received = {}
         self.failed = None
         self.subs = {}

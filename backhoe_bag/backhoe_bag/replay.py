@@ -18,7 +18,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from .bagfile import BagError, read_messages
+from .bagfile import BagError, bag_messages
 from .record import message_class
 
 
@@ -36,10 +36,7 @@ def qos_from_yaml(text: str) -> QoSProfile:
 
 def load(bag: Path, topics=None, start_offset=0.0):
     """Messages (log_time ns, topic, type, data, qos) sorted by time, from start_offset s."""
-    files = sorted(Path(bag).glob("*.mcap"))
-    if not files:
-        raise BagError(f"{bag}: no .mcap file in it")
-    msgs = [(t, topic, typ, data, qos) for topic, typ, t, data, qos in read_messages(files[0])
+    msgs = [(t, topic, typ, data, qos) for topic, typ, t, data, qos in bag_messages(bag)
             if topics is None or topic in topics]
     msgs.sort(key=lambda m: m[0])
     if msgs and start_offset > 0:
