@@ -133,6 +133,13 @@ def main() -> int:
     for k, v in dyn.items():
         print(f"  {k:70s} {v if isinstance(v, str) else f'{v:10.4g}'}")
     results.update(dyn)
+    print("== bags")
+    from bag import recorder_losses, writer_throughput
+
+    bag = {**writer_throughput(), **recorder_losses(5000.0)}
+    for k, v in bag.items():
+        print(f"  {k:70s} {v:10.4g}" if isinstance(v, float) else f"  {k:70s} {v}")
+    results.update({f"bag {k}": v for k, v in bag.items()})
     one = results["latency cylinder_to_joint, one process"]
     node = results["latency cylinder_to_joint, across processes"]
     relay = results["latency bare relay, across processes"]
@@ -145,6 +152,7 @@ def main() -> int:
     lost = sum(v["lost"] for k, v in results.items() if k.startswith("latency"))
     print(f"  messages lost {lost} (goal 0)")
     print(f"  dynamics real-time factor at 1 kHz {dyn['real-time factor at 1 kHz: ours']:.2f}x (goal >= 20x)")
+    print(f"  recorder at 5000 msg/s across processes: lost {bag['lost']} (goal 0)")
     if args.json:
         args.json.write_text(json.dumps(results, indent=2, default=float))
     return 0
