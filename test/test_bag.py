@@ -280,3 +280,32 @@ def test_plot_writes_the_report_figures(tmp_path):
     assert {p.name for p in written} == {"cylinders.png", "forces.png", "joints.png", "tip_path.png"}
     for p in written:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000
+
+
+FULL_DISK = r"""
+import resource, signal, sys
+from pathlib import Path
+from rclpy.serialization import serialize_message
+from backhoe_interfaces.msg import CylinderState
+from backhoe_bag.bagfile import BagError, BagWriter
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)   # EFBIG instead of death, like ENOSPC
+bag = BagWriter(Path(sys.argv[1]), flush_period=0.0)
+bag.add_topic("/backhoe/cylinders/state", "backhoe_interfaces/msg/CylinderState", "")
+resource.setrlimit(resource.RLIMIT_FSIZE, (200_000, 200_000))
+data = serialize_message(CylinderState())
+try:
+    for k in range(100_000):
+        bag.write("/backhoe/cylinders/state", data, 1_000_000_000 + k)
+except BagError as exc:
+    print("BagError:", exc)
+    sys.exit(3)
+sys.exit(0)
+"""
+
+
+def test_a_full_disk_is_a_clear_error_not_a_silent_loss(tmp_path):
+    """The file-size limit makes the writes fail as a full disk does (EFBIG for ENOSPC)."""
+    r = subprocess.run([sys.executable, "-c", FULL_DISK, str(tmp_path / "full")],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 3, r.stdout + r.stderr
+    assert "write failed" in r.stdout and "full_0.mcap" in r.stdout
