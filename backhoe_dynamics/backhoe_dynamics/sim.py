@@ -29,6 +29,34 @@ from .model import BackhoeModel
 from .params import DynamicsParams
 
 
+_NO_FORCE = np.zeros(3)
+_P_LIN = 1e5  # Pa: the orifice law is linear below 1 bar, so flow is smooth at dp = 0
+
+
+def _orifice(dp: float) -> float:
+    """sign(dp) sqrt(|dp|), linear below _P_LIN."""
+    if dp > _P_LIN:
+        return math.sqrt(dp)
+    if dp < -_P_LIN:
+        return -math.sqrt(-dp)
+    return dp / math.sqrt(_P_LIN)
+
+
+@dataclass
+class _PerCylinder:
+    """The five cylinders' constants as plain floats (the derivative's inner loops)."""
+
+    A_h: tuple
+    A_r: tuple
+    y_min: tuple
+    y_max: tuple
+    V_h0: tuple
+    V_r0: tuple
+    F_c: tuple
+    b_v: tuple
+    v_max: tuple
+
+
 @dataclass
 class Command:
     """Length setpoints (m) and feed-forward velocities (m/s); active=False closes the valves."""
@@ -74,6 +102,10 @@ class Simulator:
         # Valve size: fully open it passes the whole pump flow at the rated pressure drop.
         self.K_v = self.hyd.pump_flow / math.sqrt(self.hyd.valve_pressure_drop)
         self.v_max = self.hyd.pump_flow / self.A_h  # m/s extending at full pump flow
+        t = lambda a: tuple(float(v) for v in a)  # noqa: E731
+        self._k = _PerCylinder(t(self.A_h), t(self.A_r), t(c.min_length), t(c.max_length),
+                               t(self.hyd.line_volume_head), t(self.hyd.line_volume_rod),
+                               t(self.hyd.coulomb_friction), t(self.hyd.viscous_friction), t(self.v_max))
         theta0 = params.rest_pose if theta0 is None else np.asarray(theta0, dtype=float)
         bk.joints_to_cylinders(geom, theta0)  # raises if the pose is outside the strokes
         self.t = 0.0
@@ -107,78 +139,86 @@ class Simulator:
                                np.asarray(command.velocity, dtype=float), command.active)
 
     # -- the model -----------------------------------------------------------------
-    def _orifice(self, dp):
-        """sign(dp) sqrt(|dp|), linear below 1 bar so the flow stays smooth at dp = 0."""
-        p_lin = 1e5
-        a = np.abs(dp)
-        return np.where(a > p_lin, np.sign(dp) * np.sqrt(a), dp / math.sqrt(p_lin))
-
     def derivative(self, x, command: Command):
-        """dx/dt and the rod forces, the cylinder lengths and rates, the soil force."""
-        q, qd = x[:4], x[4:8]
-        p_h, p_r = x[8:13], x[13:18]
-        geom, hyd = self.geom, self.hyd
-        y = np.asarray(bk.joints_to_cylinders(geom, q, check=False))
-        arm = np.asarray(bk.cylinder_moment_arms(geom, y, check=False))
-        yd = arm * qd[[0, 0, 1, 2, 3]]
-        # Rod forces: pressures, friction, end stops.
-        f = p_h * self.A_h - p_r * self.A_r
-        f -= hyd.coulomb_friction * np.tanh(yd / hyd.friction_speed) + hyd.viscous_friction * yd
-        c = geom.cylinders
-        under, over = c.min_length - y, y - c.max_length
-        k, b = hyd.end_stop_stiffness, hyd.end_stop_damping
-        f += np.where(under > 0, k * under - b * np.minimum(yd, 0.0), 0.0)
-        f -= np.where(over > 0, k * over + b * np.maximum(yd, 0.0), 0.0)
-        tau = bk.joint_torques(arm, f)
+        """dx/dt and the rod forces, the cylinder lengths and rates, the soil force.
+
+        Plain floats per cylinder: numpy's per-call cost dominated five-element arrays.
+        """
+        xs = x.tolist()
+        q, qd = xs[0:4], xs[4:8]
+        geom, hyd, k = self.geom, self.hyd, self._k
+        y = bk.joints_to_cylinders(geom, q, check=False).tolist()
+        arm = bk.cylinder_moment_arms(geom, y, check=False).tolist()
+        rate = (qd[0], qd[0], qd[1], qd[2], qd[3])
+        yd = [arm[i] * rate[i] for i in range(5)]
+        # Rod forces: pressures, friction, end stops (spring plus one-way damper).
+        f = [0.0] * 5
+        for i in range(5):
+            fi = xs[8 + i] * k.A_h[i] - xs[13 + i] * k.A_r[i]
+            fi -= k.F_c[i] * math.tanh(yd[i] / hyd.friction_speed) + k.b_v[i] * yd[i]
+            under, over = k.y_min[i] - y[i], y[i] - k.y_max[i]
+            if under > 0:
+                fi += hyd.end_stop_stiffness * under - hyd.end_stop_damping * min(yd[i], 0.0)
+            elif over > 0:
+                fi -= hyd.end_stop_stiffness * over + hyd.end_stop_damping * max(yd[i], 0.0)
+            f[i] = fi
+        tau = np.array([arm[0] * f[0] + arm[1] * f[1], arm[2] * f[2], arm[3] * f[3], arm[4] * f[4]])
         # Soil at the tip, through J^T.
-        F_soil = np.zeros(3)
+        F_soil = _NO_FORCE
         if self.soil_enabled:
             tip, _ = bk.forward_kinematics(geom, q)
-            Jv = bk.jacobian(geom, q)[:3]
-            F_soil = soil_force(self.soil, np.asarray(tip), Jv @ qd)
-            tau = tau + Jv.T @ F_soil
-        qdd = self.model.forward_dynamics(q, qd, tau)
+            if tip[2] < self.soil.ground_height:
+                Jv = bk.jacobian(geom, q)[:3]
+                F_soil = soil_force(self.soil, tip, Jv @ np.array(qd))
+                tau = tau + Jv.T @ F_soil
+        qdd = self.model.forward_dynamics(x[0:4], x[4:8], tau).tolist()
         # Valves: the servo law commands the spool, which follows with a first-order lag.
+        pt, relief = hyd.tank_pressure, self.p_relief
+        u = [min(max(v, -1.0), 1.0) for v in xs[18:23]]
         if command.active:
-            u_cmd = np.clip(hyd.position_gain * (command.length - y) + command.velocity / self.v_max, -1.0, 1.0)
+            L, V = command.length, command.velocity
+            u_cmd = [min(max(hyd.position_gain * (L[i] - y[i]) + V[i] / k.v_max[i], -1.0), 1.0)
+                     for i in range(5)]
         else:
-            u_cmd = np.zeros(5)
-        u = np.clip(x[18:23], -1.0, 1.0)
-        du = (u_cmd - u) / hyd.spool_time_constant
-        pt = self.hyd.tank_pressure
-        up = u > 0
-        a = np.abs(u)
+            u_cmd = [0.0] * 5
+        du = [(u_cmd[i] - u[i]) / hyd.spool_time_constant for i in range(5)]
         # Load-sensing pump: supply at the highest working inlet pressure plus the
         # valves' rated drop (standby when all are closed), never above the relief.
-        p_in = np.where(up, p_h, p_r)
-        load = float(np.max(np.where(a > 0, p_in, pt)))
-        ps = min(load + hyd.valve_pressure_drop, self.p_relief)
+        p_in = [xs[8 + i] if u[i] > 0 else xs[13 + i] for i in range(5)]
+        load = max([pt] + [p_in[i] for i in range(5) if u[i] != 0.0])
+        ps = min(load + hyd.valve_pressure_drop, relief)
         # Meter-in and meter-out orifices; the outlet is held to the flow of the
         # pump-limited speed u v_max, so an overrunning load cannot outrun the pump.
-        q_in = self.K_v * a * np.maximum(self._orifice(ps - p_in), 0.0)
-        q_out = self.K_v * a * np.maximum(np.where(up, self._orifice(p_r - pt), self._orifice(p_h - pt)), 0.0)
-        ratio = np.where(up, self.A_r / self.A_h, self.A_h / self.A_r)
-        q_out = np.minimum(q_out, a * hyd.pump_flow * ratio)
+        q_in, q_out = [0.0] * 5, [0.0] * 5
+        for i in range(5):
+            a = abs(u[i])
+            if a == 0.0:
+                continue
+            p_out = xs[13 + i] if u[i] > 0 else xs[8 + i]
+            ratio = k.A_r[i] / k.A_h[i] if u[i] > 0 else k.A_h[i] / k.A_r[i]
+            q_in[i] = self.K_v * a * max(_orifice(ps - p_in[i]), 0.0)
+            q_out[i] = min(self.K_v * a * max(_orifice(p_out - pt), 0.0), a * hyd.pump_flow * ratio)
         # One pump: scale all flows together if the inflows ask for more than it gives.
-        inflow = q_in.sum()
-        if inflow > hyd.pump_flow:
-            s = hyd.pump_flow / inflow
-            q_in, q_out = q_in * s, q_out * s
-        Q_h = np.where(up, q_in, -q_out)
-        Q_r = np.where(up, -q_out, q_in)
-        # Leakage across the piston, relief above the relief setting, make-up below tank.
-        Q_leak = hyd.leakage * (p_h - p_r)
-        K = hyd.relief_conductance
-        pr_ = self.p_relief
-        rel_h = K * (np.maximum(p_h - pr_, 0.0) - np.maximum(pt - p_h, 0.0))
-        rel_r = K * (np.maximum(p_r - pr_, 0.0) - np.maximum(pt - p_r, 0.0))
-        V_h = hyd.line_volume_head + self.A_h * np.maximum(y - c.min_length, 0.0)
-        V_r = hyd.line_volume_rod + self.A_r * np.maximum(c.max_length - y, 0.0)
-        beta = hyd.bulk_modulus
-        dp_h = beta / V_h * (Q_h - self.A_h * yd - Q_leak - rel_h)
-        dp_r = beta / V_r * (Q_r + self.A_r * yd + Q_leak - rel_r)
-        dx = np.concatenate([qd, qdd, dp_h, dp_r, du])
-        return dx, f, y, yd, F_soil
+        inflow = sum(q_in)
+        scale = hyd.pump_flow / inflow if inflow > hyd.pump_flow else 1.0
+        dp_h, dp_r = [0.0] * 5, [0.0] * 5
+        K_rel, beta = hyd.relief_conductance, hyd.bulk_modulus
+        for i in range(5):
+            ph, pr = xs[8 + i], xs[13 + i]
+            if u[i] > 0:
+                Q_h, Q_r = q_in[i] * scale, -q_out[i] * scale
+            else:
+                Q_h, Q_r = -q_out[i] * scale, q_in[i] * scale
+            # Leakage across the piston, relief above its setting, make-up below tank.
+            Q_leak = hyd.leakage * (ph - pr)
+            rel_h = K_rel * (max(ph - relief, 0.0) - max(pt - ph, 0.0))
+            rel_r = K_rel * (max(pr - relief, 0.0) - max(pt - pr, 0.0))
+            V_h = k.V_h0[i] + k.A_h[i] * max(y[i] - k.y_min[i], 0.0)
+            V_r = k.V_r0[i] + k.A_r[i] * max(k.y_max[i] - y[i], 0.0)
+            dp_h[i] = beta / V_h * (Q_h - k.A_h[i] * yd[i] - Q_leak - rel_h)
+            dp_r[i] = beta / V_r * (Q_r + k.A_r[i] * yd[i] + Q_leak - rel_r)
+        dx = np.array(qd + qdd + dp_h + dp_r + du)
+        return dx, np.array(f), np.array(y), np.array(yd), F_soil
 
     def step(self, dt: float = 1e-3) -> None:
         """One RK4 step of dt seconds under the current command."""
