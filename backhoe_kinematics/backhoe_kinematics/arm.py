@@ -165,11 +165,12 @@ def reverse_kinematics(geom: Geometry, p, phi, check: bool = True):
     t4 = _wrap_near(ops, phi - t2 - t3 + 3.0 * math.pi, 0.5 * (lo[3] + hi[3]))  # eq. 25
     theta = pack([t1, t2, t3, t4])
     if check:
-        _check_joint_range(geom, theta)
+        check_joint_range(geom, theta)
     return theta
 
 
-def _check_joint_range(geom: Geometry, theta, tol: float = 1e-9) -> None:
+def check_joint_range(geom: Geometry, theta, tol: float = 1e-9) -> None:
+    """Raise UnreachableError if a joint angle is outside what the strokes allow."""
     lo, hi = geom.joint_range
     th = np.asarray(theta)
     bad = (th < lo - tol) | (th > hi + tol)

@@ -1,0 +1,184 @@
+"""The teleop core: mapping, clutch, holds, limits, walls and the force fed back."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import backhoe_kinematics as bk
+from backhoe_dynamics import BackhoeModel, load_dynamics_params
+from backhoe_teleop import Teleop, load_teleop_params
+from backhoe_teleop.core import machine_to_device
+
+
+@pytest.fixture(scope="module")
+def setup():
+    geom = bk.load_geometry("jd47")
+    return geom, load_teleop_params("touch_jd47"), BackhoeModel(geom)
+
+
+def _state(geom, model, theta, tip_load=np.zeros(3)):
+    """Cylinder lengths and the rod forces that hold theta against gravity and against
+    an outside force tip_load (N, base frame) acting on the bucket tip."""
+    y = bk.joints_to_cylinders(geom, theta)
+    arm = np.asarray(bk.cylinder_moment_arms(geom, y))
+    tau = model.gravity(theta) - bk.jacobian(geom, theta)[:3].T @ tip_load
+    f = np.array([tau[0] / (2 * arm[0]), tau[0] / (2 * arm[1]), tau[1] / arm[2], tau[2] / arm[3], tau[3] / arm[4]])
+    return y, f
+
+
+def _rest(geom):
+    return load_dynamics_params(geom.name).rest_pose
+
+
+def test_default_mapping_puts_the_device_workspace_on_reachable_targets(setup):
+    geom, params, model = setup
+    tel = Teleop(geom, params)
+    w = params.workspace / 2
+    grid = np.array(np.meshgrid(*[np.linspace(-1, 1, 7)] * 3, indexing="ij")).reshape(3, -1).T * w
+    centre = params.centre
+    pitches = np.linspace(-1.0, 1.0, 81)  # rad of stylus pitch the operator can use
+    for d in grid:
+        assert any(tel.setpoints_for(centre + params.scale * np.array([d[0], d[1], -d[2], p]))
+                   is not None for p in pitches), d
+    assert tel.setpoints_for(centre) is not None
+
+
+def test_every_hold_case_holds_the_measured_lengths_with_no_force(setup):
+    geom, params, model = setup
+    tel = Teleop(geom, params)
+    y, f = _state(geom, model, _rest(geom))
+    pose = (np.zeros(3), 0.0)
+    t = 10.0
+    cases = {
+        "estop": dict(pose=pose, pose_time=t, enable=True, estop=True, state=(y, f), state_time=t),
+        "deadman released": dict(pose=pose, pose_time=t, enable=False, state=(y, f), state_time=t),
+        "no device pose": dict(pose=None, pose_time=None, enable=True, state=(y, f), state_time=t),
+        "device pose too old": dict(pose=pose, pose_time=t - 0.06, enable=True, state=(y, f), state_time=t),
+        "device pose is NaN": dict(pose=(np.array([0.0, np.nan, 0.0]), 0.0), pose_time=t, enable=True,
+                                   state=(y, f), state_time=t),
+    }
+    for reason, kw in cases.items():
+        out = tel.step(t, **kw)
+        assert out.hold == reason
+        np.testing.assert_array_equal(out.length, y)
+        assert np.all(out.velocity == 0) and np.all(out.wrench == 0)
+    # No cylinder state ever: nothing to send at all.
+    fresh = Teleop(geom, params)
+    assert fresh.step(t, pose, t, True).length is None
+    # A stale cylinder state: the last setpoint stays, the force goes to zero.
+    out = tel.step(t, pose, t, True, state=(y, f), state_time=t - 0.2)
+    assert out.hold == "cylinder state too old" and np.all(out.wrench == 0)
+    np.testing.assert_array_equal(out.length, y)
+
+
+def test_clutch_reanchors_without_a_jump(setup):
+    geom, params, model = setup
+    tel = Teleop(geom, params)
+    y, f = _state(geom, model, _rest(geom))
+    t, dt = 0.0, 1e-3
+    pose = np.array([0.01, -0.02, 0.015])
+    out = tel.step(t, (pose, 0.1), t, True, state=(y, f), state_time=t)
+    np.testing.assert_allclose(out.length, y, atol=1e-12)  # the first setpoint is where it is
+    for k in range(1, 300):  # move the stylus: the setpoints follow
+        t += dt
+        out = tel.step(t, (pose + [0.0, 0.0003 * k, 0.0], 0.1), t, True, state=(y, f), state_time=t)
+    assert np.max(np.abs(out.length - y)) > 0.005
+    moved = out.length
+    t += dt
+    assert tel.step(t, (pose, 0.1), t, False, state=(moved, f), state_time=t).hold  # release
+    far = np.array([-0.03, 0.04, -0.02])  # reposition the hand while released
+    t += dt
+    y2, f2 = moved, f
+    out = tel.step(t, (far, -0.3), t, True, state=(y2, f2), state_time=t)  # press again
+    assert out.hold is None
+    np.testing.assert_allclose(out.length, y2, atol=1e-9)  # no jump
+
+
+def test_setpoints_are_rate_limited_and_stay_inside_the_strokes(setup):
+    geom, params, model = setup
+    tel = Teleop(geom, params)
+    y, f = _state(geom, model, _rest(geom))
+    rng = np.random.default_rng(4)
+    t, dt = 0.0, 1e-3
+    tel.step(t, (np.zeros(3), 0.0), t, True, state=(y, f), state_time=t)
+    last = y.copy()
+    c = geom.cylinders
+    for k in range(2000):
+        t += dt
+        pos = rng.uniform(-1, 1, 3) * params.workspace / 2 * (1.5 if k % 100 < 50 else 0.3)
+        out = tel.step(t, (pos, rng.uniform(-1, 1)), t, True, state=(y, f), state_time=t)
+        assert out.hold is None
+        assert np.all(np.abs(out.length - last) <= params.speed_limit * dt + 1e-12)
+        assert np.all(out.length >= c.min_length + params.stroke_margin - 1e-12)
+        assert np.all(out.length <= c.max_length - params.stroke_margin + 1e-12)
+        assert np.linalg.norm(out.wrench) <= params.max_force + 1e-9
+        last = out.length
+
+
+def test_unreachable_target_stays_on_the_boundary_with_a_wall_pushing_back(setup):
+    geom, params, model = setup
+    tel = Teleop(geom, params)
+    y, f = _state(geom, model, _rest(geom))
+    t = 0.0
+    tel.step(t, (np.zeros(3), 0.0), t, True, state=(y, f), state_time=t)
+    # Push the stylus far away from the operator: reach out past the arm's length.
+    for k in range(1, 200):
+        t += 1e-3
+        pos = np.array([0.0, 0.0, -0.0005 * k])
+        out = tel.step(t, (pos, 0.0), t, True, state=(y, f), state_time=t)
+    wanted = tel.anchor[1] + params.scale * np.array([0.0, 0.0, 0.0005 * 199, 0.0])
+    assert tel.setpoints_for(wanted) is None  # that is unreachable
+    assert tel.setpoints_for(out.target) is not None  # what was sent is reachable
+    assert out.target[2] < wanted[2]  # ... and short of the wanted reach
+    # The wall pushes the stylus back toward the operator (+z), saturated.
+    assert out.wrench[2] > 0.5
+    assert np.linalg.norm(out.wrench) <= params.max_force + 1e-9
+    back, _ = machine_to_device(params, out.target - wanted)
+    assert np.dot(out.wrench, back) > 0
+
+
+def test_digging_force_is_the_soil_not_the_steel(setup):
+    geom, params, model = setup
+    theta = _rest(geom)
+    t = 0.0
+    # Holding the arm's weight only: nothing to feel.
+    tel = Teleop(geom, params)
+    out = tel.step(t, (np.zeros(3), 0.0), t, True, state=_state(geom, model, theta), state_time=t)
+    assert np.linalg.norm(out.wrench) < 1e-6
+    # The bucket pushed into the ground, which pushes back up with 8 kN: the stylus is
+    # pushed up, scaled down.
+    tel = Teleop(geom, params)
+    out = tel.step(t, (np.zeros(3), 0.0), t, True,
+                   state=_state(geom, model, theta, tip_load=np.array([0.0, 0.0, 8000.0])), state_time=t)
+    assert out.wrench[1] == pytest.approx(8000.0 * params.digging_scale, rel=1e-6)
+    assert abs(out.wrench[0]) < 1e-6 and abs(out.wrench[2]) < 1e-6
+    # A huge load saturates at the device's force limit.
+    tel = Teleop(geom, params)
+    out = tel.step(t, (np.zeros(3), 0.0), t, True,
+                   state=_state(geom, model, theta, tip_load=np.array([-40000.0, 0.0, -40000.0])), state_time=t)
+    assert np.linalg.norm(out.wrench) == pytest.approx(params.max_force)
+
+
+def test_rate_mode_moves_the_target_at_the_offset(setup):
+    from dataclasses import replace
+
+    geom, params, model = setup
+    tel = Teleop(geom, replace(params, mode="rate"))
+    y, f = _state(geom, model, _rest(geom))
+    t = 0.0
+    tel.step(t, (np.zeros(3), 0.0), t, True, state=(y, f), state_time=t)
+    h0 = tel.last_reachable[1]
+    for _ in range(500):  # hold the stylus 3 cm up for 0.5 s
+        t += 1e-3
+        tel.step(t, (np.array([0.0, 0.03, 0.0]), 0.0), t, True, state=(y, f), state_time=t)
+    expected = params.rate_gain * (0.03 - params.rate_dead_band) * 0.5  # m of height
+    assert tel.last_reachable[1] - h0 == pytest.approx(expected, rel=0.02)
+    # Inside the dead band: no motion.
+    h1 = tel.last_reachable[1]
+    for _ in range(100):
+        t += 1e-3
+        tel.step(t, (np.array([0.0, 0.005, 0.0]), 0.0), t, True, state=(y, f), state_time=t)
+    assert tel.last_reachable[1] == pytest.approx(h1)
+    assert math.isfinite(h1)
