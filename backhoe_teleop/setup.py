@@ -16,6 +16,12 @@ setup(
     zip_safe=True,
     maintainer="Backhoe lab",
     maintainer_email="backhoe-lab@example.org",
-    description="Haptic teleoperation of the backhoe (core).",
+    description="Haptic teleoperation of the backhoe: teleop and haptic_player.",
     license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "teleop = backhoe_teleop.node:main",
+            "haptic_player = backhoe_teleop.player:main",
+        ],
+    },
 )

@@ -275,7 +275,7 @@ def test_replay_skips_unknown_types_with_a_warning(ros, tmp_path):
 def test_plot_writes_the_report_figures(tmp_path):
     from backhoe_bag.plot import plot
 
-    bag = Path(__file__).resolve().parents[1] / "bags" / "dig_cycle_sim_jd47"
+    bag = Path(__file__).resolve().parents[1] / "bags" / "dig_cycle_teleop_jd47"
     written = plot(bag, tmp_path, "jd47", ground=-0.3556)
     assert {p.name for p in written} == {"cylinders.png", "forces.png", "joints.png", "tip_path.png"}
     for p in written:

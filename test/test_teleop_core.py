@@ -104,6 +104,7 @@ def test_setpoints_are_rate_limited_and_stay_inside_the_strokes(setup):
     t, dt = 0.0, 1e-3
     tel.step(t, (np.zeros(3), 0.0), t, True, state=(y, f), state_time=t)
     last = y.copy()
+    last_v = np.zeros(5)
     c = geom.cylinders
     for k in range(2000):
         t += dt
@@ -111,6 +112,8 @@ def test_setpoints_are_rate_limited_and_stay_inside_the_strokes(setup):
         out = tel.step(t, (pos, rng.uniform(-1, 1)), t, True, state=(y, f), state_time=t)
         assert out.hold is None
         assert np.all(np.abs(out.length - last) <= params.speed_limit * dt + 1e-12)
+        assert np.all(np.abs(out.velocity - last_v) <= params.acceleration_limit * dt + 1e-9)
+        last_v = out.velocity
         assert np.all(out.length >= c.min_length + params.stroke_margin - 1e-12)
         assert np.all(out.length <= c.max_length - params.stroke_margin + 1e-12)
         assert np.linalg.norm(out.wrench) <= params.max_force + 1e-9

@@ -34,6 +34,7 @@ class TeleopParams:
     rate_gain: float
     stroke_margin: np.ndarray  # m per cylinder
     speed_limit: np.ndarray  # m/s per cylinder
+    acceleration_limit: np.ndarray  # m/s^2 per cylinder
     digging_scale: float
     wall_stiffness: float
     wall_damping: float
@@ -61,6 +62,7 @@ def load_teleop_params(name_or_path: str | Path = "touch_jd47") -> TeleopParams:
             rate_gain=float(m["rate_gain"]),
             stroke_margin=np.array(sp["stroke_margin"], dtype=float),
             speed_limit=np.array(sp["speed_limit"], dtype=float),
+            acceleration_limit=np.array(sp["acceleration_limit"], dtype=float),
             digging_scale=float(fo["digging_scale"]),
             wall_stiffness=float(fo["wall_stiffness"]),
             wall_damping=float(fo["wall_damping"]),
@@ -72,10 +74,12 @@ def load_teleop_params(name_or_path: str | Path = "touch_jd47") -> TeleopParams:
     except (yaml.YAMLError, KeyError, TypeError, ValueError) as exc:
         raise GeometryError(f"{path}: malformed teleop parameters: {type(exc).__name__}: {exc}") from exc
     numbers = np.concatenate([p.workspace, p.centre, p.scale, p.speed_limit, p.stroke_margin,
+                              p.acceleration_limit,
                               [p.max_force, p.digging_scale, p.wall_stiffness,
                                p.wall_damping, p.pose_timeout, p.state_timeout]])
     if not np.all(np.isfinite(numbers)) or p.max_force <= 0 or np.any(p.speed_limit <= 0) \
             or p.speed_limit.shape != (5,) or p.stroke_margin.shape != (5,) \
+            or p.acceleration_limit.shape != (5,) or np.any(p.acceleration_limit <= 0) \
             or np.any(p.stroke_margin < 0) or p.mode not in ("position", "rate"):
         raise GeometryError(f"{path}: teleop parameters out of range")
     return p
@@ -130,6 +134,7 @@ class Teleop:
         self.y_hi = c.max_length - params.stroke_margin
         self.anchor = None  # (device (4,), machine target (4,)) of the clutch
         self.last_y = None
+        self.last_v = np.zeros(5)
         self.last_reachable = None
         self.last_t = None
         self.last_device = None
@@ -208,6 +213,7 @@ class Teleop:
             self.anchor = (device, self.measured_target(st.theta))
             self.last_reachable = self.anchor[1]
             self.last_y = self._on_stroke(y_meas)
+            self.last_v = np.zeros(5)
             dt = 0.0
         if self.p.mode == "position":
             wanted = self.anchor[1] + device_to_machine(self.p, device[:3] - self.anchor[0][:3],
@@ -222,13 +228,23 @@ class Teleop:
         if y_target is None:  # not even the last reachable target is: hold where we are
             return self._hold(y_meas, "no reachable target")
         self.last_reachable = target
-        # Rate-limit the setpoints to what the cylinders can do; never outside the strokes.
-        step = self.p.speed_limit * dt
-        y_cmd = self.last_y + np.clip(y_target - self.last_y, -step, step)
+        # Limit the setpoints to what the cylinders can do: speed, acceleration, and a
+        # speed from which each can still stop before its margin (v^2 <= 2 a d), so that
+        # the rod is not driven into its end stop; never outside the strokes.
+        if dt > 0:
+            a, vmax = self.p.acceleration_limit, self.p.speed_limit
+            v = np.clip((y_target - self.last_y) / dt, -vmax, vmax)
+            v = np.clip(v, self.last_v - a * dt, self.last_v + a * dt)
+            room_up = np.maximum(self.y_hi - self.last_y, 0.0)
+            room_down = np.maximum(self.last_y - self.y_lo, 0.0)
+            v = np.clip(v, -np.sqrt(2 * a * room_down), np.sqrt(2 * a * room_up))
+            y_cmd = self.last_y + v * dt
+        else:
+            v, y_cmd = np.zeros(5), self.last_y.copy()
         # Inside the margin; a cylinder that starts in it is only let out of it.
         y_cmd = np.clip(y_cmd, np.minimum(self.y_lo, self.last_y), np.maximum(self.y_hi, self.last_y))
         v_cmd = (y_cmd - self.last_y) / dt if dt > 0 else np.zeros(5)
-        self.last_y, self.last_t = y_cmd, t
+        self.last_y, self.last_v, self.last_t = y_cmd, v_cmd, t
         # Force: the soil's push on the bucket (the statics of the measured forces, less
         # the arm's own weight), scaled down; walls where the target left the reachable set.
         G = self.model.gravity(st.theta)
@@ -252,6 +268,7 @@ class Teleop:
 
     def _hold(self, y_meas, reason) -> Output:
         self.anchor = None
+        self.last_v = np.zeros(5)
         self.last_t = None
         self.last_device = None
         if y_meas is None:

@@ -23,6 +23,7 @@ setpoints:
   # dead point (the length they pass through mid-swing), so their margin is smaller.
   stroke_margin: [0.003, 0.003, 0.01, 0.01, 0.01]
   speed_limit: [0.20, 0.20, 0.12, 0.15, 0.15]  # m/s per cylinder: below the pump-limited speeds of the simulated machine
+  acceleration_limit: [1.0, 1.0, 1.0, 1.0, 1.0]  # m/s^2: a setpoint ramp a valve with a 50 ms spool follows without overshoot
 force:
   digging_scale: 2.0e-4  # N at the stylus per N at the bucket tip (3.3 N at 16.5 kN)
   wall_stiffness: 400.0  # N/m in device space (stiff to feel, below the Touch's ~1 N/mm)

@@ -1,0 +1,151 @@
+"""``ros2 run backhoe_teleop teleop``: the operator's stylus drives the backhoe.
+
+Subscribes /haptic/pose (PoseStamped, m), /haptic/enable (Bool, the deadman),
+/backhoe/estop (Bool), /backhoe/cylinders/state (CylinderState).  For every device pose
+publishes /backhoe/cylinders/command (CylinderCommand), /haptic/force_feedback
+(WrenchStamped, the device's frame) and /backhoe/teleop/target (BucketState: the target
+sent); a 100 Hz timer keeps holding when the poses stop.  /diagnostics says why it
+holds.  All of the control is :class:`backhoe_teleop.core.Teleop`.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import numpy as np
+import rclpy
+from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from std_msgs.msg import Bool
+
+import backhoe_kinematics as bk
+from backhoe_kinematics.geometry import GeometryError
+
+from .core import Teleop, load_teleop_params, target_to_pose
+
+
+def stylus_pitch(q) -> float:
+    """Rotation of the stylus about the device x axis (rad), from its quaternion."""
+    x, y, z, w = q.x, q.y, q.z, q.w
+    return math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+
+
+class TeleopNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("teleop", **kwargs)
+        self.declare_parameter("geometry", "jd47")
+        self.declare_parameter("teleop", "touch_jd47")  # parameter file name or path
+        p = lambda n: self.get_parameter(n).value  # noqa: E731
+        self.geom = bk.load_geometry(p("geometry"))
+        self.params = load_teleop_params(p("teleop"))
+        self.core = Teleop(self.geom, self.params)
+        self.pose = self.pose_time = None
+        self.enable = False
+        self.estop = False
+        self.state = self.state_time = None
+        self.device_frame = "haptic_device"
+        self.last_hold = "starting"
+        self.pub_cmd = self.create_publisher(CylinderCommand, "/backhoe/cylinders/command", 10)
+        self.pub_force = self.create_publisher(WrenchStamped, "/haptic/force_feedback", 10)
+        self.pub_target = self.create_publisher(BucketState, "/backhoe/teleop/target", 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(PoseStamped, "/haptic/pose", self.on_pose, 10)
+        self.create_subscription(Bool, "/haptic/enable", lambda m: setattr(self, "enable", bool(m.data)), 10)
+        self.create_subscription(Bool, "/backhoe/estop", self.on_estop, 10)
+        self.create_subscription(CylinderState, "/backhoe/cylinders/state", self.on_state, 10)
+        self.create_timer(0.01, self.on_timer)
+        self.create_timer(1.0, self.publish_diagnostics)
+        self.get_logger().info(f"teleop of {self.geom.name} with {self.params.geometry} mapping, "
+                               f"{self.params.mode} mode")
+
+    def on_estop(self, msg: Bool) -> None:
+        self.estop = bool(msg.data)
+        if self.estop:
+            self.control()  # hold now, not at the next pose
+
+    def on_state(self, msg: CylinderState) -> None:
+        self.state = (np.array(msg.length), np.array(msg.force))
+        self.state_time = time.monotonic()
+
+    def on_pose(self, msg: PoseStamped) -> None:
+        pos = np.array([msg.pose.position.x, msg.pose.position.y, msg.pose.position.z])
+        self.pose = (pos, stylus_pitch(msg.pose.orientation))
+        self.pose_time = time.monotonic()
+        self.device_frame = msg.header.frame_id or self.device_frame
+        self.control()
+
+    def on_timer(self) -> None:
+        now = time.monotonic()
+        if self.pose_time is None or now - self.pose_time > self.params.pose_timeout:
+            self.control()  # no fresh poses: keep holding (and ramping from the measured lengths)
+
+    def control(self) -> None:
+        try:
+            out = self.core.step(time.monotonic(), self.pose, self.pose_time, self.enable, self.estop,
+                                 self.state, self.state_time)
+        except Exception as exc:  # never die in the control loop; hold instead
+            self.get_logger().error(f"teleop step failed: {exc}", throttle_duration_sec=1.0)
+            self.core.anchor = None
+            return
+        stamp = self.get_clock().now().to_msg()
+        if out.length is not None and np.all(np.isfinite(out.length)):
+            cmd = CylinderCommand()
+            cmd.header.stamp = stamp
+            cmd.length, cmd.velocity = out.length.tolist(), out.velocity.tolist()
+            self.pub_cmd.publish(cmd)
+        w = WrenchStamped()
+        w.header.stamp, w.header.frame_id = stamp, self.device_frame
+        w.wrench.force.x, w.wrench.force.y, w.wrench.force.z = (float(v) for v in out.wrench)
+        self.pub_force.publish(w)
+        if out.target is not None:
+            p, phi = target_to_pose(out.target)
+            t = BucketState()
+            t.header.stamp, t.header.frame_id = stamp, "backhoe_base"
+            t.tip_position.x, t.tip_position.y, t.tip_position.z = (float(v) for v in p)
+            t.bucket_angle = phi
+            self.pub_target.publish(t)
+        if out.hold != self.last_hold:
+            self.last_hold = out.hold
+            if out.hold:
+                self.get_logger().info(f"holding: {out.hold}", throttle_duration_sec=1.0)
+            self.publish_diagnostics()
+
+    def publish_diagnostics(self) -> None:
+        level = DiagnosticStatus.OK if self.last_hold is None else DiagnosticStatus.WARN
+        st = DiagnosticStatus(level=level, name="backhoe_teleop: teleop",
+                              message="driving" if self.last_hold is None else f"holding: {self.last_hold}",
+                              hardware_id=f"teleop/{self.geom.name}")
+        st.values = [KeyValue(key="enable", value=str(self.enable)), KeyValue(key="estop", value=str(self.estop))]
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [st]
+        self.pub_diag.publish(arr)
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    try:
+        node = TeleopNode()
+    except (GeometryError, ValueError) as exc:
+        print(f"teleop: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:  # a callback caught by the shutdown (SIGTERM) is no error
+        if rclpy.ok():
+            raise
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

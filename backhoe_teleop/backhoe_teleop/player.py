@@ -1,0 +1,105 @@
+"""``ros2 run backhoe_teleop haptic_player``: an operator stand-in for demos and tests.
+
+Publishes /haptic/pose and /haptic/enable at ``rate`` (1 kHz) following the report's
+desired digging trajectory (backhoe_kinematics.trajectory: reach out, plunge, drag,
+curl, lift, swing, dump, swing back, return), converted to device space with the
+inverse of the teleop mapping (centred on the cycle's start, where the machine rests).
+After the cycle it keeps the last pose for ``linger`` s, releases the deadman and, with
+``loop`` false, stops publishing.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from std_msgs.msg import Bool
+
+from backhoe_kinematics.trajectory import digging_cycle
+
+from .core import load_teleop_params, machine_to_device
+
+
+def cycle_in_device_space(params, cycle, t):
+    """Device positions (…, 3) and pitches (…) that make the teleop follow the cycle
+    when it anchors on the cycle's first waypoint."""
+    p, phi, _ = cycle.sample(t)
+    swing = np.arctan2(p[..., 1], p[..., 0])
+    reach = np.hypot(p[..., 0], p[..., 1])
+    target = np.stack([swing, p[..., 2], reach, phi], axis=-1)
+    p0, phi0, _ = cycle.sample(0.0)
+    start = np.array([0.0, p0[2], math.hypot(p0[0], p0[1]), phi0])
+    start_dev, start_pitch = machine_to_device(params, start - params.centre)
+    dev = (target - start) / params.scale
+    pos = np.stack([dev[..., 0], dev[..., 1], -dev[..., 2]], axis=-1) + start_dev
+    return pos, dev[..., 3] + start_pitch
+
+
+class HapticPlayer(Node):
+    def __init__(self, **kwargs):
+        super().__init__("haptic_player", **kwargs)
+        self.declare_parameter("teleop", "touch_jd47")
+        self.declare_parameter("rate", 1000.0)  # Hz
+        self.declare_parameter("start_delay", 1.0)  # s of the start pose, enabled, before the cycle
+        self.declare_parameter("linger", 1.0)  # s at the end pose before releasing the deadman
+        self.declare_parameter("loop", False)
+        self.declare_parameter("frame_id", "haptic_device")
+        p = lambda n: self.get_parameter(n).value  # noqa: E731
+        self.params = load_teleop_params(p("teleop"))
+        self.cycle = digging_cycle()
+        self.delay, self.linger, self.loop = float(p("start_delay")), float(p("linger")), bool(p("loop"))
+        self.frame_id = p("frame_id")
+        self.pub_pose = self.create_publisher(PoseStamped, "/haptic/pose", 10)
+        self.pub_enable = self.create_publisher(Bool, "/haptic/enable", 10)
+        self.t0 = time.monotonic()
+        self.done = False
+        self.create_timer(1.0 / float(p("rate")), self.tick)
+        self.get_logger().info(f"playing the digging cycle ({self.cycle.duration:.1f} s)")
+
+    def tick(self) -> None:
+        if self.done:
+            return
+        t = time.monotonic() - self.t0 - self.delay
+        total = self.cycle.duration + self.linger
+        if t > total:
+            if self.loop:
+                self.t0 = time.monotonic() - self.delay
+                t = 0.0
+            else:
+                self.pub_enable.publish(Bool(data=False))
+                self.done = True
+                self.get_logger().info("cycle done; deadman released")
+                return
+        pos, pitch = cycle_in_device_space(self.params, self.cycle, min(max(t, 0.0), self.cycle.duration))
+        msg = PoseStamped()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = self.frame_id
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in pos)
+        msg.pose.orientation.x = math.sin(float(pitch) / 2.0)  # rotation about device x
+        msg.pose.orientation.w = math.cos(float(pitch) / 2.0)
+        self.pub_enable.publish(Bool(data=True))
+        self.pub_pose.publish(msg)
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    node = HapticPlayer()
+    try:
+        while rclpy.ok() and not node.done:
+            rclpy.spin_once(node, timeout_sec=0.1)
+        time.sleep(0.2)  # let the last messages go out
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

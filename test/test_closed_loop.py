@@ -1,0 +1,95 @@
+"""haptic_player -> teleop -> dynamics_sim -> cylinder_to_joint, as four processes started
+the way `ros2 run` starts them; this test watches the topics."""
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
+from geometry_msgs.msg import WrenchStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+import backhoe_kinematics as bk
+from backhoe_dynamics import load_dynamics_params
+from backhoe_teleop import load_teleop_params
+from conftest import wait_for
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+from ros2run import ros2_run, stop  # noqa: E402
+
+
+class Watcher(Node):
+    def __init__(self, context):
+        super().__init__("watcher", context=context)
+        self.truth, self.target, self.force, self.cmd, self.state, self.joints = [], [], [], [], [], []
+        now = time.monotonic
+        self.create_subscription(BucketState, "/backhoe/sim/bucket/state", lambda m: self.truth.append(
+            (now(), m.tip_position.x, m.tip_position.y, m.tip_position.z, m.tip_force.z)), 100)
+        self.create_subscription(BucketState, "/backhoe/teleop/target", lambda m: self.target.append(
+            (now(), m.tip_position.x, m.tip_position.y, m.tip_position.z)), 100)
+        self.create_subscription(WrenchStamped, "/haptic/force_feedback", lambda m: self.force.append(
+            (now(), m.wrench.force.x, m.wrench.force.y, m.wrench.force.z)), 100)
+        self.create_subscription(CylinderCommand, "/backhoe/cylinders/command",
+                                 lambda m: self.cmd.append((now(), list(m.length))), 100)
+        self.create_subscription(CylinderState, "/backhoe/cylinders/state",
+                                 lambda m: self.state.append((now(), list(m.length))), 100)
+        self.create_subscription(JointState, "/backhoe/joint_states",
+                                 lambda m: self.joints.append(now()), 100)
+
+
+def test_player_teleop_sim_kinematics_dig_a_cycle(ros):
+    geom = bk.load_geometry("jd47")
+    soil = load_dynamics_params("jd47").soil
+    params = load_teleop_params("touch_jd47")
+    d = ros.domain_id
+    quiet = dict(domain_id=d, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    # 200 Hz of sensor readings and a 250 Hz stylus (the real ones: 500 Hz and 1 kHz) so
+    # that five Python processes leave the 1 kHz physics its real time on two cores.
+    procs = [ros2_run("backhoe_dynamics", "dynamics_sim", "--ros-args", "-p", "publish_rate:=200.0", **quiet),
+             ros2_run("backhoe_kinematics", "cylinder_to_joint", **quiet),
+             ros2_run("backhoe_teleop", "teleop", **quiet)]
+    w = ros.add(Watcher(ros.context))
+    ros.start()
+    try:
+        assert wait_for(lambda: len(w.state) > 20 and len(w.joints) > 20, timeout=20)
+        t_start = time.monotonic()
+        player = ros2_run("backhoe_teleop", "haptic_player", "--ros-args", "-p", "rate:=250.0", **quiet)
+        player.wait(timeout=60)
+        assert player.returncode == 0
+        time.sleep(0.5)
+        t_end = time.monotonic()
+    finally:
+        for p in procs:
+            stop(p)
+    T = np.array([x for x in w.truth if t_start <= x[0] <= t_end])
+    G = np.array([x for x in w.target if t_start <= x[0] <= t_end])
+    F = np.array([x for x in w.force if t_start <= x[0] <= t_end])
+    assert len(G) > 1000 and len(T) > 500
+    # The bucket follows the target (the machine lags it: pump-limited cylinders, soil).
+    idx = np.clip(np.searchsorted(T[:, 0], G[:, 0]), 0, len(T) - 1)
+    err = np.linalg.norm(T[idx, 1:4] - G[:, 1:4], axis=1)
+    rms, worst = float(np.sqrt(np.mean(err**2))), float(err.max())
+    print(f"tracking: RMS {rms:.3f} m, max {worst:.3f} m over {len(G)} targets")
+    for k in (1, 3):  # x and z of the tip go where the target goes
+        assert np.corrcoef(T[idx, k], G[:, k])[0, 1] > 0.8
+    assert rms < 0.6
+    # The force fed back never exceeds the device limit, and rises while in the soil.
+    fm = np.linalg.norm(F[:, 1:4], axis=1)
+    assert fm.max() <= params.max_force + 1e-9
+    in_soil = T[:, 3] < soil.ground_height - 0.05
+    assert in_soil.sum() > 50, "the bucket never dug"
+    jdx = np.clip(np.searchsorted(F[:, 0], T[:, 0]), 0, len(F) - 1)
+    air_before = T[:, 0] < T[np.argmax(in_soil), 0] - 0.5
+    assert np.median(fm[jdx[in_soil]]) > 2 * np.median(fm[jdx[air_before]]) + 0.05
+    # No setpoint ever left the strokes.
+    c = geom.cylinders
+    L = np.array([x[1] for x in w.cmd])
+    assert np.all(L >= c.min_length) and np.all(L <= c.max_length)
+    # Deadman released at the end: the last setpoints hold the measured lengths.
+    last_cmd = np.array(w.cmd[-1][1])
+    last_state = np.array(w.state[-1][1])
+    assert np.max(np.abs(last_cmd - last_state)) < 2e-3
