@@ -56,6 +56,7 @@ class Driver(Node):
 
 
 def run_latency(what: str, where: str, seconds: float) -> dict:
+    """cylinder_to_joint or its bare relay (CylinderState in -> JointState out)."""
     geom = bk.load_geometry("jd47")
     rng = np.random.default_rng(0)
     rows = [list(map(float, y)) for y in bk.random_cylinder_lengths(geom, 1000, rng)]
@@ -109,3 +110,100 @@ def run_latency(what: str, where: str, seconds: float) -> dict:
     lat = np.array(list(driver.back.values())) * 1e-6
     return {"p50_ms": float(np.percentile(lat, 50)), "p99_ms": float(np.percentile(lat, 99)),
             "sent": driver.sent, "lost": driver.sent - len(lat), "rate_hz": driver.sent / seconds}
+
+
+class PoseDriver(Node):
+    """The stylus at `rate` Hz (poses stamped with the wall clock), the deadman held, and
+    a still machine's cylinder state at 100 Hz; records when the command and the force
+    answering each pose come back."""
+
+    def __init__(self, context, geom, rate=1000.0):
+        from backhoe_interfaces.msg import CylinderCommand
+        from geometry_msgs.msg import PoseStamped, WrenchStamped
+        from std_msgs.msg import Bool
+
+        from backhoe_dynamics import load_dynamics_params
+
+        super().__init__("pose_driver", context=context, start_parameter_services=False)
+        self.PoseStamped, self.Bool = PoseStamped, Bool
+        self.pub_pose = self.create_publisher(PoseStamped, "/haptic/pose", 100)
+        self.pub_enable = self.create_publisher(Bool, "/haptic/enable", 10)
+        self.pub_state = self.create_publisher(CylinderState, "/backhoe/cylinders/state", 10)
+        self.state = CylinderState()
+        self.state.length = bk.joints_to_cylinders(geom, load_dynamics_params(geom.name).rest_pose).tolist()
+        self.sent, self.stamps, self.cmd, self.force = 0, [], {}, {}
+        stamp_ns = lambda m: m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec  # noqa: E731
+        self.create_subscription(CylinderCommand, "/backhoe/cylinders/command",
+                                 lambda m: self.cmd.__setitem__(stamp_ns(m), time.time_ns() - stamp_ns(m)), 100)
+        self.create_subscription(WrenchStamped, "/haptic/force_feedback",
+                                 lambda m: self.force.__setitem__(stamp_ns(m), time.time_ns() - stamp_ns(m)), 100)
+        self.running = False
+        self.create_timer(1.0 / rate, self.tick)
+        self.create_timer(0.01, self.tick_state)
+
+    def tick_state(self):
+        self.pub_state.publish(self.state)
+        self.pub_enable.publish(self.Bool(data=True))
+
+    def tick(self):
+        if not self.running:
+            return
+        msg = self.PoseStamped()
+        msg.pose.orientation.w = 1.0
+        msg.pose.position.x = 0.01 * np.sin(self.sent * 1e-3)  # a slow sway
+        now = time.time_ns()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now, 1_000_000_000)
+        self.pub_pose.publish(msg)
+        self.stamps.append(now)
+        self.sent += 1
+
+
+def run_teleop_latency(where: str, seconds: float) -> dict:
+    """teleop: /haptic/pose in -> /backhoe/cylinders/command and /haptic/force_feedback out."""
+    geom = bk.load_geometry("jd47")
+    domain = next(_domain)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    executor = SingleThreadedExecutor(context=ctx)
+    driver = PoseDriver(ctx, geom)
+    executor.add_node(driver)
+    proc, local = None, None
+    try:
+        if where == "one process":
+            from backhoe_teleop.node import TeleopNode
+
+            local = TeleopNode(context=ctx)
+            executor.add_node(local)
+        else:
+            proc = ros2_run("backhoe_teleop", "teleop", domain_id=domain)
+        end = time.monotonic() + 20
+        while not (driver.pub_pose.get_subscription_count() and driver.count_publishers("/backhoe/cylinders/command")):
+            executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() > end:
+                raise RuntimeError(f"teleop ({where}) never connected")
+        t_end = time.monotonic() + 1.0
+        while time.monotonic() < t_end:  # cylinder states and the deadman reach it first
+            executor.spin_once(timeout_sec=0.01)
+        driver.running = True
+        t_end = time.monotonic() + seconds
+        while time.monotonic() < t_end:
+            executor.spin_once(timeout_sec=0.01)
+        driver.running = False
+        t_end = time.monotonic() + 1.0
+        while time.monotonic() < t_end:
+            executor.spin_once(timeout_sec=0.01)
+    finally:
+        executor.shutdown()
+        driver.destroy_node()
+        if local is not None:
+            local.destroy_node()
+        ctx.try_shutdown()
+        if proc is not None:
+            stop(proc)
+    out = {"sent": driver.sent}
+    for name, got in (("command", driver.cmd), ("force", driver.force)):
+        lat = np.array([got[s] for s in driver.stamps if s in got]) * 1e-6  # answers to our poses
+        out[f"{name} p50_ms"] = float(np.percentile(lat, 50))
+        out[f"{name} p99_ms"] = float(np.percentile(lat, 99))
+        out[f"{name} lost"] = driver.sent - len(lat)
+    return out

@@ -126,6 +126,19 @@ def main() -> int:
         results[f"latency {what}, {where}"] = r
         print(f"  {what:18s} {where:17s} p50 {r['p50_ms']:6.3f} ms  p99 {r['p99_ms']:6.3f} ms "
               f"(runs {r['p99_runs_ms']})  sent {r['sent']}  lost {r['lost']}")
+    print("== teleop latency at a 1 kHz device pose stream (pose in -> command out, pose in -> force out)")
+    from latency import run_teleop_latency
+
+    tele = {}
+    for _ in range(args.runs):
+        for where in ("one process", "across processes"):
+            tele.setdefault(where, []).append(run_teleop_latency(where, args.seconds))
+    for where, rs in tele.items():
+        r = {k: float(np.median([x[k] for x in rs])) for k in rs[0] if k != "sent"}
+        r["lost"] = sum(x["command lost"] + x["force lost"] for x in rs)
+        results[f"teleop latency, {where}"] = r
+        print(f"  teleop {where:17s} command p50 {r['command p50_ms']:6.3f} p99 {r['command p99_ms']:6.3f} ms; "
+              f"force p50 {r['force p50_ms']:6.3f} p99 {r['force p99_ms']:6.3f} ms; lost {r['lost']:.0f}")
     print("== dynamics (jd47)")
     from dynamics import run as run_dynamics
 
@@ -151,6 +164,10 @@ def main() -> int:
           f"{node['p99_ms'] / relay['p99_ms']:.2f}x (goal <= 1.5x)")
     lost = sum(v["lost"] for k, v in results.items() if k.startswith("latency"))
     print(f"  messages lost {lost} (goal 0)")
+    t1, t2 = results["teleop latency, one process"], results["teleop latency, across processes"]
+    print(f"  teleop one process p99 command {t1['command p99_ms']:.3f} ms, force {t1['force p99_ms']:.3f} ms (goal <= 2 ms)")
+    print(f"  teleop across processes p99 command {t2['command p99_ms']:.3f} ms vs relay {relay['p99_ms']:.3f} ms: "
+          f"{t2['command p99_ms'] / relay['p99_ms']:.2f}x (goal <= 1.5x)")
     print(f"  dynamics real-time factor at 1 kHz {dyn['real-time factor at 1 kHz: ours']:.2f}x (goal >= 20x)")
     print(f"  recorder at 5000 msg/s across processes: lost {bag['lost']} (goal 0)")
     if args.json:

@@ -67,7 +67,7 @@ def arm_state(geom: Geometry, length, velocity, force, stroke_tolerance: float =
     theta_dot = (w1, yd[2] / arm[2], yd[3] / arm[3], yd[4] / arm[4])
     tau = (arm[0] * f[0] + arm[1] * f[1], arm[2] * f[2], arm[3] * f[3], arm[4] * f[4])  # joint_torques
     tip, phi = forward_kinematics(geom, theta)
-    tip_velocity, tip_force = _tip_rates_and_force(geom, theta, theta_dot, tau)
+    tip_velocity, tip_force = tip_velocity_and_force(geom, theta, theta_dot, tau)
     return ArmState(theta=np.asarray(theta), theta_dot=np.array(theta_dot), tau=np.array(tau),
                     tip=np.asarray(tip), phi=float(phi), tip_velocity=tip_velocity,
                     tip_force=tip_force, R04=bucket_rotation(geom, theta))
@@ -85,7 +85,7 @@ def _floats(name, values) -> list:
     return out
 
 
-def _tip_rates_and_force(geom, theta, theta_dot, tau):
+def tip_velocity_and_force(geom, theta, theta_dot, tau):
     """v = Jv theta_dot and the least-squares F of tau = Jv^T F, with Jv of
     :func:`~backhoe_kinematics.arm.jacobian` taken apart: the swing joint sees only the
     tangential force, r0 F_t; joints 2-4 see the in-plane force, -z_k F_r + r_k F_z,

@@ -17,7 +17,7 @@ import numpy as np
 import backhoe_kinematics as bk
 from backhoe_kinematics.arm import check_joint_range
 from backhoe_kinematics.geometry import GeometryError
-from backhoe_kinematics.sensing import SensorError, arm_state
+from backhoe_kinematics.sensing import SensorError, arm_state, tip_velocity_and_force
 
 AXES = ("swing", "height", "reach", "bucket_angle")
 
@@ -247,10 +247,8 @@ class Teleop:
         self.last_y, self.last_v, self.last_t = y_cmd, v_cmd, t
         # Force: the soil's push on the bucket (the statics of the measured forces, less
         # the arm's own weight), scaled down; walls where the target left the reachable set.
-        G = self.model.gravity(st.theta)
-        tau_load = st.tau - G
-        Jv = bk.jacobian(self.geom, st.theta)[:3]
-        F_tip = np.linalg.lstsq(Jv.T, tau_load, rcond=1e-9)[0]  # what the bucket pushes with
+        tau_load = st.tau - self.model.gravity(st.theta)
+        _, F_tip = tip_velocity_and_force(self.geom, st.theta, np.zeros(4), tau_load)  # the bucket's push
         c1, s1 = math.cos(st.theta[0]), math.sin(st.theta[0])
         lateral = -s1 * F_tip[0] + c1 * F_tip[1]
         radial = c1 * F_tip[0] + s1 * F_tip[1]

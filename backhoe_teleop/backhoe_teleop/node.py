@@ -76,14 +76,16 @@ class TeleopNode(Node):
         self.pose = (pos, stylus_pitch(msg.pose.orientation))
         self.pose_time = time.monotonic()
         self.device_frame = msg.header.frame_id or self.device_frame
-        self.control()
+        self.control(msg.header.stamp)
 
     def on_timer(self) -> None:
         now = time.monotonic()
         if self.pose_time is None or now - self.pose_time > self.params.pose_timeout:
             self.control()  # no fresh poses: keep holding (and ramping from the measured lengths)
 
-    def control(self) -> None:
+    def control(self, stamp=None) -> None:
+        """One step of the core; outputs carry the stamp of the pose they answer (now,
+        when holding on the timer)."""
         try:
             out = self.core.step(time.monotonic(), self.pose, self.pose_time, self.enable, self.estop,
                                  self.state, self.state_time)
@@ -91,7 +93,8 @@ class TeleopNode(Node):
             self.get_logger().error(f"teleop step failed: {exc}", throttle_duration_sec=1.0)
             self.core.anchor = None
             return
-        stamp = self.get_clock().now().to_msg()
+        if stamp is None:
+            stamp = self.get_clock().now().to_msg()
         if out.length is not None and np.all(np.isfinite(out.length)):
             cmd = CylinderCommand()
             cmd.header.stamp = stamp
