@@ -110,3 +110,47 @@ def test_replay_keeps_the_recorded_timing(ros, tmp_path):
     # Measured at a subscriber, so DDS delivery jitter is in it too (on this 2-core
     # machine a few intervals in a hundred exceed 1 ms when other tests load it).
     assert np.median(err) < 3e-4 and np.percentile(err, 90) < 1e-3, np.percentile(err, [50, 90, 100])
+
+
+def test_replay_options_rate_filter_remap_offset_and_clock(ros, tmp_path):
+    """--rate 2 halves the spacing; --topics keeps one topic; --remap renames it;
+    --start-offset skips the start; --clock publishes the bag's time."""
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Bool
+
+    bag = BagWriter(tmp_path / "opts", flush_period=0.0)
+    bag.add_topic("/backhoe/cylinders/state", "backhoe_interfaces/msg/CylinderState", "")
+    bag.add_topic("/haptic/enable", "std_msgs/msg/Bool", "")
+    for k in range(100):
+        m = CylinderState()
+        m.header.stamp.sec = k
+        t = 1_000_000_000 + k * 20_000_000
+        bag.write("/backhoe/cylinders/state", serialize_message(m), t)
+        bag.write("/haptic/enable", serialize_message(Bool(data=True)), t + 1)
+    bag.close()
+    got, clock, other = {}, [], []
+    probe = ros.add(Node("opts_probe", context=ros.context))
+    probe.create_subscription(CylinderState, "/replayed/state",
+                              lambda m: got.__setitem__(m.header.stamp.sec, time.perf_counter()), 200)
+    probe.create_subscription(Clock, "/clock", clock.append, 200)
+    probe.create_subscription(Bool, "/haptic/enable", other.append, 200)
+    ros.start()
+    from ros2run import ros2_run, stop
+
+    proc = ros2_run("backhoe_bag", "replay", str(tmp_path / "opts"), "--rate", "2",
+                    "--topics", "/backhoe/cylinders/state", "--remap", "/backhoe/cylinders/state:=/replayed/state",
+                    "--start-offset", "0.5", "--clock", "100", domain_id=ros.domain_id,
+                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        stop(proc)
+    assert proc.returncode == 0, out
+    assert wait_for(lambda: len(got) >= 74, timeout=5), (len(got), out)
+    assert min(got) == 25  # 0.5 s of 20 ms steps skipped
+    assert not other  # filtered out
+    ks = sorted(got)
+    dt = np.median(np.diff([got[k] for k in ks]) / np.diff(ks))
+    assert abs(dt - 0.010) < 5e-4  # 20 ms at rate 2
+    assert clock and clock[0].clock.sec == 1

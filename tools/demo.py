@@ -59,6 +59,8 @@ def main() -> int:
     ap.add_argument("--stylus-rate", type=float, default=250.0,
                     help="haptic_player rate, Hz (the device's is 1 kHz; 250 leaves a 2-core "
                          "machine enough for the 1 kHz physics)")
+    ap.add_argument("--sensor-rate", type=float, default=200.0,
+                    help="dynamics_sim publish rate, Hz (its default is 500)")
     args = ap.parse_args()
     out = args.out or ROOT / "build" / "demo" / datetime.now().strftime("dig_%Y%m%d_%H%M%S")
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -67,7 +69,7 @@ def main() -> int:
     quiet = dict(domain_id=args.domain, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     procs = {
         "dynamics_sim": ros2_run("backhoe_dynamics", "dynamics_sim", "--ros-args", "-p",
-                                 "publish_rate:=200.0", **quiet),
+                                 f"publish_rate:={args.sensor_rate}", **quiet),
         "cylinder_to_joint": ros2_run("backhoe_kinematics", "cylinder_to_joint", **quiet),
         "teleop": ros2_run("backhoe_teleop", "teleop", **quiet),
         "record": ros2_run("backhoe_bag", "record", "--ros-args", "-p", f"output:={out}",
