@@ -11,7 +11,6 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-import backhoe_kinematics as bk
 from backhoe_dynamics.node import DynamicsSim
 from backhoe_kinematics.node import CylinderToJoint
 from conftest import wait_for

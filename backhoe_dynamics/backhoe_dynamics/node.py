@@ -14,16 +14,15 @@ import sys
 import time
 
 import numpy as np
-import rclpy
 from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.event_handler import PublisherEventCallbacks
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 import backhoe_kinematics as bk
 from backhoe_kinematics.geometry import LINK_NAMES, GeometryError
+from backhoe_kinematics.rosutil import diagnostic_array, spin_node
 
 from .params import load_dynamics_params
 from .sim import Command, Simulator
@@ -168,38 +167,17 @@ class DynamicsSim(Node):
             level, message = DiagnosticStatus.WARN, "command timed out: valves closed, holding"
         else:
             level, message = DiagnosticStatus.OK, "ok"
-        st = DiagnosticStatus(level=level, name="backhoe_dynamics: dynamics_sim", message=message,
-                              hardware_id=f"sim/{self.geom.name}")
         values = {"sim_time": f"{self.sim_time:.3f}", "commands": self.commands,
                   "refused": self.refused, "valves": "open" if active else "closed",
                   "skipped_s": f"{self.skipped:.3f}"}
-        st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        arr = DiagnosticArray()
-        arr.header.stamp = self.get_clock().now().to_msg()
-        arr.status = [st]
-        self.pub_diag.publish(arr)
+        self.pub_diag.publish(diagnostic_array(self.get_clock().now().to_msg(), level,
+                                               "backhoe_dynamics: dynamics_sim", message,
+                                               f"sim/{self.geom.name}", values))
         self.last_refusal = None
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = DynamicsSim()
-    except (GeometryError, ValueError) as exc:
-        print(f"dynamics_sim: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:  # a callback caught by the shutdown (SIGTERM) is no error
-        if rclpy.ok():
-            raise
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(DynamicsSim, "dynamics_sim", args)
 
 
 if __name__ == "__main__":

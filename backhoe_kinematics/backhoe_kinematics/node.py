@@ -12,18 +12,17 @@ import math
 import sys
 import time
 
-import rclpy
 from backhoe_interfaces.msg import BucketState, CylinderState
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Point, PoseStamped
 from rclpy.event_handler import PublisherEventCallbacks
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
 from .figure import stick_figure
-from .geometry import LINK_NAMES, GeometryError, load_geometry
+from .geometry import LINK_NAMES, load_geometry
+from .rosutil import diagnostic_array, spin_node
 from .sensing import SensorError, arm_state, rotation_to_quaternion
 
 REASONS = ("not_finite", "out_of_stroke", "swing_disagree", "internal")
@@ -186,38 +185,17 @@ class CylinderToJoint(Node):
         if changed or now - self.last_diag_ns >= self.diag_period_ns:
             self.last_status = key
             self.last_diag_ns = now
-            st = DiagnosticStatus(level=level, name="backhoe_kinematics: cylinder_to_joint",
-                                  message=message, hardware_id=f"backhoe/{self.geom.name}")
             values = {"received": self.received, "published": self.published,
                       **{f"dropped_{k}": v for k, v in self.dropped.items()}}
             if self.last_drop is not None:
                 values["last_drop_reason"] = self.last_drop[1]
-            st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-            arr = DiagnosticArray()
-            arr.header.stamp = self.get_clock().now().to_msg()
-            arr.status = [st]
-            self.pub_diag.publish(arr)
+            self.pub_diag.publish(diagnostic_array(
+                self.get_clock().now().to_msg(), level, "backhoe_kinematics: cylinder_to_joint",
+                message, f"backhoe/{self.geom.name}", values))
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = CylinderToJoint()
-    except GeometryError as exc:
-        print(f"cylinder_to_joint: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:  # a callback caught by the shutdown (SIGTERM) is no error
-        if rclpy.ok():
-            raise
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(CylinderToJoint, "cylinder_to_joint", args)
 
 
 if __name__ == "__main__":

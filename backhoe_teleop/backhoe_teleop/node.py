@@ -14,16 +14,14 @@ import sys
 import time
 
 import numpy as np
-import rclpy
 from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, WrenchStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import Bool
 
 import backhoe_kinematics as bk
-from backhoe_kinematics.geometry import GeometryError
+from backhoe_kinematics.rosutil import diagnostic_array, spin_node
 
 from .core import Teleop, load_teleop_params, target_to_pose
 
@@ -119,35 +117,14 @@ class TeleopNode(Node):
 
     def publish_diagnostics(self) -> None:
         level = DiagnosticStatus.OK if self.last_hold is None else DiagnosticStatus.WARN
-        st = DiagnosticStatus(level=level, name="backhoe_teleop: teleop",
-                              message="driving" if self.last_hold is None else f"holding: {self.last_hold}",
-                              hardware_id=f"teleop/{self.geom.name}")
-        st.values = [KeyValue(key="enable", value=str(self.enable)), KeyValue(key="estop", value=str(self.estop))]
-        arr = DiagnosticArray()
-        arr.header.stamp = self.get_clock().now().to_msg()
-        arr.status = [st]
-        self.pub_diag.publish(arr)
+        self.pub_diag.publish(diagnostic_array(
+            self.get_clock().now().to_msg(), level, "backhoe_teleop: teleop",
+            "driving" if self.last_hold is None else f"holding: {self.last_hold}",
+            f"teleop/{self.geom.name}", {"enable": self.enable, "estop": self.estop}))
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = TeleopNode()
-    except (GeometryError, ValueError) as exc:
-        print(f"teleop: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:  # a callback caught by the shutdown (SIGTERM) is no error
-        if rclpy.ok():
-            raise
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(TeleopNode, "teleop", args)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,44 @@
+"""What every node of the suite does the same way: start and stop, and diagnostics."""
+from __future__ import annotations
+
+import sys
+
+from .geometry import GeometryError
+
+
+def spin_node(factory, name: str, args=None) -> int:
+    """``main()`` of a node: init, build it (a bad parameter file is a clear message and
+    exit status 2, not a traceback), spin until SIGINT/SIGTERM, shut down cleanly."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=args)
+    try:
+        node = factory()
+    except (GeometryError, ValueError) as exc:
+        print(f"{name}: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:  # a callback caught by the shutdown (SIGTERM) is no error
+        if rclpy.ok():
+            raise
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def diagnostic_array(stamp, level, name: str, message: str, hardware_id: str, values: dict):
+    """A DiagnosticArray with one status."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    st = DiagnosticStatus(level=level, name=name, message=message, hardware_id=hardware_id)
+    st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+    arr = DiagnosticArray()
+    arr.header.stamp = stamp
+    arr.status = [st]
+    return arr
