@@ -1,1 +1,1 @@
-"""backhoe_bag: record the suite to rosbag2/MCAP bags (issue 5, in progress)."""
+"""backhoe_bag: record the suite to rosbag2/MCAP bags; reindex, info, replay, plot."""
