@@ -55,50 +55,39 @@ class Driver(Node):
         self.back[t] = time.time_ns() - t
 
 
-def run_latency(what: str, where: str, seconds: float) -> dict:
-    """cylinder_to_joint or its bare relay (CylinderState in -> JointState out)."""
-    geom = bk.load_geometry("jd47")
-    rng = np.random.default_rng(0)
-    rows = [list(map(float, y)) for y in bk.random_cylinder_lengths(geom, 1000, rng)]
+def _session(make_driver, make_local, start_proc, connected, seconds: float, settle: float):
+    """Run a driver node against the node under test (in this process when make_local is
+    given, else the process start_proc(domain) starts) for `seconds` once connected;
+    returns the driver with what it recorded."""
     domain = next(_domain)
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
     executor = SingleThreadedExecutor(context=ctx)
-    driver = Driver(ctx, rows)
+    driver = make_driver(ctx)
     executor.add_node(driver)
     proc, local = None, None
-    try:
-        if where == "one process":
-            if what == "bare relay":
-                from relay import Relay
 
-                local = Relay(context=ctx)
-            else:
-                from backhoe_kinematics.node import CylinderToJoint
-
-                local = CylinderToJoint(context=ctx)
-            executor.add_node(local)
-        elif what == "bare relay":
-            env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-            proc = subprocess.Popen([sys.executable, str(HERE / "relay.py")], env=env, start_new_session=True)
-        else:
-            proc = ros2_run("backhoe_kinematics", "cylinder_to_joint", domain_id=domain)
-        end = time.monotonic() + 20
-        while not (driver.pub.get_subscription_count() and driver.count_publishers("/backhoe/joint_states")):
-            executor.spin_once(timeout_sec=0.05)
-            if time.monotonic() > end:
-                raise RuntimeError(f"{what} ({where}) never connected")
-        t_end = time.monotonic() + 0.5
-        while time.monotonic() < t_end:  # let both directions finish matching
-            executor.spin_once(timeout_sec=0.01)
-        driver.running = True
-        t_end = time.monotonic() + seconds
+    def spin_for(s):
+        t_end = time.monotonic() + s
         while time.monotonic() < t_end:
             executor.spin_once(timeout_sec=0.01)
+
+    try:
+        if make_local is not None:
+            local = make_local(ctx)
+            executor.add_node(local)
+        else:
+            proc = start_proc(domain)
+        end = time.monotonic() + 20
+        while not connected(driver):
+            executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() > end:
+                raise RuntimeError("the node under test never connected")
+        spin_for(settle)  # let both directions finish matching (and inputs arrive)
+        driver.running = True
+        spin_for(seconds)
         driver.running = False
-        t_end = time.monotonic() + 1.0
-        while time.monotonic() < t_end and len(driver.back) < driver.sent:
-            executor.spin_once(timeout_sec=0.01)
+        spin_for(1.0)  # drain
     finally:
         executor.shutdown()
         driver.destroy_node()
@@ -107,6 +96,32 @@ def run_latency(what: str, where: str, seconds: float) -> dict:
         ctx.try_shutdown()
         if proc is not None:
             stop(proc)
+    return driver
+
+
+def run_latency(what: str, where: str, seconds: float) -> dict:
+    """cylinder_to_joint or its bare relay (CylinderState in -> JointState out)."""
+    geom = bk.load_geometry("jd47")
+    rows = [list(map(float, y)) for y in bk.random_cylinder_lengths(geom, 1000, np.random.default_rng(0))]
+
+    def make_local(ctx):
+        if what == "bare relay":
+            from relay import Relay
+
+            return Relay(context=ctx)
+        from backhoe_kinematics.node import CylinderToJoint
+
+        return CylinderToJoint(context=ctx)
+
+    def start_proc(domain):
+        if what == "bare relay":
+            env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+            return subprocess.Popen([sys.executable, str(HERE / "relay.py")], env=env, start_new_session=True)
+        return ros2_run("backhoe_kinematics", "cylinder_to_joint", domain_id=domain)
+
+    driver = _session(lambda ctx: Driver(ctx, rows), make_local if where == "one process" else None,
+                      start_proc, lambda d: d.pub.get_subscription_count() and d.count_publishers("/backhoe/joint_states"),
+                      seconds, settle=0.5)
     lat = np.array(list(driver.back.values())) * 1e-6
     return {"p50_ms": float(np.percentile(lat, 50)), "p99_ms": float(np.percentile(lat, 99)),
             "sent": driver.sent, "lost": driver.sent - len(lat), "rate_hz": driver.sent / seconds}
@@ -161,45 +176,16 @@ class PoseDriver(Node):
 def run_teleop_latency(where: str, seconds: float) -> dict:
     """teleop: /haptic/pose in -> /backhoe/cylinders/command and /haptic/force_feedback out."""
     geom = bk.load_geometry("jd47")
-    domain = next(_domain)
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    executor = SingleThreadedExecutor(context=ctx)
-    driver = PoseDriver(ctx, geom)
-    executor.add_node(driver)
-    proc, local = None, None
-    try:
-        if where == "one process":
-            from backhoe_teleop.node import TeleopNode
 
-            local = TeleopNode(context=ctx)
-            executor.add_node(local)
-        else:
-            proc = ros2_run("backhoe_teleop", "teleop", domain_id=domain)
-        end = time.monotonic() + 20
-        while not (driver.pub_pose.get_subscription_count() and driver.count_publishers("/backhoe/cylinders/command")):
-            executor.spin_once(timeout_sec=0.05)
-            if time.monotonic() > end:
-                raise RuntimeError(f"teleop ({where}) never connected")
-        t_end = time.monotonic() + 1.0
-        while time.monotonic() < t_end:  # cylinder states and the deadman reach it first
-            executor.spin_once(timeout_sec=0.01)
-        driver.running = True
-        t_end = time.monotonic() + seconds
-        while time.monotonic() < t_end:
-            executor.spin_once(timeout_sec=0.01)
-        driver.running = False
-        t_end = time.monotonic() + 1.0
-        while time.monotonic() < t_end:
-            executor.spin_once(timeout_sec=0.01)
-    finally:
-        executor.shutdown()
-        driver.destroy_node()
-        if local is not None:
-            local.destroy_node()
-        ctx.try_shutdown()
-        if proc is not None:
-            stop(proc)
+    def make_local(ctx):
+        from backhoe_teleop.node import TeleopNode
+
+        return TeleopNode(context=ctx)
+
+    driver = _session(lambda ctx: PoseDriver(ctx, geom), make_local if where == "one process" else None,
+                      lambda domain: ros2_run("backhoe_teleop", "teleop", domain_id=domain),
+                      lambda d: d.pub_pose.get_subscription_count() and d.count_publishers("/backhoe/cylinders/command"),
+                      seconds, settle=1.0)  # cylinder states and the deadman reach it first
     out = {"sent": driver.sent}
     for name, got in (("command", driver.cmd), ("force", driver.force)):
         lat = np.array([got[s] for s in driver.stamps if s in got]) * 1e-6  # answers to our poses
