@@ -124,3 +124,20 @@ def test_without_commands_the_valves_close_and_the_arm_holds(rig):
     after = np.array(op.states[-1].length)
     assert np.max(np.abs(after - before)) < 1e-3  # holds (leakage sag only)
     assert wait_for(lambda: any("timed out" in d.message for d in op.diags), timeout=2)
+
+
+def test_sensor_noise_and_quantisation(ros):
+    """Noise off: the readings are the truth; noise on: spread as asked; quantised: on the grid."""
+    sim = ros.add(DynamicsSim(context=ros.context, parameter_overrides=[
+        Parameter("publish_rate", value=100.0), Parameter("noise_length", value=0.001),
+        Parameter("noise_force", value=50.0), Parameter("quantisation_length", value=0.0005)]))
+    op = ros.add(Operator(ros.context))
+    ros.start()
+    assert wait_for(lambda: len(op.states) > 150, timeout=10)
+    L = np.array([s.length for s in op.states[20:]])
+    F = np.array([s.force for s in op.states[20:]])
+    # The arm holds still (valves closed): what varies is the sensors' noise.
+    assert 0.0006 < np.std(L[:, 3]) < 0.0015
+    assert 20.0 < np.std(F[:, 3]) < 80.0
+    np.testing.assert_allclose(L / 0.0005, np.round(L / 0.0005), atol=1e-6)
+    assert sim.noise == (0.001, 0.0, 50.0)

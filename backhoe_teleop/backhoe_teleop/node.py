@@ -52,13 +52,18 @@ class TeleopNode(Node):
         self.pub_target = self.create_publisher(BucketState, "/backhoe/teleop/target", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(PoseStamped, "/haptic/pose", self.on_pose, 10)
-        self.create_subscription(Bool, "/haptic/enable", lambda m: setattr(self, "enable", bool(m.data)), 10)
+        self.create_subscription(Bool, "/haptic/enable", self.on_enable, 10)
         self.create_subscription(Bool, "/backhoe/estop", self.on_estop, 10)
         self.create_subscription(CylinderState, "/backhoe/cylinders/state", self.on_state, 10)
         self.create_timer(0.01, self.on_timer)
         self.create_timer(1.0, self.publish_diagnostics)
         self.get_logger().info(f"teleop of {self.geom.name} with {self.params.geometry} mapping, "
                                f"{self.params.mode} mode")
+
+    def on_enable(self, msg: Bool) -> None:
+        was, self.enable = self.enable, bool(msg.data)
+        if was and not self.enable:
+            self.control()  # released: hold now, not at the next pose
 
     def on_estop(self, msg: Bool) -> None:
         self.estop = bool(msg.data)

@@ -1,0 +1,118 @@
+"""The teleop node in this process (real rclpy): each hold case within one control
+period, the clutch, and the force topic."""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from backhoe_interfaces.msg import CylinderCommand, CylinderState
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.node import Node
+from std_msgs.msg import Bool
+
+import backhoe_kinematics as bk
+from backhoe_dynamics import load_dynamics_params
+from backhoe_teleop.node import TeleopNode
+from conftest import wait_for
+
+
+class Stylus(Node):
+    def __init__(self, context):
+        super().__init__("stylus", context=context)
+        self.pose = self.create_publisher(PoseStamped, "/haptic/pose", 10)
+        self.enable = self.create_publisher(Bool, "/haptic/enable", 10)
+        self.estop = self.create_publisher(Bool, "/backhoe/estop", 10)
+        self.state = self.create_publisher(CylinderState, "/backhoe/cylinders/state", 10)
+        self.cmds, self.forces = [], []
+        self.create_subscription(CylinderCommand, "/backhoe/cylinders/command",
+                                 lambda m: self.cmds.append((time.monotonic(), np.array(m.length))), 100)
+        self.create_subscription(WrenchStamped, "/haptic/force_feedback",
+                                 lambda m: self.forces.append(np.array([m.wrench.force.x, m.wrench.force.y,
+                                                                        m.wrench.force.z])), 100)
+
+    def send_pose(self, x, y, z, pitch=0.0):
+        m = PoseStamped()
+        m.header.frame_id = "touch"
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = x, y, z
+        m.pose.orientation.x, m.pose.orientation.w = math.sin(pitch / 2), math.cos(pitch / 2)
+        self.pose.publish(m)
+
+
+def _rig(ros):
+    geom = bk.load_geometry("jd47")
+    node = ros.add(TeleopNode(context=ros.context))
+    st = ros.add(Stylus(ros.context))
+    ros.start()
+    for pub in (st.pose, st.enable, st.estop, st.state):
+        assert wait_for(lambda pub=pub: pub.get_subscription_count() > 0)
+    assert wait_for(lambda: node.pub_cmd.get_subscription_count() > 0)
+    y = bk.joints_to_cylinders(geom, load_dynamics_params("jd47").rest_pose)
+    msg = CylinderState()
+    msg.length = y.tolist()
+    return node, st, y, msg
+
+
+def _drive(st, msg, seconds, y_off=0.0, period=0.004, enable=True):
+    end = time.monotonic() + seconds
+    k = 0
+    while time.monotonic() < end:
+        st.state.publish(msg)
+        st.enable.publish(Bool(data=enable))
+        st.send_pose(0.0, y_off + 0.0002 * k, 0.0)
+        k += 1
+        time.sleep(period)
+
+
+def test_each_hold_case_holds_within_one_control_period(ros):
+    node, st, y, msg = _rig(ros)
+    _drive(st, msg, 0.5)
+    moving = st.cmds[-1][1]
+    assert np.max(np.abs(moving - y)) > 1e-3, "the stylus did not move the setpoints"
+    assert node.last_hold is None
+
+    def holds_now(trigger):
+        n = len(st.cmds)
+        t0 = time.monotonic()
+        trigger()
+        ok = wait_for(lambda: len(st.cmds) > n and np.allclose(st.cmds[-1][1], y, atol=1e-12), timeout=1.0)
+        return ok, st.cmds[-1][0] - t0
+
+    # E-stop: the very next command holds the measured lengths (and the force is zero).
+    ok, dt = holds_now(lambda: st.estop.publish(Bool(data=True)))
+    assert ok and dt < 0.02 and np.all(st.forces[-1] == 0)
+    st.estop.publish(Bool(data=False))
+    _drive(st, msg, 0.3)
+    # Deadman released: held at once.
+    ok, dt = holds_now(lambda: st.enable.publish(Bool(data=False)))
+    assert ok and dt < 0.02
+    _drive(st, msg, 0.3)
+    # NaN pose.
+    ok, dt = holds_now(lambda: st.send_pose(0.0, float("nan"), 0.0))
+    assert ok and dt < 0.02
+    _drive(st, msg, 0.3)
+    # Poses stop: held within the pose timeout plus one timer period.
+    ok, dt = holds_now(lambda: None)
+    assert ok and dt < 0.05 + 0.01 + 0.02
+    assert node.last_hold == "device pose too old"
+
+
+def test_clutch_and_no_state(ros):
+    node, st, y, msg = _rig(ros)
+    # Poses and the deadman but no cylinder state: no command at all.
+    for _ in range(20):
+        st.enable.publish(Bool(data=True))
+        st.send_pose(0.0, 0.0, 0.0)
+        time.sleep(0.004)
+    assert not st.cmds and node.last_hold == "no cylinder state"
+    # Drive, release, move the hand, press again: the first command is where the machine is.
+    _drive(st, msg, 0.4)
+    _drive(st, msg, 0.1, enable=False)
+    n = len(st.cmds)
+    _drive(st, msg, 0.2, y_off=0.04)  # the hand is 4 cm higher than when it let go
+    assert node.last_hold is None  # driving again
+    after = [c for _, c in st.cmds[n:]]
+    np.testing.assert_allclose(after[0], y, atol=1e-9)  # re-anchored where the machine is
+    steps = np.abs(np.diff(np.array(after), axis=0))
+    assert np.all(steps <= node.params.speed_limit * 0.02 + 1e-9)  # no jump, only the ramp
+    assert all(np.linalg.norm(f) <= node.params.max_force + 1e-9 for f in st.forces)
