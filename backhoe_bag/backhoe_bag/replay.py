@@ -1,7 +1,8 @@
 """``ros2 run backhoe_bag replay <bag>``: republish a bag with its timing and QoS.
 
 Options: --rate (playback speed factor), --start-offset (s into the bag), --loop,
---topics (only these), --remap FROM:=TO, --clock HZ (publish /clock with the bag's time).
+--topics (only these), --remap FROM:=TO, --clock HZ (publish /clock with the bag's time),
+--wait S (for subscribers, before the first message).
 The bytes are republished as recorded (raw).  Topics whose type this machine does not
 know are skipped with a warning.  A progress line is shown on a terminal.
 """
@@ -115,6 +116,8 @@ def main(argv=None) -> int:
     ap.add_argument("--topics", nargs="*")
     ap.add_argument("--remap", nargs="*", default=[], metavar="FROM:=TO")
     ap.add_argument("--clock", type=float, default=0.0, metavar="HZ")
+    ap.add_argument("--wait", type=float, default=2.0, metavar="S",
+                    help="wait up to S seconds for a subscriber on every topic before playing")
     args = ap.parse_args(argv)
     if args.rate <= 0:
         ap.error("--rate must be positive")
@@ -130,7 +133,12 @@ def main(argv=None) -> int:
     rclpy.init()
     node = Player(msgs, remap, args.clock)
     try:
-        time.sleep(0.5)  # let subscribers match before the first message
+        # Give subscribers the time to match before the first message: up to --wait s,
+        # less once every topic has one.
+        end = time.monotonic() + args.wait
+        while time.monotonic() < end and not all(p.get_subscription_count() for p in node.pubs.values()):
+            time.sleep(0.02)
+        time.sleep(0.1)
         n = node.play(args.rate, args.loop, progress=sys.stderr.isatty())
         print(f"replay: {n} messages from {args.bag}")
     except (KeyboardInterrupt, ExternalShutdownException):
