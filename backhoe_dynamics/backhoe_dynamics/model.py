@@ -10,16 +10,9 @@ SI units: q rad, tau N m.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-
-def _dh_offset(pin, a, alpha, d):
-    rx = np.array([[1.0, 0.0, 0.0],
-                   [0.0, math.cos(alpha), -math.sin(alpha)],
-                   [0.0, math.sin(alpha), math.cos(alpha)]])
-    return pin.SE3(rx, np.array([a, 0.0, d]))
+from backhoe_kinematics.pinocchio_arm import dh_placement
 
 
 class BackhoeModel:
@@ -35,7 +28,7 @@ class BackhoeModel:
         parent, placement = 0, pin.SE3.Identity()
         for i, link in enumerate(geom.links):
             jid = model.addJoint(parent, pin.JointModelRZ(), placement, f"{link.name}_joint")
-            offset = _dh_offset(pin, geom.dh.a[i], geom.dh.alpha[i], geom.dh.d[i])
+            offset = dh_placement(pin, geom.dh.a[i], geom.dh.alpha[i], geom.dh.d[i])
             body = pin.Inertia(link.mass, np.asarray(link.com, dtype=float),
                                np.asarray(link.inertia, dtype=float))
             model.appendBodyToJoint(jid, offset.act(body), pin.SE3.Identity())

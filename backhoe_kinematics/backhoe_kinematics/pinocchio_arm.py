@@ -11,20 +11,24 @@ import math
 import numpy as np
 
 
+def dh_placement(pin, a: float, alpha: float, d: float):
+    """Trans_z(d) Trans_x(a) Rot_x(alpha): DH frame i seen from the frame of joint i,
+    which is DH frame i-1 turned by theta_i (eq. 13 = Rot_z(theta_i) times this)."""
+    rx = np.array([[1.0, 0.0, 0.0],
+                   [0.0, math.cos(alpha), -math.sin(alpha)],
+                   [0.0, math.sin(alpha), math.cos(alpha)]])
+    return pin.SE3(rx, np.array([a, 0.0, d]))
+
+
 def pinocchio_model(geom):
-    """(model, tip frame id): four revolute-z joints, each joint's placement the
-    previous DH link's Trans_z(d) Trans_x(a) Rot_x(alpha) (eq. 13 = Rot_z(theta) times
-    that), the tip frame after link 4."""
+    """(model, tip frame id): four revolute-z joints, each placed at the previous DH
+    link's dh_placement, the tip frame after link 4."""
     import pinocchio as pin
 
     model = pin.Model()
     parent, placement = 0, pin.SE3.Identity()
     for i in range(4):
         parent = model.addJoint(parent, pin.JointModelRZ(), placement, f"joint{i + 1}")
-        a, alpha, d = geom.dh.a[i], geom.dh.alpha[i], geom.dh.d[i]
-        rx = np.array([[1.0, 0.0, 0.0],
-                       [0.0, math.cos(alpha), -math.sin(alpha)],
-                       [0.0, math.sin(alpha), math.cos(alpha)]])
-        placement = pin.SE3(rx, np.array([a, 0.0, d]))
+        placement = dh_placement(pin, geom.dh.a[i], geom.dh.alpha[i], geom.dh.d[i])
     fid = model.addFrame(pin.Frame("bucket_tip", parent, 0, placement, pin.FrameType.OP_FRAME))
     return model, fid
