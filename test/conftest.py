@@ -101,3 +101,22 @@ def wait_for(predicate, timeout=5.0, period=0.005):
         if value or time.monotonic() > end:
             return value
         time.sleep(period)
+
+
+def run_tool(ros, pkg, exe, *args, timeout=30):
+    """Run a command-line tool (`ros2 run pkg exe args`) on the test's domain to its end:
+    (exit status, everything it printed)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+    from ros2run import ros2_run, stop
+
+    proc = ros2_run(pkg, exe, *args, domain_id=ros.domain_id, stdout=subprocess.PIPE,
+                    stderr=subprocess.STDOUT, text=True)
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+    finally:
+        stop(proc)
+    return proc.returncode, out

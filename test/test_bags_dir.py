@@ -2,7 +2,6 @@
 cylinder states gives back the joint states they recorded."""
 from __future__ import annotations
 
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -15,7 +14,7 @@ from sensor_msgs.msg import JointState
 
 from backhoe_bag.bagfile import BagWriter
 from backhoe_kinematics.node import CylinderToJoint
-from conftest import wait_for
+from conftest import run_tool, wait_for
 
 ROOT = Path(__file__).resolve().parents[1]
 BAGS = sorted(p.parent for p in (ROOT / "bags").glob("*/metadata.yaml"))
@@ -94,15 +93,9 @@ def test_replay_keeps_the_recorded_timing(ros, tmp_path):
     probe.create_subscription(CylinderState, "/backhoe/cylinders/state",
                               lambda m: got.__setitem__(m.header.stamp.sec, time.perf_counter()), 200)
     ros.start()
-    from ros2run import ros2_run, stop
 
-    proc = ros2_run("backhoe_bag", "replay", str(tmp_path / "timing"), domain_id=ros.domain_id,
-                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
-        out, _ = proc.communicate(timeout=30)
-    finally:
-        stop(proc)
-    assert proc.returncode == 0, out
+    code, out = run_tool(ros, "backhoe_bag", "replay", str(tmp_path / "timing"))
+    assert code == 0, out
     assert wait_for(lambda: len(got) >= n - 1, timeout=5), (len(got), out)
     ks = sorted(got)
     dt = np.diff([got[k] for k in ks]) / np.diff(ks)  # s per recorded step
@@ -136,17 +129,11 @@ def test_replay_options_rate_filter_remap_offset_and_clock(ros, tmp_path):
     probe.create_subscription(Clock, "/clock", clock.append, 200)
     probe.create_subscription(Bool, "/haptic/enable", other.append, 200)
     ros.start()
-    from ros2run import ros2_run, stop
 
-    proc = ros2_run("backhoe_bag", "replay", str(tmp_path / "opts"), "--rate", "2",
+    code, out = run_tool(ros, "backhoe_bag", "replay", str(tmp_path / "opts"), "--rate", "2",
                     "--topics", "/backhoe/cylinders/state", "--remap", "/backhoe/cylinders/state:=/replayed/state",
-                    "--start-offset", "0.5", "--clock", "100", domain_id=ros.domain_id,
-                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
-        out, _ = proc.communicate(timeout=30)
-    finally:
-        stop(proc)
-    assert proc.returncode == 0, out
+                    "--start-offset", "0.5", "--clock", "100")
+    assert code == 0, out
     assert wait_for(lambda: len(got) >= 74, timeout=5), (len(got), out)
     assert min(got) == 25  # 0.5 s of 20 ms steps skipped
     assert not other  # filtered out

@@ -183,11 +183,3 @@ def check_joint_range(geom: Geometry, theta, tol: float = 1e-9) -> None:
             f"[{math.degrees(lo[j]):.3f}, {math.degrees(hi[j]):.3f}] deg that its "
             f"cylinder strokes allow")
 
-
-def cylinders_to_pose(geom: Geometry, y, check: bool = True):
-    """Joint angles, tip position and bucket angle from one reading of the cylinders."""
-    from .linkage import cylinders_to_joints
-
-    theta = cylinders_to_joints(geom, y, check)
-    p, phi = forward_kinematics(geom, theta)
-    return theta, p, phi
