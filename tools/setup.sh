@@ -37,7 +37,8 @@ else
     # Pitfall 1: the wheels' CMake exports name the wheel build host's include paths.
     pyinc=$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')
     npinc=$("$venv/bin/python" -c 'import numpy; print(numpy.get_include())')
-    grep -rlE '/opt/python/' "$venv/share" --include='*.cmake' 2>/dev/null | while read -r f; do
+    # (|| true: over a venv patched before, grep finds nothing, which is no failure)
+    { grep -rlE '/opt/python/' "$venv/share" --include='*.cmake' 2>/dev/null || true; } | while read -r f; do
       sed -i -E "s#/opt/python/cp3[0-9]+-cp3[0-9]+/include/python3\.[0-9]+#$pyinc#g; s#/opt/python/[^;\"]*/numpy/(_core|core)/include#$npinc#g" "$f"
     done
     if grep -rlE '/opt/python/' "$venv/share" --include='*.cmake' >/dev/null 2>&1; then
