@@ -17,6 +17,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 import backhoe_kinematics as bk
+from backhoe_kinematics.rosutil import freeze_garbage_collector
 from ros2run import ros2_run, stop
 
 HERE = Path(__file__).resolve().parent
@@ -78,6 +79,7 @@ def _session(make_driver, make_local, start_proc, connected, seconds: float, set
             executor.add_node(local)
         else:
             proc = start_proc(domain)
+        freeze_garbage_collector()  # as spin_node does in the node's own process
         end = time.monotonic() + 20
         while not connected(driver):
             executor.spin_once(timeout_sec=0.05)

@@ -51,7 +51,6 @@ class CylinderToJoint(Node):
         self.swing_tolerance = float(p("swing_tolerance").value)
         self.stale_timeout = float(p("stale_timeout").value)
         marker_rate = float(p("marker_rate").value)
-        self.marker_period_ns = int(1e9 / marker_rate) if marker_rate > 0 else None
         depth = int(p("queue_depth").value)
 
         # No QoS-event handlers on the publishers: each is one more waitable that the
@@ -79,11 +78,16 @@ class CylinderToJoint(Node):
         self.dropped = dict.fromkeys(REASONS, 0)
         self.last_input_ns = None
         self.last_drop = None  # (ns, reason, message)
-        self.last_marker_ns = 0
         self.last_status = None
         self.last_diag_ns = 0
         self.diag_period_ns = int(float(p("diagnostic_period").value) * 1e9)
         self.create_timer(min(0.05, self.stale_timeout / 2), self.check_status)
+        # The markers (150 us to build and publish) go out from their own timer at most
+        # marker_rate times a second, not from the reading's callback, which does only
+        # the joint states' work.
+        self.last_pose = None  # (stamp, theta) of the latest good reading
+        if marker_rate > 0:
+            self.create_timer(1.0 / marker_rate, self.publish_markers)
         self.get_logger().info(
             f"geometry {self.geom.name} ({self.geom.source}), frame {self.frame_id}")
 
@@ -105,9 +109,7 @@ class CylinderToJoint(Node):
             self.drop(now, "internal", f"{type(exc).__name__}: {exc}")
             return
         self.publish(msg.header.stamp, st)
-        if self.marker_period_ns is not None and now - self.last_marker_ns >= self.marker_period_ns:
-            self.last_marker_ns = now
-            self.pub_markers.publish(self.markers(msg.header.stamp, st.theta))
+        self.last_pose = (msg.header.stamp, st.theta)
 
     def drop(self, now_ns: int, reason: str, message: str) -> None:
         self.dropped[reason] += 1
@@ -135,6 +137,12 @@ class CylinderToJoint(Node):
         o.x, o.y, o.z, o.w = rotation_to_quaternion(st.R04)
         self.pub_pose.publish(ps)
         self.published += 1
+
+    def publish_markers(self) -> None:
+        """The stick figure of the latest good reading; nothing new, nothing sent."""
+        if self.last_pose is not None:
+            self.pub_markers.publish(self.markers(*self.last_pose))
+            self.last_pose = None
 
     def markers(self, stamp, theta) -> MarkerArray:
         """The arm as lines; the MarkerArray is built once and its points refilled."""

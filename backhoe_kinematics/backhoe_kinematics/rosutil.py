@@ -1,6 +1,7 @@
 """What every node of the suite does the same way: start and stop, and diagnostics."""
 from __future__ import annotations
 
+import gc
 import sys
 
 from .geometry import GeometryError
@@ -19,6 +20,7 @@ def spin_node(factory, name: str, args=None) -> int:
         print(f"{name}: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    freeze_garbage_collector()
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -30,6 +32,14 @@ def spin_node(factory, name: str, args=None) -> int:
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def freeze_garbage_collector() -> None:
+    """Move everything alive now (modules, geometry, messages) out of the collector's
+    reach.  Called once a node is built: a full collection over those objects took 12 ms
+    here, a stall every few seconds at 1 kHz; after the freeze it takes 6 us."""
+    gc.collect()
+    gc.freeze()
 
 
 def diagnostic_array(stamp, level, name: str, message: str, hardware_id: str, values: dict):
