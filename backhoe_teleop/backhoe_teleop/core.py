@@ -138,6 +138,7 @@ class Teleop:
         self.last_reachable = None
         self.last_t = None
         self.last_device = None
+        self._measured = (None, None)  # (key, (arm state, digging force)) of the last reading
 
     # -- kinematics of targets ----------------------------------------------------
     def measured_target(self, theta) -> np.ndarray:
@@ -204,7 +205,7 @@ class Teleop:
         if reason is not None:
             return self._hold(y_meas, reason)
         try:
-            st = arm_state(self.geom, y_meas, np.zeros(5), state[1], stroke_tolerance=0.002)
+            st, F_dig = self.measured(y_meas, state[1], state_time)
         except SensorError as exc:
             return self._hold(y_meas, f"cylinder state unusable: {exc}")
         device = np.array([*pose[0], pose[1]], dtype=float)
@@ -245,15 +246,9 @@ class Teleop:
         y_cmd = np.clip(y_cmd, np.minimum(self.y_lo, self.last_y), np.maximum(self.y_hi, self.last_y))
         v_cmd = (y_cmd - self.last_y) / dt if dt > 0 else np.zeros(5)
         self.last_y, self.last_v, self.last_t = y_cmd, v_cmd, t
-        # Force: the soil's push on the bucket (the statics of the measured forces, less
-        # the arm's own weight), scaled down; walls where the target left the reachable set.
-        tau_load = st.tau - self.model.gravity(st.theta)
-        _, F_tip = tip_velocity_and_force(self.geom, st.theta, np.zeros(4), tau_load)  # the bucket's push
-        c1, s1 = math.cos(st.theta[0]), math.sin(st.theta[0])
-        lateral = -s1 * F_tip[0] + c1 * F_tip[1]
-        radial = c1 * F_tip[0] + s1 * F_tip[1]
-        # The soil pushes back: minus the bucket's push, in device axes (x swing, y up, z toward).
-        F_dev = -self.p.digging_scale * np.array([lateral, F_tip[2], -radial])
+        # Force: the digging force of the reading, plus walls where the target left the
+        # reachable set.
+        F_dev = F_dig.copy()
         wall_dev, _ = machine_to_device(self.p, target - wanted)
         if np.linalg.norm(wall_dev) > 1e-9:
             v_dev = zero if self.last_device is None or dt == 0 else (device[:3] - self.last_device) / dt
@@ -263,6 +258,24 @@ class Teleop:
         if n > self.p.max_force:
             F_dev = F_dev * (self.p.max_force / n)
         return Output(y_cmd, v_cmd, F_dev, target, None)
+
+    def measured(self, y, f, state_time):
+        """(arm state, digging force on the stylus (3,), N, device axes) of a cylinder
+        reading; computed once per reading (the device's poses come faster than the
+        sensors' readings), raises SensorError for an unusable one."""
+        key = (state_time, y.tobytes(), np.asarray(f, dtype=float).tobytes())
+        if key != self._measured[0]:
+            st = arm_state(self.geom, y, np.zeros(5), f, stroke_tolerance=0.002)
+            # The soil's push on the bucket: the statics of the measured forces, less the
+            # arm's own weight (G of eq. 111), so the operator feels the soil, not the steel.
+            tau_load = st.tau - self.model.gravity(st.theta)
+            _, F_tip = tip_velocity_and_force(self.geom, st.theta, np.zeros(4), tau_load)
+            c1, s1 = math.cos(st.theta[0]), math.sin(st.theta[0])
+            lateral = -s1 * F_tip[0] + c1 * F_tip[1]
+            radial = c1 * F_tip[0] + s1 * F_tip[1]
+            # It pushes back: minus the bucket's push, in device axes (x swing, y up, z toward).
+            self._measured = (key, (st, -self.p.digging_scale * np.array([lateral, F_tip[2], -radial])))
+        return self._measured[1]
 
     def _hold(self, y_meas, reason) -> Output:
         self.anchor = None

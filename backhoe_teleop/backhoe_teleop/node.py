@@ -2,9 +2,9 @@
 
 Subscribes /haptic/pose (PoseStamped, m), /haptic/enable (Bool, the deadman),
 /backhoe/estop (Bool), /backhoe/cylinders/state (CylinderState).  For every device pose
-publishes /backhoe/cylinders/command (CylinderCommand), /haptic/force_feedback
-(WrenchStamped, the device's frame) and /backhoe/teleop/target (BucketState: the target
-sent); a 100 Hz timer keeps holding when the poses stop.  /diagnostics says why it
+publishes /backhoe/cylinders/command (CylinderCommand) and /haptic/force_feedback
+(WrenchStamped, the device's frame), and at most target_rate times a second (default
+100 Hz, for plots) /backhoe/teleop/target (BucketState: the target sent); a 100 Hz timer keeps holding when the poses stop.  /diagnostics says why it
 holds.  All of the control is :class:`backhoe_teleop.core.Teleop`.
 """
 from __future__ import annotations
@@ -17,6 +17,7 @@ import numpy as np
 from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from std_msgs.msg import Bool
 
@@ -34,12 +35,21 @@ def stylus_pitch(q) -> float:
 
 class TeleopNode(Node):
     def __init__(self, **kwargs):
+        # As cylinder_to_joint: parameters are read at start, so no parameter services
+        # and no publisher QoS-event handlers, fewer entities in every wait at 1 kHz.
+        kwargs.setdefault("start_parameter_services", False)
         super().__init__("teleop", **kwargs)
         self.declare_parameter("geometry", "jd47")
         self.declare_parameter("teleop", "touch_jd47")  # parameter file name or path
+        # The target is for plots: 100 Hz draws it, and every publish costs the 1 kHz loop
+        # (about 0.1 ms of CPU here, most of it in DDS).  <= 0: with every pose.
+        self.declare_parameter("target_rate", 100.0)
         p = lambda n: self.get_parameter(n).value  # noqa: E731
         self.geom = bk.load_geometry(p("geometry"))
         self.params = load_teleop_params(p("teleop"))
+        rate = float(p("target_rate"))
+        self.target_period = 1.0 / rate if rate > 0 else 0.0
+        self.last_target_time = -math.inf
         self.core = Teleop(self.geom, self.params)
         self.pose = self.pose_time = None
         self.enable = False
@@ -47,14 +57,19 @@ class TeleopNode(Node):
         self.state = self.state_time = None
         self.device_frame = "haptic_device"
         self.last_hold = "starting"
-        self.pub_cmd = self.create_publisher(CylinderCommand, "/backhoe/cylinders/command", 10)
-        self.pub_force = self.create_publisher(WrenchStamped, "/haptic/force_feedback", 10)
-        self.pub_target = self.create_publisher(BucketState, "/backhoe/teleop/target", 10)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(PoseStamped, "/haptic/pose", self.on_pose, 10)
+        quiet = PublisherEventCallbacks(use_default_callbacks=False)
+        pub = lambda kind, topic: self.create_publisher(kind, topic, 10, event_callbacks=quiet)  # noqa: E731
+        self.pub_cmd = pub(CylinderCommand, "/backhoe/cylinders/command")
+        self.pub_force = pub(WrenchStamped, "/haptic/force_feedback")
+        self.pub_target = pub(BucketState, "/backhoe/teleop/target")
+        self.pub_diag = pub(DiagnosticArray, "/diagnostics")
+        # 100 poses (0.1 s at 1 kHz) of queue: a moment's stall delays poses, loses none.
+        self.create_subscription(PoseStamped, "/haptic/pose", self.on_pose, 100)
         self.create_subscription(Bool, "/haptic/enable", self.on_enable, 10)
         self.create_subscription(Bool, "/backhoe/estop", self.on_estop, 10)
         self.create_subscription(CylinderState, "/backhoe/cylinders/state", self.on_state, 10)
+        self._out = (CylinderCommand(), WrenchStamped(), BucketState())
+        self._out[2].header.frame_id = "backhoe_base"
         self.create_timer(0.01, self.on_timer)
         self.create_timer(1.0, self.publish_diagnostics)
         self.get_logger().info(f"teleop of {self.geom.name} with {self.params.geometry} mapping, "
@@ -98,20 +113,20 @@ class TeleopNode(Node):
             return
         if stamp is None:
             stamp = self.get_clock().now().to_msg()
+        cmd, w, t = self._out  # made once and refilled: publish() copies them out
         if out.length is not None and np.all(np.isfinite(out.length)):
-            cmd = CylinderCommand()
             cmd.header.stamp = stamp
             cmd.length, cmd.velocity = out.length.tolist(), out.velocity.tolist()
             self.pub_cmd.publish(cmd)
-        w = WrenchStamped()
         w.header.stamp, w.header.frame_id = stamp, self.device_frame
-        w.wrench.force.x, w.wrench.force.y, w.wrench.force.z = (float(v) for v in out.wrench)
+        w.wrench.force.x, w.wrench.force.y, w.wrench.force.z = out.wrench.tolist()
         self.pub_force.publish(w)
-        if out.target is not None:
+        now = time.monotonic()
+        if out.target is not None and now - self.last_target_time >= self.target_period:
+            self.last_target_time = now
             p, phi = target_to_pose(out.target)
-            t = BucketState()
-            t.header.stamp, t.header.frame_id = stamp, "backhoe_base"
-            t.tip_position.x, t.tip_position.y, t.tip_position.z = (float(v) for v in p)
+            t.header.stamp = stamp
+            t.tip_position.x, t.tip_position.y, t.tip_position.z = p.tolist()
             t.bucket_angle = phi
             self.pub_target.publish(t)
         if out.hold != self.last_hold:
