@@ -1,6 +1,7 @@
 """backhoe_dynamics core: the Lagrangian model against the report, and the hydraulics."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -162,30 +163,22 @@ def test_setpoint_past_the_stroke_is_refused(jd47):
 
 
 def test_holding_a_loaded_pose_sags_no_more_than_the_oil_compresses(jd47):
-    """Valves closed, an extra 2 kN hung on the tip: each cylinder gives by what the oil's
-    bulk modulus allows for the added force (plus the leakage over the time)."""
+    """Valves closed, 200 kg more in the bucket (at its centre of mass): each cylinder
+    gives by what the oil's bulk modulus allows for the added force (plus the leakage over
+    the time)."""
     geom, params = jd47
     hyd = params.hydraulics
     sim = Simulator(geom, params, soil_enabled=False)
     _run(sim, 0.2)
     y_before, _, f_before, _ = sim.readout()
-    load = np.array([0.0, 0.0, -2000.0])
-    base = sim.derivative
-
-    def loaded(x, command):
-        dx, f, y, yd, F = base(x, command)
-        q, qd = x[:4], x[4:8]
-        Jv = bk.jacobian(geom, q)[:3]
-        arm = np.asarray(bk.cylinder_moment_arms(geom, y, check=False))
-        tau = bk.joint_torques(arm, f) + Jv.T @ load
-        dx[4:8] = sim.model.forward_dynamics(q, qd, tau)
-        return dx, f, y, yd, F
-
-    sim.derivative = loaded
+    bucket = geom.links[3]
+    loaded = dataclasses.replace(geom, links=(*geom.links[:3], dataclasses.replace(bucket, mass=bucket.mass + 200.0)))
+    sim.model = BackhoeModel(loaded)  # the arm the hydraulics now hold
     _run(sim, 3.0)
     y_after, yd, f_after, _ = sim.readout()
-    assert np.max(np.abs(yd)) < 1e-3  # it holds: no motion left
     c = geom.cylinders
+    # It holds: no motion left but the creep of the leakage across the pistons.
+    assert np.all(np.abs(yd) <= hyd.leakage * 2 * c.relief_pressure / sim.A_r + 1e-4)
     for i in (2, 3, 4):
         # Series stiffness of the two oil columns at this length.
         V_h = hyd.line_volume_head[i] + sim.A_h[i] * (y_before[i] - c.min_length[i])
@@ -231,6 +224,86 @@ def test_bucket_driven_into_the_soil_feels_it(jd47):
     _run(sim, 4.0)
     assert bk.forward_kinematics(geom, sim.theta)[0][2] > params.soil.ground_height
     assert np.all(sim.readout()[3] == 0)
+
+
+def _random_states(geom, n, rng):
+    """Simulator states spread over the stroke box: poses, speeds, pressures, spools."""
+    for _ in range(n):
+        q = bk.cylinders_to_joints(geom, bk.random_cylinder_lengths(geom, 1, rng)[0])
+        x = np.concatenate([q, rng.normal(0, 0.3, 4), rng.uniform(0.2e6, 25e6, 10), rng.uniform(-1, 1, 5)])
+        yield x
+
+
+def test_derivative_goes_through_the_force_to_torque_map(jd47):
+    """qdd of the simulator = Pinocchio's forward dynamics under the kinematics' own
+    cylinder_forces_to_joint_torques (eqs. 44-89) of its rod forces, plus J^T of the
+    soil force, at states with the tip in the air and in the soil."""
+    geom, params = jd47
+    sim = Simulator(geom, params)
+    model = BackhoeModel(geom)
+    rng = np.random.default_rng(3)
+    in_soil = 0
+    for x in _random_states(geom, 200, rng):
+        dx, f, y, yd, F = sim.derivative(x, Command(bk.joints_to_cylinders(geom, x[:4]), np.zeros(5)))
+        q, qd = x[:4], x[4:8]
+        assert np.allclose(y, bk.joints_to_cylinders(geom, q), atol=1e-12)
+        tau = bk.cylinder_forces_to_joint_torques(geom, y, f) + bk.jacobian(geom, q)[:3].T @ F
+        assert np.allclose(dx[4:8], model.forward_dynamics(q, qd, tau), rtol=1e-9, atol=1e-9)
+        # Power in from the cylinders and the soil = power taken by the joints.
+        tip_v = bk.jacobian(geom, q)[:3] @ qd
+        assert math.isclose(f @ yd + F @ tip_v, tau @ qd, rel_tol=1e-9, abs_tol=1e-6)
+        in_soil += bool(np.any(F != 0))
+    assert in_soil > 10  # some of the poses had the tip in the soil
+
+
+def test_linearised_steps_are_as_accurate_as_rk4(jd47):
+    """The kinematic maps linearised about each step's midpoint (see sim.py) cost no
+    accuracy: 1 ms steps stay within 1e-5 rad of 0.125 ms steps over a 3 s boom and
+    bucket move (linearised about the step's start they were 2.5e-4 rad off)."""
+    geom, params = jd47
+
+    def run(dt):
+        sim = Simulator(geom, params, soil_enabled=False)
+        target = sim.readout()[0].copy()
+        target[2] = geom.cylinders.max_length[2] - 0.01
+        target[4] -= 0.1
+        target[0] += 0.01
+        sim.set_command(Command(target, np.zeros(5)))
+        out = []
+        for k in range(int(round(3.0 / dt))):
+            sim.step(dt)
+            if (k + 1) % int(round(0.01 / dt)) == 0:
+                out.append(sim.theta)
+        return np.array(out)
+
+    coarse, fine = run(1e-3), run(0.125e-3)
+    assert np.ptp(fine, axis=0).max() > 0.1  # the arm really moved
+    assert np.abs(coarse - fine).max() < 1e-5
+
+
+def test_compiled_kernels_equal_the_plain_python_ones(jd47):
+    """numba compiles the simulator's inner loops (make setup installs it); the compiled
+    and the plain-Python versions of each agree."""
+    from backhoe_dynamics.hydraulics import cylinder_constants, cylinder_rates
+    from backhoe_dynamics.soil import soil_constants, soil_force_into
+
+    assert hasattr(cylinder_rates, "py_func"), "numba is not compiling cylinder_rates"
+    geom, params = jd47
+    per, s = cylinder_constants(geom, params.hydraulics)
+    sc = soil_constants(params.soil)
+    rng = np.random.default_rng(4)
+    for x in _random_states(geom, 100, rng):
+        y = bk.joints_to_cylinders(geom, x[:4])
+        yd, y_set, v_ff = rng.normal(0, 0.2, 5), y + rng.normal(0, 0.05, 5), rng.normal(0, 0.1, 5)
+        for active in (True, False):
+            a, b = np.zeros((4, 5)), np.zeros((4, 5))
+            cylinder_rates(x[8:13], x[13:18], x[18:23], y, yd, active, y_set, v_ff, per, s, a)
+            cylinder_rates.py_func(x[8:13], x[13:18], x[18:23], y, yd, active, y_set, v_ff, per, s, b)
+            assert np.allclose(a, b, rtol=1e-12, atol=1e-9)
+        tip, v = rng.normal(0, 1, 3), rng.normal(0, 1, 3)
+        Fa, Fb = np.zeros(3), np.zeros(3)
+        assert soil_force_into(sc, tip, v, Fa) == soil_force_into.py_func(sc, tip, v, Fb)
+        assert np.allclose(Fa, Fb, rtol=1e-12)
 
 
 def test_malformed_dynamics_file_is_a_clear_error(tmp_path):

@@ -8,7 +8,7 @@ import pytest
 
 import backhoe_kinematics as bk
 from backhoe_kinematics.arm import frames
-from backhoe_kinematics.linkage import _cosine_angle, _Math
+from backhoe_kinematics.linkage import _cosine_angle, _Math, pose_lengths_and_arms
 from backhoe_kinematics.pinocchio_arm import pinocchio_model
 from conftest import stroke_samples
 
@@ -58,6 +58,18 @@ def test_single_sample_path_matches_batch(geom, samples):
         np.testing.assert_allclose(p1, pb[0], atol=1e-13)
         assert phi1 == pytest.approx(float(phib[0]), abs=1e-13)
         np.testing.assert_allclose(bk.reverse_kinematics(geom, p1, phi1), one, atol=1e-9)
+
+
+def test_pose_lengths_and_arms_match_the_two_maps(geom, samples):
+    """The simulator's one-pass kinematics equals joints_to_cylinders and
+    cylinder_moment_arms over the stroke box."""
+    few = samples[::97]
+    theta = bk.cylinders_to_joints(geom, few)
+    arms = bk.cylinder_moment_arms(geom, few)
+    for y, th, arm in zip(few, theta, arms):
+        y1, arm1 = pose_lengths_and_arms(geom, th)
+        np.testing.assert_allclose(y1, y, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(arm1, arm, rtol=1e-10, atol=1e-12)
 
 
 def _cylinder_jacobian_fd(geom, theta, h=1e-6):

@@ -5,7 +5,8 @@ The ROS-free core (model, hydraulic cylinders, soil, simulator) and the node
 """
 from .model import BackhoeModel
 from .params import DynamicsParams, load_dynamics_params
-from .sim import Command, Simulator, integrate_free, soil_force
+from .sim import Command, Simulator, integrate_free
+from .soil import soil_force
 
 __all__ = ["BackhoeModel", "Command", "DynamicsParams", "Simulator", "integrate_free",
            "load_dynamics_params", "soil_force"]

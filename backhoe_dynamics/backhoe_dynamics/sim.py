@@ -4,17 +4,20 @@ State x = [q (4, rad), q_dot (4, rad/s), p_head (5, Pa), p_rod (5, Pa), spool (5
 classical RK4 at a fixed step (1 ms by default): semi-implicit Euler drifts badly in
 energy on this arm, whose M varies strongly with the pose.
 
-Cylinder i (CylinderState order): rod force f = p_head A_head - p_rod A_rod - friction
-+ end-stop force; joint torques through the kinematics' force-to-torque map (eqs.
-44-89), never a shortcut.  Chambers: p_dot = beta / V (Q_valve -+ A y_dot - leakage -
-relief), V = line volume + swept volume.  The valve is a critical-centre 4-way
-proportional valve: spool u = clip(K_p (y_set - y) + v_ff / v_max, -1, 1), orifice flow
-Q = K_v u sqrt(dp), fed by one load-sensing pump (supply = highest working pressure +
-the valves' rated drop, at most the relief setting) whose flow is shared (all flows
-scaled down together when the inflows would exceed it); the outlet is held to the flow
-of the pump-limited speed, so an overrunning load cannot outrun the pump.  Relief and make-up valves
-keep each chamber in [tank, relief].  The end stops are a spring and a one-way damper:
-they store and dissipate energy, never make it.
+The cylinders (valves, pump, chambers, end stops) are :mod:`.hydraulics`; their rod
+forces become joint torques through the kinematics' force-to-torque map (eqs. 44-89),
+never a shortcut, and the soil's force (:mod:`.soil`) at the tip through J^T.
+
+The kinematic maps -- the cylinder lengths y(q) (eqs. 26-43), their moment arms dy/dq
+(eqs. 44-89), the tip position and its Jacobian -- are evaluated once per step, about its
+predicted midpoint q_m = q + q_dot dt/2, and linearised over it: y = y_m + (dy/dq)(q -
+q_m), y_dot = (dy/dq) q_dot, tau = (dy/dq)^T f, the same for the tip; the rigid body
+(Pinocchio's aba) is still evaluated at every RK4 stage.  The power the cylinders put
+in, f . y_dot, is exactly the power tau . q_dot the arm takes (one map on both sides), so
+the linearisation creates no energy, and its error stays below RK4's own: against a
+0.125 ms reference over a 3 s boom-and-bucket step, 1 ms steps are off by 2.0e-6 rad
+either way (maps at every stage, or linearised).  About the step's start instead, they
+were off by 2.5e-4 rad (first order).  It makes a step four times cheaper.
 """
 from __future__ import annotations
 
@@ -24,37 +27,16 @@ from dataclasses import dataclass
 import numpy as np
 
 import backhoe_kinematics as bk
+from backhoe_kinematics.linkage import pose_lengths_and_arms
 
+from .hydraulics import cylinder_constants, cylinder_rates, njit
 from .model import BackhoeModel
 from .params import DynamicsParams
+from .soil import soil_constants, soil_force_into
 
 
-_NO_FORCE = np.zeros(3)
-_P_LIN = 1e5  # Pa: the orifice law is linear below 1 bar, so flow is smooth at dp = 0
-
-
-def _orifice(dp: float) -> float:
-    """sign(dp) sqrt(|dp|), linear below _P_LIN."""
-    if dp > _P_LIN:
-        return math.sqrt(dp)
-    if dp < -_P_LIN:
-        return -math.sqrt(-dp)
-    return dp / math.sqrt(_P_LIN)
-
-
-@dataclass
-class _PerCylinder:
-    """The five cylinders' constants as plain floats (the derivative's inner loops)."""
-
-    A_h: tuple
-    A_r: tuple
-    y_min: tuple
-    y_max: tuple
-    V_h0: tuple
-    V_r0: tuple
-    F_c: tuple
-    b_v: tuple
-    v_max: tuple
+_NO_TIP = np.zeros(3)
+_NO_JACOBIAN = np.zeros((3, 4))
 
 
 @dataclass
@@ -66,26 +48,59 @@ class Command:
     active: bool = True
 
 
-def soil_force(soil, tip, tip_velocity) -> np.ndarray:
-    """Force of the soil on the bucket tip (N, base frame).
+_SOIL_REACH = 0.05  # m: the tip moves less than this in a step (50 m/s at 1 ms)
+_CYLINDER_JOINT = (0, 0, 1, 2, 3)  # the joint each cylinder drives (CylinderState order)
 
-    Below the ground at depth d: vertical penetration resistance k d (plus damping while
-    pushing in), and a cutting resistance against the horizontal motion that grows with
-    depth and with speed, c d (1 + |v_h| / v_ref), smoothed by tanh below speed_epsilon.
-    """
-    depth = soil.ground_height - tip[2]
-    if depth <= 0.0:
-        return np.zeros(3)
-    vz = tip_velocity[2]
-    fz = soil.stiffness * depth + (soil.damping * -vz if vz < 0.0 else 0.0)
-    vh = tip_velocity[:2]
-    speed = math.hypot(vh[0], vh[1])
-    F = np.array([0.0, 0.0, fz])
-    if speed > 0.0:
-        mag = soil.cutting_coefficient * depth * (1.0 + speed / soil.cutting_speed_ref)
-        mag *= math.tanh(speed / soil.speed_epsilon)
-        F[:2] = -mag * vh / speed
-    return F
+
+@njit(cache=True)
+def _stage_forces(x, q0, y0, arm0, tip0, J0, soil_on, soil_c, active, y_set, v_ff, per, s,
+                  rates, tau, F, dx):
+    """Cylinders and soil at the stage state x of a step linearised at q0 (see the module
+    docstring): fills rates (4, 5) as :func:`cylinder_rates` does, the joint torques tau
+    (4, N m), the soil force F (3, N), and dx (23) but for q_dd, dx[4:8]."""
+    y = np.empty(5)
+    yd = np.empty(5)
+    for i in range(5):
+        j = 0 if i < 2 else i - 1
+        y[i] = y0[i] + arm0[i] * (x[j] - q0[j])
+        yd[i] = arm0[i] * x[4 + j]
+    cylinder_rates(x[8:13], x[13:18], x[18:23], y, yd, active, y_set, v_ff, per, s, rates)
+    tau[0] = arm0[0] * rates[0, 0] + arm0[1] * rates[0, 1]
+    for j in range(1, 4):
+        tau[j] = arm0[j + 1] * rates[0, j + 1]
+    F[0] = F[1] = F[2] = 0.0
+    if soil_on:
+        tip = np.empty(3)
+        v = np.empty(3)
+        for k in range(3):
+            tip[k], v[k] = tip0[k], 0.0
+            for j in range(4):
+                tip[k] += J0[k, j] * (x[j] - q0[j])
+                v[k] += J0[k, j] * x[4 + j]
+        if soil_force_into(soil_c, tip, v, F):
+            for j in range(4):
+                tau[j] += J0[0, j] * F[0] + J0[1, j] * F[1] + J0[2, j] * F[2]
+    for j in range(4):
+        dx[j] = x[4 + j]
+    for i in range(5):
+        dx[8 + i], dx[13 + i], dx[18 + i] = rates[1, i], rates[2, i], rates[3, i]
+
+
+@njit(cache=True)
+def _advance(x, h, k, out):
+    """out = x + h k (an RK4 stage's state)."""
+    for i in range(x.shape[0]):
+        out[i] = x[i] + h * k[i]
+
+
+@njit(cache=True)
+def _rk4_combine(x, k, dt, out):
+    """out = x + dt/6 (k1 + 2 k2 + 2 k3 + k4); False if any of it is not finite."""
+    ok = True
+    for i in range(x.shape[0]):
+        out[i] = x[i] + dt / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
+        ok = ok and math.isfinite(out[i])
+    return ok
 
 
 class Simulator:
@@ -98,14 +113,11 @@ class Simulator:
         self.soil_enabled = soil_enabled
         c = geom.cylinders
         self.A_h, self.A_r = c.area_head, c.area_rod
-        self.p_relief = c.relief_pressure
-        # Valve size: fully open it passes the whole pump flow at the rated pressure drop.
-        self.K_v = self.hyd.pump_flow / math.sqrt(self.hyd.valve_pressure_drop)
-        self.v_max = self.hyd.pump_flow / self.A_h  # m/s extending at full pump flow
-        t = lambda a: tuple(float(v) for v in a)  # noqa: E731
-        self._k = _PerCylinder(t(self.A_h), t(self.A_r), t(c.min_length), t(c.max_length),
-                               t(self.hyd.line_volume_head), t(self.hyd.line_volume_rod),
-                               t(self.hyd.coulomb_friction), t(self.hyd.viscous_friction), t(self.v_max))
+        self._per, self._s = cylinder_constants(geom, self.hyd)
+        self._soil_c = soil_constants(self.soil)
+        # Work arrays, reused every step: cylinder rates, torques, soil force, RK4 stages.
+        self._rates, self._tau, self._F = np.zeros((4, 5)), np.zeros(4), np.zeros(3)
+        self._k, self._xs = np.zeros((4, 23)), np.zeros(23)
         theta0 = params.rest_pose if theta0 is None else np.asarray(theta0, dtype=float)
         bk.joints_to_cylinders(geom, theta0)  # raises if the pose is outside the strokes
         self.t = 0.0
@@ -139,96 +151,49 @@ class Simulator:
                                np.asarray(command.velocity, dtype=float), command.active)
 
     # -- the model -----------------------------------------------------------------
-    def derivative(self, x, command: Command):
-        """dx/dt and the rod forces, the cylinder lengths and rates, the soil force.
-
-        Plain floats per cylinder: numpy's per-call cost dominated five-element arrays.
-        """
-        xs = x.tolist()
-        q, qd = xs[0:4], xs[4:8]
-        geom, hyd, k = self.geom, self.hyd, self._k
-        y = bk.joints_to_cylinders(geom, q, check=False).tolist()
-        arm = bk.cylinder_moment_arms(geom, y, check=False).tolist()
-        rate = (qd[0], qd[0], qd[1], qd[2], qd[3])
-        yd = [arm[i] * rate[i] for i in range(5)]
-        # Rod forces: pressures, friction, end stops (spring plus one-way damper).
-        f = [0.0] * 5
-        for i in range(5):
-            fi = xs[8 + i] * k.A_h[i] - xs[13 + i] * k.A_r[i]
-            fi -= k.F_c[i] * math.tanh(yd[i] / hyd.friction_speed) + k.b_v[i] * yd[i]
-            under, over = k.y_min[i] - y[i], y[i] - k.y_max[i]
-            if under > 0:
-                fi += hyd.end_stop_stiffness * under - hyd.end_stop_damping * min(yd[i], 0.0)
-            elif over > 0:
-                fi -= hyd.end_stop_stiffness * over + hyd.end_stop_damping * max(yd[i], 0.0)
-            f[i] = fi
-        tau = np.array([arm[0] * f[0] + arm[1] * f[1], arm[2] * f[2], arm[3] * f[3], arm[4] * f[4]])
-        # Soil at the tip, through J^T.
-        F_soil = _NO_FORCE
+    def linearise(self, q) -> tuple:
+        """The kinematic maps at q, for a step from it: (q, y (5, m), dy/dq (5),
+        tip (3, m), J_v (3, 4), whether the soil can be reached within the step)."""
+        geom = self.geom
+        y, arm = pose_lengths_and_arms(geom, q)
+        tip, J, near = _NO_TIP, _NO_JACOBIAN, False
         if self.soil_enabled:
-            tip, _ = bk.forward_kinematics(geom, q)
-            if tip[2] < self.soil.ground_height:
-                Jv = bk.jacobian(geom, q)[:3]
-                F_soil = soil_force(self.soil, tip, Jv @ np.array(qd))
-                tau = tau + Jv.T @ F_soil
-        qdd = self.model.forward_dynamics(x[0:4], x[4:8], tau).tolist()
-        # Valves: the servo law commands the spool, which follows with a first-order lag.
-        pt, relief = hyd.tank_pressure, self.p_relief
-        u = [min(max(v, -1.0), 1.0) for v in xs[18:23]]
-        if command.active:
-            L, V = command.length, command.velocity
-            u_cmd = [min(max(hyd.position_gain * (L[i] - y[i]) + V[i] / k.v_max[i], -1.0), 1.0)
-                     for i in range(5)]
-        else:
-            u_cmd = [0.0] * 5
-        du = [(u_cmd[i] - u[i]) / hyd.spool_time_constant for i in range(5)]
-        # Load-sensing pump: supply at the highest working inlet pressure plus the
-        # valves' rated drop (standby when all are closed), never above the relief.
-        p_in = [xs[8 + i] if u[i] > 0 else xs[13 + i] for i in range(5)]
-        load = max([pt] + [p_in[i] for i in range(5) if u[i] != 0.0])
-        ps = min(load + hyd.valve_pressure_drop, relief)
-        # Meter-in and meter-out orifices; the outlet is held to the flow of the
-        # pump-limited speed u v_max, so an overrunning load cannot outrun the pump.
-        q_in, q_out = [0.0] * 5, [0.0] * 5
-        for i in range(5):
-            a = abs(u[i])
-            if a == 0.0:
-                continue
-            p_out = xs[13 + i] if u[i] > 0 else xs[8 + i]
-            ratio = k.A_r[i] / k.A_h[i] if u[i] > 0 else k.A_h[i] / k.A_r[i]
-            q_in[i] = self.K_v * a * max(_orifice(ps - p_in[i]), 0.0)
-            q_out[i] = min(self.K_v * a * max(_orifice(p_out - pt), 0.0), a * hyd.pump_flow * ratio)
-        # One pump: scale all flows together if the inflows ask for more than it gives.
-        inflow = sum(q_in)
-        scale = hyd.pump_flow / inflow if inflow > hyd.pump_flow else 1.0
-        dp_h, dp_r = [0.0] * 5, [0.0] * 5
-        K_rel, beta = hyd.relief_conductance, hyd.bulk_modulus
-        for i in range(5):
-            ph, pr = xs[8 + i], xs[13 + i]
-            if u[i] > 0:
-                Q_h, Q_r = q_in[i] * scale, -q_out[i] * scale
-            else:
-                Q_h, Q_r = -q_out[i] * scale, q_in[i] * scale
-            # Leakage across the piston, relief above its setting, make-up below tank.
-            Q_leak = hyd.leakage * (ph - pr)
-            rel_h = K_rel * (max(ph - relief, 0.0) - max(pt - ph, 0.0))
-            rel_r = K_rel * (max(pr - relief, 0.0) - max(pt - pr, 0.0))
-            V_h = k.V_h0[i] + k.A_h[i] * max(y[i] - k.y_min[i], 0.0)
-            V_r = k.V_r0[i] + k.A_r[i] * max(k.y_max[i] - y[i], 0.0)
-            dp_h[i] = beta / V_h * (Q_h - k.A_h[i] * yd[i] - Q_leak - rel_h)
-            dp_r[i] = beta / V_r * (Q_r + k.A_r[i] * yd[i] + Q_leak - rel_r)
-        dx = np.array(qd + qdd + dp_h + dp_r + du)
-        return dx, np.array(f), np.array(y), np.array(yd), F_soil
+            tip = bk.forward_kinematics(geom, q)[0]
+            near = bool(tip[2] < self.soil.ground_height + _SOIL_REACH)
+            if near:
+                J = np.ascontiguousarray(bk.jacobian(geom, q)[:3])
+        return np.array(q, dtype=float), y, arm, tip, J, near
+
+    def rates(self, x, lin, command: Command, dx=None) -> np.ndarray:
+        """dx/dt at x (into dx, when given), with the kinematic maps of lin (from
+        :meth:`linearise`)."""
+        dx = np.empty(23) if dx is None else dx
+        _stage_forces(x, *lin, self._soil_c, command.active, command.length, command.velocity,
+                      self._per, self._s, self._rates, self._tau, self._F, dx)
+        dx[4:8] = self.model.forward_dynamics(x[0:4], x[4:8], self._tau)
+        return dx
+
+    def derivative(self, x, command: Command):
+        """dx/dt at x (the maps evaluated at x itself), the rod forces (N), the cylinder
+        lengths (m) and rates (m/s), the soil force (N)."""
+        lin = self.linearise(x[0:4])
+        dx = self.rates(x, lin, command)
+        yd = lin[2] * x[4:8][list(_CYLINDER_JOINT)]
+        return dx, self._rates[0].copy(), lin[1], yd, self._F.copy()
 
     def step(self, dt: float = 1e-3) -> None:
         """One RK4 step of dt seconds under the current command."""
-        x, cmd = self.x, self.command
-        k1 = self.derivative(x, cmd)[0]
-        k2 = self.derivative(x + 0.5 * dt * k1, cmd)[0]
-        k3 = self.derivative(x + 0.5 * dt * k2, cmd)[0]
-        k4 = self.derivative(x + dt * k3, cmd)[0]
-        x_new = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-        if not np.all(np.isfinite(x_new)):
+        x, cmd, k, xs = self.x, self.command, self._k, self._xs
+        lin = self.linearise(x[0:4] + 0.5 * dt * x[4:8])  # about the step's predicted midpoint
+        self.rates(x, lin, cmd, k[0])
+        _advance(x, 0.5 * dt, k[0], xs)
+        self.rates(xs, lin, cmd, k[1])
+        _advance(x, 0.5 * dt, k[1], xs)
+        self.rates(xs, lin, cmd, k[2])
+        _advance(x, dt, k[2], xs)
+        self.rates(xs, lin, cmd, k[3])
+        x_new = np.empty(23)
+        if not _rk4_combine(x, k, dt, x_new):
             raise FloatingPointError(f"simulation diverged at t = {self.t:.4f} s")
         self.x = x_new
         self.t += dt

@@ -290,10 +290,25 @@ def solve_reading(geom: Geometry, y) -> tuple:
     return theta, arm, gap
 
 
+def pose_lengths_and_arms(geom: Geometry, theta) -> tuple:
+    """(y (5,), moment arms (5,)) of one pose theta (4,), plain floats, no stroke check:
+    joints_to_cylinders and cylinder_moment_arms at once, the arms from the pose's own
+    angles rather than solved again from y.  The simulator's per-step kinematics."""
+    t1, t2, t3, t4 = (float(v) for v in theta)
+    y = joints_to_cylinders(geom, (t1, t2, t3, t4), check=False)
+    H = _bucket_H_inverse(geom, _Math, t4)[0]
+    return y, np.array(_moment_arms(geom.linkage, _Math, y.tolist(), t1, t2, t3, t4, H))
+
+
 def _statics(lk, ops, cols):
     """(theta_1..4, the five moment arms, swing disagreement)."""
-    y1, y2, y3, y4, y5 = cols
     th1, th2, th3, th4, H, gap = _joint_angles(lk, ops, cols)
+    return (th1, th2, th3, th4), _moment_arms(lk, ops, cols, th1, th2, th3, th4, H), gap
+
+
+def _moment_arms(lk, ops, cols, th1, th2, th3, th4, H):
+    """The five moment arms at lengths cols, pose th1..4 and bucket pin H (frame 3)."""
+    y1, y2, y3, y4, y5 = cols
     # Swing (eqs. 44-50), in the base frame seen from above: K = r_QK x1 + p_1K_z z1.
     s1, co1 = ops.sin(th1), ops.cos(th1)
     Kx, Ky = lk.r_QK * co1 + lk.p_1K_z * s1, lk.r_QK * s1 - lk.p_1K_z * co1
@@ -318,7 +333,7 @@ def _statics(lk, ops, cols):
     det = _cross(u_HF, u_HG)
     tension_GH = -_cross(u_HF, u_rod) / det  # per unit rod force, eq. 85
     arm5 = _cross(G, (-tension_GH * u_HG[0], -tension_GH * u_HG[1]))  # eqs. 86-89
-    return (th1, th2, th3, th4), [arm1, arm2, arm3, arm4, arm5], gap
+    return [arm1, arm2, arm3, arm4, arm5]
 
 
 def cylinder_forces_to_joint_torques(geom: Geometry, y, f, check: bool = True):

@@ -1,0 +1,139 @@
+"""The five valve-controlled cylinders: rod forces and the rates of pressures and spools.
+
+Cylinder i (CylinderState order): rod force f = p_head A_head - p_rod A_rod - friction +
+end-stop force.  Chambers: p_dot = beta / V (Q_valve -+ A y_dot - leakage - relief),
+V = line volume + swept volume.  The valve is a critical-centre 4-way proportional
+valve: spool u = clip(K_p (y_set - y) + v_ff / v_max, -1, 1), followed with a
+first-order lag; orifice flow Q = K_v u sqrt(dp), fed by one load-sensing pump (supply =
+highest working pressure + the valves' rated drop, at most the relief setting) whose flow
+is shared (all flows scaled down together when the inflows would exceed it); the outlet
+is held to the flow of the pump-limited speed, so an overrunning load cannot outrun the
+pump.  Relief and make-up valves keep each chamber in [tank, relief].  The end stops are
+a spring and a one-way damper: they store and dissipate energy, never make it.
+
+:func:`cylinder_rates` is the simulator's inner loop, four times per physics step: it is
+compiled by numba when numba is installed (30 us -> about 1 us here) and runs as plain
+Python otherwise, with the same results.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:
+    from numba import njit
+except ImportError:  # plain Python: the same arithmetic, slower
+    def njit(**_options):
+        return lambda f: f
+
+# Rows of the per-cylinder constants array (see cylinder_constants).
+A_H, A_R, Y_MIN, Y_MAX, V_H0, V_R0, F_C, B_V, V_MAX = range(9)
+# Entries of the scalar constants array.
+(BETA, P_TANK, P_RELIEF, Q_PUMP, DP_VALVE, K_VALVE, K_POS, T_SPOOL, LEAKAGE, K_RELIEF,
+ K_STOP, B_STOP, V_FRICTION) = range(13)
+P_LIN = 1e5  # Pa: the orifice law is linear below 1 bar, so flow is smooth at dp = 0
+
+
+def cylinder_constants(geom, hyd) -> tuple[np.ndarray, np.ndarray]:
+    """(per-cylinder constants (9, 5), scalars (13,)) in SI, for :func:`cylinder_rates`.
+
+    The valve is sized so that fully open it passes the whole pump flow at the rated
+    pressure drop; v_max is the extending speed at full pump flow.
+    """
+    c = geom.cylinders
+    per = np.zeros((9, 5))
+    per[A_H], per[A_R] = c.area_head, c.area_rod
+    per[Y_MIN], per[Y_MAX] = c.min_length, c.max_length
+    per[V_H0], per[V_R0] = hyd.line_volume_head, hyd.line_volume_rod
+    per[F_C], per[B_V] = hyd.coulomb_friction, hyd.viscous_friction
+    per[V_MAX] = hyd.pump_flow / c.area_head
+    s = np.zeros(13)
+    s[BETA], s[P_TANK], s[P_RELIEF] = hyd.bulk_modulus, hyd.tank_pressure, float(c.relief_pressure)
+    s[Q_PUMP], s[DP_VALVE] = hyd.pump_flow, hyd.valve_pressure_drop
+    s[K_VALVE] = hyd.pump_flow / math.sqrt(hyd.valve_pressure_drop)
+    s[K_POS], s[T_SPOOL], s[LEAKAGE] = hyd.position_gain, hyd.spool_time_constant, hyd.leakage
+    s[K_RELIEF], s[K_STOP], s[B_STOP] = hyd.relief_conductance, hyd.end_stop_stiffness, hyd.end_stop_damping
+    s[V_FRICTION] = hyd.friction_speed
+    return per, s
+
+
+@njit(cache=True)
+def _orifice(dp):
+    """sign(dp) sqrt(|dp|), linear below P_LIN."""
+    if dp > P_LIN:
+        return math.sqrt(dp)
+    if dp < -P_LIN:
+        return -math.sqrt(-dp)
+    return dp / math.sqrt(P_LIN)
+
+
+@njit(cache=True)
+def cylinder_rates(p_h, p_r, spool, y, yd, active, y_set, v_ff, per, s, out):
+    """Rod forces and state rates of the five cylinders.
+
+    p_h, p_r: chamber pressures (Pa); spool: openings (-1..1); y, yd: lengths (m) and
+    rates (m/s); active: follow (y_set (m), v_ff (m/s)) or close the valves; per, s: from
+    :func:`cylinder_constants`.  Fills out (4, 5): rod force (N), dp_head/dt and
+    dp_rod/dt (Pa/s), spool rate (1/s).
+    """
+    pt, relief = s[P_TANK], s[P_RELIEF]
+    # Rod forces: pressures, friction, end stops (spring plus one-way damper).
+    for i in range(5):
+        f = p_h[i] * per[A_H, i] - p_r[i] * per[A_R, i]
+        f -= per[F_C, i] * math.tanh(yd[i] / s[V_FRICTION]) + per[B_V, i] * yd[i]
+        under, over = per[Y_MIN, i] - y[i], y[i] - per[Y_MAX, i]
+        if under > 0.0:
+            f += s[K_STOP] * under - s[B_STOP] * min(yd[i], 0.0)
+        elif over > 0.0:
+            f -= s[K_STOP] * over + s[B_STOP] * max(yd[i], 0.0)
+        out[0, i] = f
+    # Valves: the servo law commands the spool, which follows with a first-order lag.
+    # Load-sensing pump: supply at the highest working inlet pressure plus the valves'
+    # rated drop (standby when all are closed), never above the relief.
+    load = pt
+    for i in range(5):
+        u = min(max(spool[i], -1.0), 1.0)
+        u_cmd = 0.0
+        if active:
+            u_cmd = min(max(s[K_POS] * (y_set[i] - y[i]) + v_ff[i] / per[V_MAX, i], -1.0), 1.0)
+        out[3, i] = (u_cmd - u) / s[T_SPOOL]
+        if u > 0.0:
+            load = max(load, p_h[i])
+        elif u < 0.0:
+            load = max(load, p_r[i])
+    ps = min(load + s[DP_VALVE], relief)
+    # Meter-in and meter-out orifices; the outlet is held to the flow of the pump-limited
+    # speed |u| v_max, so an overrunning load cannot outrun the pump.  Flows are signed
+    # into the head (q_h) and into the rod side (q_r).
+    q_h = np.zeros(5)
+    q_r = np.zeros(5)
+    inflow = 0.0
+    for i in range(5):
+        u = min(max(spool[i], -1.0), 1.0)
+        a = abs(u)
+        if a == 0.0:
+            continue
+        if u > 0.0:
+            q_in = s[K_VALVE] * a * max(_orifice(ps - p_h[i]), 0.0)
+            q_out = min(s[K_VALVE] * a * max(_orifice(p_r[i] - pt), 0.0),
+                        a * s[Q_PUMP] * per[A_R, i] / per[A_H, i])
+            q_h[i], q_r[i] = q_in, -q_out
+        else:
+            q_in = s[K_VALVE] * a * max(_orifice(ps - p_r[i]), 0.0)
+            q_out = min(s[K_VALVE] * a * max(_orifice(p_h[i] - pt), 0.0),
+                        a * s[Q_PUMP] * per[A_H, i] / per[A_R, i])
+            q_h[i], q_r[i] = -q_out, q_in
+        inflow += q_in
+    # One pump: scale all flows together if the inflows ask for more than it gives.
+    scale = s[Q_PUMP] / inflow if inflow > s[Q_PUMP] else 1.0
+    for i in range(5):
+        ph, pr = p_h[i], p_r[i]
+        # Leakage across the piston, relief above its setting, make-up below tank.
+        q_leak = s[LEAKAGE] * (ph - pr)
+        rel_h = s[K_RELIEF] * (max(ph - relief, 0.0) - max(pt - ph, 0.0))
+        rel_r = s[K_RELIEF] * (max(pr - relief, 0.0) - max(pt - pr, 0.0))
+        V_h = per[V_H0, i] + per[A_H, i] * max(y[i] - per[Y_MIN, i], 0.0)
+        V_r = per[V_R0, i] + per[A_R, i] * max(per[Y_MAX, i] - y[i], 0.0)
+        out[1, i] = s[BETA] / V_h * (q_h[i] * scale - per[A_H, i] * yd[i] - q_leak - rel_h)
+        out[2, i] = s[BETA] / V_r * (q_r[i] * scale + per[A_R, i] * yd[i] + q_leak - rel_r)
