@@ -7,6 +7,7 @@ import numpy as np
 
 import backhoe_kinematics as bk
 from backhoe_dynamics import BackhoeModel, Command, Simulator, integrate_free, load_dynamics_params
+from timing import per_call_us
 
 
 def _semi_implicit_euler_energy(model, q0, qd0, t_end, dt):
@@ -31,21 +32,14 @@ def run(geometry="jd47") -> dict:
     sim.set_command(Command(target, np.zeros(5)))
     for _ in range(200):
         sim.step()
-    n = 2000
-    t0 = time.perf_counter()
-    for _ in range(n):
-        sim.step()
-    step = (time.perf_counter() - t0) / n
+    # Best of 3 runs of 2000 steps (0.6 s of the digging stroke, the tip in the soil).
+    step = per_call_us(sim.step, n=2000, repeat=3) * 1e-6
     out["physics step (hydraulics + linkage + soil, RK4) [us]"] = step * 1e6
     out["real-time factor at 1 kHz: ours"] = 1e-3 / step
-    # Bare Pinocchio aba, the same RK4 (four calls a step).
+    # Bare Pinocchio aba, the same RK4 (four calls a step), timed the same way.
     model = BackhoeModel(geom)
     q, qd, tau = sim.theta, sim.theta_dot, np.zeros(4)
-    t0 = time.perf_counter()
-    for _ in range(n):
-        for _ in range(4):
-            model.forward_dynamics(q, qd, tau)
-    aba_step = (time.perf_counter() - t0) / n
+    aba_step = 4 * per_call_us(lambda: model.forward_dynamics(q, qd, tau), n=8000, repeat=3) * 1e-6
     out["real-time factor at 1 kHz: bare Pinocchio aba (RK4, 4 calls/step)"] = 1e-3 / aba_step
     try:
         import roboticstoolbox as rtb

@@ -29,17 +29,7 @@ sys.path.insert(0, str(HERE))
 import numpy as np  # noqa: E402
 
 import backhoe_kinematics as bk  # noqa: E402
-
-
-def per_call_us(fn, n=20000, repeat=5):
-    """Best of `repeat` runs of n calls, us per call."""
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            fn()
-        best = min(best, (time.perf_counter() - t0) / n)
-    return best * 1e6
+from timing import per_call_us  # noqa: E402
 
 
 def bench_single(geom):
