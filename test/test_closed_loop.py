@@ -68,14 +68,20 @@ def test_player_teleop_sim_kinematics_dig_a_cycle(ros):
     T = np.array([x for x in w.truth if t_start <= x[0] <= t_end])
     G = np.array([x for x in w.target if t_start <= x[0] <= t_end])
     F = np.array([x for x in w.force if t_start <= x[0] <= t_end])
+    print(f"window {t_end - t_start:.1f} s: {len(G)} targets, {len(T)} truths, {len(F)} forces, {len(w.cmd)} commands")
     assert len(G) > 1000 and len(T) > 500
     # The bucket follows the target (the machine lags it: pump-limited cylinders, soil).
     idx = np.clip(np.searchsorted(T[:, 0], G[:, 0]), 0, len(T) - 1)
     err = np.linalg.norm(T[idx, 1:4] - G[:, 1:4], axis=1)
     rms, worst = float(np.sqrt(np.mean(err**2))), float(err.max())
-    print(f"tracking: RMS {rms:.3f} m, max {worst:.3f} m over {len(G)} targets")
+    print(f"tracking: RMS {rms:.3f} m, max {worst:.3f} m over {len(G)} targets, "
+          f"{len(T)} ground truths in {t_end - t_start:.1f} s")
     for k in (1, 3):  # x and z of the tip go where the target goes
         assert np.corrcoef(T[idx, k], G[:, k])[0, 1] > 0.8
+    # Seen here: RMS 0.11-0.12 m, max 0.33-0.50 m in most runs; in about one run of three
+    # the machine falls behind through the lift and the swing (five Python processes on
+    # two cores; once a stale-pose hold re-anchored the clutch): RMS 0.31-0.44 m, max
+    # 1.6-1.9 m.  The bound takes those too.
     assert rms < 0.6
     # The force fed back never exceeds the device limit, and rises while in the soil.
     fm = np.linalg.norm(F[:, 1:4], axis=1)

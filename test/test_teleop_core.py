@@ -8,8 +8,10 @@ import pytest
 
 import backhoe_kinematics as bk
 from backhoe_dynamics import BackhoeModel, load_dynamics_params
+from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import Teleop, load_teleop_params
 from backhoe_teleop.core import machine_to_device
+from backhoe_teleop.player import cycle_in_device_space
 
 
 @pytest.fixture(scope="module")
@@ -43,6 +45,17 @@ def test_default_mapping_puts_the_device_workspace_on_reachable_targets(setup):
         assert any(tel.setpoints_for(centre + params.scale * np.array([d[0], d[1], -d[2], p]))
                    is not None for p in pitches), d
     assert tel.setpoints_for(centre) is not None
+
+
+def test_the_player_stays_inside_the_device_workspace(setup):
+    """haptic_player's stylus, the digging cycle through the inverse mapping, never
+    leaves the Touch's box nor the +-1 rad of pitch the mapping assumes."""
+    _, params, _ = setup
+    cycle = digging_cycle()
+    pos, pitch = cycle_in_device_space(params, cycle, np.linspace(0.0, cycle.duration, 4000))
+    assert np.all(np.abs(pos) <= params.workspace / 2 + 1e-9)
+    assert np.all(np.abs(pitch) <= 1.0)
+    assert np.ptp(pos, axis=0).min() > 0.01  # it does move in every direction
 
 
 def test_every_hold_case_holds_the_measured_lengths_with_no_force(setup):

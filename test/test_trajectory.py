@@ -31,3 +31,26 @@ def test_waypoints_are_hit_at_their_times():
         assert abs(p[2] - w.z) < 1e-12 and abs(phi - w.phi) < 1e-12
         assert np.linalg.norm(v) < 1e-12
     assert cycle.phase(0.5) == "reach out"
+
+
+def test_the_jd47_can_follow_the_cycle():
+    """Every pose is a target the teleop reaches (inside the strokes less its margins),
+    and no segment asks a cylinder for more than 0.85 of its teleop speed limit: the
+    machine follows the desired trajectory instead of lagging behind it or stopping on
+    the boundary."""
+    from backhoe_teleop import Teleop, load_teleop_params
+
+    geom = bk.load_geometry("jd47")
+    params = load_teleop_params("touch_jd47")
+    limit = np.asarray(params.speed_limit)
+    cycle = digging_cycle()
+    t = np.arange(0.0, cycle.duration, 0.005)
+    p, phi, _ = cycle.sample(t)
+    teleop = Teleop(geom, params)
+    for pk, ph in zip(p[::4], phi[::4]):
+        target = np.array([np.arctan2(pk[1], pk[0]), pk[2], np.hypot(pk[0], pk[1]), ph])
+        assert teleop.setpoints_for(target) is not None, target
+    y = bk.joints_to_cylinders(geom, bk.reverse_kinematics(geom, p, phi))
+    speed = np.abs(np.gradient(y, t, axis=0)).max(axis=0)
+    assert np.all(speed <= 0.85 * limit), speed / limit
+    assert np.all(speed[2:] >= 0.5 * limit[2:])  # and not needlessly slow

@@ -25,17 +25,20 @@ class Waypoint:
 
 
 _D = math.radians
+# Laid out so that the JD 47 can follow it under teleop (test_trajectory): every pose is
+# inside the strokes less the teleop's margins (backhoe_teleop's touch_jd47.yaml), and
+# each segment asks at most 0.85 of a cylinder's teleop speed limit at its peak.
 DIGGING_CYCLE = (
     Waypoint("ready", 1.8, 0.0, _D(30), 0.0, 0.0),
-    Waypoint("reach out", 2.7, -0.2, _D(150), 0.0, 2.0),
-    Waypoint("plunge", 2.5, -0.9, _D(120), 0.0, 1.5),
-    Waypoint("drag", 1.6, -1.0, _D(60), 0.0, 2.0),
-    Waypoint("curl", 1.3, -0.7, _D(-20), 0.0, 1.5),
-    Waypoint("lift", 1.6, 0.1, _D(-10), 0.0, 1.5),
-    Waypoint("swing", 1.6, 0.1, _D(-10), _D(60), 1.5),
-    Waypoint("dump", 1.6, 0.1, _D(35), _D(60), 1.0),
-    Waypoint("swing back", 1.6, 0.1, _D(35), 0.0, 1.5),
-    Waypoint("return", 1.8, 0.0, _D(30), 0.0, 1.0),
+    Waypoint("reach out", 2.6, -0.2, _D(150), 0.0, 5.5),
+    Waypoint("plunge", 2.5, -0.9, _D(120), 0.0, 2.0),
+    Waypoint("drag", 1.6, -1.0, _D(60), 0.0, 3.0),
+    Waypoint("curl", 1.3, -0.7, _D(-20), 0.0, 2.5),
+    Waypoint("lift", 1.6, 0.0, _D(10), 0.0, 3.2),
+    Waypoint("swing", 1.6, 0.0, _D(10), _D(60), 1.5),
+    Waypoint("dump", 2.2, 0.0, _D(100), _D(60), 2.2),
+    Waypoint("swing back", 2.2, 0.0, _D(100), 0.0, 1.5),
+    Waypoint("return", 1.8, 0.0, _D(30), 0.0, 2.0),
 )
 
 

@@ -60,6 +60,10 @@ class HapticPlayer(Node):
         self.done = False
         self.create_timer(1.0 / float(p("rate")), self.tick)
         self.get_logger().info(f"playing the digging cycle ({self.cycle.duration:.1f} s)")
+        pos, _ = cycle_in_device_space(self.params, self.cycle, np.linspace(0.0, self.cycle.duration, 1000))
+        if np.any(np.abs(pos) > self.params.workspace / 2 + 1e-9):
+            self.get_logger().warning("the cycle leaves the device's workspace with this mapping: "
+                                      "a real stylus could not follow it")
 
     def tick(self) -> None:
         if self.done:

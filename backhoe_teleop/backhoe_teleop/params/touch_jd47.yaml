@@ -9,12 +9,14 @@ device:
 # Position mode: machine target = centre + scale * device coordinate, per machine axis:
 # swing (rad) from device x, tip height z0 (m) from device y, reach (m, from the swing
 # axis) from -device z (pushing the stylus away reaches out), bucket angle from the
-# stylus pitch.  Defaults: the device box maps onto swing +-85 deg, height -1.5..-0.1 m,
-# reach 1.0..2.4 m, bucket angle 70 +-69 deg: every point of it is reachable inside the
-# strokes (less the margins below) with some stylus pitch (test_teleop_core).
+# stylus pitch.  Defaults: the device box maps onto swing +-85 deg, height -1.2..0.1 m,
+# reach 1.3..2.6 m, and +-1 rad of stylus pitch onto bucket angle 65 +-86 deg: every
+# point of it is reachable inside the strokes (less the margins below) with some stylus
+# pitch, and the report's digging cycle (backhoe_kinematics.trajectory) lies inside it,
+# so haptic_player never leaves the Touch's workspace (test_teleop_core).
 mapping:
-  centre: {swing: 0.0, height: -0.8, reach: 1.7, bucket_angle: 1.22}  # rad, m, m, rad
-  scale: {swing: 18.54, height: 11.667, reach: 20.0, bucket_angle: 1.2}  # rad/m, m/m, m/m, rad/rad
+  centre: {swing: 0.0, height: -0.55, reach: 1.95, bucket_angle: 1.134}  # rad, m, m, rad
+  scale: {swing: 18.54, height: 10.8334, reach: 18.5715, bucket_angle: 1.5}  # rad/m, m/m, m/m, rad/rad
   mode: position  # or rate
   rate_dead_band: 0.01  # m from the centre (rate mode)
   rate_gain: 20.0  # (machine unit/s) per m beyond the dead band (rate mode)
