@@ -26,13 +26,17 @@ class Watcher(Node):
     def __init__(self, context):
         super().__init__("watcher", context=context)
         self.truth, self.target, self.force, self.cmd, self.state, self.joints = [], [], [], [], [], []
-        now = time.monotonic
+        now = time.time
+        # The tip, the target and the force are timed by their stamps (the sim's clock when
+        # it published, the stylus pose's for the teleop's outputs), not by when this busy
+        # process got round to them: the queues of the topics are not equally late.
+        stamp = lambda m: m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec  # noqa: E731
         self.create_subscription(BucketState, "/backhoe/sim/bucket/state", lambda m: self.truth.append(
-            (now(), m.tip_position.x, m.tip_position.y, m.tip_position.z, m.tip_force.z)), 100)
+            (stamp(m), m.tip_position.x, m.tip_position.y, m.tip_position.z, m.tip_force.z)), 100)
         self.create_subscription(BucketState, "/backhoe/teleop/target", lambda m: self.target.append(
-            (now(), m.tip_position.x, m.tip_position.y, m.tip_position.z)), 100)
+            (stamp(m), m.tip_position.x, m.tip_position.y, m.tip_position.z)), 100)
         self.create_subscription(WrenchStamped, "/haptic/force_feedback", lambda m: self.force.append(
-            (now(), m.wrench.force.x, m.wrench.force.y, m.wrench.force.z)), 100)
+            (stamp(m), m.wrench.force.x, m.wrench.force.y, m.wrench.force.z)), 100)
         self.create_subscription(CylinderCommand, "/backhoe/cylinders/command",
                                  lambda m: self.cmd.append((now(), list(m.length))), 100)
         self.create_subscription(CylinderState, "/backhoe/cylinders/state",
@@ -56,12 +60,12 @@ def test_player_teleop_sim_kinematics_dig_a_cycle(ros):
     ros.start()
     try:
         assert wait_for(lambda: len(w.state) > 20 and len(w.joints) > 20, timeout=20)
-        t_start = time.monotonic()
+        t_start = time.time()
         player = ros2_run("backhoe_teleop", "haptic_player", "--ros-args", "-p", "rate:=250.0", **quiet)
         player.wait(timeout=60)
         assert player.returncode == 0
         time.sleep(0.5)
-        t_end = time.monotonic()
+        t_end = time.time()
     finally:
         for p in procs:
             stop(p)
@@ -78,11 +82,9 @@ def test_player_teleop_sim_kinematics_dig_a_cycle(ros):
           f"{len(T)} ground truths in {t_end - t_start:.1f} s")
     for k in (1, 3):  # x and z of the tip go where the target goes
         assert np.corrcoef(T[idx, k], G[:, k])[0, 1] > 0.8
-    # Seen here: RMS 0.11-0.12 m, max 0.33-0.50 m in most runs; in about one run of three
-    # the machine falls behind through the lift and the swing (five Python processes on
-    # two cores; once a stale-pose hold re-anchored the clutch): RMS 0.31-0.44 m, max
-    # 1.6-1.9 m.  The bound takes those too.
-    assert rms < 0.6
+    # Seen here: RMS 0.115-0.121 m, max 0.34-0.43 m in nine runs out of ten, once RMS
+    # 0.29 m, max 1.66 m (five Python processes on two cores; the machine fell behind).
+    assert rms < 0.35
     # The force fed back never exceeds the device limit, and rises while in the soil.
     fm = np.linalg.norm(F[:, 1:4], axis=1)
     assert fm.max() <= params.max_force + 1e-9

@@ -116,3 +116,34 @@ def test_clutch_and_no_state(ros):
     steps = np.abs(np.diff(np.array(after), axis=0))
     assert np.all(steps <= node.params.speed_limit * 0.02 + 1e-9)  # no jump, only the ramp
     assert all(np.linalg.norm(f) <= node.params.max_force + 1e-9 for f in st.forces)
+
+
+class _Ear(Node):
+    """Subscribes the stylus topics under a given node name; keeps the poses heard."""
+
+    def __init__(self, context, name):
+        super().__init__(name, context=context)
+        self.poses = []
+        self.create_subscription(PoseStamped, "/haptic/pose", lambda m: self.poses.append(
+            (m.pose.position.x, m.pose.position.y, m.pose.position.z)), 100)
+        self.create_subscription(Bool, "/haptic/enable", lambda m: None, 10)
+
+
+def test_player_holds_the_start_pose_until_the_teleop_listens(ros):
+    """haptic_player does not start its cycle before a node named teleop subscribes its
+    topics (a teleop that anchored mid-cycle would follow it offset)."""
+    from rclpy.parameter import Parameter
+
+    from backhoe_teleop.player import HapticPlayer
+
+    player = ros.add(HapticPlayer(context=ros.context, parameter_overrides=[
+        Parameter("rate", value=200.0), Parameter("start_delay", value=0.2)]))
+    other = ros.add(_Ear(ros.context, "recorder"))
+    ros.start()
+    assert wait_for(lambda: len(other.poses) > 100)  # 0.5 s of poses, and more
+    time.sleep(1.0)
+    assert np.ptp(np.array(other.poses), axis=0).max() < 1e-12  # all the start pose
+    teleop = ros.add(_Ear(ros.context, "teleop"))  # the executor takes it while spinning
+    assert wait_for(lambda: len(teleop.poses) > 400, timeout=10)  # 2 s of poses
+    assert np.ptp(np.array(teleop.poses), axis=0).max() > 1e-3  # the cycle has started
+    assert not player.done

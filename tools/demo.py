@@ -39,17 +39,19 @@ class Observer(Node):
         super().__init__("demo_observer")
         self.truth, self.measured, self.sim_bucket, self.target, self.force = {}, {}, [], [], []
         key = lambda m: (m.header.stamp.sec, m.header.stamp.nanosec)  # noqa: E731
-        now = time.monotonic
+        # The tip, the target and the force are timed by their stamps (the sim's clock, the
+        # stylus pose's), not by when this process got round to them.
+        stamp = lambda m: m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec  # noqa: E731
         self.create_subscription(JointState, "/backhoe/sim/joint_states",
                                  lambda m: self.truth.__setitem__(key(m), np.array(m.position)), 100)
         self.create_subscription(JointState, "/backhoe/joint_states",
                                  lambda m: self.measured.__setitem__(key(m), np.array(m.position)), 100)
         self.create_subscription(BucketState, "/backhoe/sim/bucket/state", lambda m: self.sim_bucket.append(
-            (now(), m.tip_position.x, m.tip_position.y, m.tip_position.z)), 100)
+            (stamp(m), m.tip_position.x, m.tip_position.y, m.tip_position.z)), 100)
         self.create_subscription(BucketState, "/backhoe/teleop/target", lambda m: self.target.append(
-            (now(), m.tip_position.x, m.tip_position.y, m.tip_position.z)), 100)
+            (stamp(m), m.tip_position.x, m.tip_position.y, m.tip_position.z)), 100)
         self.create_subscription(WrenchStamped, "/haptic/force_feedback", lambda m: self.force.append(
-            (now(), m.wrench.force.x, m.wrench.force.y, m.wrench.force.z)), 100)
+            (stamp(m), m.wrench.force.x, m.wrench.force.y, m.wrench.force.z)), 100)
 
 
 def main() -> int:
@@ -91,12 +93,12 @@ def main() -> int:
                 return 1
             time.sleep(0.05)
         time.sleep(1.0)  # the recorder finds the topics every 0.5 s
-        t0 = time.monotonic()
+        t0 = time.time()  # the clock the stamps are on
         player = ros2_run("backhoe_teleop", "haptic_player", "--ros-args", "-p",
                           f"rate:={args.stylus_rate}", **quiet)
         codes["haptic_player"] = player.wait(timeout=120)
         time.sleep(0.5)
-        t1 = time.monotonic()
+        t1 = time.time()
     finally:
         for name in ("record", "teleop", "cylinder_to_joint", "dynamics_sim"):
             codes[name] = stop(procs[name])

@@ -4,8 +4,11 @@ Publishes /haptic/pose and /haptic/enable at ``rate`` (1 kHz) following the repo
 desired digging trajectory (backhoe_kinematics.trajectory: reach out, plunge, drag,
 curl, lift, swing, dump, swing back, return), converted to device space with the
 inverse of the teleop mapping (centred on the cycle's start, where the machine rests).
-After the cycle it keeps the last pose for ``linger`` s, releases the deadman and, with
-``loop`` false, stops publishing.
+It holds the start pose, deadman pressed, until the node ``wait_for`` (default teleop;
+'' for nobody) subscribes both topics -- discovery can take seconds on a busy machine,
+and a teleop that anchored mid-cycle would follow it offset -- then ``start_delay`` s
+more, and plays.  After the cycle it keeps the last pose for ``linger`` s, releases the
+deadman and, with ``loop`` false, stops publishing.
 """
 from __future__ import annotations
 
@@ -49,6 +52,8 @@ class HapticPlayer(Node):
         self.declare_parameter("linger", 1.0)  # s at the end pose before releasing the deadman
         self.declare_parameter("loop", False)
         self.declare_parameter("frame_id", "haptic_device")
+        self.declare_parameter("wait_for", "teleop")  # node that must hear the stylus first
+        self.declare_parameter("wait_timeout", 30.0)  # s; then it plays anyway, with a warning
         p = lambda n: self.get_parameter(n).value  # noqa: E731
         self.params = load_teleop_params(p("teleop"))
         self.cycle = digging_cycle()
@@ -56,6 +61,9 @@ class HapticPlayer(Node):
         self.frame_id = p("frame_id")
         self.pub_pose = self.create_publisher(PoseStamped, "/haptic/pose", 10)
         self.pub_enable = self.create_publisher(Bool, "/haptic/enable", 10)
+        self.wait_for, self.wait_until = str(p("wait_for")), time.monotonic() + float(p("wait_timeout"))
+        self.listening = not self.wait_for
+        self.next_check = 0.0
         self.t0 = time.monotonic()
         self.done = False
         self.create_timer(1.0 / float(p("rate")), self.tick)
@@ -65,10 +73,26 @@ class HapticPlayer(Node):
             self.get_logger().warning("the cycle leaves the device's workspace with this mapping: "
                                       "a real stylus could not follow it")
 
+    def heard(self) -> bool:
+        """Whether the node wait_for subscribes both /haptic/pose and /haptic/enable."""
+        return all(any(i.node_name == self.wait_for for i in self.get_subscriptions_info_by_topic(pub.topic_name))
+                   for pub in (self.pub_pose, self.pub_enable))
+
     def tick(self) -> None:
         if self.done:
             return
-        t = time.monotonic() - self.t0 - self.delay
+        now = time.monotonic()
+        if not self.listening and now >= self.next_check:  # a graph query, 10 times a second
+            self.next_check = now + 0.1
+            self.listening = self.heard()
+            if not self.listening and now > self.wait_until:
+                self.get_logger().warning(f"no {self.wait_for} subscribes the stylus: playing anyway")
+                self.listening = True
+            if self.listening:
+                self.t0 = now  # start_delay counts from here
+        if not self.listening:
+            self.t0 = now  # hold the start pose
+        t = now - self.t0 - self.delay
         total = self.cycle.duration + self.linger
         if t > total:
             if self.loop:
