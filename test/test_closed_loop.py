@@ -82,7 +82,7 @@ def test_player_teleop_sim_kinematics_dig_a_cycle(ros):
           f"{len(T)} ground truths in {t_end - t_start:.1f} s")
     for k in (1, 3):  # x and z of the tip go where the target goes
         assert np.corrcoef(T[idx, k], G[:, k])[0, 1] > 0.8
-    # Seen here: RMS 0.115-0.121 m, max 0.34-0.43 m in nine runs out of ten, once RMS
+    # Seen here: RMS 0.12-0.14 m, max 0.34-0.55 m in nine runs out of ten, once RMS
     # 0.29 m, max 1.66 m (five Python processes on two cores; the machine fell behind).
     assert rms < 0.35
     # The force fed back never exceeds the device limit, and rises while in the soil.

@@ -28,31 +28,32 @@ except ImportError:  # plain Python: the same arithmetic, slower
         return lambda f: f
 
 # Rows of the per-cylinder constants array (see cylinder_constants).
-A_H, A_R, Y_MIN, Y_MAX, V_H0, V_R0, F_C, B_V, V_MAX = range(9)
+A_H, A_R, Y_MIN, Y_MAX, V_H0, V_R0, F_C, B_V, V_MAX, K_POS = range(10)
 # Entries of the scalar constants array.
-(BETA, P_TANK, P_RELIEF, Q_PUMP, DP_VALVE, K_VALVE, K_POS, T_SPOOL, LEAKAGE, K_RELIEF,
- K_STOP, B_STOP, V_FRICTION) = range(13)
+(BETA, P_TANK, P_RELIEF, Q_PUMP, DP_VALVE, K_VALVE, T_SPOOL, LEAKAGE, K_RELIEF,
+ K_STOP, B_STOP, V_FRICTION) = range(12)
 P_LIN = 1e5  # Pa: the orifice law is linear below 1 bar, so flow is smooth at dp = 0
 
 
 def cylinder_constants(geom, hyd) -> tuple[np.ndarray, np.ndarray]:
-    """(per-cylinder constants (9, 5), scalars (13,)) in SI, for :func:`cylinder_rates`.
+    """(per-cylinder constants (10, 5), scalars (12,)) in SI, for :func:`cylinder_rates`.
 
     The valve is sized so that fully open it passes the whole pump flow at the rated
     pressure drop; v_max is the extending speed at full pump flow.
     """
     c = geom.cylinders
-    per = np.zeros((9, 5))
+    per = np.zeros((10, 5))
     per[A_H], per[A_R] = c.area_head, c.area_rod
     per[Y_MIN], per[Y_MAX] = c.min_length, c.max_length
     per[V_H0], per[V_R0] = hyd.line_volume_head, hyd.line_volume_rod
     per[F_C], per[B_V] = hyd.coulomb_friction, hyd.viscous_friction
     per[V_MAX] = hyd.pump_flow / c.area_head
-    s = np.zeros(13)
+    per[K_POS] = hyd.position_gain
+    s = np.zeros(12)
     s[BETA], s[P_TANK], s[P_RELIEF] = hyd.bulk_modulus, hyd.tank_pressure, float(c.relief_pressure)
     s[Q_PUMP], s[DP_VALVE] = hyd.pump_flow, hyd.valve_pressure_drop
     s[K_VALVE] = hyd.pump_flow / math.sqrt(hyd.valve_pressure_drop)
-    s[K_POS], s[T_SPOOL], s[LEAKAGE] = hyd.position_gain, hyd.spool_time_constant, hyd.leakage
+    s[T_SPOOL], s[LEAKAGE] = hyd.spool_time_constant, hyd.leakage
     s[K_RELIEF], s[K_STOP], s[B_STOP] = hyd.relief_conductance, hyd.end_stop_stiffness, hyd.end_stop_damping
     s[V_FRICTION] = hyd.friction_speed
     return per, s
@@ -96,7 +97,7 @@ def cylinder_rates(p_h, p_r, spool, y, yd, active, y_set, v_ff, per, s, out):
         u = min(max(spool[i], -1.0), 1.0)
         u_cmd = 0.0
         if active:
-            u_cmd = min(max(s[K_POS] * (y_set[i] - y[i]) + v_ff[i] / per[V_MAX, i], -1.0), 1.0)
+            u_cmd = min(max(per[K_POS, i] * (y_set[i] - y[i]) + v_ff[i] / per[V_MAX, i], -1.0), 1.0)
         out[3, i] = (u_cmd - u) / s[T_SPOOL]
         if u > 0.0:
             load = max(load, p_h[i])

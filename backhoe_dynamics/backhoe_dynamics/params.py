@@ -19,7 +19,7 @@ class Hydraulics:
     tank_pressure: float  # Pa
     pump_flow: float  # m^3/s, what the pump delivers at most
     valve_pressure_drop: float  # Pa across a fully open valve passing pump_flow
-    position_gain: float  # 1/m: spool opening per metre of length error
+    position_gain: np.ndarray  # 1/m per cylinder: spool opening per metre of length error
     line_volume_head: np.ndarray  # m^3, oil between valve and piston at the closed end
     line_volume_rod: np.ndarray  # m^3, at the open end
     leakage: float  # m^3/(s Pa), across the piston
@@ -98,7 +98,7 @@ def load_dynamics_params(name_or_path: str | Path = "jd47") -> DynamicsParams:
         tank_pressure=num(h, "hydraulics", "tank_pressure", allow_zero=True),
         pump_flow=num(h, "hydraulics", "pump_flow"),
         valve_pressure_drop=num(h, "hydraulics", "valve_pressure_drop"),
-        position_gain=num(h, "hydraulics", "position_gain"),
+        position_gain=vec(h, "hydraulics", "position_gain"),
         line_volume_head=vec(h, "hydraulics", "line_volume_head"),
         line_volume_rod=vec(h, "hydraulics", "line_volume_rod"),
         leakage=num(h, "hydraulics", "leakage", allow_zero=True),

@@ -52,7 +52,10 @@ _SOIL_REACH = 0.05  # m: the tip moves less than this in a step (50 m/s at 1 ms)
 _CYLINDER_JOINT = (0, 0, 1, 2, 3)  # the joint each cylinder drives (CylinderState order)
 
 
-@njit(cache=True)
+# Not cached: numba's cache does not notice a change in the functions this one calls
+# from other modules (cylinder_rates, soil_force_into), and a stale copy of them here
+# computed garbage after an edit.  So it is compiled at start; they come from their caches.
+@njit
 def _stage_forces(x, q0, y0, arm0, tip0, J0, soil_on, soil_c, active, y_set, v_ff, per, s,
                   rates, tau, F, dx):
     """Cylinders and soil at the stage state x of a step linearised at q0 (see the module

@@ -7,7 +7,10 @@ hydraulics:
   tank_pressure: 3.0e+5  # Pa: estimate (see jd47.yaml)
   pump_flow: 7.5e-4  # m^3/s: 18 cc/rev at 2500 rpm, GT file
   valve_pressure_drop: 2.0e+6  # Pa: as jd47.yaml
-  position_gain: 15.0  # 1/m: as jd47.yaml
+  # 1/m: as jd47.yaml.  NOT settled: with the JD 47's swing cylinders borrowed (the
+  # Bobcat swings with a motor) its much heavier arm hunts +-5 mm or more about a held
+  # swing at any gain tried (2-15/m); its swing is not a usable stand-in yet.
+  position_gain: [5.0, 5.0, 15.0, 15.0, 15.0]
   line_volume_head: [1.5e-3, 1.5e-3, 2.0e-3, 1.5e-3, 3.0e-3]  # m^3: GT file (swing entries for the borrowed swing cylinders)
   line_volume_rod: [1.5e-3, 1.5e-3, 3.0e-3, 2.0e-3, 3.5e-3]  # m^3: GT file
   leakage: 6.0e-13  # m^3/(s Pa): GT file

@@ -8,7 +8,13 @@ hydraulics:
   tank_pressure: 3.0e+5  # Pa: 3 bar return-line pressure (estimate; that file's 30 bar would hold loads up by itself)
   pump_flow: 5.0e-4  # m^3/s = 30 L/min: estimate for the JD 4200-4410 tractors' hydraulic pump
   valve_pressure_drop: 2.0e+6  # Pa: load-sensing margin; a fully open valve passes pump_flow at this drop (typical 20 bar)
-  position_gain: 15.0  # 1/m: full spool at 67 mm of error; with the spool lag the loop is at least critically damped for every cylinder (1 >= 4 lag gain v_max)
+  # 1/m per cylinder: full spool at 67 mm of error (boom, stick, bucket); with the spool
+  # lag that loop is at least critically damped (1 >= 4 lag gain v_max).  The swing
+  # carries the whole arm's inertia about z0 on the oil's spring, and its two cylinders
+  # act on one joint: at 15/m it hunted +-5 mm around a held setpoint (simulated), at
+  # 7.5/m still 3 mm after a 0.3 rad swing; at 5/m it is within 0.3 mm, still, 8 s after
+  # (test_dynamics: test_swing_step_settles_without_hunting).
+  position_gain: [5.0, 5.0, 15.0, 15.0, 15.0]
   # Oil volumes between valve and piston, m^3: the GT file's Bobcat figures (swing 15/15,
   # boom 20/30, stick 15/20, bucket 30/35 e-4 m^3) scaled by 0.45, the ratio of the two
   # machines' boom-cylinder piston areas (2.75 in vs 3.75 in bore).
