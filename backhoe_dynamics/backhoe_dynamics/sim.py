@@ -37,6 +37,8 @@ from .soil import soil_constants, soil_force_into
 
 _NO_TIP = np.zeros(3)
 _NO_JACOBIAN = np.zeros((3, 4))
+_SOIL_REACH = 0.05  # m: the tip moves less than this in a step (50 m/s at 1 ms)
+_CYLINDER_JOINT = (0, 0, 1, 2, 3)  # the joint each cylinder drives (CylinderState order)
 
 
 @dataclass
@@ -46,10 +48,6 @@ class Command:
     length: np.ndarray
     velocity: np.ndarray
     active: bool = True
-
-
-_SOIL_REACH = 0.05  # m: the tip moves less than this in a step (50 m/s at 1 ms)
-_CYLINDER_JOINT = (0, 0, 1, 2, 3)  # the joint each cylinder drives (CylinderState order)
 
 
 # Not cached: numba's cache does not notice a change in the functions this one calls
@@ -126,7 +124,6 @@ class Simulator:
         self.t = 0.0
         self.x = np.concatenate([theta0, np.zeros(4), self.holding_pressures(theta0), np.zeros(5)])
         self.command = Command(bk.joints_to_cylinders(geom, theta0), np.zeros(5), active=False)
-        self.last_tip_force = np.zeros(3)
 
     # -- set-up --------------------------------------------------------------------
     def holding_pressures(self, theta) -> np.ndarray:
@@ -155,7 +152,7 @@ class Simulator:
 
     # -- the model -----------------------------------------------------------------
     def linearise(self, q) -> tuple:
-        """The kinematic maps at q, for a step from it: (q, y (5, m), dy/dq (5),
+        """The kinematic maps at q, to linearise a step about: (q, y (5, m), dy/dq (5),
         tip (3, m), J_v (3, 4), whether the soil can be reached within the step)."""
         geom = self.geom
         y, arm = pose_lengths_and_arms(geom, q)

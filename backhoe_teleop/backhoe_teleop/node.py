@@ -4,8 +4,10 @@ Subscribes /haptic/pose (PoseStamped, m), /haptic/enable (Bool, the deadman),
 /backhoe/estop (Bool), /backhoe/cylinders/state (CylinderState).  For every device pose
 publishes /backhoe/cylinders/command (CylinderCommand) and /haptic/force_feedback
 (WrenchStamped, the device's frame), and at most target_rate times a second (default
-100 Hz, for plots) /backhoe/teleop/target (BucketState: the target sent); a 100 Hz timer keeps holding when the poses stop.  /diagnostics says why it
-holds.  All of the control is :class:`backhoe_teleop.core.Teleop`.
+100 Hz, for plots) /backhoe/teleop/target (BucketState: the target sent); a 100 Hz
+timer keeps holding when the poses stop.  /diagnostics says why it holds.  All of the
+control is :class:`backhoe_teleop.core.Teleop`.  Parameters are read at start (no
+parameter services).
 """
 from __future__ import annotations
 
