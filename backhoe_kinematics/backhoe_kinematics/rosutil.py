@@ -3,13 +3,15 @@ from __future__ import annotations
 
 import gc
 import sys
+import time
 
 from .geometry import GeometryError
 
 
-def spin_node(factory, name: str, args=None) -> int:
+def spin_node(factory, name: str, args=None, until=None) -> int:
     """``main()`` of a node: init, build it (a bad parameter file is a clear message and
-    exit status 2, not a traceback), spin until SIGINT/SIGTERM, shut down cleanly."""
+    exit status 2, not a traceback), spin until SIGINT/SIGTERM -- or until ``until(node)``
+    is true, then 0.2 s more for the last messages to go out -- and shut down cleanly."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
@@ -22,7 +24,12 @@ def spin_node(factory, name: str, args=None) -> int:
         return 2
     freeze_garbage_collector()
     try:
-        rclpy.spin(node)
+        if until is None:
+            rclpy.spin(node)
+        else:
+            while rclpy.ok() and not until(node):
+                rclpy.spin_once(node, timeout_sec=0.1)
+            time.sleep(0.2)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:  # a callback caught by the shutdown (SIGTERM) is no error

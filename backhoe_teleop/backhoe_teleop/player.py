@@ -17,12 +17,11 @@ import sys
 import time
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PoseStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import Bool
 
+from backhoe_kinematics.rosutil import spin_node
 from backhoe_kinematics.trajectory import digging_cycle
 
 from .core import load_teleop_params, machine_to_device
@@ -115,18 +114,7 @@ class HapticPlayer(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    node = HapticPlayer()
-    try:
-        while rclpy.ok() and not node.done:
-            rclpy.spin_once(node, timeout_sec=0.1)
-        time.sleep(0.2)  # let the last messages go out
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(HapticPlayer, "haptic_player", args, until=lambda node: node.done)
 
 
 if __name__ == "__main__":
