@@ -1,14 +1,12 @@
 """Hydraulic and soil parameters, loaded once from a YAML file (SI units, sources there)."""
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from backhoe_kinematics.geometry import GeometryError
+from backhoe_kinematics.geometry import GeometryError, ParameterReader, read_parameter_file
 
 
 @dataclass(frozen=True)
@@ -53,79 +51,39 @@ class DynamicsParams:
 
 def load_dynamics_params(name_or_path: str | Path = "jd47") -> DynamicsParams:
     """The hydraulic and soil parameters of a machine; GeometryError if malformed."""
-    import yaml
-
-    path = Path(name_or_path)
-    if path.suffix not in (".yaml", ".yml"):
-        path = Path(str(resources.files("backhoe_dynamics") / "params" / f"{name_or_path}.yaml"))
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise GeometryError(f"{path}: cannot read dynamics parameter file: {exc}") from exc
-    except yaml.YAMLError as exc:
-        raise GeometryError(f"{path}: not valid YAML: {exc}") from exc
-    if not isinstance(raw, dict):
-        raise GeometryError(f"{path}: top level must be a mapping")
-
-    def section(name):
-        sec = raw.get(name)
-        if not isinstance(sec, dict):
-            raise GeometryError(f"{path}: missing section {name}")
-        return sec
-
-    def num(sec, secname, key, positive=True, allow_zero=False):
-        v = sec.get(key)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise GeometryError(f"{path}: {secname}.{key} = {v!r} is not a number")
-        if positive and (v < 0 or (v == 0 and not allow_zero)):
-            raise GeometryError(f"{path}: {secname}.{key} = {v!r} must be positive")
-        return float(v)
-
-    def vec(sec, secname, key):
-        v = sec.get(key)
-        if not isinstance(v, list) or len(v) != 5:
-            raise GeometryError(f"{path}: {secname}.{key} must be a list of 5 numbers")
-        out = []
-        for i, x in enumerate(v):
-            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x < 0:
-                raise GeometryError(f"{path}: {secname}.{key}[{i}] = {x!r} must be a number >= 0")
-            out.append(float(x))
-        return np.array(out)
-
-    h, s = section("hydraulics"), section("soil")
+    path, raw = read_parameter_file(name_or_path, "backhoe_dynamics", "dynamics parameter file")
+    r = ParameterReader(raw, str(path))
+    h = lambda key, **kw: r.num(f"hydraulics.{key}", **kw)  # noqa: E731
+    h5 = lambda key: r.vec(f"hydraulics.{key}", 5, nonnegative=True)  # noqa: E731
     hyd = Hydraulics(
-        bulk_modulus=num(h, "hydraulics", "bulk_modulus"),
-        tank_pressure=num(h, "hydraulics", "tank_pressure", allow_zero=True),
-        pump_flow=num(h, "hydraulics", "pump_flow"),
-        valve_pressure_drop=num(h, "hydraulics", "valve_pressure_drop"),
-        position_gain=vec(h, "hydraulics", "position_gain"),
-        line_volume_head=vec(h, "hydraulics", "line_volume_head"),
-        line_volume_rod=vec(h, "hydraulics", "line_volume_rod"),
-        leakage=num(h, "hydraulics", "leakage", allow_zero=True),
-        coulomb_friction=vec(h, "hydraulics", "coulomb_friction"),
-        viscous_friction=vec(h, "hydraulics", "viscous_friction"),
-        relief_conductance=num(h, "hydraulics", "relief_conductance"),
-        end_stop_stiffness=num(h, "hydraulics", "end_stop_stiffness"),
-        end_stop_damping=num(h, "hydraulics", "end_stop_damping", allow_zero=True),
-        friction_speed=num(h, "hydraulics", "friction_speed"),
-        spool_time_constant=num(h, "hydraulics", "spool_time_constant"),
+        bulk_modulus=h("bulk_modulus", positive=True),
+        tank_pressure=h("tank_pressure", nonnegative=True),
+        pump_flow=h("pump_flow", positive=True),
+        valve_pressure_drop=h("valve_pressure_drop", positive=True),
+        position_gain=h5("position_gain"),
+        line_volume_head=h5("line_volume_head"),
+        line_volume_rod=h5("line_volume_rod"),
+        leakage=h("leakage", nonnegative=True),
+        coulomb_friction=h5("coulomb_friction"),
+        viscous_friction=h5("viscous_friction"),
+        relief_conductance=h("relief_conductance", positive=True),
+        end_stop_stiffness=h("end_stop_stiffness", positive=True),
+        end_stop_damping=h("end_stop_damping", nonnegative=True),
+        friction_speed=h("friction_speed", positive=True),
+        spool_time_constant=h("spool_time_constant", positive=True),
     )
     if np.any(hyd.line_volume_head <= 0) or np.any(hyd.line_volume_rod <= 0):
         raise GeometryError(f"{path}: hydraulics line volumes must be positive")
     soil = Soil(
-        ground_height=num(s, "soil", "ground_height", positive=False),
-        stiffness=num(s, "soil", "stiffness", allow_zero=True),
-        damping=num(s, "soil", "damping", allow_zero=True),
-        cutting_coefficient=num(s, "soil", "cutting_coefficient", allow_zero=True),
-        cutting_speed_ref=num(s, "soil", "cutting_speed_ref"),
-        speed_epsilon=num(s, "soil", "speed_epsilon"),
+        ground_height=r.num("soil.ground_height"),
+        stiffness=r.num("soil.stiffness", nonnegative=True),
+        damping=r.num("soil.damping", nonnegative=True),
+        cutting_coefficient=r.num("soil.cutting_coefficient", nonnegative=True),
+        cutting_speed_ref=r.num("soil.cutting_speed_ref", positive=True),
+        speed_epsilon=r.num("soil.speed_epsilon", positive=True),
     )
     geometry = raw.get("geometry")
     if not isinstance(geometry, str):
         raise GeometryError(f"{path}: geometry must name the machine these parameters are for")
-    rest = raw.get("rest_pose")
-    if (not isinstance(rest, list) or len(rest) != 4
-            or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in rest)):
-        raise GeometryError(f"{path}: rest_pose must be a list of 4 joint angles (rad)")
     return DynamicsParams(geometry=geometry, source=str(path), hydraulics=hyd, soil=soil,
-                          rest_pose=np.array(rest, dtype=float))
+                          rest_pose=r.vec("rest_pose", 4))

@@ -228,30 +228,37 @@ def available_geometries() -> list:
     return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".yaml"))
 
 
-def params_path(name: str) -> Path:
-    """Path of a shipped parameter file by name (``jd47``, ``bobcat435``)."""
-    return Path(str(resources.files("backhoe_kinematics") / "params" / f"{name}.yaml"))
+def params_path(name: str, package: str = "backhoe_kinematics") -> Path:
+    """Path of a parameter file shipped in ``<package>/params/`` by name (``jd47``)."""
+    return Path(str(resources.files(package) / "params" / f"{name}.yaml"))
+
+
+def read_parameter_file(name_or_path: str | Path, package: str, what: str) -> tuple:
+    """(path, parsed YAML) of a parameter file: a ``.yaml`` path, or the name of one
+    shipped in ``<package>/params/``.  GeometryError naming the file when it cannot be
+    read or is not YAML.  Every package's parameter loader starts here."""
+    import yaml
+
+    path = Path(name_or_path)
+    if path.suffix not in (".yaml", ".yml"):
+        path = params_path(str(name_or_path), package)
+    try:
+        return path, yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise GeometryError(f"{path}: cannot read {what}: {exc}") from exc
+    except yaml.YAMLError as exc:
+        raise GeometryError(f"{path}: not valid YAML: {exc}") from exc
 
 
 def load_geometry(name_or_path: str | Path = "jd47") -> Geometry:
     """Load a machine from a shipped name or a YAML path; raise GeometryError if bad."""
-    import yaml
-
-    text_path = Path(name_or_path)
-    if text_path.suffix not in (".yaml", ".yml"):
-        if str(name_or_path) not in available_geometries():
-            raise GeometryError(
-                f"unknown geometry {name_or_path!r}: not a .yaml path and not one of "
-                f"{available_geometries()}"
-            )
-        text_path = params_path(str(name_or_path))
-    try:
-        raw = yaml.safe_load(text_path.read_text())
-    except OSError as exc:
-        raise GeometryError(f"{text_path}: cannot read parameter file: {exc}") from exc
-    except yaml.YAMLError as exc:
-        raise GeometryError(f"{text_path}: not valid YAML: {exc}") from exc
-    return geometry_from_dict(raw, source=str(text_path))
+    if Path(name_or_path).suffix not in (".yaml", ".yml") and str(name_or_path) not in available_geometries():
+        raise GeometryError(
+            f"unknown geometry {name_or_path!r}: not a .yaml path and not one of "
+            f"{available_geometries()}"
+        )
+    path, raw = read_parameter_file(name_or_path, "backhoe_kinematics", "parameter file")
+    return geometry_from_dict(raw, source=str(path))
 
 
 def geometry_from_dict(raw: dict, source: str = "<dict>", check_strokes: bool = True) -> Geometry:
@@ -260,7 +267,7 @@ def geometry_from_dict(raw: dict, source: str = "<dict>", check_strokes: bool = 
     ``check_strokes=False`` skips only the dead-point check of the strokes (the fit
     script explores linkages that have them and penalises them itself).
     """
-    r = _Reader(raw, source)
+    r = ParameterReader(raw, source)
     dh = DH(
         a=r.vec("dh.a", 4, positive=True),
         alpha=r.vec("dh.alpha", 4),
@@ -343,8 +350,9 @@ def geometry_from_dict(raw: dict, source: str = "<dict>", check_strokes: bool = 
     return geom
 
 
-class _Reader:
-    """Typed access to the nested parameter mapping, with errors naming file and key."""
+class ParameterReader:
+    """Typed access to a parameter file's nested mapping, with errors naming file and key
+    (the geometry's and the dynamics' loaders)."""
 
     def __init__(self, raw, source):
         if not isinstance(raw, dict):
@@ -360,19 +368,19 @@ class _Reader:
                 raise GeometryError(f"{self.source}: missing key {dotted}") from None
         return node
 
-    def num(self, dotted, positive=False) -> float:
+    def num(self, dotted, positive=False, nonnegative=False) -> float:
         val = self.get(dotted)
         if isinstance(val, dict) and "value" in val:
             val = val["value"]
         if isinstance(val, bool) or not isinstance(val, (int, float)):
             raise GeometryError(f"{self.source}: {dotted} = {val!r} is not a number")
         val = float(val)
-        if not math.isfinite(val) or (positive and val <= 0):
-            what = "positive" if positive else "finite"
+        if not math.isfinite(val) or (positive and val <= 0) or (nonnegative and val < 0):
+            what = "positive" if positive else ">= 0" if nonnegative else "finite"
             raise GeometryError(f"{self.source}: {dotted} = {val!r} must be {what}")
         return val
 
-    def vec(self, dotted, n, positive=False) -> np.ndarray:
+    def vec(self, dotted, n, positive=False, nonnegative=False) -> np.ndarray:
         val = self.get(dotted)
         if not isinstance(val, list) or len(val) != n:
             raise GeometryError(f"{self.source}: {dotted} must be a list of {n} numbers")
@@ -380,8 +388,9 @@ class _Reader:
         for i, v in enumerate(val):
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise GeometryError(f"{self.source}: {dotted}[{i}] = {v!r} is not a number")
-            if positive and v <= 0:
-                raise GeometryError(f"{self.source}: {dotted}[{i}] = {v!r} must be positive")
+            if (positive and v <= 0) or (nonnegative and v < 0):
+                raise GeometryError(f"{self.source}: {dotted}[{i}] = {v!r} must be "
+                                    f"{'positive' if positive else '>= 0'}")
             out.append(float(v))
         arr = np.array(out)
         arr.setflags(write=False)

@@ -9,14 +9,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
 import backhoe_kinematics as bk
 from backhoe_kinematics.arm import check_joint_range
-from backhoe_kinematics.geometry import GeometryError
+from backhoe_kinematics.geometry import GeometryError, read_parameter_file
 from backhoe_kinematics.sensing import SensorError, arm_state, tip_velocity_and_force
 
 AXES = ("swing", "height", "reach", "bucket_angle")
@@ -43,13 +42,8 @@ class TeleopParams:
 
 
 def load_teleop_params(name_or_path: str | Path = "touch_jd47") -> TeleopParams:
-    import yaml
-
-    path = Path(name_or_path)
-    if path.suffix not in (".yaml", ".yml"):
-        path = Path(str(resources.files("backhoe_teleop") / "params" / f"{name_or_path}.yaml"))
+    path, raw = read_parameter_file(name_or_path, "backhoe_teleop", "teleop parameters")
     try:
-        raw = yaml.safe_load(path.read_text())
         dev, m, sp, fo, sa = raw["device"], raw["mapping"], raw["setpoints"], raw["force"], raw["safety"]
         p = TeleopParams(
             geometry=str(raw["geometry"]),
@@ -69,9 +63,7 @@ def load_teleop_params(name_or_path: str | Path = "touch_jd47") -> TeleopParams:
             pose_timeout=float(sa["pose_timeout"]),
             state_timeout=float(sa["state_timeout"]),
         )
-    except OSError as exc:
-        raise GeometryError(f"{path}: cannot read teleop parameters: {exc}") from exc
-    except (yaml.YAMLError, KeyError, TypeError, ValueError) as exc:
+    except (KeyError, TypeError, ValueError) as exc:
         raise GeometryError(f"{path}: malformed teleop parameters: {type(exc).__name__}: {exc}") from exc
     numbers = np.concatenate([p.workspace, p.centre, p.scale, p.speed_limit, p.stroke_margin,
                               p.acceleration_limit,
