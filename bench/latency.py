@@ -39,7 +39,7 @@ class Driver(Node):
                                  event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
         self.sent, self.back = 0, {}
         self.running = False
-        self.timer = self.create_timer(1.0 / rate, self.tick)
+        self.create_timer(1.0 / rate, self.tick)
 
     def tick(self):
         if not self.running:

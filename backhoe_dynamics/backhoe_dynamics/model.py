@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from backhoe_kinematics.pinocchio_arm import dh_placement
+from backhoe_kinematics.pinocchio_arm import pinocchio_model
 
 
 class BackhoeModel:
@@ -23,20 +23,8 @@ class BackhoeModel:
 
         self.pin = pin
         self.geom = geom
-        model = pin.Model()
+        model, _ = pinocchio_model(geom, inertias=True)
         model.gravity = pin.Motion(np.array([0.0, 0.0, -geom.gravity]), np.zeros(3))
-        parent, placement = 0, pin.SE3.Identity()
-        for i, link in enumerate(geom.links):
-            jid = model.addJoint(parent, pin.JointModelRZ(), placement, f"{link.name}_joint")
-            offset = dh_placement(pin, geom.dh.a[i], geom.dh.alpha[i], geom.dh.d[i])
-            body = pin.Inertia(link.mass, np.asarray(link.com, dtype=float),
-                               np.asarray(link.inertia, dtype=float))
-            model.appendBodyToJoint(jid, offset.act(body), pin.SE3.Identity())
-            model.addJointFrame(jid)
-            model.addBodyFrame(link.name, jid, offset, -1)
-            parent, placement = jid, offset
-        self.tip_frame = model.addFrame(
-            pin.Frame("bucket_tip", parent, 0, placement, pin.FrameType.OP_FRAME))
         self.model = model
         self.data = model.createData()
 
