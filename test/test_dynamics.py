@@ -106,6 +106,16 @@ def test_mass_matrix_spd_and_mdot_minus_2c_skew(machine):
                                    atol=1e-8)
 
 
+def test_tip_and_jacobian_are_the_kinematics_ones(machine):
+    """Pinocchio's tip frame (what the simulator uses for the soil) is the kinematics'
+    forward_kinematics tip and the top rows of its jacobian (eqs. 13-25)."""
+    geom, model = machine
+    for q in _poses(geom, 15):
+        tip, J = model.tip_and_jacobian(q)
+        np.testing.assert_allclose(tip, bk.forward_kinematics(geom, q)[0], atol=1e-12)
+        np.testing.assert_allclose(J, bk.jacobian(geom, q)[:3], atol=1e-12)
+
+
 def test_energy_is_conserved_by_rk4_at_1ms(machine):
     geom, model = machine
     lo, hi = geom.joint_range

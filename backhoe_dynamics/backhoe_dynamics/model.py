@@ -23,7 +23,7 @@ class BackhoeModel:
 
         self.pin = pin
         self.geom = geom
-        model, _ = pinocchio_model(geom, inertias=True)
+        model, self.tip_frame = pinocchio_model(geom, inertias=True)
         model.gravity = pin.Motion(np.array([0.0, 0.0, -geom.gravity]), np.zeros(3))
         self.model = model
         self.data = model.createData()
@@ -46,6 +46,16 @@ class BackhoeModel:
         """q_dd of eq. 109 (articulated-body algorithm), rad/s^2."""
         return self.pin.aba(self.model, self.data, np.asarray(q, dtype=float),
                             np.asarray(qd, dtype=float), np.asarray(tau, dtype=float)).copy()
+
+    def tip_and_jacobian(self, q) -> tuple:
+        """The bucket tip's position (3, m, base frame) and its translational Jacobian
+        J_v (3, 4, m/rad): Pinocchio's tip frame, the same point and J as the
+        kinematics' forward_kinematics and jacobian (eqs. 13-25), five times cheaper."""
+        pin, model, data = self.pin, self.model, self.data
+        J = pin.computeFrameJacobian(model, data, np.asarray(q, dtype=float), self.tip_frame,
+                                     pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        pin.updateFramePlacement(model, data, self.tip_frame)
+        return data.oMf[self.tip_frame].translation.copy(), J[:3].copy()
 
     def coriolis_matrix(self, q, qd) -> np.ndarray:
         """C(q, q_d) with V = C q_d and M_dot - 2 C skew-symmetric."""

@@ -12,12 +12,17 @@ The kinematic maps -- the cylinder lengths y(q) (eqs. 26-43), their moment arms 
 (eqs. 44-89), the tip position and its Jacobian -- are evaluated once per step, about its
 predicted midpoint q_m = q + q_dot dt/2, and linearised over it: y = y_m + (dy/dq)(q -
 q_m), y_dot = (dy/dq) q_dot, tau = (dy/dq)^T f, the same for the tip; the rigid body
-(Pinocchio's aba) is still evaluated at every RK4 stage.  The power the cylinders put
-in, f . y_dot, is exactly the power tau . q_dot the arm takes (one map on both sides), so
-the linearisation creates no energy, and its error stays below RK4's own: against a
-0.125 ms reference over a 3 s boom-and-bucket step, 1 ms steps are off by 2.0e-6 rad
-either way (maps at every stage, or linearised).  About the step's start instead, they
-were off by 2.5e-4 rad (first order).  It makes a step four times cheaper.
+(Pinocchio's aba) is still evaluated exactly at every RK4 stage.  The power the
+cylinders put in, f . y_dot, is exactly the power tau . q_dot the arm takes (one map on
+both sides), so the linearisation creates no energy, and its error stays below RK4's
+own: against a 0.125 ms reference over a 3 s boom-and-bucket step, 1 ms steps are off by
+2.3e-6 rad (maps at every stage: 2.0e-6).  About the step's start instead, they were off
+by 2.5e-4 rad (first order).
+
+Cost: a step is one pass of the kinematic maps (about 10 us) and four stages, each one
+compiled call for the cylinders and soil (:func:`_stage`, 1.5 us) and one Pinocchio aba
+(1.4 us).  The step's linearisation and the command are packed in one array each
+(LIN_*, CMD_*), because a compiled call costs about 0.1 us per argument.
 """
 from __future__ import annotations
 
@@ -35,10 +40,12 @@ from .params import DynamicsParams
 from .soil import soil_constants, soil_force_into
 
 
-_NO_TIP = np.zeros(3)
-_NO_JACOBIAN = np.zeros((3, 4))
-_SOIL_REACH = 0.05  # m: the tip moves less than this in a step (50 m/s at 1 ms)
 _CYLINDER_JOINT = (0, 0, 1, 2, 3)  # the joint each cylinder drives (CylinderState order)
+# The step's linearisation, packed in one array (see Simulator.linearise): the pose q_m
+# it is taken at, the lengths y, moment arms dy/dq, tip and J_v (3 x 4, row-major) there.
+LIN_Q, LIN_Y, LIN_ARM, LIN_TIP, LIN_J, LIN_SIZE = 0, 4, 9, 14, 17, 29
+# A command packed in one array: active (1.0 or 0.0), length setpoints, feed-forwards.
+CMD_ACTIVE, CMD_Y, CMD_V, CMD_SIZE = 0, 1, 6, 11
 
 
 @dataclass
@@ -49,54 +56,64 @@ class Command:
     velocity: np.ndarray
     active: bool = True
 
+    def packed(self) -> np.ndarray:
+        return np.concatenate([[1.0 if self.active else 0.0], self.length, self.velocity])
+
 
 # Not cached: numba's cache does not notice a change in the functions this one calls
 # from other modules (cylinder_rates, soil_force_into), and a stale copy of them here
 # computed garbage after an edit.  So it is compiled at start; they come from their caches.
 @njit
-def _stage_forces(x, q0, y0, arm0, tip0, J0, soil_on, soil_c, active, y_set, v_ff, per, s,
-                  rates, tau, F, dx):
-    """Cylinders and soil at the stage state x of a step linearised at q0 (see the module
-    docstring): fills rates (4, 5) as :func:`cylinder_rates` does, the joint torques tau
-    (4, N m), the soil force F (3, N), and dx (23) but for q_dd, dx[4:8]."""
+def _stage(i, x, k, qdd, dt, lin, cmd, soil_on, per, s, soil_c, rates, F, xs, tau):
+    """RK4 stage i (0..3) of a step of dt from x, linearised by lin (see the module
+    docstring), but for the rigid body: k[i - 1]'s joint accelerations are qdd, Pinocchio's
+    answer to stage i - 1.  Sets the stage state xs = x + h k[i - 1] (h = 0, dt/2, dt/2,
+    dt), fills k[i] but for its q_dd, the joint torques tau (4, N m) there, the cylinders'
+    rates (4, 5) as :func:`cylinder_rates` does and the soil force F (3, N)."""
+    if i == 0:
+        xs[:] = x
+    else:
+        k[i - 1, 4:8] = qdd
+        h = dt if i == 3 else 0.5 * dt
+        for n in range(x.shape[0]):
+            xs[n] = x[n] + h * k[i - 1, n]
     y = np.empty(5)
     yd = np.empty(5)
-    for i in range(5):
-        j = 0 if i < 2 else i - 1
-        y[i] = y0[i] + arm0[i] * (x[j] - q0[j])
-        yd[i] = arm0[i] * x[4 + j]
-    cylinder_rates(x[8:13], x[13:18], x[18:23], y, yd, active, y_set, v_ff, per, s, rates)
-    tau[0] = arm0[0] * rates[0, 0] + arm0[1] * rates[0, 1]
+    for c in range(5):
+        j = 0 if c < 2 else c - 1
+        arm = lin[LIN_ARM + c]
+        y[c] = lin[LIN_Y + c] + arm * (xs[j] - lin[LIN_Q + j])
+        yd[c] = arm * xs[4 + j]
+    cylinder_rates(xs[8:13], xs[13:18], xs[18:23], y, yd, cmd[CMD_ACTIVE] != 0.0,
+                   cmd[CMD_Y:CMD_Y + 5], cmd[CMD_V:CMD_V + 5], per, s, rates)
+    tau[0] = lin[LIN_ARM] * rates[0, 0] + lin[LIN_ARM + 1] * rates[0, 1]
     for j in range(1, 4):
-        tau[j] = arm0[j + 1] * rates[0, j + 1]
+        tau[j] = lin[LIN_ARM + j + 1] * rates[0, j + 1]
     F[0] = F[1] = F[2] = 0.0
     if soil_on:
         tip = np.empty(3)
         v = np.empty(3)
-        for k in range(3):
-            tip[k], v[k] = tip0[k], 0.0
+        for r in range(3):
+            tip[r], v[r] = lin[LIN_TIP + r], 0.0
             for j in range(4):
-                tip[k] += J0[k, j] * (x[j] - q0[j])
-                v[k] += J0[k, j] * x[4 + j]
+                Jrj = lin[LIN_J + 4 * r + j]
+                tip[r] += Jrj * (xs[j] - lin[LIN_Q + j])
+                v[r] += Jrj * xs[4 + j]
         if soil_force_into(soil_c, tip, v, F):
             for j in range(4):
-                tau[j] += J0[0, j] * F[0] + J0[1, j] * F[1] + J0[2, j] * F[2]
+                for r in range(3):
+                    tau[j] += lin[LIN_J + 4 * r + j] * F[r]
     for j in range(4):
-        dx[j] = x[4 + j]
-    for i in range(5):
-        dx[8 + i], dx[13 + i], dx[18 + i] = rates[1, i], rates[2, i], rates[3, i]
+        k[i, j] = xs[4 + j]
+    for c in range(5):
+        k[i, 8 + c], k[i, 13 + c], k[i, 18 + c] = rates[1, c], rates[2, c], rates[3, c]
 
 
 @njit(cache=True)
-def _advance(x, h, k, out):
-    """out = x + h k (an RK4 stage's state)."""
-    for i in range(x.shape[0]):
-        out[i] = x[i] + h * k[i]
-
-
-@njit(cache=True)
-def _rk4_combine(x, k, dt, out):
-    """out = x + dt/6 (k1 + 2 k2 + 2 k3 + k4); False if any of it is not finite."""
+def _rk4_combine(x, k, qdd, dt, out):
+    """k[3]'s joint accelerations are qdd; out = x + dt/6 (k1 + 2 k2 + 2 k3 + k4).
+    False if any of it is not finite."""
+    k[3, 4:8] = qdd
     ok = True
     for i in range(x.shape[0]):
         out[i] = x[i] + dt / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
@@ -116,14 +133,16 @@ class Simulator:
         self.A_h, self.A_r = c.area_head, c.area_rod
         self._per, self._s = cylinder_constants(geom, self.hyd)
         self._soil_c = soil_constants(self.soil)
-        # Work arrays, reused every step: cylinder rates, torques, soil force, RK4 stages.
-        self._rates, self._tau, self._F = np.zeros((4, 5)), np.zeros(4), np.zeros(3)
-        self._k, self._xs = np.zeros((4, 23)), np.zeros(23)
+        # Work arrays, reused every step: the linearisation, cylinder rates, soil force,
+        # RK4 stages, the stage state (and views of its q and q_dot for Pinocchio), torques.
+        self._lin, self._rates, self._F = np.zeros(LIN_SIZE), np.zeros((4, 5)), np.zeros(3)
+        self._k, self._xs, self._tau = np.zeros((4, 23)), np.zeros(23), np.zeros(4)
+        self._qs, self._vs = self._xs[0:4], self._xs[4:8]
         theta0 = params.rest_pose if theta0 is None else np.asarray(theta0, dtype=float)
         bk.joints_to_cylinders(geom, theta0)  # raises if the pose is outside the strokes
         self.t = 0.0
         self.x = np.concatenate([theta0, np.zeros(4), self.holding_pressures(theta0), np.zeros(5)])
-        self.command = Command(bk.joints_to_cylinders(geom, theta0), np.zeros(5), active=False)
+        self.set_command(Command(bk.joints_to_cylinders(geom, theta0), np.zeros(5), active=False))
 
     # -- set-up --------------------------------------------------------------------
     def holding_pressures(self, theta) -> np.ndarray:
@@ -149,51 +168,46 @@ class Simulator:
                 raise bk.StrokeError(f"feed-forward velocity is not 5 finite numbers: {vel}")
         self.command = Command(np.asarray(command.length, dtype=float),
                                np.asarray(command.velocity, dtype=float), command.active)
+        self._cmd = self.command.packed()
 
     # -- the model -----------------------------------------------------------------
-    def linearise(self, q) -> tuple:
-        """The kinematic maps at q, to linearise a step about: (q, y (5, m), dy/dq (5),
-        tip (3, m), J_v (3, 4), whether the soil can be reached within the step)."""
-        geom = self.geom
-        y, arm = pose_lengths_and_arms(geom, q)
-        tip, J, near = _NO_TIP, _NO_JACOBIAN, False
-        if self.soil_enabled:
-            tip = bk.forward_kinematics(geom, q)[0]
-            near = bool(tip[2] < self.soil.ground_height + _SOIL_REACH)
-            if near:
-                J = np.ascontiguousarray(bk.jacobian(geom, q)[:3])
-        return np.array(q, dtype=float), y, arm, tip, J, near
+    def linearise(self, q) -> np.ndarray:
+        """The kinematic maps at q, packed (LIN_*) for a step to be linearised about:
+        q, the lengths y (5, m, eqs. 26-43), their moment arms dy/dq (5, eqs. 44-89), and
+        Pinocchio's tip (3, m) and J_v (3, 4).  Into the simulator's own work array."""
+        y, arm = pose_lengths_and_arms(self.geom, q)
+        tip, J = self.model.tip_and_jacobian(q)
+        np.concatenate((q, y, arm, tip, J.ravel()), out=self._lin)
+        return self._lin
 
-    def rates(self, x, lin, command: Command, dx=None) -> np.ndarray:
-        """dx/dt at x (into dx, when given), with the kinematic maps of lin (from
-        :meth:`linearise`)."""
-        dx = np.empty(23) if dx is None else dx
-        _stage_forces(x, *lin, self._soil_c, command.active, command.length, command.velocity,
-                      self._per, self._s, self._rates, self._tau, self._F, dx)
-        dx[4:8] = self.model.forward_dynamics(x[0:4], x[4:8], self._tau)
-        return dx
+    def _stage(self, i, x, qdd, dt, lin, cmd):
+        """Stage i of :func:`_stage`, then Pinocchio's aba (eq. 109) on it: its q_dd."""
+        _stage(i, x, self._k, qdd, dt, lin, cmd, self.soil_enabled, self._per, self._s,
+               self._soil_c, self._rates, self._F, self._xs, self._tau)
+        m = self.model
+        return m.pin.aba(m.model, m.data, self._qs, self._vs, self._tau)
 
     def derivative(self, x, command: Command):
         """dx/dt at x (the maps evaluated at x itself), the rod forces (N), the cylinder
         lengths (m) and rates (m/s), the soil force (N)."""
-        lin = self.linearise(x[0:4])
-        dx = self.rates(x, lin, command)
-        yd = lin[2] * x[4:8][list(_CYLINDER_JOINT)]
-        return dx, self._rates[0].copy(), lin[1], yd, self._F.copy()
+        lin = self.linearise(np.array(x[0:4]))
+        qdd = self._stage(0, x, self._tau, 0.0, lin, command.packed())
+        dx = self._k[0].copy()
+        dx[4:8] = qdd
+        y = lin[LIN_Y:LIN_Y + 5].copy()
+        yd = lin[LIN_ARM:LIN_ARM + 5] * x[4:8][list(_CYLINDER_JOINT)]
+        return dx, self._rates[0].copy(), y, yd, self._F.copy()
 
     def step(self, dt: float = 1e-3) -> None:
         """One RK4 step of dt seconds under the current command."""
-        x, cmd, k, xs = self.x, self.command, self._k, self._xs
+        x, cmd = self.x, self._cmd
         lin = self.linearise(x[0:4] + 0.5 * dt * x[4:8])  # about the step's predicted midpoint
-        self.rates(x, lin, cmd, k[0])
-        _advance(x, 0.5 * dt, k[0], xs)
-        self.rates(xs, lin, cmd, k[1])
-        _advance(x, 0.5 * dt, k[1], xs)
-        self.rates(xs, lin, cmd, k[2])
-        _advance(x, dt, k[2], xs)
-        self.rates(xs, lin, cmd, k[3])
+        qdd = self._stage(0, x, self._tau, dt, lin, cmd)  # (stage 0 reads no q_dd)
+        qdd = self._stage(1, x, qdd, dt, lin, cmd)
+        qdd = self._stage(2, x, qdd, dt, lin, cmd)
+        qdd = self._stage(3, x, qdd, dt, lin, cmd)
         x_new = np.empty(23)
-        if not _rk4_combine(x, k, dt, x_new):
+        if not _rk4_combine(x, self._k, qdd, dt, x_new):
             raise FloatingPointError(f"simulation diverged at t = {self.t:.4f} s")
         self.x = x_new
         self.t += dt

@@ -218,6 +218,21 @@ def joints_to_cylinders(geom: Geometry, theta, check: bool = True):
     within 1e-9 m of a stroke end are put on it (round-off of a round trip).
     """
     (t1, t2, t3, t4), ops, pack = _split(theta, 4, "joint angles")
+    cols, _, h2 = _lengths(geom, ops, t1, t2, t3, t4)
+    y = pack(cols)
+    if check:
+        if np.any(np.asarray(h2) < 0.0):
+            raise StrokeError("bucket angle outside what the bucket linkage can assemble")
+        if not np.all(np.isfinite(theta)):
+            raise StrokeError("joint angles are not finite")
+        tol = 1e-9
+        check_lengths(geom, y, tolerance=tol)
+        y = clamp_lengths(geom, y)
+    return y
+
+
+def _lengths(geom, ops, t1, t2, t3, t4):
+    """([y1..y5], pin H (frame 3), h2 of :func:`_bucket_H_inverse`) for one pose, eqs. 26-43."""
     lk = geom.linkage
     # Swing, eqs. 26-31.
     th_K0J = lk.theta_MJ0 + t1 + math.pi / 2.0 - lk.theta_10K  # eqs. 26-27
@@ -229,19 +244,10 @@ def joints_to_cylinders(geom: Geometry, theta, check: bool = True):
     # Stick, eqs. 34-35.
     y4 = _side(ops, lk.r_2C, lk.r_2D, math.pi - lk.theta_D23 - lk.theta_12C - t3)
     # Bucket, eqs. 36-43, then y5 = |EH| (eq. 43).
-    (Hx, Hy), h2 = _bucket_H_inverse(geom, ops, t4)
+    H, h2 = _bucket_H_inverse(geom, ops, t4)
     E = lk.pin_E
-    y5 = ops.sqrt((Hx - E[0]) ** 2 + (Hy - E[1]) ** 2)
-    y = pack([y1, y2, y3, y4, y5])
-    if check:
-        if np.any(np.asarray(h2) < 0.0):
-            raise StrokeError("bucket angle outside what the bucket linkage can assemble")
-        if not np.all(np.isfinite(theta)):
-            raise StrokeError("joint angles are not finite")
-        tol = 1e-9
-        check_lengths(geom, y, tolerance=tol)
-        y = clamp_lengths(geom, y)
-    return y
+    y5 = ops.sqrt((H[0] - E[0]) ** 2 + (H[1] - E[1]) ** 2)
+    return [y1, y2, y3, y4, y5], H, h2
 
 
 def _bucket_H_inverse(geom, ops, t4):
@@ -295,9 +301,8 @@ def pose_lengths_and_arms(geom: Geometry, theta) -> tuple:
     joints_to_cylinders and cylinder_moment_arms at once, the arms from the pose's own
     angles rather than solved again from y.  The simulator's per-step kinematics."""
     t1, t2, t3, t4 = (float(v) for v in theta)
-    y = joints_to_cylinders(geom, (t1, t2, t3, t4), check=False)
-    H = _bucket_H_inverse(geom, _Math, t4)[0]
-    return y, np.array(_moment_arms(geom.linkage, _Math, y.tolist(), t1, t2, t3, t4, H))
+    y, H, _ = _lengths(geom, _Math, t1, t2, t3, t4)
+    return np.array(y), np.array(_moment_arms(geom.linkage, _Math, y, t1, t2, t3, t4, H))
 
 
 def _statics(lk, ops, cols):
