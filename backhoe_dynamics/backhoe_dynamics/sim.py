@@ -166,9 +166,18 @@ class Simulator:
             vel = np.asarray(command.velocity, dtype=float)
             if vel.shape != (5,) or not np.all(np.isfinite(vel)):
                 raise bk.StrokeError(f"feed-forward velocity is not 5 finite numbers: {vel}")
-        self.command = Command(np.asarray(command.length, dtype=float),
-                               np.asarray(command.velocity, dtype=float), command.active)
-        self._cmd = self.command.packed()
+        self.command = command
+
+    @property
+    def command(self) -> Command:
+        """The command in force (assigning one skips set_command's checks)."""
+        return self._command
+
+    @command.setter
+    def command(self, command: Command) -> None:
+        self._command = Command(np.asarray(command.length, dtype=float),
+                                np.asarray(command.velocity, dtype=float), command.active)
+        self._cmd = self._command.packed()  # what the compiled stages read
 
     # -- the model -----------------------------------------------------------------
     def linearise(self, q) -> np.ndarray:
