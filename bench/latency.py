@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import struct
 import subprocess
 import sys
 import time
@@ -24,6 +25,40 @@ HERE = Path(__file__).resolve().parent
 _domain = itertools.count(150 + os.getpid() % 20)
 
 
+def stamp_ns(raw: bytes) -> int:
+    """header.stamp (ns) of a serialized message that starts with a std_msgs/Header.
+
+    The harness takes what comes back as bytes (raw subscriptions) and reads only the
+    stamp: building the Python message would cost its own process about 0.05 ms a
+    message, time the node under test then competes with.  CDR: a 4-byte encapsulation
+    header (byte 1: 1 = little endian), then stamp.sec (int32) and stamp.nanosec (uint32).
+    """
+    sec, nsec = struct.unpack_from("<iI" if raw[1] == 1 else ">iI", raw, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+class Recorder:
+    """A raw subscription's callback: records got[stamp] = arrival - stamp (ns) for its
+    message and for every one queued behind it, as the teleop node drains its poses, so
+    that the harness's own backlog does not add to what it measures."""
+
+    def __init__(self, node, kind, topic: str, got: dict):
+        self.got = got
+        self.sub = node.create_subscription(kind, topic, self, 100, raw=True,
+                                            event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+
+    def __call__(self, raw: bytes) -> None:
+        self.record(raw)
+        with self.sub.handle:
+            while (got := self.sub.handle.take_message(self.sub.msg_type, True)) is not None:
+                self.record(got[0])
+
+    def record(self, raw: bytes) -> None:
+        now = time.time_ns()
+        t = stamp_ns(raw)
+        self.got[t] = now - t
+
+
 class Driver(Node):
     """Publishes cylinder states at `rate` Hz from a timer, stamped with the wall
     clock; records when each JointState with that stamp comes back."""
@@ -35,9 +70,9 @@ class Driver(Node):
         self.rows = rows
         self.pub = self.create_publisher(CylinderState, "/backhoe/cylinders/state", 100,
                                          event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
-        self.create_subscription(JointState, "/backhoe/joint_states", self.on_joints, 100,
-                                 event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
-        self.sent, self.back = 0, {}
+        self.back = {}
+        Recorder(self, JointState, "/backhoe/joint_states", self.back)
+        self.sent = 0
         self.running = False
         self.create_timer(1.0 / rate, self.tick)
 
@@ -50,10 +85,6 @@ class Driver(Node):
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now, 1_000_000_000)
         self.pub.publish(msg)
         self.sent += 1
-
-    def on_joints(self, msg):
-        t = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        self.back[t] = time.time_ns() - t
 
 
 def _session(make_driver, make_local, start_proc, connected, seconds: float, settle: float):
@@ -143,17 +174,16 @@ class PoseDriver(Node):
 
         super().__init__("pose_driver", context=context, start_parameter_services=False)
         self.PoseStamped, self.Bool = PoseStamped, Bool
-        self.pub_pose = self.create_publisher(PoseStamped, "/haptic/pose", 100)
-        self.pub_enable = self.create_publisher(Bool, "/haptic/enable", 10)
-        self.pub_state = self.create_publisher(CylinderState, "/backhoe/cylinders/state", 10)
+        # As Driver: no QoS-event handlers (in one process they are in the node's wait set).
+        quiet = PublisherEventCallbacks(use_default_callbacks=False)
+        self.pub_pose = self.create_publisher(PoseStamped, "/haptic/pose", 100, event_callbacks=quiet)
+        self.pub_enable = self.create_publisher(Bool, "/haptic/enable", 10, event_callbacks=quiet)
+        self.pub_state = self.create_publisher(CylinderState, "/backhoe/cylinders/state", 10, event_callbacks=quiet)
         self.state = CylinderState()
         self.state.length = bk.joints_to_cylinders(geom, load_dynamics_params(geom.name).rest_pose).tolist()
         self.sent, self.stamps, self.cmd, self.force = 0, [], {}, {}
-        stamp_ns = lambda m: m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec  # noqa: E731
-        self.create_subscription(CylinderCommand, "/backhoe/cylinders/command",
-                                 lambda m: self.cmd.__setitem__(stamp_ns(m), time.time_ns() - stamp_ns(m)), 100)
-        self.create_subscription(WrenchStamped, "/haptic/force_feedback",
-                                 lambda m: self.force.__setitem__(stamp_ns(m), time.time_ns() - stamp_ns(m)), 100)
+        Recorder(self, CylinderCommand, "/backhoe/cylinders/command", self.cmd)
+        Recorder(self, WrenchStamped, "/haptic/force_feedback", self.force)
         self.running = False
         self.create_timer(1.0 / rate, self.tick)
         self.create_timer(0.01, self.tick_state)

@@ -239,3 +239,25 @@ def test_malformed_geometry_parameter_is_a_clear_error(ros, tmp_path):
     with pytest.raises(bk.GeometryError, match="broken.yaml"):
         CylinderToJoint(context=ros.context,
                         parameter_overrides=[Parameter("geometry", value=str(bad))])
+
+
+def test_a_backlog_is_handled_in_one_wake_up(ros, geom):
+    """Readings queued while the node could not run (a stall) are all handled, in order,
+    by the first callback (rosutil.queued), not one per executor round."""
+    import time
+
+    node = ros.add(CylinderToJoint(context=ros.context, parameter_overrides=[Parameter("geometry", value=geom.name)]))
+    probe = Probe(ros.context)  # not spun: it only publishes
+    try:
+        assert wait_for(probe.connected)
+        ys = bk.random_cylinder_lengths(geom, 5, np.random.default_rng(7))
+        for k, y in enumerate(ys):
+            probe.send(k + 1, y)
+        time.sleep(0.5)  # all five are in the node's queue: nothing has spun it
+        end = time.monotonic() + 5
+        while node.received == 0 and time.monotonic() < end:
+            ros.executor.spin_once(timeout_sec=0.1)  # timers may come first
+        assert node.received == 5 and node.published == 5
+        np.testing.assert_allclose(node.last_pose[1], bk.cylinders_to_joints(geom, ys[-1]), atol=1e-12)
+    finally:
+        probe.destroy_node()

@@ -22,11 +22,12 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from .figure import stick_figure
 from .geometry import LINK_NAMES, load_geometry
-from .rosutil import diagnostic_array, spin_node
+from .rosutil import diagnostic_array, queued, spin_node
 from .sensing import SensorError, arm_state, rotation_to_quaternion
 
 REASONS = ("not_finite", "out_of_stroke", "swing_disagree", "internal")
 RECENT_DROP_S = 1.0  # a drop keeps the status at ERROR this long
+DRAIN_MAX = 20  # readings handled in one wake-up at most (see on_state)
 
 
 class CylinderToJoint(Node):
@@ -66,7 +67,8 @@ class CylinderToJoint(Node):
         self.pub_pose = pub(PoseStamped, "/backhoe/bucket/pose", depth)
         self.pub_markers = pub(MarkerArray, "/backhoe/markers", 10)
         self.pub_diag = pub(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(CylinderState, "/backhoe/cylinders/state", self.on_state, depth)
+        self.sub_state = self.create_subscription(CylinderState, "/backhoe/cylinders/state",
+                                                  self.on_state, depth)
 
         js, bs, ps = JointState(), BucketState(), PoseStamped()
         js.name = list(LINK_NAMES)
@@ -93,6 +95,13 @@ class CylinderToJoint(Node):
 
     # -- input ---------------------------------------------------------------------
     def on_state(self, msg: CylinderState) -> None:
+        """Handle this reading, then those queued behind it (rosutil.queued), at most
+        DRAIN_MAX in all."""
+        self.handle_reading(msg)
+        for m in queued(self.sub_state, DRAIN_MAX - 1):
+            self.handle_reading(m)
+
+    def handle_reading(self, msg: CylinderState) -> None:
         now = time.monotonic_ns()
         self.received += 1
         self.last_input_ns = now

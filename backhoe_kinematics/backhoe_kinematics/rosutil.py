@@ -41,6 +41,29 @@ def spin_node(factory, name: str, args=None, until=None) -> int:
     return 0
 
 
+def queued(sub, most: int):
+    """The messages waiting on subscription sub, at most ``most``, taken in order.
+
+    For a 1 kHz callback to answer the messages queued behind its own: the executor
+    takes one message per wake-up, and a wake-up costs about 0.3 ms of CPU on the lab's
+    VM, more than answering the message.  After a stall of the machine a queue of them
+    then drains slowly and every message in it waits; taken here (the call the executor
+    itself makes), each costs only its answer.  ``most`` bounds the time the other
+    callbacks (a deadman, an estop) wait meanwhile.
+    """
+    from rclpy.exceptions import InvalidHandle
+
+    try:
+        with sub.handle:
+            for _ in range(most):
+                got = sub.handle.take_message(sub.msg_type, sub.raw)
+                if got is None:
+                    return
+                yield got[0]
+    except InvalidHandle:  # destroyed at shutdown
+        return
+
+
 def freeze_garbage_collector() -> None:
     """Move everything alive now (modules, geometry, messages) out of the collector's
     reach.  Called once a node is built: a full collection over those objects took 12 ms

@@ -89,6 +89,10 @@ def machine_to_device(params: TeleopParams, delta) -> tuple:
     return np.array([d[0], d[1], -d[2]]), float(d[3])
 
 
+def _clip(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else hi if x > hi else x
+
+
 def target_to_pose(target) -> tuple:
     """(tip position (3,) m, phi) of a machine target."""
     sw, h, r, phi = target
@@ -124,6 +128,10 @@ class Teleop:
         c = geom.cylinders
         self.y_lo = c.min_length + params.stroke_margin
         self.y_hi = c.max_length - params.stroke_margin
+        lo, hi = geom.joint_range
+        self._joint_range = (lo.tolist(), hi.tolist())  # plain floats for the 1 kHz checks
+        self._y_range = (self.y_lo.tolist(), self.y_hi.tolist())
+        self._a_limit, self._v_limit = params.acceleration_limit.tolist(), params.speed_limit.tolist()
         self.anchor = None  # (device (4,), machine target (4,)) of the clutch
         self.last_y = None
         self.last_v = np.zeros(5)
@@ -141,18 +149,19 @@ class Teleop:
         """Cylinder lengths for a target, or None if no pose inside the strokes (less
         the margin) reaches it."""
         # The planar arm in the swing-0 plane, then the target's swing: the reverse
-        # displacement analysis (eqs. 17-25) without eq. 17's folding of theta_1.
+        # displacement analysis (eqs. 17-25) without eq. 17's folding of theta_1.  Plain
+        # floats and no exceptions: this runs once a pose (1 kHz), more on the boundary.
         sw, h, r, phi = (float(v) for v in target)
-        try:
-            theta = bk.reverse_kinematics(self.geom, np.array([r, 0.0, h]), phi, check=False)
-            theta[0] = sw
-            if not np.all(np.isfinite(theta)):
-                return None
-            check_joint_range(self.geom, theta)
-            y = bk.joints_to_cylinders(self.geom, theta)
-        except (bk.UnreachableError, bk.StrokeError, ValueError):
+        if not all(map(math.isfinite, (sw, h, r, phi))):
             return None
-        if np.any(y < self.y_lo) or np.any(y > self.y_hi):
+        theta = bk.reverse_kinematics(self.geom, (r, 0.0, h), phi, check=False)
+        theta[0] = sw
+        # Inside the joint range the strokes allow (where the bucket's four-bar closes),
+        # then inside the strokes less the margin; NaN fails both comparisons.
+        if not all(lo <= t <= hi for t, lo, hi in zip(theta.tolist(), *self._joint_range)):
+            return None
+        y = bk.joints_to_cylinders(self.geom, theta, check=False)
+        if not all(lo <= v <= hi for v, lo, hi in zip(y.tolist(), *self._y_range)):
             return None
         return y
 
@@ -221,35 +230,39 @@ class Teleop:
         if y_target is None:  # not even the last reachable target is: hold where we are
             return self._hold(y_meas, "no reachable target")
         self.last_reachable = target
-        # Limit the setpoints to what the cylinders can do: speed, acceleration, and a
-        # speed from which each can still stop before its margin (v^2 <= 2 a d), so that
-        # the rod is not driven into its end stop; never outside the strokes.
-        if dt > 0:
-            a, vmax = self.p.acceleration_limit, self.p.speed_limit
-            v = np.clip((y_target - self.last_y) / dt, -vmax, vmax)
-            v = np.clip(v, self.last_v - a * dt, self.last_v + a * dt)
-            room_up = np.maximum(self.y_hi - self.last_y, 0.0)
-            room_down = np.maximum(self.last_y - self.y_lo, 0.0)
-            v = np.clip(v, -np.sqrt(2 * a * room_down), np.sqrt(2 * a * room_up))
-            y_cmd = self.last_y + v * dt
-        else:
-            v, y_cmd = np.zeros(5), self.last_y.copy()
-        # Inside the margin; a cylinder that starts in it is only let out of it.
-        y_cmd = np.clip(y_cmd, np.minimum(self.y_lo, self.last_y), np.maximum(self.y_hi, self.last_y))
-        v_cmd = (y_cmd - self.last_y) / dt if dt > 0 else np.zeros(5)
+        y_cmd, v_cmd = self._limit(y_target, dt)
         self.last_y, self.last_v, self.last_t = y_cmd, v_cmd, t
         # Force: the digging force of the reading, plus walls where the target left the
         # reachable set.
-        F_dev = F_dig.copy()
+        F_dev = F_dig
         wall_dev, _ = machine_to_device(self.p, target - wanted)
-        if np.linalg.norm(wall_dev) > 1e-9:
+        if math.hypot(*wall_dev) > 1e-9:
             v_dev = zero if self.last_device is None or dt == 0 else (device[:3] - self.last_device) / dt
             F_dev = F_dev + self.p.wall_stiffness * wall_dev - self.p.wall_damping * v_dev
         self.last_device = device[:3]
-        n = np.linalg.norm(F_dev)
+        n = math.hypot(*F_dev)
         if n > self.p.max_force:
             F_dev = F_dev * (self.p.max_force / n)
-        return Output(y_cmd, v_cmd, F_dev, target, None)
+        return Output(y_cmd, v_cmd, F_dev.copy(), target, None)
+
+    def _limit(self, y_target, dt):
+        """(setpoints, their rates) on the way from the last setpoints to y_target in dt:
+        limited to what the cylinders can do -- speed, acceleration, and a speed from
+        which each can still stop before its margin (v^2 <= 2 a d), so that the rod is
+        not driven into its end stop -- and never outside the strokes less the margin
+        (a cylinder that starts in the margin is only let out of it)."""
+        if dt <= 0:
+            return self.last_y.copy(), np.zeros(5)
+        y_out, v_out = [0.0] * 5, [0.0] * 5
+        for i, (y0, v0, yt, a, vmax, lo, hi) in enumerate(zip(
+                self.last_y.tolist(), self.last_v.tolist(), y_target.tolist(),
+                self._a_limit, self._v_limit, *self._y_range)):
+            v = _clip((yt - y0) / dt, -vmax, vmax)
+            v = _clip(v, v0 - a * dt, v0 + a * dt)
+            v = _clip(v, -math.sqrt(2.0 * a * max(y0 - lo, 0.0)), math.sqrt(2.0 * a * max(hi - y0, 0.0)))
+            y = _clip(y0 + v * dt, min(lo, y0), max(hi, y0))
+            y_out[i], v_out[i] = y, (y - y0) / dt
+        return np.array(y_out), np.array(v_out)
 
     def measured(self, y, f, state_time):
         """(arm state, digging force on the stylus (3,), N, device axes) of a cylinder

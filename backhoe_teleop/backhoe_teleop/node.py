@@ -19,14 +19,21 @@ import numpy as np
 from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, WrenchStamped
-from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from std_msgs.msg import Bool
 
 import backhoe_kinematics as bk
-from backhoe_kinematics.rosutil import diagnostic_array, spin_node
+from backhoe_kinematics.rosutil import diagnostic_array, queued, spin_node
 
+from .cdr import HeaderAndDoubles
 from .core import Teleop, load_teleop_params, target_to_pose
+
+
+# Poses answered in one wake-up at most (see TeleopNode.on_pose): 20 ms of them, about
+# 3 ms of work, so a backlog drains fast while the deadman, estop and state callbacks
+# still get their turn within a few ms.
+DRAIN_MAX = 20
 
 
 def stylus_pitch(q) -> float:
@@ -66,12 +73,16 @@ class TeleopNode(Node):
         self.pub_target = pub(BucketState, "/backhoe/teleop/target")
         self.pub_diag = pub(DiagnosticArray, "/diagnostics")
         # 100 poses (0.1 s at 1 kHz) of queue: a moment's stall delays poses, loses none.
-        self.create_subscription(PoseStamped, "/haptic/pose", self.on_pose, 100)
-        self.create_subscription(Bool, "/haptic/enable", self.on_enable, 10)
-        self.create_subscription(Bool, "/backhoe/estop", self.on_estop, 10)
-        self.create_subscription(CylinderState, "/backhoe/cylinders/state", self.on_state, 10)
-        self._out = (CylinderCommand(), WrenchStamped(), BucketState())
-        self._out[2].header.frame_id = "backhoe_base"
+        sub_quiet = SubscriptionEventCallbacks(use_default_callbacks=False)
+        sub = lambda kind, topic, cb, depth: self.create_subscription(kind, topic, cb, depth, event_callbacks=sub_quiet)  # noqa: E731
+        self.sub_pose = sub(PoseStamped, "/haptic/pose", self.on_pose, 100)
+        sub(Bool, "/haptic/enable", self.on_enable, 10)
+        sub(Bool, "/backhoe/estop", self.on_estop, 10)
+        sub(CylinderState, "/backhoe/cylinders/state", self.on_state, 10)
+        # The two 1 kHz outputs go out as bytes (see cdr.py); the 100 Hz target as a message.
+        self._cmd_bytes, self._force_bytes = HeaderAndDoubles(10), HeaderAndDoubles(6)
+        self._target = BucketState()
+        self._target.header.frame_id = "backhoe_base"
         self.create_timer(0.01, self.on_timer)
         self.create_timer(1.0, self.publish_diagnostics)
         self.get_logger().info(f"teleop of {self.geom.name} with {self.params.geometry} mapping, "
@@ -92,6 +103,13 @@ class TeleopNode(Node):
         self.state_time = time.monotonic()
 
     def on_pose(self, msg: PoseStamped) -> None:
+        """Answer this pose, then those queued behind it (rosutil.queued: a backlog after
+        a stall drains at the cost of the answers alone), at most DRAIN_MAX in all."""
+        self.answer(msg)
+        for m in queued(self.sub_pose, DRAIN_MAX - 1):
+            self.answer(m)
+
+    def answer(self, msg: PoseStamped) -> None:
         pos = np.array([msg.pose.position.x, msg.pose.position.y, msg.pose.position.z])
         self.pose = (pos, stylus_pitch(msg.pose.orientation))
         self.pose_time = time.monotonic()
@@ -115,18 +133,17 @@ class TeleopNode(Node):
             return
         if stamp is None:
             stamp = self.get_clock().now().to_msg()
-        cmd, w, t = self._out  # made once and refilled: publish() copies them out
-        if out.length is not None and np.all(np.isfinite(out.length)):
-            cmd.header.stamp = stamp
-            cmd.length, cmd.velocity = out.length.tolist(), out.velocity.tolist()
-            self.pub_cmd.publish(cmd)
-        w.header.stamp, w.header.frame_id = stamp, self.device_frame
-        w.wrench.force.x, w.wrench.force.y, w.wrench.force.z = out.wrench.tolist()
-        self.pub_force.publish(w)
+        sec, nanosec = stamp.sec, stamp.nanosec
+        setpoints = None if out.length is None else out.length.tolist() + out.velocity.tolist()
+        if setpoints is not None and all(map(math.isfinite, setpoints)):
+            self.pub_cmd.publish(self._cmd_bytes(sec, nanosec, "", setpoints))
+        self.pub_force.publish(self._force_bytes(sec, nanosec, self.device_frame,
+                                                 out.wrench.tolist() + [0.0, 0.0, 0.0]))
         now = time.monotonic()
         if out.target is not None and now - self.last_target_time >= self.target_period:
             self.last_target_time = now
             p, phi = target_to_pose(out.target)
+            t = self._target
             t.header.stamp = stamp
             t.tip_position.x, t.tip_position.y, t.tip_position.z = p.tolist()
             t.bucket_angle = phi
