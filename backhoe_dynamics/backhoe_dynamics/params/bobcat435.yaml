@@ -7,12 +7,17 @@ hydraulics:
   tank_pressure: 3.0e+5  # Pa: estimate (see jd47.yaml)
   pump_flow: 7.5e-4  # m^3/s: 18 cc/rev at 2500 rpm, GT file
   valve_pressure_drop: 2.0e+6  # Pa: as jd47.yaml
-  # 1/m: as jd47.yaml.  NOT settled: with the JD 47's swing cylinders borrowed (the
-  # Bobcat swings with a motor) its much heavier arm hunts +-5 mm or more about a held
-  # swing at any gain tried (2-15/m); its swing is not a usable stand-in yet.
-  position_gain: [5.0, 5.0, 15.0, 15.0, 15.0]
-  line_volume_head: [1.5e-3, 1.5e-3, 2.0e-3, 1.5e-3, 3.0e-3]  # m^3: GT file (swing entries for the borrowed swing cylinders)
-  line_volume_rod: [1.5e-3, 1.5e-3, 3.0e-3, 2.0e-3, 3.5e-3]  # m^3: GT file
+  # 1/m: boom, stick, bucket as jd47.yaml.  The Bobcat swings with a motor; this file
+  # borrows the JD 47's swing cylinders (geometry), which here carry 43 times the JD 47's
+  # inertia about z0 (M[0,0] 8200 vs 190 kg m^2).  With the GT file's 1.5 L of line per
+  # chamber (its swing motor's) that swing hunted +-5 mm or more at every gain tried
+  # (2-15/m); with the JD 47's lines (the borrowed cylinders' own, below) it still hunts
+  # at 3/m (4 mm peak to peak), and at 2/m it settles: within 0.7 mm, 0.14 mm peak to
+  # peak, 12-15 s after a 0.3 rad swing (simulated; test_swing_step_settles_without_hunting).
+  # A slow swing: the stand-in of a stand-in.
+  position_gain: [2.0, 2.0, 15.0, 15.0, 15.0]
+  line_volume_head: [6.75e-4, 6.75e-4, 2.0e-3, 1.5e-3, 3.0e-3]  # m^3: GT file; swing as jd47.yaml
+  line_volume_rod: [6.75e-4, 6.75e-4, 3.0e-3, 2.0e-3, 3.5e-3]  # m^3: GT file; swing as jd47.yaml
   leakage: 6.0e-13  # m^3/(s Pa): GT file
   coulomb_friction: [1450.0, 1450.0, 15300.0, 1450.0, 100.0]  # N: GT file (swing as stick)
   viscous_friction: [19300.0, 19300.0, 1260.0, 19300.0, 28800.0]  # N s/m: GT file (swing as stick)
