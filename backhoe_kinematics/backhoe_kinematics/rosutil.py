@@ -45,10 +45,10 @@ def queued(sub, most: int):
     """The messages waiting on subscription sub, at most ``most``, taken in order.
 
     For a 1 kHz callback to answer the messages queued behind its own: the executor
-    takes one message per wake-up, and a wake-up costs about 0.3 ms of CPU on the lab's
-    VM, more than answering the message.  After a stall of the machine a queue of them
-    then drains slowly and every message in it waits; taken here (the call the executor
-    itself makes), each costs only its answer.  ``most`` bounds the time the other
+    takes one message per wake-up, and a wake-up costs about 0.3 ms of CPU on the 2-core
+    development VM, more than answering the message.  After a stall of the machine a
+    queue of them then drains slowly and every message in it waits; taken here (the
+    call the executor itself makes), each costs only its answer.  ``most`` bounds the time the other
     callbacks (a deadman, an estop) wait meanwhile.
     """
     from rclpy.exceptions import InvalidHandle

@@ -3,10 +3,10 @@
 CylinderCommand and WrenchStamped are both a std_msgs/Header followed by float64s only
 (5 + 5 lengths and velocities; force and torque).  rclpy publishes a Python message by
 converting it to C and letting the middleware serialize that, about 0.035 ms a message
-on the lab's VM; published as bytes, the message skips both steps.  This writes the
-bytes: CDR as ROS 2 sends it -- a 4-byte encapsulation header (plain CDR, little
-endian), then the fields, each aligned to its size counted from the end of that header.
-The tests check the bytes against rclpy's own deserializer.
+on the 2-core development VM; published as bytes, the message skips both steps.  This
+writes the bytes: CDR as ROS 2 sends it -- a 4-byte encapsulation header (plain CDR,
+little endian), then the fields, each aligned to its size counted from the end of that
+header.  The tests check the bytes against rclpy's own deserializer.
 """
 from __future__ import annotations
 

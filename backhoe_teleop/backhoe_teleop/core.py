@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 
 import backhoe_kinematics as bk
-from backhoe_kinematics.arm import check_joint_range
 from backhoe_kinematics.geometry import GeometryError, read_parameter_file
 from backhoe_kinematics.sensing import SensorError, arm_state, tip_velocity_and_force
 

@@ -44,8 +44,10 @@ def stylus_pitch(q) -> float:
 
 class TeleopNode(Node):
     def __init__(self, **kwargs):
-        # As cylinder_to_joint: parameters are read at start, so no parameter services
-        # and no publisher QoS-event handlers, fewer entities in every wait at 1 kHz.
+        # As cylinder_to_joint: parameters are read at start, so no parameter services,
+        # and no QoS-event handlers on publishers or subscriptions: fewer entities in
+        # every wait at 1 kHz.  (A pose stream with incompatible QoS still shows: the
+        # teleop holds, "no device pose" on /diagnostics, and its publisher warns.)
         kwargs.setdefault("start_parameter_services", False)
         super().__init__("teleop", **kwargs)
         self.declare_parameter("geometry", "jd47")
@@ -74,7 +76,8 @@ class TeleopNode(Node):
         self.pub_diag = pub(DiagnosticArray, "/diagnostics")
         # 100 poses (0.1 s at 1 kHz) of queue: a moment's stall delays poses, loses none.
         sub_quiet = SubscriptionEventCallbacks(use_default_callbacks=False)
-        sub = lambda kind, topic, cb, depth: self.create_subscription(kind, topic, cb, depth, event_callbacks=sub_quiet)  # noqa: E731
+        sub = lambda kind, topic, cb, depth: self.create_subscription(  # noqa: E731
+            kind, topic, cb, depth, event_callbacks=sub_quiet)
         self.sub_pose = sub(PoseStamped, "/haptic/pose", self.on_pose, 100)
         sub(Bool, "/haptic/enable", self.on_enable, 10)
         sub(Bool, "/backhoe/estop", self.on_estop, 10)
