@@ -81,7 +81,7 @@ def test_every_hold_case_holds_the_measured_lengths_with_no_force(setup):
     fresh = Teleop(geom, params)
     assert fresh.step(t, pose, t, True).length is None
     # A stale cylinder state: the last setpoint stays, the force goes to zero.
-    out = tel.step(t, pose, t, True, state=(y, f), state_time=t - 0.2)
+    out = tel.step(t, pose, t, True, state=(y, f), state_time=t - 1.5 * params.state_timeout)
     assert out.hold == "cylinder state too old" and np.all(out.wrench == 0)
     np.testing.assert_array_equal(out.length, y)
 

@@ -32,4 +32,8 @@ force:
   wall_damping: 2.0  # N s/m in device space
 safety:
   pose_timeout: 0.05  # s: an older device pose holds the machine
-  state_timeout: 0.1  # s: an older cylinder state holds the machine
+  # s: an older cylinder state holds the machine (50-125 readings missed at 200-500 Hz).
+  # Not 0.1 s: on the loaded 2-core development VM the demo's simulator stalled 116 ms
+  # once in four runs, and the hold re-anchored the mapping mid-cycle.  The setpoints do
+  # not depend on the state between holds (only the force fed back and the anchor do).
+  state_timeout: 0.25
