@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""make bench: the kinematics benchmarks, side by side in one run.
+"""make bench: every benchmark of the suite, side by side in one run.
 
 1. One sample cylinders -> joints -> tip pose (us; goal <= 20 us), beside Pinocchio's
    forwardKinematics and the Robotics Toolbox for Python's fkine on the same arm
@@ -9,6 +9,14 @@
    p50 and p99, in one process and across processes, beside a bare rclpy relay
    measured the same way in the same run (goals: p99 <= 2 ms in one process; across
    processes within 1.5x of the relay), and messages lost (goal 0).
+4. The teleop's latency at a 1 kHz pose stream, pose in -> command out and pose in ->
+   force out, against the same goals and the same relay (latency.py).
+5. The dynamics: one physics step, the real-time factor at 1 kHz (goal >= 20x) beside
+   bare Pinocchio aba and RTB fdyn, the integrator's energy error (dynamics.py).
+6. The bags: writer throughput, and the recorder's losses at 5000 msg/s (bag.py).
+
+The machine's speed drifts (by a third to a half on the development VM): the bare
+relay and the bare aba of the same run say how fast it was.
 
 Everything on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).
 """
@@ -126,9 +134,11 @@ def main() -> int:
     for where, rs in tele.items():
         r = {k: float(np.median([x[k] for x in rs])) for k in rs[0] if k != "sent"}
         r["lost"] = sum(x["command lost"] + x["force lost"] for x in rs)
+        r["command p99_runs_ms"] = [round(x["command p99_ms"], 3) for x in rs]
         results[f"teleop latency, {where}"] = r
-        print(f"  teleop {where:17s} command p50 {r['command p50_ms']:6.3f} p99 {r['command p99_ms']:6.3f} ms; "
-              f"force p50 {r['force p50_ms']:6.3f} p99 {r['force p99_ms']:6.3f} ms; lost {r['lost']:.0f}")
+        print(f"  teleop {where:17s} command p50 {r['command p50_ms']:6.3f} p99 {r['command p99_ms']:6.3f} ms "
+              f"(runs {r['command p99_runs_ms']}); force p50 {r['force p50_ms']:6.3f} p99 "
+              f"{r['force p99_ms']:6.3f} ms; lost {r['lost']:.0f}")
     print("== dynamics (jd47)")
     from dynamics import run as run_dynamics
 

@@ -44,12 +44,15 @@ def spin_node(factory, name: str, args=None, until=None) -> int:
 def queued(sub, most: int):
     """The messages waiting on subscription sub, at most ``most``, taken in order.
 
-    For a 1 kHz callback to answer the messages queued behind its own: the executor
-    takes one message per wake-up, and a wake-up costs about 0.3 ms of CPU on the 2-core
-    development VM, more than answering the message.  After a stall of the machine a
-    queue of them then drains slowly and every message in it waits; taken here (the
-    call the executor itself makes), each costs only its answer.  ``most`` bounds the time the other
-    callbacks (a deadman, an estop) wait meanwhile.
+    For a 1 kHz callback to answer the messages queued behind its own.  The executor
+    takes one message per wake-up, and a wake-up with its callback's dispatch costs
+    about 0.1 ms of CPU on the 2-core development VM: after a stall of the machine a
+    queue drains slowly, and every message in it waits.  Taken here (the call the
+    executor itself makes), each costs only its answer; across processes this took the
+    teleop's p99 at 1 kHz from 3-50 ms to 2.5-3.5 ms.  ``most`` bounds the time the other
+    callbacks (a deadman, an estop) wait meanwhile.  ``Subscription.handle.take_message``
+    is rclpy's own (Jazzy), not a public API: where it is missing this yields nothing,
+    and the executor delivers the messages one per wake-up as before.
     """
     from rclpy.exceptions import InvalidHandle
 
@@ -60,7 +63,7 @@ def queued(sub, most: int):
                 if got is None:
                     return
                 yield got[0]
-    except InvalidHandle:  # destroyed at shutdown
+    except (InvalidHandle, AttributeError):  # destroyed at shutdown; another rclpy
         return
 
 
