@@ -1,4 +1,4 @@
-"""The teleop's hand-written CDR equals what rclpy reads back."""
+"""The teleop's hand-written CDR: what it writes rclpy reads back, what rclpy writes it reads."""
 from __future__ import annotations
 
 import pytest
@@ -6,7 +6,7 @@ from backhoe_interfaces.msg import CylinderCommand
 from geometry_msgs.msg import WrenchStamped
 from rclpy.serialization import deserialize_message, serialize_message
 
-from backhoe_teleop.cdr import HeaderAndDoubles
+from backhoe_teleop.cdr import HeaderAndDoubles, read_header_and_doubles
 
 
 @pytest.mark.parametrize("frame_id", ["", "a", "haptic", "haptic_device", "touch_7", "ü-frame"])
@@ -40,3 +40,29 @@ def _same_bytes_but_padding(theirs: bytes, ours: bytes, frame_id: str, n: int) -
 def test_wrong_number_of_values_is_refused():
     with pytest.raises(ValueError, match="expected 6"):
         HeaderAndDoubles(6)(0, 0, "", [0.0] * 5)
+
+
+@pytest.mark.parametrize("frame_id", ["", "a", "haptic_device", "touch_7", "ü-frame"])
+def test_poses_read_from_rclpys_bytes(frame_id):
+    from geometry_msgs.msg import PoseStamped
+
+    m = PoseStamped()
+    m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id = 12, 345, frame_id
+    p, q = m.pose.position, m.pose.orientation
+    p.x, p.y, p.z, q.x, q.y, q.z, q.w = 0.01, -0.02, 0.03, 0.1, 0.2, 0.3, 0.9
+    sec, nanosec, frame, values = read_header_and_doubles(serialize_message(m), 7)
+    assert (sec, nanosec, frame) == (12, 345, frame_id)
+    assert values == (0.01, -0.02, 0.03, 0.1, 0.2, 0.3, 0.9)
+
+
+def test_big_endian_and_malformed_bytes():
+    import struct
+
+    # Big endian: stamp 7 s 8 ns, frame "f", 2 bytes of padding, then the float64s.
+    be = (b"\x00\x00\x00\x00" + struct.pack(">iII2s", 7, 8, 2, b"f\x00") + b"\x00" * 2
+          + struct.pack(">2d", 1.5, -2.0))
+    assert read_header_and_doubles(be, 2) == (7, 8, "f", (1.5, -2.0))
+    good = HeaderAndDoubles(7)(1, 2, "dev", [0.0] * 7)
+    for bad in (good[:-1], good[:10], b"", b"\x00\x07" + good[2:], good[:12] + b"\xff\xff\x00\x00" + good[16:]):
+        with pytest.raises(ValueError):
+            read_header_and_doubles(bad, 7)

@@ -1,12 +1,14 @@
-"""The teleop's two 1 kHz outputs, serialized by hand.
+"""The teleop's 1 kHz messages, serialized and read by hand.
 
-CylinderCommand and WrenchStamped are both a std_msgs/Header followed by float64s only
-(5 + 5 lengths and velocities; force and torque).  rclpy publishes a Python message by
-converting it to C and letting the middleware serialize that, about 0.035 ms a message
-on the 2-core development VM; published as bytes, the message skips both steps.  This
-writes the bytes: CDR as ROS 2 sends it -- a 4-byte encapsulation header (plain CDR,
-little endian), then the fields, each aligned to its size counted from the end of that
-header.  The tests check the bytes against rclpy's own deserializer.
+PoseStamped (in), CylinderCommand and WrenchStamped (out) are all a std_msgs/Header
+followed by float64s only (position and orientation; 5 + 5 lengths and velocities;
+force and torque).  rclpy converts a Python message to C and has the middleware
+serialize that, about 0.035 ms a message on the 2-core development VM, and the same
+the other way in (0.018 ms for a PoseStamped); as bytes, the message skips both.  This
+writes and reads the bytes: CDR as ROS 2 sends it -- a 4-byte encapsulation header
+(plain CDR; byte 1 is 1 for little endian, 0 for big), then the fields, each aligned to
+its size counted from the end of that header.  The tests check the bytes against
+rclpy's own serializer and deserializer.
 """
 from __future__ import annotations
 
@@ -38,3 +40,21 @@ class HeaderAndDoubles:
             raise ValueError(f"expected {self.n} values, got {len(values)}")
         name = frame_id.encode() + b"\x00"
         return self._format(frame_id).pack(_ENCAPSULATION, sec, nanosec, len(name), name, *values)
+
+
+def read_header_and_doubles(raw: bytes, n: int) -> tuple:
+    """(sec, nanosec, frame_id, n float64s) of a serialized Header-then-float64s message;
+    ValueError if raw is not one."""
+    if len(raw) < 16 or raw[0] != 0 or raw[1] not in (0, 1):
+        raise ValueError("not a plain CDR message")
+    order = "<" if raw[1] == 1 else ">"
+    try:
+        sec, nanosec, size = struct.unpack_from(order + "iII", raw, 4)
+        end = 16 + size
+        if size == 0 or raw[end - 1] != 0:
+            raise ValueError("frame_id is not a CDR string")
+        frame_id = raw[16:end - 1].decode()
+        values = struct.unpack_from(f"{order}{n}d", raw, end + (-(end - 4) % 8))
+    except (struct.error, IndexError, UnicodeDecodeError) as exc:
+        raise ValueError(f"malformed message: {exc}") from exc
+    return sec, nanosec, frame_id, values

@@ -7,7 +7,8 @@ publishes /backhoe/cylinders/command (CylinderCommand) and /haptic/force_feedbac
 100 Hz, for plots) /backhoe/teleop/target (BucketState: the target sent); a 100 Hz
 timer keeps holding when the poses stop.  /diagnostics says why it holds.  All of the
 control is :class:`backhoe_teleop.core.Teleop`.  Parameters are read at start (no
-parameter services).
+parameter services).  The 1 kHz messages (the pose in, the command and the force out)
+are taken and sent as CDR bytes (:mod:`backhoe_teleop.cdr`), the rest as messages.
 """
 from __future__ import annotations
 
@@ -26,7 +27,7 @@ from std_msgs.msg import Bool
 import backhoe_kinematics as bk
 from backhoe_kinematics.rosutil import diagnostic_array, queued, spin_node
 
-from .cdr import HeaderAndDoubles
+from .cdr import HeaderAndDoubles, read_header_and_doubles
 from .core import Teleop, load_teleop_params, target_to_pose
 
 
@@ -36,9 +37,8 @@ from .core import Teleop, load_teleop_params, target_to_pose
 DRAIN_MAX = 20
 
 
-def stylus_pitch(q) -> float:
+def stylus_pitch(x: float, y: float, z: float, w: float) -> float:
     """Rotation of the stylus about the device x axis (rad), from its quaternion."""
-    x, y, z, w = q.x, q.y, q.z, q.w
     return math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
 
 
@@ -76,13 +76,13 @@ class TeleopNode(Node):
         self.pub_diag = pub(DiagnosticArray, "/diagnostics")
         # 100 poses (0.1 s at 1 kHz) of queue: a moment's stall delays poses, loses none.
         sub_quiet = SubscriptionEventCallbacks(use_default_callbacks=False)
-        sub = lambda kind, topic, cb, depth: self.create_subscription(  # noqa: E731
-            kind, topic, cb, depth, event_callbacks=sub_quiet)
-        self.sub_pose = sub(PoseStamped, "/haptic/pose", self.on_pose, 100)
+        sub = lambda kind, topic, cb, depth, raw=False: self.create_subscription(  # noqa: E731
+            kind, topic, cb, depth, event_callbacks=sub_quiet, raw=raw)
+        self.sub_pose = sub(PoseStamped, "/haptic/pose", self.on_pose, 100, raw=True)
         sub(Bool, "/haptic/enable", self.on_enable, 10)
         sub(Bool, "/backhoe/estop", self.on_estop, 10)
         sub(CylinderState, "/backhoe/cylinders/state", self.on_state, 10)
-        # The two 1 kHz outputs go out as bytes (see cdr.py); the 100 Hz target as a message.
+        # The two 1 kHz outputs go out as bytes; the 100 Hz target as a message.
         self._cmd_bytes, self._force_bytes = HeaderAndDoubles(10), HeaderAndDoubles(6)
         self._target = BucketState()
         self._target.header.frame_id = "backhoe_base"
@@ -105,19 +105,24 @@ class TeleopNode(Node):
         self.state = (np.array(msg.length), np.array(msg.force))
         self.state_time = time.monotonic()
 
-    def on_pose(self, msg: PoseStamped) -> None:
+    def on_pose(self, raw: bytes) -> None:
         """Answer this pose, then those queued behind it (rosutil.queued: a backlog after
         a stall drains at the cost of the answers alone), at most DRAIN_MAX in all."""
-        self.answer(msg)
+        self.answer(raw)
         for m in queued(self.sub_pose, DRAIN_MAX - 1):
             self.answer(m)
 
-    def answer(self, msg: PoseStamped) -> None:
-        pos = np.array([msg.pose.position.x, msg.pose.position.y, msg.pose.position.z])
-        self.pose = (pos, stylus_pitch(msg.pose.orientation))
+    def answer(self, raw: bytes) -> None:
+        """One PoseStamped, as bytes: position (m) and orientation, then control."""
+        try:
+            sec, nanosec, frame, (px, py, pz, qx, qy, qz, qw) = read_header_and_doubles(raw, 7)
+        except ValueError as exc:  # never die on a message: the pose goes stale and holds
+            self.get_logger().error(f"unreadable /haptic/pose: {exc}", throttle_duration_sec=1.0)
+            return
+        self.pose = (np.array([px, py, pz]), stylus_pitch(qx, qy, qz, qw))
         self.pose_time = time.monotonic()
-        self.device_frame = msg.header.frame_id or self.device_frame
-        self.control(msg.header.stamp)
+        self.device_frame = frame or self.device_frame
+        self.control((sec, nanosec))
 
     def on_timer(self) -> None:
         now = time.monotonic()
@@ -125,8 +130,8 @@ class TeleopNode(Node):
             self.control()  # no fresh poses: keep holding (and ramping from the measured lengths)
 
     def control(self, stamp=None) -> None:
-        """One step of the core; outputs carry the stamp of the pose they answer (now,
-        when holding on the timer)."""
+        """One step of the core; outputs carry the stamp (sec, nanosec) of the pose they
+        answer (now, when holding on the timer)."""
         try:
             out = self.core.step(time.monotonic(), self.pose, self.pose_time, self.enable, self.estop,
                                  self.state, self.state_time)
@@ -135,8 +140,8 @@ class TeleopNode(Node):
             self.core.anchor = None
             return
         if stamp is None:
-            stamp = self.get_clock().now().to_msg()
-        sec, nanosec = stamp.sec, stamp.nanosec
+            stamp = self.get_clock().now().seconds_nanoseconds()
+        sec, nanosec = stamp
         setpoints = None if out.length is None else out.length.tolist() + out.velocity.tolist()
         if setpoints is not None and all(map(math.isfinite, setpoints)):
             self.pub_cmd.publish(self._cmd_bytes(sec, nanosec, "", setpoints))
@@ -147,7 +152,7 @@ class TeleopNode(Node):
             self.last_target_time = now
             p, phi = target_to_pose(out.target)
             t = self._target
-            t.header.stamp = stamp
+            t.header.stamp.sec, t.header.stamp.nanosec = sec, nanosec
             t.tip_position.x, t.tip_position.y, t.tip_position.z = p.tolist()
             t.bucket_angle = phi
             self.pub_target.publish(t)
