@@ -1,9 +1,9 @@
-"""Latency CylinderState in -> JointState out at 1 kHz, for the bench."""
+"""Latency at 1 kHz, for the bench: cylinder_to_joint and its bare relay (CylinderState
+in -> JointState out), and the teleop (pose in -> command out, pose in -> force out)."""
 from __future__ import annotations
 
 import itertools
 import os
-import struct
 import subprocess
 import sys
 import time
@@ -18,29 +18,20 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 import backhoe_kinematics as bk
-from backhoe_kinematics.rosutil import freeze_garbage_collector
+from backhoe_kinematics.rosutil import freeze_garbage_collector, queued
+from backhoe_teleop.cdr import read_header_and_doubles
 from ros2run import ros2_run, stop
 
 HERE = Path(__file__).resolve().parent
 _domain = itertools.count(150 + os.getpid() % 20)
 
 
-def stamp_ns(raw: bytes) -> int:
-    """header.stamp (ns) of a serialized message that starts with a std_msgs/Header.
-
-    The harness takes what comes back as bytes (raw subscriptions) and reads only the
-    stamp: building the Python message would cost its own process about 0.05 ms a
-    message, time the node under test then competes with.  CDR: a 4-byte encapsulation
-    header (byte 1: 1 = little endian), then stamp.sec (int32) and stamp.nanosec (uint32).
-    """
-    sec, nsec = struct.unpack_from("<iI" if raw[1] == 1 else ">iI", raw, 4)
-    return sec * 1_000_000_000 + nsec
-
-
 class Recorder:
     """A raw subscription's callback: records got[stamp] = arrival - stamp (ns) for its
-    message and for every one queued behind it, as the teleop node drains its poses, so
-    that the harness's own backlog does not add to what it measures."""
+    message and for every one queued behind it (rosutil.queued, as the nodes do), so
+    that the harness's own backlog does not add to what it measures.  It takes bytes and
+    reads only the header: building the Python message would cost its process about
+    0.05 ms a message, time the node under test then competes with."""
 
     def __init__(self, node, kind, topic: str, got: dict):
         self.got = got
@@ -49,13 +40,13 @@ class Recorder:
 
     def __call__(self, raw: bytes) -> None:
         self.record(raw)
-        with self.sub.handle:
-            while (got := self.sub.handle.take_message(self.sub.msg_type, True)) is not None:
-                self.record(got[0])
+        for m in queued(self.sub, 1000):
+            self.record(m)
 
     def record(self, raw: bytes) -> None:
         now = time.time_ns()
-        t = stamp_ns(raw)
+        sec, nanosec, _, _ = read_header_and_doubles(raw, 0)
+        t = sec * 1_000_000_000 + nanosec
         self.got[t] = now - t
 
 
@@ -176,9 +167,10 @@ class PoseDriver(Node):
         self.PoseStamped, self.Bool = PoseStamped, Bool
         # As Driver: no QoS-event handlers (in one process they are in the node's wait set).
         quiet = PublisherEventCallbacks(use_default_callbacks=False)
-        self.pub_pose = self.create_publisher(PoseStamped, "/haptic/pose", 100, event_callbacks=quiet)
-        self.pub_enable = self.create_publisher(Bool, "/haptic/enable", 10, event_callbacks=quiet)
-        self.pub_state = self.create_publisher(CylinderState, "/backhoe/cylinders/state", 10, event_callbacks=quiet)
+        pub = lambda kind, topic, depth: self.create_publisher(kind, topic, depth, event_callbacks=quiet)  # noqa: E731
+        self.pub_pose = pub(PoseStamped, "/haptic/pose", 100)
+        self.pub_enable = pub(Bool, "/haptic/enable", 10)
+        self.pub_state = pub(CylinderState, "/backhoe/cylinders/state", 10)
         self.state = CylinderState()
         self.state.length = bk.joints_to_cylinders(geom, load_dynamics_params(geom.name).rest_pose).tolist()
         self.sent, self.stamps, self.cmd, self.force = 0, [], {}, {}

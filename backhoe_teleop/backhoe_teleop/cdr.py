@@ -44,7 +44,8 @@ class HeaderAndDoubles:
 
 def read_header_and_doubles(raw: bytes, n: int) -> tuple:
     """(sec, nanosec, frame_id, n float64s) of a serialized Header-then-float64s message;
-    ValueError if raw is not one."""
+    ValueError if raw is not one.  With n = 0: the header of any message that starts
+    with one."""
     if len(raw) < 16 or raw[0] != 0 or raw[1] not in (0, 1):
         raise ValueError("not a plain CDR message")
     order = "<" if raw[1] == 1 else ">"
