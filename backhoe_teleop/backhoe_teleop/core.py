@@ -187,10 +187,10 @@ class Teleop:
     def step(self, t, pose=None, pose_time=None, enable=False, estop=False,
              state=None, state_time=None) -> Output:
         """pose: (position (3,), pitch) or None; state: (lengths (5,), forces (5,)) or None."""
-        zero = np.zeros(3)
-        if state is None or state_time is None or t - state_time > self.p.state_timeout:
+        p = self.p
+        if state is None or state_time is None or t - state_time > p.state_timeout:
             return self._hold(None, "no cylinder state" if state is None else "cylinder state too old")
-        y_meas = np.asarray(state[0], dtype=float)
+        y_meas = state[0]
         reason = None
         if estop:
             reason = "estop"
@@ -198,17 +198,18 @@ class Teleop:
             reason = "deadman released"
         elif pose is None or pose_time is None:
             reason = "no device pose"
-        elif t - pose_time > self.p.pose_timeout:
+        elif t - pose_time > p.pose_timeout:
             reason = "device pose too old"
-        elif not (np.all(np.isfinite(pose[0])) and math.isfinite(pose[1])):
+        elif not (all(map(math.isfinite, pose[0])) and math.isfinite(pose[1])):
             reason = "device pose is NaN"
         if reason is not None:
             return self._hold(y_meas, reason)
         try:
-            st, F_dig = self.measured(y_meas, state[1], state_time)
+            st, F_dig = self.measured(np.asarray(y_meas, dtype=float), state[1], state_time)
         except SensorError as exc:
             return self._hold(y_meas, f"cylinder state unusable: {exc}")
-        device = np.array([*pose[0], pose[1]], dtype=float)
+        # Plain floats from here to the limiter: this runs once a pose (1 kHz).
+        device = (*map(float, pose[0]), float(pose[1]))
         dt = 0.0 if self.last_t is None else max(t - self.last_t, 0.0)
         if self.anchor is None:  # leaving a hold: clutch on the measured pose
             self.anchor = (device, self.measured_target(st.theta))
@@ -216,14 +217,15 @@ class Teleop:
             self.last_y = self._on_stroke(y_meas)
             self.last_v = np.zeros(5)
             dt = 0.0
-        if self.p.mode == "position":
-            wanted = self.anchor[1] + device_to_machine(self.p, device[:3] - self.anchor[0][:3],
-                                                        device[3] - self.anchor[0][3])
+        a_dev, a_machine = self.anchor
+        if p.mode == "position":  # device_to_machine of the stylus' offset from the anchor
+            d = (device[0] - a_dev[0], device[1] - a_dev[1], a_dev[2] - device[2], device[3] - a_dev[3])
+            wanted = a_machine + p.scale * np.array(d)
         else:  # rate: the offset from the anchor beyond the dead band sets the velocity
-            off = device - self.anchor[0]
-            mag = np.linalg.norm(off[:3])
-            gain = max(mag - self.p.rate_dead_band, 0.0) / mag if mag > 0 else 0.0
-            rate = self.p.rate_gain * device_to_machine(self.p, off[:3] * gain, off[3]) / self.p.scale
+            off = np.array(device) - np.array(a_dev)
+            mag = math.hypot(*off[:3])
+            gain = max(mag - p.rate_dead_band, 0.0) / mag if mag > 0 else 0.0
+            rate = p.rate_gain * device_to_machine(p, off[:3] * gain, off[3]) / p.scale
             wanted = self.last_reachable + rate * dt
         target, y_target = self.reachable(wanted)
         if y_target is None:  # not even the last reachable target is: hold where we are
@@ -234,14 +236,16 @@ class Teleop:
         # Force: the digging force of the reading, plus walls where the target left the
         # reachable set.
         F_dev = F_dig
-        wall_dev, _ = machine_to_device(self.p, target - wanted)
-        if math.hypot(*wall_dev) > 1e-9:
-            v_dev = zero if self.last_device is None or dt == 0 else (device[:3] - self.last_device) / dt
-            F_dev = F_dev + self.p.wall_stiffness * wall_dev - self.p.wall_damping * v_dev
+        if target is not wanted:
+            wall_dev, _ = machine_to_device(p, target - wanted)
+            if math.hypot(*wall_dev) > 1e-9:
+                v_dev = (np.zeros(3) if self.last_device is None or dt == 0
+                         else (np.array(device[:3]) - np.array(self.last_device)) / dt)
+                F_dev = F_dev + p.wall_stiffness * wall_dev - p.wall_damping * v_dev
         self.last_device = device[:3]
         n = math.hypot(*F_dev)
-        if n > self.p.max_force:
-            F_dev = F_dev * (self.p.max_force / n)
+        if n > p.max_force:
+            F_dev = F_dev * (p.max_force / n)
         return Output(y_cmd, v_cmd, F_dev.copy(), target, None)
 
     def _limit(self, y_target, dt):

@@ -119,7 +119,7 @@ class TeleopNode(Node):
         except ValueError as exc:  # never die on a message: the pose goes stale and holds
             self.get_logger().error(f"unreadable /haptic/pose: {exc}", throttle_duration_sec=1.0)
             return
-        self.pose = (np.array([px, py, pz]), stylus_pitch(qx, qy, qz, qw))
+        self.pose = ((px, py, pz), stylus_pitch(qx, qy, qz, qw))
         self.pose_time = time.monotonic()
         self.device_frame = frame or self.device_frame
         self.control((sec, nanosec))
