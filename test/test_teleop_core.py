@@ -8,6 +8,7 @@ import pytest
 
 import backhoe_kinematics as bk
 from backhoe_dynamics import BackhoeModel, load_dynamics_params
+from backhoe_kinematics.arm import check_joint_range
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import Teleop, load_teleop_params
 from backhoe_teleop.core import machine_to_device
@@ -32,6 +33,35 @@ def _state(geom, model, theta, tip_load=np.zeros(3)):
 
 def _rest(geom):
     return load_dynamics_params(geom.name).rest_pose
+
+
+def test_setpoints_are_the_checked_kinematics(setup):
+    """setpoints_for (plain floats, no exceptions) gives exactly what the checked
+    reverse_kinematics and joints_to_cylinders give, and None where they refuse or the
+    lengths fall in the stroke margins: over targets in and well beyond the device box."""
+    geom, params, model = setup
+    tel = Teleop(geom, params)
+    rng = np.random.default_rng(11)
+    found = refused = 0
+    for d in rng.uniform(-1.0, 1.0, (3000, 4)) * np.r_[params.workspace, 1.0]:  # twice the box
+        target = params.centre + params.scale * np.array([d[0], d[1], -d[2], d[3]])
+        sw, h, r, phi = target
+        try:
+            theta = bk.reverse_kinematics(geom, np.array([r, 0.0, h]), phi)
+            theta[0] = sw
+            check_joint_range(geom, theta)
+            y = bk.joints_to_cylinders(geom, theta)
+            ok = bool(np.all(y >= tel.y_lo) and np.all(y <= tel.y_hi))
+        except (bk.UnreachableError, bk.StrokeError):
+            ok = False
+        got = tel.setpoints_for(target)
+        if ok:
+            found += 1
+            np.testing.assert_allclose(got, y, rtol=0, atol=1e-12)
+        else:
+            refused += 1
+            assert got is None
+    assert found > 300 and refused > 300  # both sides were tried
 
 
 def test_default_mapping_puts_the_device_workspace_on_reachable_targets(setup):
