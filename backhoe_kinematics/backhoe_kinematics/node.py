@@ -27,7 +27,6 @@ from .sensing import SensorError, arm_state, rotation_to_quaternion
 
 REASONS = ("not_finite", "out_of_stroke", "swing_disagree", "internal")
 RECENT_DROP_S = 1.0  # a drop keeps the status at ERROR this long
-DRAIN_MAX = 20  # readings handled in one wake-up at most (see on_state)
 
 
 class CylinderToJoint(Node):
@@ -96,9 +95,9 @@ class CylinderToJoint(Node):
     # -- input ---------------------------------------------------------------------
     def on_state(self, msg: CylinderState) -> None:
         """Handle this reading, then those queued behind it (rosutil.queued), at most
-        DRAIN_MAX in all."""
+        rosutil.DRAIN_MAX in all."""
         self.handle_reading(msg)
-        for m in queued(self.sub_state, DRAIN_MAX - 1):
+        for m in queued(self.sub_state):
             self.handle_reading(m)
 
     def handle_reading(self, msg: CylinderState) -> None:

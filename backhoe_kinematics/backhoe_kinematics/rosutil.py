@@ -41,7 +41,13 @@ def spin_node(factory, name: str, args=None, until=None) -> int:
     return 0
 
 
-def queued(sub, most: int):
+# Messages a 1 kHz callback answers in one wake-up at most, its own and those queued
+# behind it (see queued): 20 ms of poses or readings, about 3 ms of work, so a backlog
+# drains fast while the other callbacks (a deadman, an estop) get their turn within ms.
+DRAIN_MAX = 20
+
+
+def queued(sub, most: int = DRAIN_MAX - 1):
     """The messages waiting on subscription sub, at most ``most``, taken in order.
 
     For a 1 kHz callback to answer the messages queued behind its own.  The executor

@@ -31,12 +31,6 @@ from .cdr import HeaderAndDoubles, read_header_and_doubles
 from .core import Teleop, load_teleop_params, target_to_pose
 
 
-# Poses answered in one wake-up at most (see TeleopNode.on_pose): 20 ms of them, about
-# 3 ms of work, so a backlog drains fast while the deadman, estop and state callbacks
-# still get their turn within a few ms.
-DRAIN_MAX = 20
-
-
 def stylus_pitch(x: float, y: float, z: float, w: float) -> float:
     """Rotation of the stylus about the device x axis (rad), from its quaternion."""
     return math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
@@ -107,9 +101,9 @@ class TeleopNode(Node):
 
     def on_pose(self, raw: bytes) -> None:
         """Answer this pose, then those queued behind it (rosutil.queued: a backlog after
-        a stall drains at the cost of the answers alone), at most DRAIN_MAX in all."""
+        a stall drains at the cost of the answers alone), at most rosutil.DRAIN_MAX in all."""
         self.answer(raw)
-        for m in queued(self.sub_pose, DRAIN_MAX - 1):
+        for m in queued(self.sub_pose):
             self.answer(m)
 
     def answer(self, raw: bytes) -> None:
