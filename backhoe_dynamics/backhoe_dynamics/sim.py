@@ -80,7 +80,7 @@ def _stage(i, x, k, qdd, dt, lin, cmd, soil_on, per, s, soil_c, rates, F, xs, ta
     y = np.empty(5)
     yd = np.empty(5)
     for c in range(5):
-        j = 0 if c < 2 else c - 1
+        j = _CYLINDER_JOINT[c]
         arm = lin[LIN_ARM + c]
         y[c] = lin[LIN_Y + c] + arm * (xs[j] - lin[LIN_Q + j])
         yd[c] = arm * xs[4 + j]
