@@ -22,24 +22,24 @@ class HeaderAndDoubles:
 
     def __init__(self, n: int):
         self.n = n
-        self._formats: dict[str, struct.Struct] = {}
+        self._frames: dict[str, tuple] = {}  # frame_id -> (its Struct, its CDR string)
 
-    def _format(self, frame_id: str) -> struct.Struct:
-        fmt = self._formats.get(frame_id)
-        if fmt is None:
-            if len(self._formats) >= 16:  # frame ids come from the input: keep a few
-                self._formats.clear()
+    def _frame(self, frame_id: str) -> tuple:
+        got = self._frames.get(frame_id)
+        if got is None:
+            if len(self._frames) >= 16:  # frame ids come from the input: keep a few
+                self._frames.clear()
             name = frame_id.encode() + b"\x00"  # a CDR string: length with its NUL, bytes
             end = 12 + len(name)  # after sec, nanosec, the length and the string
             pad = -end % 8  # the float64s are 8-aligned
-            fmt = self._formats[frame_id] = struct.Struct(f"<4siII{len(name)}s{pad}x{self.n}d")
-        return fmt
+            got = self._frames[frame_id] = (struct.Struct(f"<4siII{len(name)}s{pad}x{self.n}d"), name)
+        return got
 
     def __call__(self, sec: int, nanosec: int, frame_id: str, values) -> bytes:
         if len(values) != self.n:
             raise ValueError(f"expected {self.n} values, got {len(values)}")
-        name = frame_id.encode() + b"\x00"
-        return self._format(frame_id).pack(_ENCAPSULATION, sec, nanosec, len(name), name, *values)
+        fmt, name = self._frame(frame_id)
+        return fmt.pack(_ENCAPSULATION, sec, nanosec, len(name), name, *values)
 
 
 def read_header_and_doubles(raw: bytes, n: int) -> tuple:
