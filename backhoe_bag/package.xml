@@ -7,14 +7,16 @@
   <maintainer email="backhoe-lab@example.org">Backhoe lab</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>rclpy</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>backhoe_interfaces</exec_depend>
+  <exec_depend>backhoe_kinematics</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>backhoe_kinematics</exec_depend>
-  <!-- pip packages on the lab PC (no rosdep keys): mcap, rosbags -->
+  <exec_depend>mcap-ros2-support</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -7,14 +7,15 @@
   <maintainer email="backhoe-lab@example.org">Backhoe lab</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>rclpy</exec_depend>
   <exec_depend>backhoe_interfaces</exec_depend>
   <exec_depend>backhoe_kinematics</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>backhoe_ros</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>pinocchio</exec_depend>
   <exec_depend>python3-numba</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -6,7 +6,9 @@ import time
 import numpy as np
 
 import backhoe_kinematics as bk
-from backhoe_dynamics import BackhoeModel, Command, Simulator, integrate_free, load_dynamics_params
+from backhoe_dynamics.params import load_dynamics_params
+from backhoe_dynamics.sim import Command, integrate_free, Simulator
+from backhoe_kinematics.rigid_body import BackhoeModel
 from timing import per_call_us
 
 

@@ -18,8 +18,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 import backhoe_kinematics as bk
-from backhoe_kinematics.rosutil import freeze_garbage_collector, queued
-from backhoe_teleop.cdr import read_header_and_doubles
+from backhoe_ros.plumbing import freeze_garbage_collector, queued
+from backhoe_ros.plumbing import read_header_and_doubles
 from ros2run import ros2_run, stop
 
 HERE = Path(__file__).resolve().parent
@@ -28,7 +28,7 @@ _domain = itertools.count(150 + os.getpid() % 20)
 
 class Recorder:
     """A raw subscription's callback: records got[stamp] = arrival - stamp (ns) for its
-    message and for every one queued behind it (rosutil.queued, as the nodes do), so
+    message and for every one queued behind it (plumbing.queued, as the nodes do), so
     that the harness's own backlog does not add to what it measures.  It takes bytes and
     reads only the header: building the Python message would cost its process about
     0.05 ms a message, time the node under test then competes with."""
@@ -161,7 +161,7 @@ class PoseDriver(Node):
         from geometry_msgs.msg import PoseStamped, WrenchStamped
         from std_msgs.msg import Bool
 
-        from backhoe_dynamics import load_dynamics_params
+        from backhoe_dynamics.params import load_dynamics_params
 
         super().__init__("pose_driver", context=context, start_parameter_services=False)
         self.PoseStamped, self.Bool = PoseStamped, Bool

@@ -41,7 +41,7 @@ from timing import per_call_us  # noqa: E402
 
 
 def bench_single(geom):
-    from backhoe_kinematics.pinocchio_arm import pinocchio_model
+    from backhoe_kinematics.rigid_body import pinocchio_model
 
     lo, hi = geom.joint_range
     theta = 0.4 * lo + 0.6 * hi

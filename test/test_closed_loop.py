@@ -14,7 +14,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 import backhoe_kinematics as bk
-from backhoe_dynamics import load_dynamics_params
+from backhoe_dynamics.params import load_dynamics_params
 from backhoe_teleop import load_teleop_params
 from conftest import wait_for
 

@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 
 import backhoe_kinematics as bk
-from backhoe_dynamics import (BackhoeModel, Command, Simulator, integrate_free,
-                              load_dynamics_params, soil_force)
+from backhoe_dynamics.params import load_dynamics_params
+from backhoe_dynamics.sim import Command, integrate_free, Simulator
+from backhoe_dynamics.soil import soil_force
+from backhoe_kinematics.rigid_body import BackhoeModel
 from backhoe_kinematics.arm import frames
 
 
@@ -337,5 +339,5 @@ def test_compiled_kernels_equal_the_plain_python_ones(jd47):
 def test_malformed_dynamics_file_is_a_clear_error(tmp_path):
     bad = tmp_path / "d.yaml"
     bad.write_text("geometry: jd47\nhydraulics: {bulk_modulus: 1.0e9}\nsoil: {}\n")
-    with pytest.raises(bk.GeometryError, match="d.yaml"):
+    with pytest.raises(bk.ParameterError, match="d.yaml"):
         load_dynamics_params(bad)

@@ -10,7 +10,8 @@ import pytest
 import yaml
 
 import backhoe_kinematics as bk
-from backhoe_kinematics.geometry import geometry_from_dict, params_path
+from backhoe_kinematics.loader import geometry_from_dict
+from backhoe_kinematics.parameters import params_path
 
 SCRIPTS = Path(__file__).resolve().parents[1] / "backhoe_kinematics" / "scripts"
 IN = 0.0254
@@ -100,22 +101,22 @@ def _raw(name="jd47"):
 def test_malformed_parameter_file_is_a_clear_error(mutate, needle):
     raw = _raw()
     mutate(raw)
-    with pytest.raises(bk.GeometryError) as err:
+    with pytest.raises(bk.ParameterError) as err:
         geometry_from_dict(raw, source="test.yaml")
     assert needle in str(err.value) and "test.yaml" in str(err.value)
 
 
 def test_bad_files(tmp_path):
-    with pytest.raises(bk.GeometryError, match="unknown geometry"):
+    with pytest.raises(bk.ParameterError, match="unknown parameter file"):
         bk.load_geometry("jd48")
-    with pytest.raises(bk.GeometryError, match="cannot read"):
+    with pytest.raises(bk.ParameterError, match="cannot read"):
         bk.load_geometry(tmp_path / "missing.yaml")
     bad = tmp_path / "bad.yaml"
     bad.write_text("dh: [unclosed\n")
-    with pytest.raises(bk.GeometryError, match="not valid YAML"):
+    with pytest.raises(bk.ParameterError, match="not valid YAML"):
         bk.load_geometry(bad)
     bad.write_text("- a list\n")
-    with pytest.raises(bk.GeometryError, match="mapping"):
+    with pytest.raises(bk.ParameterError, match="mapping"):
         bk.load_geometry(bad)
 
 

@@ -8,8 +8,9 @@ import pytest
 
 import backhoe_kinematics as bk
 from backhoe_kinematics.arm import frames
-from backhoe_kinematics.linkage import _cosine_angle, _Math, pose_lengths_and_arms
-from backhoe_kinematics.pinocchio_arm import pinocchio_model
+from backhoe_kinematics.backend import cosine_angle, MATH
+from backhoe_kinematics.linkage import pose_lengths_and_arms
+from backhoe_kinematics.rigid_body import pinocchio_model
 from conftest import stroke_samples
 
 TOL = 1e-9
@@ -179,7 +180,7 @@ def test_swing_past_the_dead_point_needs_both_cylinders(geom):
     assert past.sum() > 10 and (lk.beta_swing - t1 > math.pi).sum() > 10
     back = bk.cylinders_to_joints(geom, y)[:, 0]
     np.testing.assert_allclose(back, t1, atol=TOL)
-    naive = np.array([_cosine_angle(_Math, lk.r_0K, lk.r_0J, v) for v in y[:, 0]]) - lk.beta_swing
+    naive = np.array([cosine_angle(MATH, lk.r_0K, lk.r_0J, v) for v in y[:, 0]]) - lk.beta_swing
     assert np.max(np.abs(naive[past] - t1[past])) > 0.1  # eq. 2 alone is wrong there
 
 

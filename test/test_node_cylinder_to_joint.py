@@ -89,7 +89,7 @@ def test_outputs_equal_the_core(ros, machine):
     for k, (y, yd, f) in sent.items():
         ref = arm_state(geom, y, yd, f)
         js, bs, ps = probe.joints[k], probe.bucket[k], probe.pose[k]
-        assert list(js.name) == ["swing", "boom", "stick", "bucket"]
+        assert list(js.name) == list(bk.JOINT_NAMES)
         np.testing.assert_allclose(js.position, ref.theta, rtol=0, atol=1e-12)
         np.testing.assert_allclose(js.velocity, ref.theta_dot, rtol=0, atol=1e-12)
         np.testing.assert_allclose(js.effort, ref.tau, rtol=1e-12, atol=1e-9)
@@ -236,14 +236,14 @@ def test_markers_draw_the_arm(ros):
 def test_malformed_geometry_parameter_is_a_clear_error(ros, tmp_path):
     bad = tmp_path / "broken.yaml"
     bad.write_text("name: broken\ndh: {a: [1, 2]}\n")
-    with pytest.raises(bk.GeometryError, match="broken.yaml"):
+    with pytest.raises(bk.ParameterError, match="broken.yaml"):
         CylinderToJoint(context=ros.context,
                         parameter_overrides=[Parameter("geometry", value=str(bad))])
 
 
 def test_a_backlog_is_handled_in_one_wake_up(ros, geom):
     """Readings queued while the node could not run (a stall) are all handled, in order,
-    by the first callback (rosutil.queued), not one per executor round."""
+    by the first callback (plumbing.queued), not one per executor round."""
     import time
 
     node = ros.add(CylinderToJoint(context=ros.context, parameter_overrides=[Parameter("geometry", value=geom.name)]))

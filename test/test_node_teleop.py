@@ -12,7 +12,7 @@ from rclpy.node import Node
 from std_msgs.msg import Bool
 
 import backhoe_kinematics as bk
-from backhoe_dynamics import load_dynamics_params
+from backhoe_dynamics.params import load_dynamics_params
 from backhoe_teleop.node import TeleopNode
 from conftest import wait_for
 

@@ -7,12 +7,13 @@ import numpy as np
 import pytest
 
 import backhoe_kinematics as bk
-from backhoe_dynamics import BackhoeModel, load_dynamics_params
+from backhoe_dynamics.params import load_dynamics_params
+from backhoe_kinematics.rigid_body import BackhoeModel
 from backhoe_kinematics.arm import check_joint_range
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import Teleop, load_teleop_params
 from backhoe_teleop.core import machine_to_device
-from backhoe_teleop.player import cycle_in_device_space
+from backhoe_teleop.core import cycle_in_device_space
 
 
 @pytest.fixture(scope="module")

@@ -1,6 +1,7 @@
 """``ros2 run backhoe_bag record``: the suite's topics, as received, into an MCAP bag.
 
-Default: every topic under /backhoe and /haptic, and /diagnostics, including topics that
+Default: every topic under backhoe/ and haptic/ (in the root namespace or one below it,
+/hoe2/backhoe/...), and /diagnostics, including topics that
 appear after the start (parameter ``topics``: a list of names, or ``regex``).  Messages
 are stored as the bytes received (raw subscriptions: no re-serialisation).  Output: the
 parameter ``output`` (a bag directory), default bags/<timestamp>.  SIGINT/SIGTERM close
@@ -22,7 +23,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from .bagfile import BagError, BagWriter, qos_yaml
 
-DEFAULT_REGEX = r"^/(backhoe|haptic)(/.*)?$|^/diagnostics$"
+# backhoe/ and haptic/ in the root namespace or in one machine's (/hoe2/backhoe/...).
+DEFAULT_REGEX = r"^(/[^/]+)?/(backhoe|haptic)(/.*)?$|^/diagnostics$"
 
 
 def message_class(type_name: str):

@@ -1,12 +1,11 @@
-"""backhoe_dynamics: the Lagrangian model (Pinocchio) and the simulated machine.
-
-The ROS-free core (model, hydraulic cylinders, soil, simulator) and the node
-`ros2 run backhoe_dynamics dynamics_sim` around it.
 """
-from .model import BackhoeModel
-from .params import DynamicsParams, load_dynamics_params
-from .sim import Command, Simulator, integrate_free
-from .soil import soil_force
+backhoe_dynamics: the simulated machine, the hardware stand-in.
 
-__all__ = ["BackhoeModel", "Command", "DynamicsParams", "Simulator", "integrate_free",
-           "load_dynamics_params", "soil_force"]
+* :mod:`.params`: the hydraulic and soil parameter files;
+* :mod:`.sim`: the simulator (the rigid body of
+  :mod:`backhoe_kinematics.rigid_body`, :mod:`.hydraulics`, :mod:`.soil`, RK4);
+* :mod:`.node`: ``ros2 run backhoe_dynamics dynamics_sim``.
+
+Nothing is imported here: the simulator and numba load only where a module asks for
+them (the simulator node, and the tools that simulate).
+"""

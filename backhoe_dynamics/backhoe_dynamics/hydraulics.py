@@ -12,8 +12,8 @@ pump.  Relief and make-up valves keep each chamber in [tank, relief].  The end s
 a spring and a one-way damper: they store and dissipate energy, never make it.
 
 :func:`cylinder_rates` is the simulator's inner loop, four times per physics step: it is
-compiled by numba when numba is installed (30 us -> about 1 us here) and runs as plain
-Python otherwise, with the same results.
+compiled by numba when numba is installed and runs as plain Python otherwise (about
+ten times slower), with the same results.
 """
 from __future__ import annotations
 
@@ -24,7 +24,10 @@ import numpy as np
 try:
     from numba import njit
 except ImportError:  # plain Python: the same arithmetic, slower
-    def njit(**_options):
+    def njit(*function, **_options):
+        """Stand in for numba's njit: ``@njit`` and ``@njit(cache=True)`` leave f as it is."""
+        if function and callable(function[0]):
+            return function[0]
         return lambda f: f
 
 # Rows of the per-cylinder constants array (see cylinder_constants).

@@ -1,28 +1,30 @@
 """``ros2 run backhoe_dynamics dynamics_sim``: the simulated machine, a hardware stand-in.
 
-Subscribes /backhoe/cylinders/command (CylinderCommand).  Runs the Simulator at
+Subscribes backhoe/cylinders/command (CylinderCommand).  Runs the Simulator at
 ``physics_rate`` (1 kHz), paced to wall time times ``time_scale``; publishes what the
-sensors would read, /backhoe/cylinders/state (CylinderState) at ``publish_rate``, with
-optional noise and quantisation, and the ground truth /backhoe/sim/joint_states and
-/backhoe/sim/bucket/state.  Without a command for ``command_timeout`` s the valves close
-and the arm holds.  A command outside the strokes, NaN or of the wrong size is refused
-with a diagnostic; the simulation never integrates a NaN.
+sensors would read, backhoe/cylinders/state (CylinderState) at ``publish_rate``, with
+optional noise and quantisation, and the ground truth backhoe/sim/joint_states and
+backhoe/sim/bucket/state.  At a ``time_scale`` other than 1 it publishes /clock and
+stamps everything with the simulated time (from 0 at start), so that nodes started
+with ``use_sim_time:=true`` follow it.  Without a command for ``command_timeout`` s the
+valves close and the arm holds.  A command outside the strokes, NaN or of the wrong
+size is refused with a diagnostic; the simulation never integrates a NaN.
 """
 from __future__ import annotations
 
+import math
 import sys
 import time
 
-import numpy as np
-from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.event_handler import PublisherEventCallbacks
-from rclpy.node import Node
-from sensor_msgs.msg import JointState
-
 import backhoe_kinematics as bk
-from backhoe_kinematics.geometry import LINK_NAMES, GeometryError
-from backhoe_kinematics.rosutil import diagnostic_array, spin_node
+from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
+from backhoe_ros.plumbing import declare, diagnostic_array, quiet_publisher, spin_node
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+import numpy as np
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
 
 from .params import load_dynamics_params
 from .sim import Command, Simulator
@@ -32,46 +34,50 @@ MAX_CATCH_UP_S = 0.05  # wall time the physics may fall behind before it skips a
 
 class DynamicsSim(Node):
     def __init__(self, **kwargs):
-        super().__init__("dynamics_sim", **kwargs)
-        dp = self.declare_parameter
-        dp("geometry", "jd47")
-        dp("dynamics", "")  # hydraulics/soil file; empty: the one named like the geometry
-        dp("initial_joint_angles", [0.0])  # rad; [0.0] (one value) means the file's rest pose
-        dp("physics_rate", 1000.0)  # Hz
-        dp("publish_rate", 500.0)  # Hz
-        dp("time_scale", 1.0)  # simulated seconds per wall second
-        dp("command_timeout", 0.1)  # s without a command -> valves closed
-        dp("soil", True)
-        dp("noise_length", 0.0)  # m, standard deviation of the length sensors' noise
-        dp("noise_velocity", 0.0)  # m/s
-        dp("noise_force", 0.0)  # N
-        dp("quantisation_length", 0.0)  # m, the length sensors' resolution (0: none)
-        dp("frame_id", "backhoe_base")
-        p = lambda name: self.get_parameter(name).value  # noqa: E731
-        self.geom = bk.load_geometry(p("geometry"))
-        self.params = load_dynamics_params(p("dynamics") or self.geom.name)
-        if self.params.geometry != self.geom.name:
-            raise GeometryError(f"{self.params.source} is for {self.params.geometry}, not {self.geom.name}")
-        theta0 = list(p("initial_joint_angles"))
-        theta0 = None if len(theta0) == 1 else np.array(theta0, dtype=float)
-        self.sim = Simulator(self.geom, self.params, theta0, soil_enabled=bool(p("soil")))
-        self.dt = 1.0 / float(p("physics_rate"))
-        self.time_scale = float(p("time_scale"))
-        self.timeout = float(p("command_timeout"))
-        self.noise = (float(p("noise_length")), float(p("noise_velocity")), float(p("noise_force")))
-        self.quantum = float(p("quantisation_length"))
-        self.frame_id = p("frame_id")
-        self.rng = np.random.default_rng()
+        super().__init__('dynamics_sim', **kwargs)
 
-        quiet = PublisherEventCallbacks(use_default_callbacks=False)
-        self.pub_state = self.create_publisher(CylinderState, "/backhoe/cylinders/state", 100,
-                                               event_callbacks=quiet)
-        self.pub_joints = self.create_publisher(JointState, "/backhoe/sim/joint_states", 100,
-                                                event_callbacks=quiet)
-        self.pub_bucket = self.create_publisher(BucketState, "/backhoe/sim/bucket/state", 100,
-                                                event_callbacks=quiet)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10, event_callbacks=quiet)
-        self.create_subscription(CylinderCommand, "/backhoe/cylinders/command", self.on_command, 10)
+        def fixed(name, default, description, unit='', low=None, high=None):
+            return declare(self, name, default, description, unit, low, high, read_only=True)
+
+        self.geom = bk.load_geometry(fixed('geometry', 'jd47',
+                                           'machine: a shipped geometry name or a .yaml path'))
+        dynamics = fixed('dynamics', '', 'hydraulics and soil file; empty: the one named '
+                         'like the geometry')
+        self.params = load_dynamics_params(dynamics or self.geom.name)
+        if self.params.geometry != self.geom.name:
+            raise bk.ParameterError(self.params.source, f'is for {self.params.geometry}, not '
+                                    f'{self.geom.name}', 'geometry')
+        theta0 = list(fixed('initial_joint_angles', [0.0],
+                            "initial joint angles; one value: the file's rest pose", 'rad'))
+        theta0 = None if len(theta0) == 1 else np.array(theta0, dtype=float)
+        soil = fixed('soil', True, 'soil under the bucket')
+        self.sim = Simulator(self.geom, self.params, theta0, soil_enabled=bool(soil))
+        self.dt = 1.0 / fixed('physics_rate', 1000.0, 'physics steps a simulated second', 'Hz',
+                              10.0, 100000.0)
+        publish_rate = fixed('publish_rate', 500.0, 'sensor readings a wall second', 'Hz',
+                             1.0, 10000.0)
+        self.time_scale = fixed('time_scale', 1.0, 'simulated seconds per wall second', '',
+                                0.01, 100.0)
+        self.timeout = declare(self, 'command_timeout', 0.1,
+                               'no command for this long (simulated): valves closed', 's',
+                               0.001, 10.0)
+        self.noise = tuple(declare(self, f'noise_{k}', 0.0, f'standard deviation of the {k} '
+                                   'sensors\' noise', unit, 0.0, high)
+                           for k, unit, high in (('length', 'm', 0.1), ('velocity', 'm/s', 1.0),
+                                                 ('force', 'N', 1e5)))
+        self.quantum = declare(self, 'quantisation_length', 0.0,
+                               "the length sensors' resolution (0: none)", 'm', 0.0, 0.1)
+        self.frame_id = fixed('frame_id', 'backhoe_base', 'frame of the ground truth')
+        self.add_post_set_parameters_callback(self.on_parameters)
+        self.rng = np.random.default_rng()
+        self.sim_clock = self.time_scale != 1.0
+
+        self.pub_state = quiet_publisher(self, CylinderState, 'backhoe/cylinders/state', 100)
+        self.pub_joints = quiet_publisher(self, JointState, 'backhoe/sim/joint_states', 100)
+        self.pub_bucket = quiet_publisher(self, BucketState, 'backhoe/sim/bucket/state', 100)
+        self.pub_diag = quiet_publisher(self, DiagnosticArray, '/diagnostics', 10)
+        self.pub_clock = quiet_publisher(self, Clock, '/clock', 10) if self.sim_clock else None
+        self.create_subscription(CylinderCommand, 'backhoe/cylinders/command', self.on_command, 10)
 
         self.sim_time = 0.0
         self.last_command_wall = None
@@ -80,11 +86,29 @@ class DynamicsSim(Node):
         self.last_refusal = None
         self.skipped = 0.0
         self.wall0 = time.monotonic()
-        self.create_timer(1.0 / float(p("publish_rate")), self.tick)
+        self.create_timer(1.0 / publish_rate, self.tick)
         self.create_timer(1.0, self.publish_diagnostics)
         self.get_logger().info(
             f"simulating {self.geom.name} ({self.params.source}) at {1 / self.dt:g} Hz, "
             f"time scale {self.time_scale:g}")
+
+    def on_parameters(self, params) -> None:
+        """Take the timeout and sensor models set at run time (ranges checked by rclpy)."""
+        for p in params:
+            if p.name == 'command_timeout':
+                self.timeout = p.value
+            elif p.name.startswith('noise_'):
+                names = ('noise_length', 'noise_velocity', 'noise_force')
+                self.noise = tuple(p.value if n == p.name else v for n, v in zip(names, self.noise))
+            elif p.name == 'quantisation_length':
+                self.quantum = p.value
+
+    def now(self):
+        """The stamp of what is published now: the simulated time on /clock, else the node's."""
+        if not self.sim_clock:
+            return self.get_clock().now().to_msg()
+        sec = math.floor(self.sim_time)
+        return Time(sec=int(sec), nanosec=int(round((self.sim_time - sec) * 1e9)) % 1000000000)
 
     def on_command(self, msg: CylinderCommand) -> None:
         try:
@@ -119,11 +143,13 @@ class DynamicsSim(Node):
             self.get_logger().error(f"{exc}; valves closed", throttle_duration_sec=1.0)
             self.sim.command = Command(self.sim.command.length, np.zeros(5), active=False)
             return
+        if self.pub_clock is not None:
+            self.pub_clock.publish(Clock(clock=self.now()))
         self.publish()
 
     def publish(self) -> None:
         y, yd, f, F_soil = self.sim.readout()
-        stamp = self.get_clock().now().to_msg()
+        stamp = self.now()
         c = self.geom.cylinders
         y_meas = np.clip(y, c.min_length, c.max_length)  # the sensors end at the end stops
         if any(self.noise):
@@ -141,7 +167,7 @@ class DynamicsSim(Node):
         theta, theta_dot = self.sim.theta, self.sim.theta_dot
         js = JointState()
         js.header = msg.header
-        js.name = list(LINK_NAMES)
+        js.name = list(bk.JOINT_NAMES)
         js.position, js.velocity = theta.tolist(), theta_dot.tolist()
         js.effort = bk.cylinder_forces_to_joint_torques(self.geom, y, f, check=False).tolist()
         self.pub_joints.publish(js)
@@ -170,7 +196,7 @@ class DynamicsSim(Node):
         values = {"sim_time": f"{self.sim_time:.3f}", "commands": self.commands,
                   "refused": self.refused, "valves": "open" if active else "closed",
                   "skipped_s": f"{self.skipped:.3f}"}
-        self.pub_diag.publish(diagnostic_array(self.get_clock().now().to_msg(), level,
+        self.pub_diag.publish(diagnostic_array(self.now(), level,
                                                "backhoe_dynamics: dynamics_sim", message,
                                                f"sim/{self.geom.name}", values))
         self.last_refusal = None

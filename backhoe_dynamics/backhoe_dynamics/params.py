@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from backhoe_kinematics.geometry import GeometryError, ParameterReader, read_parameter_file
+from backhoe_kinematics.parameters import read_parameter_file
 
 
 @dataclass(frozen=True)
@@ -50,9 +50,8 @@ class DynamicsParams:
 
 
 def load_dynamics_params(name_or_path: str | Path = "jd47") -> DynamicsParams:
-    """The hydraulic and soil parameters of a machine; GeometryError if malformed."""
-    path, raw = read_parameter_file(name_or_path, "backhoe_dynamics", "dynamics parameter file")
-    r = ParameterReader(raw, str(path))
+    """The hydraulic and soil parameters of a machine; ParameterError if malformed."""
+    r = read_parameter_file(name_or_path, "backhoe_dynamics")
     h = lambda key, **kw: r.num(f"hydraulics.{key}", **kw)  # noqa: E731
     h5 = lambda key: r.vec(f"hydraulics.{key}", 5, nonnegative=True)  # noqa: E731
     hyd = Hydraulics(
@@ -72,8 +71,9 @@ def load_dynamics_params(name_or_path: str | Path = "jd47") -> DynamicsParams:
         friction_speed=h("friction_speed", positive=True),
         spool_time_constant=h("spool_time_constant", positive=True),
     )
-    if np.any(hyd.line_volume_head <= 0) or np.any(hyd.line_volume_rod <= 0):
-        raise GeometryError(f"{path}: hydraulics line volumes must be positive")
+    for key in ("line_volume_head", "line_volume_rod"):
+        if np.any(getattr(hyd, key) <= 0):
+            raise r.error(f"hydraulics.{key}", "line volumes must be positive")
     soil = Soil(
         ground_height=r.num("soil.ground_height"),
         stiffness=r.num("soil.stiffness", nonnegative=True),
@@ -82,8 +82,5 @@ def load_dynamics_params(name_or_path: str | Path = "jd47") -> DynamicsParams:
         cutting_speed_ref=r.num("soil.cutting_speed_ref", positive=True),
         speed_epsilon=r.num("soil.speed_epsilon", positive=True),
     )
-    geometry = raw.get("geometry")
-    if not isinstance(geometry, str):
-        raise GeometryError(f"{path}: geometry must name the machine these parameters are for")
-    return DynamicsParams(geometry=geometry, source=str(path), hydraulics=hyd, soil=soil,
+    return DynamicsParams(geometry=r.text("geometry"), source=r.source, hydraulics=hyd, soil=soil,
                           rest_pose=r.vec("rest_pose", 4))

@@ -19,10 +19,10 @@ own: against a 0.125 ms reference over a 3 s boom-and-bucket step, 1 ms steps ar
 2.3e-6 rad (maps at every stage: 2.0e-6).  About the step's start instead, they were off
 by 2.5e-4 rad (first order).
 
-Cost: a step is one pass of the kinematic maps (about 10 us) and four stages, each one
-compiled call for the cylinders and soil (:func:`_stage`, 1.5 us) and one Pinocchio aba
-(1.4 us).  The step's linearisation and the command are packed in one array each
-(LIN_*, CMD_*), because a compiled call costs about 0.1 us per argument.
+Cost: a step is one pass of the kinematic maps and four stages, each one compiled call
+for the cylinders and soil (:func:`_stage`) and one Pinocchio aba.  The step's
+linearisation and the command are packed in one array each (LIN_*, CMD_*), because
+every argument of a compiled call costs time on each call.
 """
 from __future__ import annotations
 
@@ -32,15 +32,19 @@ from dataclasses import dataclass
 import numpy as np
 
 import backhoe_kinematics as bk
-from backhoe_kinematics.linkage import pose_lengths_and_arms
+from backhoe_kinematics.linkage import CYLINDER_JOINT, pose_lengths_and_arms, torque_sum
+from backhoe_kinematics.rigid_body import BackhoeModel
 
 from .hydraulics import cylinder_constants, cylinder_rates, njit
-from .model import BackhoeModel
 from .params import DynamicsParams
 from .soil import soil_constants, soil_force_into
 
-
-_CYLINDER_JOINT = (0, 0, 1, 2, 3)  # the joint each cylinder drives (CylinderState order)
+# The kinematics' rules, compiled for the stages (plain Python without numba).
+_torque_sum = njit(torque_sum)
+# Classical RK4: stage i is taken at x + RK4_NODES[i] dt k[i - 1]; the step combines the
+# stages with RK4_WEIGHTS (times dt / 6).
+RK4_NODES = (0.0, 0.5, 0.5, 1.0)
+RK4_WEIGHTS = (1.0, 2.0, 2.0, 1.0)
 # The step's linearisation, packed in one array (see Simulator.linearise): the pose q_m
 # it is taken at, the lengths y, moment arms dy/dq, tip and J_v (3 x 4, row-major) there.
 LIN_Q, LIN_Y, LIN_ARM, LIN_TIP, LIN_J, LIN_SIZE = 0, 4, 9, 14, 17, 29
@@ -74,21 +78,19 @@ def _stage(i, x, k, qdd, dt, lin, cmd, soil_on, per, s, soil_c, rates, F, xs, ta
         xs[:] = x
     else:
         k[i - 1, 4:8] = qdd
-        h = dt if i == 3 else 0.5 * dt
+        h = RK4_NODES[i] * dt
         for n in range(x.shape[0]):
             xs[n] = x[n] + h * k[i - 1, n]
     y = np.empty(5)
     yd = np.empty(5)
     for c in range(5):
-        j = _CYLINDER_JOINT[c]
+        j = CYLINDER_JOINT[c]
         arm = lin[LIN_ARM + c]
         y[c] = lin[LIN_Y + c] + arm * (xs[j] - lin[LIN_Q + j])
         yd[c] = arm * xs[4 + j]
     cylinder_rates(xs[8:13], xs[13:18], xs[18:23], y, yd, cmd[CMD_ACTIVE] != 0.0,
                    cmd[CMD_Y:CMD_Y + 5], cmd[CMD_V:CMD_V + 5], per, s, rates)
-    tau[0] = lin[LIN_ARM] * rates[0, 0] + lin[LIN_ARM + 1] * rates[0, 1]
-    for j in range(1, 4):
-        tau[j] = lin[LIN_ARM + j + 1] * rates[0, j + 1]
+    tau[0], tau[1], tau[2], tau[3] = _torque_sum(lin[LIN_ARM:LIN_ARM + 5], rates[0])
     F[0] = F[1] = F[2] = 0.0
     if soil_on:
         tip = np.empty(3)
@@ -110,13 +112,18 @@ def _stage(i, x, k, qdd, dt, lin, cmd, soil_on, per, s, soil_c, rates, F, xs, ta
 
 
 @njit(cache=True)
-def _rk4_combine(x, k, qdd, dt, out):
-    """k[3]'s joint accelerations are qdd; out = x + dt/6 (k1 + 2 k2 + 2 k3 + k4).
-    False if any of it is not finite."""
-    k[3, 4:8] = qdd
+def _rk4_combine(x, k, dt, out):
+    """
+    Combine the four RK4 stages k (4, n) of a step of dt from x into out (n,).
+
+    out = x + dt/6 (k1 + 2 k2 + 2 k3 + k4); False if any of it is not finite.
+    """
     ok = True
     for i in range(x.shape[0]):
-        out[i] = x[i] + dt / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
+        acc = 0.0
+        for j in range(4):
+            acc += RK4_WEIGHTS[j] * k[j, i]
+        out[i] = x[i] + dt / 6.0 * acc
         ok = ok and math.isfinite(out[i])
     return ok
 
@@ -204,7 +211,7 @@ class Simulator:
         dx = self._k[0].copy()
         dx[4:8] = qdd
         y = lin[LIN_Y:LIN_Y + 5].copy()
-        yd = lin[LIN_ARM:LIN_ARM + 5] * x[4:8][list(_CYLINDER_JOINT)]
+        yd = lin[LIN_ARM:LIN_ARM + 5] * x[4:8][list(CYLINDER_JOINT)]
         return dx, self._rates[0].copy(), y, yd, self._F.copy()
 
     def step(self, dt: float = 1e-3) -> None:
@@ -215,8 +222,9 @@ class Simulator:
         qdd = self._stage(1, x, qdd, dt, lin, cmd)
         qdd = self._stage(2, x, qdd, dt, lin, cmd)
         qdd = self._stage(3, x, qdd, dt, lin, cmd)
+        self._k[3, 4:8] = qdd
         x_new = np.empty(23)
-        if not _rk4_combine(x, self._k, qdd, dt, x_new):
+        if not _rk4_combine(x, self._k, dt, x_new):
             raise FloatingPointError(f"simulation diverged at t = {self.t:.4f} s")
         self.x = x_new
         self.t += dt
@@ -237,20 +245,22 @@ class Simulator:
 
 
 def integrate_free(model: BackhoeModel, q0, qd0, t_end: float, dt: float):
-    """tau = 0, no damping: RK4 on eq. 109 alone; returns the energy at every step (J)."""
-    q, qd = np.asarray(q0, dtype=float).copy(), np.asarray(qd0, dtype=float).copy()
-    zero = np.zeros(4)
+    """
+    Integrate eq. 109 alone (tau = 0, no damping) by RK4; return the energy at every step (J).
 
-    def f(q, qd):
-        return qd, model.forward_dynamics(q, qd, zero)
+    The same RK4 as the simulator's (RK4_NODES, :func:`_rk4_combine`), on x = [q, q_dot].
+    """
+    x = np.concatenate([np.asarray(q0, dtype=float), np.asarray(qd0, dtype=float)])
+    zero, k, x_new = np.zeros(4), np.zeros((4, 8)), np.empty(8)
 
-    energy = [model.energy(q, qd)]
+    def derivative(xs):
+        return np.concatenate([xs[4:], model.forward_dynamics(xs[:4], xs[4:], zero)])
+
+    energy = [model.energy(x[:4], x[4:])]
     for _ in range(int(round(t_end / dt))):
-        a1, b1 = f(q, qd)
-        a2, b2 = f(q + 0.5 * dt * a1, qd + 0.5 * dt * b1)
-        a3, b3 = f(q + 0.5 * dt * a2, qd + 0.5 * dt * b2)
-        a4, b4 = f(q + dt * a3, qd + dt * b3)
-        q = q + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
-        qd = qd + dt / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
-        energy.append(model.energy(q, qd))
+        for i, node in enumerate(RK4_NODES):
+            k[i] = derivative(x if i == 0 else x + node * dt * k[i - 1])
+        _rk4_combine(x, k, dt, x_new)
+        x = x_new.copy()
+        energy.append(model.energy(x[:4], x[4:]))
     return np.array(energy)

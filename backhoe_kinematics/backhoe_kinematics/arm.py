@@ -12,8 +12,9 @@ import math
 
 import numpy as np
 
-from .geometry import Geometry
-from .linkage import TWO_PI, _Math, _split
+from .backend import MATH, split
+from .geometry import Geometry, LINK_NAMES
+from .linkage import TWO_PI
 
 HALF_PI = 0.5 * math.pi
 
@@ -29,21 +30,37 @@ def bucket_angle(ops, psi):
     return ops.where(phi >= 1.5 * math.pi, phi - TWO_PI, phi)
 
 
-def forward_kinematics(geom: Geometry, theta):
-    """Bucket tip position p_04^0 (…, 3) and bucket angle phi (…) from theta (…, 4).
-
-    Eqs. 13-14 multiplied out for Table 1 (alpha = 90, 0, 0, 0 deg; d2 = d3 = d4 = 0):
-    the planar chain in the x1-y1 plane, swung about z0 by theta_1; phi by eq. 16.
+def tip_offsets(ops, a, t2, t3, t4) -> tuple:
     """
-    (t1, t2, t3, t4), ops, pack = _split(theta, 4, "joint angles")
-    a, d = geom.dh.a, geom.dh.d
+    The planar chain of eqs. 13-14 for Table 1: (r1, z1, r2, z2, r3, z3).
+
+    The bucket tip out (r_k) and up (z_k) from joint k = O1, O2, O3 in the arm's
+    vertical plane, for link lengths a (4,) and joint angles theta_2..4 (rad).  The
+    forward kinematics, the Jacobian and the tip statics are all read off these.
+    """
     t23 = t2 + t3
     t234 = t23 + t4
-    r = a[0] + a[1] * ops.cos(t2) + a[2] * ops.cos(t23) + a[3] * ops.cos(t234)
-    z = d[0] + a[1] * ops.sin(t2) + a[2] * ops.sin(t23) + a[3] * ops.sin(t234)
+    r3, z3 = a[3] * ops.cos(t234), a[3] * ops.sin(t234)
+    r2, z2 = r3 + a[2] * ops.cos(t23), z3 + a[2] * ops.sin(t23)
+    r1, z1 = r2 + a[1] * ops.cos(t2), z2 + a[1] * ops.sin(t2)
+    return r1, z1, r2, z2, r3, z3
+
+
+def forward_kinematics(geom: Geometry, theta):
+    """
+    Bucket tip position p_04^0 (..., 3) and bucket angle phi (...) from theta (..., 4).
+
+    Eqs. 13-14 multiplied out for Table 1 (alpha = 90, 0, 0, 0 deg; d2 = d3 = d4 = 0):
+    the planar chain (:func:`tip_offsets`) in the x1-y1 plane, swung about z0 by
+    theta_1; phi by eq. 16.
+    """
+    (t1, t2, t3, t4), ops, pack = split(theta, 4, 'joint angles')
+    a, d = geom.dh.a, geom.dh.d
+    r1, z1, *_ = tip_offsets(ops, a, t2, t3, t4)
+    r, z = a[0] + r1, d[0] + z1
     p = pack([r * ops.cos(t1), r * ops.sin(t1), z])
-    phi = bucket_angle(ops, t234)
-    return p, (phi if ops is _Math else np.asarray(phi))
+    phi = bucket_angle(ops, t2 + t3 + t4)
+    return p, (phi if ops is MATH else np.asarray(phi))
 
 
 def dh_transform(theta, a, alpha, d):
@@ -75,15 +92,10 @@ def jacobian(geom: Geometry, theta) -> np.ndarray:
     the base frame; column j = [z_{j-1} x (p_4 - p_{j-1}); z_{j-1}] (revolute, eqs.
     95-96).  Multiplied out for Table 1: z0 is up, z1 = z2 = z3 = (s1, -c1, 0), and
     z1 x (dr x1 + dz z0) = dr z0 - dz x1 for a point dr out and dz up from the joint."""
-    (t1, t2, t3, t4), ops, pack = _split(theta, 4, "joint angles")
+    (t1, t2, t3, t4), ops, pack = split(theta, 4, "joint angles")
     a = geom.dh.a
     c1, s1 = ops.cos(t1), ops.sin(t1)
-    t23 = t2 + t3
-    t234 = t23 + t4
-    # Tip relative to O1, O2, O3 in the arm's plane (out, up).
-    r3, z3 = a[3] * ops.cos(t234), a[3] * ops.sin(t234)
-    r2, z2 = r3 + a[2] * ops.cos(t23), z3 + a[2] * ops.sin(t23)
-    r1, z1 = r2 + a[1] * ops.cos(t2), z2 + a[1] * ops.sin(t2)
+    r1, z1, r2, z2, r3, z3 = tip_offsets(ops, a, t2, t3, t4)
     r0 = r1 + a[0]
     zero, one = 0.0 * t1, 0.0 * t1 + 1.0
     rows = [
@@ -94,7 +106,7 @@ def jacobian(geom: Geometry, theta) -> np.ndarray:
         [zero, -c1, -c1, -c1],
         [one, zero, zero, zero],
     ]
-    if ops is _Math:
+    if ops is MATH:
         return np.array(rows)
     return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
 
@@ -102,13 +114,13 @@ def jacobian(geom: Geometry, theta) -> np.ndarray:
 def bucket_rotation(geom: Geometry, theta) -> np.ndarray:
     """R_4^0 of eq. 15, (…, 3, 3), multiplied out for Table 1: x4 and y4 turn by
     psi = theta_2 + theta_3 + theta_4 in the x1-y1 plane, z4 = z1."""
-    (t1, t2, t3, t4), ops, _ = _split(theta, 4, "joint angles")
+    (t1, t2, t3, t4), ops, _ = split(theta, 4, "joint angles")
     c1, s1 = ops.cos(t1), ops.sin(t1)
     psi = t2 + t3 + t4
     cp, sp = ops.cos(psi), ops.sin(psi)
     zero = 0.0 * t1
     rows = [[cp * c1, -sp * c1, s1], [cp * s1, -sp * s1, -c1], [sp, cp, zero]]
-    if ops is _Math:
+    if ops is MATH:
         return np.array(rows)
     return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
 
@@ -127,9 +139,9 @@ def reverse_kinematics(geom: Geometry, p, phi, check: bool = True):
     target outside the arm's reach, or one that needs a joint outside the range its
     cylinder strokes allow, raises UnreachableError.
     """
-    (px, py, pz), ops, pack = _split(p, 3, "tip position")
+    (px, py, pz), ops, pack = split(p, 3, "tip position")
     phi_arr = np.asarray(phi, dtype=float)
-    if ops is _Math:
+    if ops is MATH:
         if phi_arr.ndim != 0:
             raise ValueError(f"bucket angle: expected a scalar for one target, got {phi_arr.shape}")
         phi = float(phi_arr)
@@ -154,7 +166,7 @@ def reverse_kinematics(geom: Geometry, p, phi, check: bool = True):
     if check:
         bad = np.abs(np.asarray(c321)) > 1.0
         if np.any(bad):
-            reach = float(np.max(np.asarray(r13)[...] if ops is not _Math else r13))
+            reach = float(np.max(np.asarray(r13)[...] if ops is not MATH else r13))
             raise UnreachableError(
                 f"target out of reach: wrist O3 {reach:.4f} m from the boom pivot, the "
                 f"boom and stick span [{abs(a[1] - a[2]):.4f}, {a[1] + a[2]:.4f}] m")
@@ -177,9 +189,8 @@ def check_joint_range(geom: Geometry, theta, tol: float = 1e-9) -> None:
     if np.any(bad):
         idx = np.argwhere(bad)[0]
         j = int(idx[-1])
-        names = ("swing", "boom", "stick", "bucket")
         raise UnreachableError(
-            f"target needs {names[j]} angle {math.degrees(th[tuple(idx)]):.3f} deg, outside "
+            f"target needs {LINK_NAMES[j]} angle {math.degrees(th[tuple(idx)]):.3f} deg, outside "
             f"[{math.degrees(lo[j]):.3f}, {math.degrees(hi[j]):.3f}] deg that its "
             f"cylinder strokes allow")
 

@@ -21,19 +21,15 @@ Conventions (the report's, Frankel "Backhoe Kinematics & Dynamics"):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import cached_property
-from importlib import resources
-from pathlib import Path
 
 import numpy as np
 
 CYLINDER_NAMES = ("swing_1", "swing_2", "boom", "stick", "bucket")
 LINK_NAMES = ("swing", "boom", "stick", "bucket")
-
-
-class GeometryError(ValueError):
-    """A parameter file that is missing, malformed, or describes an impossible linkage."""
+# The joints' names: JointState, the URDF and the Pinocchio models use these.
+JOINT_NAMES = tuple(f"{n}_joint" for n in LINK_NAMES)
 
 
 @dataclass(frozen=True)
@@ -59,7 +55,8 @@ class Link:
 @dataclass(frozen=True)
 class Cylinders:
     """The five cylinders in the message order (y_c(1..5)): lengths pin to pin (m),
-    bore and rod diameters (m), relief pressure (Pa)."""
+    bore and rod diameters (m), relief pressure (Pa), and how far past a stroke end
+    (m) a sensor reading is still taken, and put on the end."""
 
     names: tuple
     min_length: np.ndarray
@@ -67,6 +64,7 @@ class Cylinders:
     bore: np.ndarray
     rod: np.ndarray
     relief_pressure: float
+    stroke_tolerance: float
 
     @cached_property
     def min_lengths(self) -> tuple:
@@ -201,13 +199,9 @@ class Geometry:
     joint_limits_max: np.ndarray
     gravity: float
     bucket_mode: int  # sign of (G-F) x (H-F): the four-bar's assembly mode (eqs. 36-43)
-
-    @cached_property
-    def joint_range(self) -> tuple:
-        """(min, max) joint angles the cylinder strokes allow, rad (report convention)."""
-        from . import linkage
-
-        return linkage.stroke_joint_range(self)
+    # (min, max) joint angles the cylinder strokes allow, rad (report convention): set
+    # by the loader from the linkage (linkage.stroke_joint_range).
+    joint_range: tuple = None
 
 
 def _dir(angle: float) -> tuple:
@@ -216,218 +210,3 @@ def _dir(angle: float) -> tuple:
 
 def _scaled(length: float, angle: float) -> tuple:
     return (length * math.cos(angle), length * math.sin(angle))
-
-
-# ---------------------------------------------------------------------------------------
-# Loading
-
-
-def available_geometries() -> list:
-    """Names of the parameter files shipped with the package."""
-    files = resources.files("backhoe_kinematics") / "params"
-    return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".yaml"))
-
-
-def params_path(name: str, package: str = "backhoe_kinematics") -> Path:
-    """Path of a parameter file shipped in ``<package>/params/`` by name (``jd47``)."""
-    return Path(str(resources.files(package) / "params" / f"{name}.yaml"))
-
-
-def read_parameter_file(name_or_path: str | Path, package: str, what: str) -> tuple:
-    """(path, parsed YAML) of a parameter file: a ``.yaml`` path, or the name of one
-    shipped in ``<package>/params/``.  GeometryError naming the file when it cannot be
-    read or is not YAML.  Every package's parameter loader starts here."""
-    import yaml
-
-    path = Path(name_or_path)
-    if path.suffix not in (".yaml", ".yml"):
-        path = params_path(str(name_or_path), package)
-    try:
-        return path, yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise GeometryError(f"{path}: cannot read {what}: {exc}") from exc
-    except yaml.YAMLError as exc:
-        raise GeometryError(f"{path}: not valid YAML: {exc}") from exc
-
-
-def load_geometry(name_or_path: str | Path = "jd47") -> Geometry:
-    """Load a machine from a shipped name or a YAML path; raise GeometryError if bad."""
-    if Path(name_or_path).suffix not in (".yaml", ".yml") and str(name_or_path) not in available_geometries():
-        raise GeometryError(
-            f"unknown geometry {name_or_path!r}: not a .yaml path and not one of "
-            f"{available_geometries()}"
-        )
-    path, raw = read_parameter_file(name_or_path, "backhoe_kinematics", "parameter file")
-    return geometry_from_dict(raw, source=str(path))
-
-
-def geometry_from_dict(raw: dict, source: str = "<dict>", check_strokes: bool = True) -> Geometry:
-    """Build and validate a Geometry from the parameter file's mapping.
-
-    ``check_strokes=False`` skips only the dead-point check of the strokes (the fit
-    script explores linkages that have them and penalises them itself).
-    """
-    r = ParameterReader(raw, source)
-    dh = DH(
-        a=r.vec("dh.a", 4, positive=True),
-        alpha=r.vec("dh.alpha", 4),
-        d=r.vec("dh.d", 4),
-    )
-    # Table 1's structure is what eqs. 13-25 are solved for: a swing joint with a 90 deg
-    # twist, then three parallel axes with no offsets.  Another arm needs other equations.
-    if not (np.allclose(dh.alpha, [math.pi / 2, 0, 0, 0], atol=1e-9) and
-            np.allclose(dh.d[1:], 0.0, atol=1e-12)):
-        raise GeometryError(
-            f"{source}: dh.alpha must be [pi/2, 0, 0, 0] and dh.d[1:] zero (Table 1)")
-    lk = {}
-    for key in ("r_0M", "r_JM", "r_QK", "p_1K_z"):
-        lk[key] = r.num(f"linkage.swing.{key}", positive=True)
-    for key in ("r_1A", "r_1B"):
-        lk[key] = r.num(f"linkage.boom.{key}", positive=True)
-    for key in ("theta_01A", "theta_B12"):
-        lk[key] = r.num(f"linkage.boom.{key}")
-    lk["sense_boom"] = r.sense("linkage.boom.sense")
-    for key in ("r_2C", "r_2D"):
-        lk[key] = r.num(f"linkage.stick.{key}", positive=True)
-    for key in ("theta_12C", "theta_D23"):
-        lk[key] = r.num(f"linkage.stick.{key}")
-    lk["sense_stick"] = r.sense("linkage.stick.sense")
-    for key in ("r_3F", "r_EF", "r_FH", "r_GH", "r_3G"):
-        lk[key] = r.num(f"linkage.bucket.{key}", positive=True)
-    for key in ("theta_23F", "theta_DFE", "theta_G34"):
-        lk[key] = r.num(f"linkage.bucket.{key}")
-    linkage = Linkage(**lk)
-
-    cyl = Cylinders(
-        names=CYLINDER_NAMES,
-        min_length=r.vec("cylinders.min_length", 5, positive=True),
-        max_length=r.vec("cylinders.max_length", 5, positive=True),
-        bore=r.vec("cylinders.bore", 5, positive=True),
-        rod=r.vec("cylinders.rod", 5, positive=True),
-        relief_pressure=r.num("cylinders.relief_pressure", positive=True),
-    )
-    for i, n in enumerate(CYLINDER_NAMES):
-        if not cyl.min_length[i] < cyl.max_length[i]:
-            raise GeometryError(f"{source}: cylinders.{n}: min_length >= max_length")
-        if not cyl.rod[i] < cyl.bore[i]:
-            raise GeometryError(f"{source}: cylinders.{n}: rod diameter >= bore")
-
-    links = []
-    raw_links = r.get("links")
-    if not isinstance(raw_links, list) or len(raw_links) != 4:
-        raise GeometryError(f"{source}: links: expected a list of 4 (swing, boom, stick, bucket)")
-    for i, name in enumerate(LINK_NAMES):
-        p = f"links[{i}]"
-        mass = r.num(f"{p}.mass", positive=True)
-        com = r.vec(f"{p}.com", 3)
-        inertia = np.asarray(r.vec(f"{p}.inertia", 9)).reshape(3, 3)
-        if not np.allclose(inertia, inertia.T, atol=1e-9):
-            raise GeometryError(f"{source}: {p}.inertia is not symmetric")
-        ev = np.linalg.eigvalsh(inertia)
-        if ev.min() <= 0 or ev[0] + ev[1] < ev[2] * (1 - 1e-9):
-            raise GeometryError(f"{source}: {p}.inertia is not a physical inertia tensor")
-        links.append(Link(name=name, mass=mass, com=com, inertia=inertia))
-
-    jmin = r.vec("joint_limits.min", 4)
-    jmax = r.vec("joint_limits.max", 4)
-    if np.any(jmin >= jmax):
-        raise GeometryError(f"{source}: joint_limits: min >= max")
-    geom = Geometry(
-        name=str(r.get("name")),
-        source=source,
-        dh=dh,
-        linkage=linkage,
-        cylinders=cyl,
-        links=tuple(links),
-        joint_limits_min=jmin,
-        joint_limits_max=jmax,
-        gravity=r.num("gravity", positive=True),
-        bucket_mode=1,
-    )
-    geom = _with_bucket_mode(geom)
-    if check_strokes:
-        _check_strokes(geom)
-    return geom
-
-
-class ParameterReader:
-    """Typed access to a parameter file's nested mapping, with errors naming file and key
-    (the geometry's and the dynamics' loaders)."""
-
-    def __init__(self, raw, source):
-        if not isinstance(raw, dict):
-            raise GeometryError(f"{source}: top level must be a mapping")
-        self.raw, self.source = raw, source
-
-    def get(self, dotted):
-        node = self.raw
-        for part in dotted.replace("]", "").replace("[", ".").split("."):
-            try:
-                node = node[int(part)] if isinstance(node, list) else node[part]
-            except (KeyError, IndexError, ValueError, TypeError):
-                raise GeometryError(f"{self.source}: missing key {dotted}") from None
-        return node
-
-    def num(self, dotted, positive=False, nonnegative=False) -> float:
-        val = self.get(dotted)
-        if isinstance(val, dict) and "value" in val:
-            val = val["value"]
-        if isinstance(val, bool) or not isinstance(val, (int, float)):
-            raise GeometryError(f"{self.source}: {dotted} = {val!r} is not a number")
-        val = float(val)
-        if not math.isfinite(val) or (positive and val <= 0) or (nonnegative and val < 0):
-            what = "positive" if positive else ">= 0" if nonnegative else "finite"
-            raise GeometryError(f"{self.source}: {dotted} = {val!r} must be {what}")
-        return val
-
-    def vec(self, dotted, n, positive=False, nonnegative=False) -> np.ndarray:
-        val = self.get(dotted)
-        if not isinstance(val, list) or len(val) != n:
-            raise GeometryError(f"{self.source}: {dotted} must be a list of {n} numbers")
-        out = []
-        for i, v in enumerate(val):
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise GeometryError(f"{self.source}: {dotted}[{i}] = {v!r} is not a number")
-            if (positive and v <= 0) or (nonnegative and v < 0):
-                raise GeometryError(f"{self.source}: {dotted}[{i}] = {v!r} must be "
-                                    f"{'positive' if positive else '>= 0'}")
-            out.append(float(v))
-        arr = np.array(out)
-        arr.setflags(write=False)
-        return arr
-
-    def sense(self, dotted) -> int:
-        val = self.get(dotted)
-        if val not in (1, -1):
-            raise GeometryError(f"{self.source}: {dotted} must be +1 or -1, got {val!r}")
-        return int(val)
-
-
-def _with_bucket_mode(geom: Geometry) -> Geometry:
-    """Fix the four-bar's assembly mode at mid-stroke (used by the inverse, eqs. 36-43)."""
-    from . import linkage as lkmod
-
-    ymid = 0.5 * (geom.cylinders.min_length[4] + geom.cylinders.max_length[4])
-    H, G, _ = lkmod.bucket_points(geom, ymid)
-    F = geom.linkage.pin_F
-    cross = (G[0] - F[0]) * (H[1] - F[1]) - (G[1] - F[1]) * (H[0] - F[0])
-    return replace(geom, bucket_mode=1 if cross >= 0 else -1)
-
-
-def _check_strokes(geom: Geometry, samples: int = 201) -> None:
-    """Refuse a linkage whose strokes reach a dead point (a triangle that closes)."""
-    from . import linkage as lkmod
-
-    cyl = geom.cylinders
-    for i in (2, 3, 4):
-        ys = np.linspace(cyl.min_length[i], cyl.max_length[i], samples)
-        margin = lkmod.linkage_margins(geom, i, ys)
-        if np.any(~np.isfinite(margin)) or margin.min() < math.sin(math.radians(2.0)):
-            raise GeometryError(
-                f"{geom.source}: the {cyl.names[i]} cylinder's stroke "
-                f"[{cyl.min_length[i]:.4f}, {cyl.max_length[i]:.4f}] m reaches a dead "
-                f"point of its linkage (smallest transmission sine {np.nanmin(margin):.3f})"
-            )
-    lo, hi = geom.joint_range
-    if not hi[0] > lo[0]:
-        raise GeometryError(f"{geom.source}: swing strokes give no swing arc")

@@ -12,65 +12,17 @@ import math
 
 import numpy as np
 
+from .backend import cosine_angle, cross, MATH, rot, side, split
 from .geometry import CYLINDER_NAMES, Geometry
 
 TWO_PI = 2.0 * math.pi
+# The joint each cylinder drives, in CylinderState order: both swing cylinders turn
+# joint 1 (eq. 50), each other cylinder its own joint (eqs. 57, 63, 89).
+CYLINDER_JOINT = (0, 0, 1, 2, 3)
 
 
 class StrokeError(ValueError):
     """Cylinder lengths that are not finite or lie outside the strokes."""
-
-
-class _Np:
-    """Array backend."""
-
-    cos, sin, sqrt, arccos, arctan2, abs = np.cos, np.sin, np.sqrt, np.arccos, np.arctan2, np.abs
-    where, clip, minimum = staticmethod(np.where), staticmethod(np.clip), staticmethod(np.minimum)
-
-
-class _Math:
-    """Scalar backend: the same operations on Python floats."""
-
-    cos, sin, sqrt, arccos, arctan2, abs = math.cos, math.sin, math.sqrt, math.acos, math.atan2, abs
-
-    @staticmethod
-    def where(cond, a, b):
-        return a if cond else b
-
-    @staticmethod
-    def clip(x, lo, hi):
-        return lo if x < lo else hi if x > hi else x
-
-    minimum = staticmethod(min)
-
-
-def _split(x, n, what):
-    """Columns of x (last axis n) and the backend and packer for them."""
-    arr = np.asarray(x, dtype=float)
-    if arr.ndim == 0 or arr.shape[-1] != n:
-        raise ValueError(f"{what}: last axis must have length {n}, got shape {arr.shape}")
-    if arr.ndim == 1:
-        return [float(v) for v in arr], _Math, np.array
-    return [arr[..., i] for i in range(n)], _Np, lambda cols: np.stack(cols, axis=-1)
-
-
-def _cosine_angle(ops, p, q, opposite):
-    """Angle between sides p and q of a triangle whose third side is ``opposite``."""
-    return ops.arccos(ops.clip((p * p + q * q - opposite * opposite) / (2.0 * p * q), -1.0, 1.0))
-
-
-def _side(ops, p, q, angle):
-    """Third side of a triangle with sides p, q enclosing ``angle`` (law of cosines)."""
-    return ops.sqrt(p * p + q * q - 2.0 * p * q * ops.cos(angle))
-
-
-def _rot(ops, angle, v):
-    c, s = ops.cos(angle), ops.sin(angle)
-    return (c * v[0] - s * v[1], s * v[0] + c * v[1])
-
-
-def _cross(u, v):
-    return u[0] * v[1] - u[1] * v[0]
 
 
 def check_lengths(geom: Geometry, y, tolerance: float = 0.0) -> np.ndarray:
@@ -125,8 +77,8 @@ def _swing_candidates(lk, ops, y1, y2):
     Returns (estimate from cyl 1, estimate from cyl 2, weight 1, weight 2, disagreement).
     """
     beta = lk.beta_swing
-    a1 = _cosine_angle(ops, lk.r_0K, lk.r_0J, y1)  # theta_K0J (eq. 1), folded
-    a2 = _cosine_angle(ops, lk.r_0K, lk.r_0J, y2)  # theta_J'0K', folded
+    a1 = cosine_angle(ops, lk.r_0K, lk.r_0J, y1)  # theta_K0J (eq. 1), folded
+    a2 = cosine_angle(ops, lk.r_0K, lk.r_0J, y2)  # theta_J'0K', folded
     t1, t1f = a1 - beta, TWO_PI - a1 - beta  # eq. 2: theta_1 = theta_K0J - theta_K0Q - theta_MJ0
     t2, t2f = beta - a2, beta - TWO_PI + a2  # mirror of eq. 2 for cylinder 2
     e0, e1, e2 = ops.abs(t1 - t2), ops.abs(t1f - t2), ops.abs(t1 - t2f)
@@ -146,7 +98,7 @@ def cylinders_to_joints(geom: Geometry, y, check: bool = True):
     """
     if check:
         check_lengths(geom, y)
-    cols, ops, pack = _split(y, 5, "cylinder lengths")
+    cols, ops, pack = split(y, 5, "cylinder lengths")
     th1, th2, th3, th4, _, _ = _joint_angles(geom.linkage, ops, cols)
     return pack([th1, th2, th3, th4])
 
@@ -158,10 +110,10 @@ def _joint_angles(lk, ops, cols):
     c1, c2, w1, w2, gap = _swing_candidates(lk, ops, y1, y2)
     th1 = (w1 * c1 + w2 * c2) / (w1 + w2)
     # Boom, eqs. 3-4.
-    th_A1B = _cosine_angle(ops, lk.r_1A, lk.r_1B, y3)
+    th_A1B = cosine_angle(ops, lk.r_1A, lk.r_1B, y3)
     th2 = math.pi - lk.theta_01A - lk.sense_boom * th_A1B - lk.theta_B12
     # Stick, eqs. 5-6.
-    th_C2D = _cosine_angle(ops, lk.r_2C, lk.r_2D, y4)
+    th_C2D = cosine_angle(ops, lk.r_2C, lk.r_2D, y4)
     th3 = 3.0 * math.pi - lk.theta_12C - lk.sense_stick * th_C2D - lk.theta_D23
     # Bucket, eqs. 7-12.
     H = _bucket_H(lk, ops, y5)
@@ -177,7 +129,7 @@ def _bucket_H(lk, ops, y5):
     sign of theta_F3H when H crosses the line O3-F.
     """
     F, E = lk.pin_F, lk.pin_E
-    th_EFH = _cosine_angle(ops, lk.r_EF, lk.r_FH, y5)
+    th_EFH = cosine_angle(ops, lk.r_EF, lk.r_FH, y5)
     eps = math.atan2(E[1] - F[1], E[0] - F[0])
     ang = eps - th_EFH
     return (F[0] + lk.r_FH * ops.cos(ang), F[1] + lk.r_FH * ops.sin(ang))
@@ -186,24 +138,24 @@ def _bucket_H(lk, ops, y5):
 def _bucket_theta4(lk, ops, H):
     """theta_4 from H (eqs. 9-12)."""
     F = lk.pin_F
-    th_F3H = ops.arctan2(_cross(H, F), H[0] * F[0] + H[1] * F[1])  # signed, eq. 10
+    th_F3H = ops.arctan2(cross(H, F), H[0] * F[0] + H[1] * F[1])  # signed, eq. 10
     r_3H = ops.sqrt(H[0] * H[0] + H[1] * H[1])  # eq. 9
-    th_H3G = _cosine_angle(ops, r_3H, lk.r_3G, lk.r_GH)  # eq. 11
+    th_H3G = cosine_angle(ops, r_3H, lk.r_3G, lk.r_GH)  # eq. 11
     return 3.0 * math.pi - th_F3H - th_H3G - lk.theta_G34 - lk.theta_23F  # eq. 12
 
 
 def bucket_points(geom: Geometry, y5):
     """Pins H and G and theta_4 in frame 3 for a bucket cylinder length (scalar)."""
     lk = geom.linkage
-    H = _bucket_H(lk, _Math, float(y5))
-    th4 = _bucket_theta4(lk, _Math, H)
-    G = _rot(_Math, th4, lk.pin_G)
+    H = _bucket_H(lk, MATH, float(y5))
+    th4 = _bucket_theta4(lk, MATH, H)
+    G = rot(MATH, th4, lk.pin_G)
     return np.array(H), np.array(G), th4
 
 
 def swing_disagreement(geom: Geometry, y) -> np.ndarray:
     """How far apart the two swing cylinders put theta_1, rad (…)."""
-    (y1, y2, *_), ops, _ = _split(y, 5, "cylinder lengths")
+    (y1, y2, *_), ops, _ = split(y, 5, "cylinder lengths")
     return np.asarray(_swing_candidates(geom.linkage, ops, y1, y2)[4])
 
 
@@ -217,7 +169,7 @@ def joints_to_cylinders(geom: Geometry, theta, check: bool = True):
     With ``check`` (default) a pose the strokes cannot reach raises StrokeError; lengths
     within 1e-9 m of a stroke end are put on it (round-off of a round trip).
     """
-    (t1, t2, t3, t4), ops, pack = _split(theta, 4, "joint angles")
+    (t1, t2, t3, t4), ops, pack = split(theta, 4, "joint angles")
     cols, _, h2 = _lengths(geom, ops, t1, t2, t3, t4)
     y = pack(cols)
     if check:
@@ -237,12 +189,12 @@ def _lengths(geom, ops, t1, t2, t3, t4):
     # Swing, eqs. 26-31.
     th_K0J = lk.theta_MJ0 + t1 + math.pi / 2.0 - lk.theta_10K  # eqs. 26-27
     th_J0K = lk.theta_MJ0 - t1 + math.pi / 2.0 - lk.theta_10K  # eqs. 29-30
-    y1 = _side(ops, lk.r_0J, lk.r_0K, th_K0J)  # eq. 28
-    y2 = _side(ops, lk.r_0J, lk.r_0K, th_J0K)  # eq. 31
+    y1 = side(ops, lk.r_0J, lk.r_0K, th_K0J)  # eq. 28
+    y2 = side(ops, lk.r_0J, lk.r_0K, th_J0K)  # eq. 31
     # Boom, eqs. 32-33 (cos is even: the sense of theta_A1B does not matter here).
-    y3 = _side(ops, lk.r_1A, lk.r_1B, math.pi - lk.theta_01A - t2 - lk.theta_B12)
+    y3 = side(ops, lk.r_1A, lk.r_1B, math.pi - lk.theta_01A - t2 - lk.theta_B12)
     # Stick, eqs. 34-35.
-    y4 = _side(ops, lk.r_2C, lk.r_2D, math.pi - lk.theta_D23 - lk.theta_12C - t3)
+    y4 = side(ops, lk.r_2C, lk.r_2D, math.pi - lk.theta_D23 - lk.theta_12C - t3)
     # Bucket, eqs. 36-43, then y5 = |EH| (eq. 43).
     H, h2 = _bucket_H_inverse(geom, ops, t4)
     E = lk.pin_E
@@ -256,7 +208,7 @@ def _bucket_H_inverse(geom, ops, t4):
     assembly mode.  This replaces the report's branch on theta_4 + theta_G34 > 2 pi.
     Returns (H, h2); h2 < 0 means the four-bar cannot close at that angle."""
     lk = geom.linkage
-    G = _rot(ops, t4, lk.pin_G)
+    G = rot(ops, t4, lk.pin_G)
     F = lk.pin_F
     dx, dy = G[0] - F[0], G[1] - F[1]
     dist = ops.sqrt(dx * dx + dy * dy)
@@ -268,7 +220,7 @@ def _bucket_H_inverse(geom, ops, t4):
 
 def bucket_H_from_theta4(geom: Geometry, theta4: float) -> tuple:
     """Pin H (frame 3, m) for one bucket angle theta_4."""
-    return _bucket_H_inverse(geom, _Math, float(theta4))[0]
+    return _bucket_H_inverse(geom, MATH, float(theta4))[0]
 
 
 # ---------------------------------------------------------------------------------------
@@ -284,7 +236,7 @@ def cylinder_moment_arms(geom: Geometry, y, check: bool = True):
     """
     if check:
         check_lengths(geom, y)
-    cols, ops, pack = _split(y, 5, "cylinder lengths")
+    cols, ops, pack = split(y, 5, "cylinder lengths")
     return pack(_statics(geom.linkage, ops, cols)[1])
 
 
@@ -292,7 +244,7 @@ def solve_reading(geom: Geometry, y) -> tuple:
     """One reading (5,) in one pass: (theta (4,), moment arms (5,), swing disagreement
     rad), plain floats, no stroke check.  The per-message core of the sensor node."""
     cols = [float(v) for v in y]
-    theta, arm, gap = _statics(geom.linkage, _Math, cols)
+    theta, arm, gap = _statics(geom.linkage, MATH, cols)
     return theta, arm, gap
 
 
@@ -301,8 +253,8 @@ def pose_lengths_and_arms(geom: Geometry, theta) -> tuple:
     joints_to_cylinders and cylinder_moment_arms at once, the arms from the pose's own
     angles rather than solved again from y.  The simulator's per-step kinematics."""
     t1, t2, t3, t4 = (float(v) for v in theta)
-    y, H, _ = _lengths(geom, _Math, t1, t2, t3, t4)
-    return np.array(y), np.array(_moment_arms(geom.linkage, _Math, y, t1, t2, t3, t4, H))
+    y, H, _ = _lengths(geom, MATH, t1, t2, t3, t4)
+    return np.array(y), np.array(_moment_arms(geom.linkage, MATH, y, t1, t2, t3, t4, H))
 
 
 def _statics(lk, ops, cols):
@@ -318,26 +270,26 @@ def _moment_arms(lk, ops, cols, th1, th2, th3, th4, H):
     s1, co1 = ops.sin(th1), ops.cos(th1)
     Kx, Ky = lk.r_QK * co1 + lk.p_1K_z * s1, lk.r_QK * s1 - lk.p_1K_z * co1
     Kpx, Kpy = lk.r_QK * co1 - lk.p_1K_z * s1, lk.r_QK * s1 + lk.p_1K_z * co1
-    arm1 = _cross((Kx, Ky), (Kx + lk.r_0M, Ky + lk.r_JM)) / y1  # p_0K x f_r1 . z0, eq. 50
-    arm2 = _cross((Kpx, Kpy), (Kpx + lk.r_0M, Kpy - lk.r_JM)) / y2
+    arm1 = cross((Kx, Ky), (Kx + lk.r_0M, Ky + lk.r_JM)) / y1  # p_0K x f_r1 . z0, eq. 50
+    arm2 = cross((Kpx, Kpy), (Kpx + lk.r_0M, Kpy - lk.r_JM)) / y2
     # Boom (eqs. 53-57): the rod pushes B away from A; moment about O1.
     A = lk.pin_A
-    B = _rot(ops, th2, lk.pin_B)
-    arm3 = _cross(B, (B[0] - A[0], B[1] - A[1])) / y3
+    B = rot(ops, th2, lk.pin_B)
+    arm3 = cross(B, (B[0] - A[0], B[1] - A[1])) / y3
     # Stick (eqs. 58-63): the rod pushes D away from C; moment about O2.
     C = lk.pin_C
-    D = _rot(ops, th3, lk.pin_D)
-    arm4 = _cross(D, (D[0] - C[0], D[1] - C[1])) / y4
+    D = rot(ops, th3, lk.pin_D)
+    arm4 = cross(D, (D[0] - C[0], D[1] - C[1])) / y4
     # Bucket (eqs. 64-89): balance pin H between the rod (E->H), link FH and link GH
     # (eqs. 84-85), then the moment of link GH's force on the bucket at G about O3.
-    G = _rot(ops, th4, lk.pin_G)
+    G = rot(ops, th4, lk.pin_G)
     F, E = lk.pin_F, lk.pin_E
     u_rod = ((H[0] - E[0]) / y5, (H[1] - E[1]) / y5)
     u_HF = ((F[0] - H[0]) / lk.r_FH, (F[1] - H[1]) / lk.r_FH)
     u_HG = ((G[0] - H[0]) / lk.r_GH, (G[1] - H[1]) / lk.r_GH)
-    det = _cross(u_HF, u_HG)
-    tension_GH = -_cross(u_HF, u_rod) / det  # per unit rod force, eq. 85
-    arm5 = _cross(G, (-tension_GH * u_HG[0], -tension_GH * u_HG[1]))  # eqs. 86-89
+    det = cross(u_HF, u_HG)
+    tension_GH = -cross(u_HF, u_rod) / det  # per unit rod force, eq. 85
+    arm5 = cross(G, (-tension_GH * u_HG[0], -tension_GH * u_HG[1]))  # eqs. 86-89
     return [arm1, arm2, arm3, arm4, arm5]
 
 
@@ -348,32 +300,48 @@ def cylinder_forces_to_joint_torques(geom: Geometry, y, f, check: bool = True):
     the opposite torque.  Internal forces through the joint axes do no work and are
     left out, as in the report.
     """
-    f = np.asarray(f, dtype=float)
-    if f.shape[-1:] != (5,):
-        raise ValueError(f"rod forces: last axis must have length 5, got shape {f.shape}")
-    return joint_torques(np.asarray(cylinder_moment_arms(geom, y, check)), f)
+    return joint_torques(cylinder_moment_arms(geom, y, check), f)
+
+
+def torque_sum(arm, f):
+    """
+    Joint torques (4-tuple) from the five moment arms and rod forces, indexable by cylinder.
+
+    The one rule of which cylinder turns which joint (:data:`CYLINDER_JOINT`): both swing
+    cylinders turn joint 1 (eq. 50), each other cylinder its own (eqs. 57, 63, 89).
+    Plain arithmetic, so it runs on floats, on arrays of samples, and compiled by numba.
+    """
+    return (arm[0] * f[0] + arm[1] * f[1], arm[2] * f[2], arm[3] * f[3], arm[4] * f[4])
+
+
+def rate_solve(arm, yd):
+    """
+    Joint rates (4-tuple, rad/s) from the five moment arms and cylinder rates (m/s).
+
+    By virtual work y_dot_i = arm_i theta_dot_j; theta_dot_1 is the least-squares fit of
+    both swing cylinders' rates.  Plain arithmetic, as :func:`torque_sum`.
+    """
+    w1 = (arm[0] * yd[0] + arm[1] * yd[1]) / (arm[0] * arm[0] + arm[1] * arm[1])
+    return (w1, yd[2] / arm[2], yd[3] / arm[3], yd[4] / arm[4])
+
+
+def _columns(x, what):
+    x = np.asarray(x, dtype=float)
+    if x.shape[-1:] != (5,):
+        raise ValueError(f'{what}: last axis must have length 5, got shape {x.shape}')
+    return np.moveaxis(x, -1, 0)
 
 
 def joint_torques(arm, f) -> np.ndarray:
-    """tau (…, 4) from moment arms (…, 5) and rod forces (…, 5): both swing cylinders
-    turn joint 1 (eq. 50), each other cylinder its own joint (eqs. 57, 63, 89)."""
-    t = np.asarray(arm) * np.asarray(f)
-    return np.stack([t[..., 0] + t[..., 1], t[..., 2], t[..., 3], t[..., 4]], axis=-1)
+    """tau (..., 4) from moment arms (..., 5) and rod forces (..., 5) by :func:`torque_sum`."""
+    return np.stack(torque_sum(_columns(arm, 'moment arms'), _columns(f, 'rod forces')), axis=-1)
 
 
 def cylinder_rates_to_joint_rates(geom: Geometry, y, ydot, check: bool = True):
-    """Joint rates theta_dot (…, 4) from cylinder rates y_dot (…, 5), rad/s.
-
-    theta_dot_1 is the least-squares fit of both swing cylinders' rates.
-    """
-    arm = np.asarray(cylinder_moment_arms(geom, y, check))
-    yd = np.asarray(ydot, dtype=float)
-    if yd.shape[-1:] != (5,):
-        raise ValueError(f"cylinder rates: last axis must have length 5, got shape {yd.shape}")
-    g1, g2 = arm[..., 0], arm[..., 1]
-    w1 = (g1 * yd[..., 0] + g2 * yd[..., 1]) / (g1 * g1 + g2 * g2)
-    return np.stack([w1, yd[..., 2] / arm[..., 2], yd[..., 3] / arm[..., 3],
-                     yd[..., 4] / arm[..., 4]], axis=-1)
+    """Joint rates theta_dot (..., 4) from cylinder rates y_dot (..., 5), rad/s (:func:`rate_solve`)."""
+    arm = cylinder_moment_arms(geom, y, check)
+    return np.stack(rate_solve(_columns(arm, 'moment arms'), _columns(ydot, 'cylinder rates')),
+                    axis=-1)
 
 
 # ---------------------------------------------------------------------------------------
@@ -414,8 +382,8 @@ def linkage_margins(geom: Geometry, i: int, ys) -> np.ndarray:
     for k, y5 in enumerate(ys):
         H, G, _ = bucket_points(geom, y5)
         hf, hg, g3 = F - H, G - H, -G
-        s_toggle = abs(_cross(hf, hg)) / (np.linalg.norm(hf) * np.linalg.norm(hg))
-        s_dead = abs(_cross(-hg, g3)) / (np.linalg.norm(hg) * np.linalg.norm(g3))
+        s_toggle = abs(cross(hf, hg)) / (np.linalg.norm(hf) * np.linalg.norm(hg))
+        s_dead = abs(cross(-hg, g3)) / (np.linalg.norm(hg) * np.linalg.norm(g3))
         out[k] = min(margin[k], s_toggle, s_dead)
     return out
 
@@ -426,7 +394,7 @@ def stroke_joint_range(geom: Geometry) -> tuple:
     beta = lk.beta_swing
 
     def fold(y):
-        return _cosine_angle(_Math, lk.r_0K, lk.r_0J, float(y))
+        return cosine_angle(MATH, lk.r_0K, lk.r_0J, float(y))
 
     # Each swing cylinder's closed length ends the arc on its side; its maximum ends it
     # on the other side only if the cylinder cannot reach the dead point J-O0-K.

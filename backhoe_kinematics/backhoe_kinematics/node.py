@@ -1,10 +1,12 @@
 """``ros2 run backhoe_kinematics cylinder_to_joint``: cylinder sensors -> joint states.
 
-Subscribes /backhoe/cylinders/state (backhoe_interfaces/CylinderState) and publishes
-/backhoe/joint_states (sensor_msgs/JointState), /backhoe/bucket/state (BucketState),
-/backhoe/bucket/pose (PoseStamped), /backhoe/markers (MarkerArray) and /diagnostics.
-All the arithmetic is :func:`backhoe_kinematics.sensing.arm_state`; this file only does
-ROS.  A bad reading is dropped, counted and reported; nothing NaN is ever published.
+Subscribes backhoe/cylinders/state (backhoe_interfaces/CylinderState) and publishes
+backhoe/joint_states (sensor_msgs/JointState, the URDF's joint names),
+backhoe/bucket/state (BucketState), backhoe/bucket/pose (PoseStamped),
+backhoe/markers (MarkerArray) and /diagnostics.  Topic names are relative, so
+``--ros-args -r __ns:=/hoe2`` moves the node to another machine's.  All the arithmetic
+is :func:`backhoe_kinematics.sensing.arm_state`; this file only does ROS.  A bad reading
+is dropped, counted and reported; nothing NaN is ever published.
 """
 from __future__ import annotations
 
@@ -14,16 +16,16 @@ import time
 
 from backhoe_interfaces.msg import BucketState, CylinderState
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from backhoe_ros.plumbing import declare, diagnostic_array, queued, quiet_publisher, spin_node
 from geometry_msgs.msg import Point, PoseStamped
-from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
 from .figure import stick_figure
-from .geometry import LINK_NAMES, load_geometry
-from .rosutil import diagnostic_array, queued, spin_node
-from .sensing import SensorError, arm_state, rotation_to_quaternion
+from .geometry import JOINT_NAMES
+from .loader import load_geometry
+from .sensing import arm_state, rotation_to_quaternion, SensorError
 
 REASONS = ("not_finite", "out_of_stroke", "swing_disagree", "internal")
 RECENT_DROP_S = 1.0  # a drop keeps the status at ERROR this long
@@ -31,46 +33,41 @@ RECENT_DROP_S = 1.0  # a drop keeps the status at ERROR this long
 
 class CylinderToJoint(Node):
     def __init__(self, **kwargs):
-        # Parameters are read once, at start (--ros-args -p ...); the node offers no
-        # parameter services: six services are six more entities in every wait of the
-        # executor at 1 kHz, for nothing a restart would not do (see make bench).
-        kwargs.setdefault("start_parameter_services", False)
-        super().__init__("cylinder_to_joint", **kwargs)
-        self.declare_parameter("geometry", "jd47")
-        self.declare_parameter("frame_id", "backhoe_base")
-        self.declare_parameter("stroke_tolerance", 0.002)  # m accepted past a stroke end
-        self.declare_parameter("swing_tolerance", math.radians(2.0))  # rad between swing cylinders
-        self.declare_parameter("stale_timeout", 0.1)  # s without a reading -> STALE
-        self.declare_parameter("marker_rate", 10.0)  # Hz
-        self.declare_parameter("diagnostic_period", 1.0)  # s between periodic diagnostics
-        self.declare_parameter("queue_depth", 100)  # readings buffered if the node falls behind
-        p = self.get_parameter
-        self.geom = load_geometry(p("geometry").value)
-        self.frame_id = str(p("frame_id").value)
-        self.stroke_tolerance = float(p("stroke_tolerance").value)
-        self.swing_tolerance = float(p("swing_tolerance").value)
-        self.stale_timeout = float(p("stale_timeout").value)
-        marker_rate = float(p("marker_rate").value)
-        depth = int(p("queue_depth").value)
+        super().__init__('cylinder_to_joint', **kwargs)
+        self.geom = load_geometry(declare(
+            self, 'geometry', 'jd47', 'machine: a shipped geometry name or a .yaml path',
+            read_only=True))
+        self.frame_id = declare(self, 'frame_id', 'backhoe_base', 'frame of the tip pose',
+                                read_only=True)
+        self.stroke_tolerance = declare(
+            self, 'stroke_tolerance', float(self.geom.cylinders.stroke_tolerance),
+            'a reading this far past a stroke end is put on it (default: the geometry file)',
+            'm', 0.0, 0.05)
+        self.swing_tolerance = declare(
+            self, 'swing_tolerance', math.radians(2.0),
+            'largest disagreement of the two swing cylinders on theta_1', 'rad', 0.0, 0.5)
+        self.stale_timeout = declare(self, 'stale_timeout', 0.1,
+                                     'no reading for this long: STALE on /diagnostics', 's',
+                                     0.001, 10.0, read_only=True)
+        marker_rate = declare(self, 'marker_rate', 10.0, 'rate of the stick-figure markers',
+                              'Hz', 0.0, 100.0, read_only=True)
+        diag_period = declare(self, 'diagnostic_period', 1.0,
+                              'time between periodic diagnostics', 's', 0.01, 60.0,
+                              read_only=True)
+        depth = declare(self, 'queue_depth', 100, 'readings buffered if the node falls behind',
+                        '', 1, 10000, read_only=True)
+        self.add_post_set_parameters_callback(self.on_parameters)
 
-        # No QoS-event handlers on the publishers: each is one more waitable that the
-        # executor rebuilds its wait set with on every message, and the subscribers'
-        # side reports incompatible QoS or types anyway.
-        quiet = PublisherEventCallbacks(use_default_callbacks=False)
-
-        def pub(kind, topic, n):
-            return self.create_publisher(kind, topic, n, event_callbacks=quiet)
-
-        self.pub_joints = pub(JointState, "/backhoe/joint_states", depth)
-        self.pub_bucket = pub(BucketState, "/backhoe/bucket/state", depth)
-        self.pub_pose = pub(PoseStamped, "/backhoe/bucket/pose", depth)
-        self.pub_markers = pub(MarkerArray, "/backhoe/markers", 10)
-        self.pub_diag = pub(DiagnosticArray, "/diagnostics", 10)
-        self.sub_state = self.create_subscription(CylinderState, "/backhoe/cylinders/state",
+        self.pub_joints = quiet_publisher(self, JointState, 'backhoe/joint_states', depth)
+        self.pub_bucket = quiet_publisher(self, BucketState, 'backhoe/bucket/state', depth)
+        self.pub_pose = quiet_publisher(self, PoseStamped, 'backhoe/bucket/pose', depth)
+        self.pub_markers = quiet_publisher(self, MarkerArray, 'backhoe/markers', 10)
+        self.pub_diag = quiet_publisher(self, DiagnosticArray, '/diagnostics', 10)
+        self.sub_state = self.create_subscription(CylinderState, 'backhoe/cylinders/state',
                                                   self.on_state, depth)
 
         js, bs, ps = JointState(), BucketState(), PoseStamped()
-        js.name = list(LINK_NAMES)
+        js.name = list(JOINT_NAMES)
         js.header.frame_id = bs.header.frame_id = ps.header.frame_id = self.frame_id
         self._out = (js, bs, ps)
         self._markers = None
@@ -81,21 +78,26 @@ class CylinderToJoint(Node):
         self.last_drop = None  # (ns, reason, message)
         self.last_status = None
         self.last_diag_ns = 0
-        self.diag_period_ns = int(float(p("diagnostic_period").value) * 1e9)
+        self.diag_period_ns = int(diag_period * 1e9)
         self.create_timer(min(0.05, self.stale_timeout / 2), self.check_status)
-        # The markers (150 us to build and publish) go out from their own timer at most
-        # marker_rate times a second, not from the reading's callback, which does only
-        # the joint states' work.
+        # The markers cost several times a reading's work: they go out from their own
+        # timer at most marker_rate times a second, not from the reading's callback.
         self.last_pose = None  # (stamp, theta) of the latest good reading
         if marker_rate > 0:
             self.create_timer(1.0 / marker_rate, self.publish_markers)
         self.get_logger().info(
             f"geometry {self.geom.name} ({self.geom.source}), frame {self.frame_id}")
 
+    def on_parameters(self, params) -> None:
+        """Take the tolerances set at run time (their ranges were checked by rclpy)."""
+        for p in params:
+            if p.name in ('stroke_tolerance', 'swing_tolerance'):
+                setattr(self, p.name, float(p.value))
+
     # -- input ---------------------------------------------------------------------
     def on_state(self, msg: CylinderState) -> None:
-        """Handle this reading, then those queued behind it (rosutil.queued), at most
-        rosutil.DRAIN_MAX in all."""
+        """Handle this reading, then those queued behind it (plumbing.queued), at most
+        plumbing.DRAIN_MAX in all."""
         self.handle_reading(msg)
         for m in queued(self.sub_state):
             self.handle_reading(m)

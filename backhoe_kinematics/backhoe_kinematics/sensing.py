@@ -9,9 +9,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .arm import bucket_rotation, forward_kinematics
+from .arm import bucket_rotation, forward_kinematics, tip_offsets
+from .backend import MATH
 from .geometry import Geometry
-from .linkage import StrokeError, check_lengths, solve_reading
+from .linkage import check_lengths, rate_solve, solve_reading, StrokeError, torque_sum
 
 
 class SensorError(ValueError):
@@ -62,10 +63,8 @@ def arm_state(geom: Geometry, length, velocity, force, stroke_tolerance: float =
             "swing_disagree",
             f"swing cylinders disagree on the swing angle by {math.degrees(gap):.2f} deg "
             f"(tolerance {math.degrees(swing_tolerance):.2f} deg): lengths {y[0]:.4f}, {y[1]:.4f} m")
-    # Velocity (virtual work: y_dot_i = arm_i theta_dot_j); swing: least squares of both.
-    w1 = (arm[0] * yd[0] + arm[1] * yd[1]) / (arm[0] ** 2 + arm[1] ** 2)
-    theta_dot = (w1, yd[2] / arm[2], yd[3] / arm[3], yd[4] / arm[4])
-    tau = (arm[0] * f[0] + arm[1] * f[1], arm[2] * f[2], arm[3] * f[3], arm[4] * f[4])  # joint_torques
+    theta_dot = rate_solve(arm, yd)
+    tau = torque_sum(arm, f)
     tip, phi = forward_kinematics(geom, theta)
     tip_velocity, tip_force = tip_velocity_and_force(geom, theta, theta_dot, tau)
     return ArmState(theta=np.asarray(theta), theta_dot=np.array(theta_dot), tau=np.array(tau),
@@ -92,10 +91,7 @@ def tip_velocity_and_force(geom, theta, theta_dot, tau):
     for the tip at (r_k, z_k) from joint k (normal equations of that 3x2 system)."""
     t1, t2, t3, t4 = theta
     a = geom.dh.a
-    t23, t234 = t2 + t3, t2 + t3 + t4
-    r3, z3 = a[3] * math.cos(t234), a[3] * math.sin(t234)
-    r2, z2 = r3 + a[2] * math.cos(t23), z3 + a[2] * math.sin(t23)
-    r1, z1 = r2 + a[1] * math.cos(t2), z2 + a[1] * math.sin(t2)
+    r1, z1, r2, z2, r3, z3 = tip_offsets(MATH, a, t2, t3, t4)
     r0 = r1 + a[0]
     c1, s1 = math.cos(t1), math.sin(t1)
     v_t = r0 * theta_dot[0]

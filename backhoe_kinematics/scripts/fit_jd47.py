@@ -32,9 +32,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from backhoe_kinematics.arm import forward_kinematics  # noqa: E402
-from backhoe_kinematics.geometry import GeometryError, geometry_from_dict  # noqa: E402
+from backhoe_kinematics.loader import geometry_from_dict  # noqa: E402
+from backhoe_kinematics.parameters import ParameterError  # noqa: E402
 from backhoe_kinematics.linkage import cylinders_to_joints, linkage_margins  # noqa: E402
-from paramfile import DEG, IN, JD47_MASS_PROPERTIES, LB, LB_IN2, PSI, links_yaml, num, vec, write  # noqa: E402
+from paramfile import DEG, IN, JD47_MASS_PROPERTIES, LB, LB_IN2, PSI, STROKE_TOLERANCE_YAML, links_yaml, num, vec, write  # noqa: E402
 
 # Published (machines.md), inches and degrees.
 REACH_AT_GROUND = 114.0
@@ -107,7 +108,7 @@ def geometry_dict(p, swing):
                         "theta_G34")},
         },
         "cylinders": {"min_length": [m * IN for m in mins], "max_length": [m * IN for m in maxs],
-                      "bore": [0.05] * 5, "rod": [0.025] * 5, "relief_pressure": 1.7e7},
+                      "bore": [0.05] * 5, "rod": [0.025] * 5, "relief_pressure": 1.7e7, "stroke_tolerance": 0.002},
         "links": [{"mass": 1.0, "com": [0.0, 0.0, 0.0], "inertia": eye} for _ in range(4)],
         "joint_limits": {"min": [-4.0] * 4, "max": [10.0] * 4},
     }
@@ -191,7 +192,7 @@ def transmission_excess(geom, n=31):
 def residuals(p, swing, report=False):
     try:
         geom = geometry_from_dict(geometry_dict(p, swing), source="fit", check_strokes=False)
-    except GeometryError:
+    except ParameterError:
         return np.full(8 + len(NAMES), 50.0)
     reach, depth = reach_and_depth(geom)
     lo, hi = geom.joint_range
@@ -333,7 +334,7 @@ cylinders:  # order: swing 1 (y_c(1)), swing 2 (y_c(2)), boom, stick, bucket
   bore: {vec(np.array([2.0, 2.0, 2.75, 2.5, 2.5]) * IN)}
   rod: {vec(np.array([1.125, 1.125, 1.5, 1.25, 1.25]) * IN)}
   relief_pressure: {num(2500 * PSI)}  # Pa: 2500 psi relief valve setting, dealer spec
-# Joint limits: what the strokes allow (computed from the fitted linkage), rad, in the
+{STROKE_TOLERANCE_YAML}# Joint limits: what the strokes allow (computed from the fitted linkage), rad, in the
 # report's convention (theta_3 in (pi, 2 pi), theta_4 in (pi, 3 pi)).
 # deg: min {', '.join(f'{x:.3f}' for x in np.degrees(lo))}; max {', '.join(f'{x:.3f}' for x in np.degrees(hi))}
 joint_limits:

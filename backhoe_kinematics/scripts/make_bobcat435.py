@@ -30,8 +30,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from backhoe_kinematics.geometry import geometry_from_dict, load_geometry  # noqa: E402
-from paramfile import DEG, IN, links_yaml, num, vec, write  # noqa: E402
+from backhoe_kinematics.loader import geometry_from_dict, load_geometry  # noqa: E402
+from paramfile import DEG, IN, STROKE_TOLERANCE_YAML, links_yaml, num, vec, write  # noqa: E402
 
 # machines.md, Bobcat 435 table (inches, degrees where stated).
 a1, a2, a3, a4, d1 = 31.5423, 104.0, 54.0, 34.6133, -1.68
@@ -119,7 +119,7 @@ cylinders:  # swing 1, swing 2 (BORROWED from jd47), boom, stick, bucket
   bore: {vec([c.bore[0], c.bore[1]] + [CYL[k][2] * IN for k in ("boom", "stick", "bucket")])}  # in: {CYL['boom'][2]}, {CYL['stick'][2]}, {CYL['bucket'][2]}
   rod: {vec([c.rod[0], c.rod[1]] + [CYL[k][3] * IN for k in ("boom", "stick", "bucket")])}  # in: {CYL['boom'][3]}, {CYL['stick'][3]}, {CYL['bucket'][3]}
   relief_pressure: {num(193e5)}  # Pa: 193 bar, that simulator's startup file
-# Joint limits of that file (deg): theta_2 {LIMITS_DEG['theta_2']}, theta_3 {LIMITS_DEG['theta_3']},
+{STROKE_TOLERANCE_YAML}# Joint limits of that file (deg): theta_2 {LIMITS_DEG['theta_2']}, theta_3 {LIMITS_DEG['theta_3']},
 # theta_4 {LIMITS_DEG['theta_4']}, measured from the previous link's x axis; the report's
 # convention adds 2 pi to theta_3 and theta_4.  Swing: the JD 47's arc (borrowed).
 joint_limits:

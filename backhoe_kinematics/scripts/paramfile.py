@@ -41,6 +41,13 @@ JD47_MASS_PROPERTIES = {
 }
 
 
+# The cylinders' stroke_tolerance, the same for every machine (no sensor data published).
+STROKE_TOLERANCE_YAML = (
+    "  # How far past a stroke end a length reading is still taken, and put on the end: the\n"
+    "  # sensors' noise and the end stops' give.  Estimate (no sensor data published).\n"
+    "  stroke_tolerance: 0.002  # m\n")
+
+
 def num(x: float) -> str:
     """A float as YAML text, enough digits to round-trip."""
     return repr(float(x))

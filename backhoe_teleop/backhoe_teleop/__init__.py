@@ -1,6 +1,11 @@
-"""backhoe_teleop: haptic pose -> cylinder setpoints, and force feedback.  The ROS-free
-core is :class:`Teleop`; the nodes are `teleop` and `haptic_player`."""
-from .core import Output, Teleop, TeleopParams, device_to_machine, load_teleop_params, machine_to_device
+"""
+backhoe_teleop: haptic pose -> cylinder setpoints, and force feedback.
 
-__all__ = ["Output", "Teleop", "TeleopParams", "device_to_machine", "load_teleop_params",
-           "machine_to_device"]
+The ROS-free core is :class:`Teleop` (:mod:`.core`); the nodes are ``teleop``
+(:mod:`.node`) and ``haptic_player`` (:mod:`.player`).
+"""
+from .core import (device_to_machine, load_teleop_params, machine_to_device, Output, Teleop,
+                   TeleopParams)
+
+__all__ = ['Output', 'Teleop', 'TeleopParams', 'device_to_machine', 'load_teleop_params',
+           'machine_to_device']

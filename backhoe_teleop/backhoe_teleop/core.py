@@ -14,10 +14,16 @@ from pathlib import Path
 import numpy as np
 
 import backhoe_kinematics as bk
-from backhoe_kinematics.geometry import GeometryError, read_parameter_file
-from backhoe_kinematics.sensing import SensorError, arm_state, tip_velocity_and_force
+from backhoe_kinematics.parameters import ParameterError, ParameterReader, read_parameter_file
+from backhoe_kinematics.rigid_body import BackhoeModel
+from backhoe_kinematics.sensing import arm_state, SensorError, tip_velocity_and_force
 
-AXES = ("swing", "height", "reach", "bucket_angle")
+AXES = ('swing', 'height', 'reach', 'bucket_angle')
+# Device axes (x right, y up, z toward the operator, pitch) -> machine axes (swing,
+# height, reach, bucket angle): reach grows as the stylus is pushed away, -z.  The one
+# place the device's z is flipped; forces come back through the same signs.
+AXIS_SIGN = (1.0, 1.0, -1.0, 1.0)
+MODES = ('position', 'rate')
 
 
 @dataclass(frozen=True)
@@ -28,64 +34,106 @@ class TeleopParams:
     centre: np.ndarray  # machine target at the device origin (swing, height, reach, phi)
     scale: np.ndarray  # machine units per device unit, same order
     mode: str  # position | rate
-    rate_dead_band: float
-    rate_gain: float
+    rate_dead_band: float  # m
+    rate_gain: float  # (machine unit/s) per m
     stroke_margin: np.ndarray  # m per cylinder
     speed_limit: np.ndarray  # m/s per cylinder
     acceleration_limit: np.ndarray  # m/s^2 per cylinder
-    digging_scale: float
-    wall_stiffness: float
-    wall_damping: float
-    pose_timeout: float
-    state_timeout: float
+    digging_scale: float  # N at the stylus per N at the tip
+    wall_stiffness: float  # N/m
+    wall_damping: float  # N s/m
+    pose_timeout: float  # s
+    state_timeout: float  # s
 
 
-def load_teleop_params(name_or_path: str | Path = "touch_jd47") -> TeleopParams:
-    path, raw = read_parameter_file(name_or_path, "backhoe_teleop", "teleop parameters")
-    try:
-        dev, m, sp, fo, sa = raw["device"], raw["mapping"], raw["setpoints"], raw["force"], raw["safety"]
-        p = TeleopParams(
-            geometry=str(raw["geometry"]),
-            workspace=np.array(dev["workspace"], dtype=float),
-            max_force=float(dev["max_force"]),
-            centre=np.array([float(m["centre"][a]) for a in AXES]),
-            scale=np.array([float(m["scale"][a]) for a in AXES]),
-            mode=str(m["mode"]),
-            rate_dead_band=float(m["rate_dead_band"]),
-            rate_gain=float(m["rate_gain"]),
-            stroke_margin=np.array(sp["stroke_margin"], dtype=float),
-            speed_limit=np.array(sp["speed_limit"], dtype=float),
-            acceleration_limit=np.array(sp["acceleration_limit"], dtype=float),
-            digging_scale=float(fo["digging_scale"]),
-            wall_stiffness=float(fo["wall_stiffness"]),
-            wall_damping=float(fo["wall_damping"]),
-            pose_timeout=float(sa["pose_timeout"]),
-            state_timeout=float(sa["state_timeout"]),
-        )
-    except (KeyError, TypeError, ValueError) as exc:
-        raise GeometryError(f"{path}: malformed teleop parameters: {type(exc).__name__}: {exc}") from exc
-    numbers = np.concatenate([p.workspace, p.centre, p.scale, p.speed_limit, p.stroke_margin,
-                              p.acceleration_limit,
-                              [p.max_force, p.digging_scale, p.wall_stiffness,
-                               p.wall_damping, p.pose_timeout, p.state_timeout]])
-    if not np.all(np.isfinite(numbers)) or p.max_force <= 0 or np.any(p.speed_limit <= 0) \
-            or p.speed_limit.shape != (5,) or p.stroke_margin.shape != (5,) \
-            or p.acceleration_limit.shape != (5,) or np.any(p.acceleration_limit <= 0) \
-            or np.any(p.stroke_margin < 0) or p.mode not in ("position", "rate"):
-        raise GeometryError(f"{path}: teleop parameters out of range")
+def load_teleop_params(name_or_path: str | Path = 'touch_jd47') -> TeleopParams:
+    """Read a teleop parameter file; ParameterError naming the file and key if bad."""
+    r = read_parameter_file(name_or_path, 'backhoe_teleop')
+    return teleop_params_from_reader(r)
+
+
+def teleop_params_from_reader(r: ParameterReader) -> TeleopParams:
+    """Build and check TeleopParams from a parameter file's reader."""
+    pos = dict(positive=True)
+    p = TeleopParams(
+        geometry=r.text('geometry'),
+        workspace=r.vec('device.workspace', 3, **pos),
+        max_force=r.num('device.max_force', **pos),
+        centre=np.array([r.num(f'mapping.centre.{a}') for a in AXES]),
+        scale=np.array([r.num(f'mapping.scale.{a}') for a in AXES]),
+        mode=r.text('mapping.mode', MODES),
+        rate_dead_band=r.num('mapping.rate_dead_band', nonnegative=True),
+        rate_gain=r.num('mapping.rate_gain', **pos),
+        stroke_margin=r.vec('setpoints.stroke_margin', 5, nonnegative=True),
+        speed_limit=r.vec('setpoints.speed_limit', 5, **pos),
+        acceleration_limit=r.vec('setpoints.acceleration_limit', 5, **pos),
+        digging_scale=r.num('force.digging_scale', nonnegative=True),
+        wall_stiffness=r.num('force.wall_stiffness', nonnegative=True),
+        wall_damping=r.num('force.wall_damping', nonnegative=True),
+        pose_timeout=r.num('safety.pose_timeout', **pos),
+        state_timeout=r.num('safety.state_timeout', **pos),
+    )
+    problem = check_teleop_params(p)
+    if problem is not None:
+        raise r.error(problem[0], problem[1])
     return p
+
+
+# The file keys of the fields that check_teleop_params checks beyond their sign.
+_KEYS = {'scale': 'mapping.scale', 'mode': 'mapping.mode'}
+
+
+def check_teleop_params(p: TeleopParams):
+    """
+    Return (file key, reason) of the first thing wrong with p, or None.
+
+    The rules a file and a change at run time both pass: finite numbers, the signs the
+    loader asks for, a known mode, no zero scale (the mapping is inverted).
+    """
+    if p.mode not in MODES:
+        return _KEYS['mode'], f'{p.mode!r} must be one of {list(MODES)}'
+    if not np.all(np.isfinite(p.scale)) or np.any(p.scale == 0):
+        return _KEYS['scale'], f'{p.scale.tolist()} must be finite and non-zero'
+    checks = (('device.max_force', [p.max_force], 0.0, False),
+              ('setpoints.speed_limit', p.speed_limit, 0.0, False),
+              ('setpoints.acceleration_limit', p.acceleration_limit, 0.0, False),
+              ('setpoints.stroke_margin', p.stroke_margin, 0.0, True),
+              ('mapping.rate_dead_band', [p.rate_dead_band], 0.0, True),
+              ('mapping.rate_gain', [p.rate_gain], 0.0, False),
+              ('force.digging_scale', [p.digging_scale], 0.0, True),
+              ('force.wall_stiffness', [p.wall_stiffness], 0.0, True),
+              ('force.wall_damping', [p.wall_damping], 0.0, True))
+    for key, values, bound, inclusive in checks:
+        v = np.asarray(values, dtype=float)
+        if not np.all(np.isfinite(v)) or np.any(v < bound if inclusive else v <= bound):
+            return key, f'{v.tolist()} must be {">=" if inclusive else ">"} {bound}'
+    return None
 
 
 def device_to_machine(params: TeleopParams, pos, pitch) -> np.ndarray:
     """Device (x, y, z, pitch) -> machine axes (swing, height, reach, phi) displacement."""
-    d = np.array([pos[0], pos[1], -pos[2], pitch], dtype=float)
-    return params.scale * d
+    return params.scale * np.array(AXIS_SIGN) * np.array([pos[0], pos[1], pos[2], pitch],
+                                                          dtype=float)
 
 
 def machine_to_device(params: TeleopParams, delta) -> tuple:
     """Inverse of device_to_machine: (position (3,), pitch)."""
-    d = np.asarray(delta, dtype=float) / params.scale
-    return np.array([d[0], d[1], -d[2]]), float(d[3])
+    d = np.asarray(delta, dtype=float) / params.scale * np.array(AXIS_SIGN)
+    return d[..., :3], d[..., 3] if d.ndim > 1 else float(d[3])
+
+
+def cycle_in_device_space(params, cycle, t):
+    """Device positions (…, 3) and pitches (…) that make the teleop follow the cycle
+    when it anchors on the cycle's first waypoint."""
+    p, phi, _ = cycle.sample(t)
+    swing = np.arctan2(p[..., 1], p[..., 0])
+    reach = np.hypot(p[..., 0], p[..., 1])
+    target = np.stack([swing, p[..., 2], reach, phi], axis=-1)
+    p0, phi0, _ = cycle.sample(0.0)
+    start = np.array([0.0, p0[2], math.hypot(p0[0], p0[1]), phi0])
+    start_dev, start_pitch = machine_to_device(params, start - params.centre)
+    pos, pitch = machine_to_device(params, target - start)
+    return pos + start_dev, pitch + start_pitch
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
@@ -119,18 +167,13 @@ class Teleop:
 
     def __init__(self, geom, params: TeleopParams):
         if params.geometry != geom.name:
-            raise GeometryError(f"teleop parameters are for {params.geometry}, not {geom.name}")
-        from backhoe_dynamics.model import BackhoeModel
-
-        self.geom, self.p = geom, params
+            raise ParameterError(geom.source, f'the teleop parameters are for {params.geometry}, '
+                                 f'not {geom.name}', 'name')
+        self.geom = geom
         self.model = BackhoeModel(geom)  # G(q) of eq. 111, to take the arm's own weight off
-        c = geom.cylinders
-        self.y_lo = c.min_length + params.stroke_margin
-        self.y_hi = c.max_length - params.stroke_margin
         lo, hi = geom.joint_range
         self._joint_range = (lo.tolist(), hi.tolist())  # plain floats for the 1 kHz checks
-        self._y_range = (self.y_lo.tolist(), self.y_hi.tolist())
-        self._a_limit, self._v_limit = params.acceleration_limit.tolist(), params.speed_limit.tolist()
+        self.set_params(params)
         self.anchor = None  # (device (4,), machine target (4,)) of the clutch
         self.last_y = None
         self.last_v = np.zeros(5)
@@ -138,6 +181,30 @@ class Teleop:
         self.last_t = None
         self.last_device = None
         self._measured = (None, None)  # (key, (arm state, digging force)) of the last reading
+
+    def set_params(self, params: TeleopParams) -> None:
+        """
+        Take new parameters, at start or while running; ValueError if they are bad.
+
+        A new mapping, mode or margin re-anchors at the next pose (a clutch), so a
+        change while driving moves nothing by itself.
+        """
+        problem = check_teleop_params(params)
+        if problem is not None:
+            raise ValueError(f'{problem[0]}: {problem[1]}')
+        if params.geometry != self.geom.name:
+            raise ValueError(f'geometry: {params.geometry!r} is not {self.geom.name!r}')
+        old, self.p = getattr(self, 'p', None), params
+        c = self.geom.cylinders
+        self.y_lo = c.min_length + params.stroke_margin
+        self.y_hi = c.max_length - params.stroke_margin
+        self._y_range = (self.y_lo.tolist(), self.y_hi.tolist())
+        self._a_limit = params.acceleration_limit.tolist()
+        self._v_limit = params.speed_limit.tolist()
+        if old is not None and (old.mode != params.mode or np.any(old.scale != params.scale)
+                                or np.any(old.centre != params.centre)
+                                or np.any(old.stroke_margin != params.stroke_margin)):
+            self.anchor = None
 
     # -- kinematics of targets ----------------------------------------------------
     def measured_target(self, theta) -> np.ndarray:
@@ -219,7 +286,7 @@ class Teleop:
             dt = 0.0
         a_dev, a_machine = self.anchor
         if p.mode == "position":  # device_to_machine of the stylus' offset from the anchor
-            d = (device[0] - a_dev[0], device[1] - a_dev[1], a_dev[2] - device[2], device[3] - a_dev[3])
+            d = [s * (x - x0) for s, x, x0 in zip(AXIS_SIGN, device, a_dev)]
             wanted = a_machine + p.scale * np.array(d)
         else:  # rate: the offset from the anchor beyond the dead band sets the velocity
             off = np.array(device) - np.array(a_dev)
@@ -273,7 +340,8 @@ class Teleop:
         sensors' readings), raises SensorError for an unusable one."""
         key = (state_time, y.tobytes(), np.asarray(f, dtype=float).tobytes())
         if key != self._measured[0]:
-            st = arm_state(self.geom, y, np.zeros(5), f, stroke_tolerance=0.002)
+            st = arm_state(self.geom, y, np.zeros(5), f,
+                           stroke_tolerance=self.geom.cylinders.stroke_tolerance)
             # The soil's push on the bucket: the statics of the measured forces, less the
             # arm's own weight (G of eq. 111), so the operator feels the soil, not the steel.
             tau_load = st.tau - self.model.gravity(st.theta)
@@ -281,8 +349,9 @@ class Teleop:
             c1, s1 = math.cos(st.theta[0]), math.sin(st.theta[0])
             lateral = -s1 * F_tip[0] + c1 * F_tip[1]
             radial = c1 * F_tip[0] + s1 * F_tip[1]
-            # It pushes back: minus the bucket's push, in device axes (x swing, y up, z toward).
-            self._measured = (key, (st, -self.p.digging_scale * np.array([lateral, F_tip[2], -radial])))
+            # It pushes back: minus the bucket's push, in device axes (AXIS_SIGN).
+            F_machine = np.array([lateral, F_tip[2], radial]) * np.array(AXIS_SIGN[:3])
+            self._measured = (key, (st, -self.p.digging_scale * F_machine))
         return self._measured[1]
 
     def _hold(self, y_meas, reason) -> Output:

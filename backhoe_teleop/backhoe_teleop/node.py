@@ -1,34 +1,51 @@
 """``ros2 run backhoe_teleop teleop``: the operator's stylus drives the backhoe.
 
-Subscribes /haptic/pose (PoseStamped, m), /haptic/enable (Bool, the deadman),
-/backhoe/estop (Bool), /backhoe/cylinders/state (CylinderState).  For every device pose
-publishes /backhoe/cylinders/command (CylinderCommand) and /haptic/force_feedback
+Subscribes haptic/pose (PoseStamped, m), haptic/enable (Bool, the deadman),
+backhoe/estop (Bool), backhoe/cylinders/state (CylinderState).  For every device pose
+publishes backhoe/cylinders/command (CylinderCommand) and haptic/force_feedback
 (WrenchStamped, the device's frame), and at most target_rate times a second (default
-100 Hz, for plots) /backhoe/teleop/target (BucketState: the target sent); a 100 Hz
+100 Hz, for plots) backhoe/teleop/target (BucketState: the target sent); a 100 Hz
 timer keeps holding when the poses stop.  /diagnostics says why it holds.  All of the
-control is :class:`backhoe_teleop.core.Teleop`.  Parameters are read at start (no
-parameter services).  The 1 kHz messages (the pose in, the command and the force out)
-are taken and sent as CDR bytes (:mod:`backhoe_teleop.cdr`), the rest as messages.
+control is :class:`backhoe_teleop.core.Teleop`.  The tunables (mode, scale,
+digging_scale, wall_stiffness, wall_damping, speed_limit) start from the parameter file
+and can be set while it runs; a bad value is refused with its reason and changes
+nothing.  The 1 kHz messages (the pose in, the command and the force out) are taken and
+sent as CDR bytes (:mod:`backhoe_ros.plumbing`), the rest as messages.
 """
 from __future__ import annotations
 
+from dataclasses import replace
 import math
 import sys
 import time
 
-import numpy as np
+import backhoe_kinematics as bk
 from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
+from backhoe_ros.plumbing import (declare, diagnostic_array, HeaderAndDoubles, queued,
+                                  quiet_publisher, read_header_and_doubles, spin_node)
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, WrenchStamped
-from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+import numpy as np
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from std_msgs.msg import Bool
 
-import backhoe_kinematics as bk
-from backhoe_kinematics.rosutil import diagnostic_array, queued, spin_node
+from .core import AXES, check_teleop_params, load_teleop_params, MODES, target_to_pose, Teleop
 
-from .cdr import HeaderAndDoubles, read_header_and_doubles
-from .core import Teleop, load_teleop_params, target_to_pose
+# The tunables: ROS parameter -> (TeleopParams field, description, unit, range).
+TUNABLES = {
+    'mode': ('mode', f'mapping mode, one of {list(MODES)}', '', None),
+    'scale': ('scale', f'machine units per device unit, axes {list(AXES)}',
+              'rad/m, m/m, m/m, rad/rad', None),
+    'digging_scale': ('digging_scale', 'force at the stylus per force at the bucket tip',
+                      'N/N', (0.0, 1.0)),
+    'wall_stiffness': ('wall_stiffness', 'stiffness of the workspace walls at the stylus',
+                       'N/m', (0.0, 5000.0)),
+    'wall_damping': ('wall_damping', 'damping of the workspace walls at the stylus', 'N s/m',
+                     (0.0, 100.0)),
+    'speed_limit': ('speed_limit', 'setpoint speed limit per cylinder', 'm/s', None),
+}
 
 
 def stylus_pitch(x: float, y: float, z: float, w: float) -> float:
@@ -38,44 +55,52 @@ def stylus_pitch(x: float, y: float, z: float, w: float) -> float:
 
 class TeleopNode(Node):
     def __init__(self, **kwargs):
-        # As cylinder_to_joint: parameters are read at start, so no parameter services,
-        # and no QoS-event handlers on publishers or subscriptions: fewer entities in
-        # every wait at 1 kHz.  (A pose stream with incompatible QoS still shows: the
-        # teleop holds, "no device pose" on /diagnostics, and its publisher warns.)
-        kwargs.setdefault("start_parameter_services", False)
-        super().__init__("teleop", **kwargs)
-        self.declare_parameter("geometry", "jd47")
-        self.declare_parameter("teleop", "touch_jd47")  # parameter file name or path
-        # The target is for plots: 100 Hz draws it, and every publish costs the 1 kHz loop
-        # (about 0.1 ms of CPU here, most of it in DDS).  <= 0: with every pose.
-        self.declare_parameter("target_rate", 100.0)
-        p = lambda n: self.get_parameter(n).value  # noqa: E731
-        self.geom = bk.load_geometry(p("geometry"))
-        self.params = load_teleop_params(p("teleop"))
-        rate = float(p("target_rate"))
+        # No QoS-event handlers on publishers or subscriptions: fewer entities in every
+        # wait at 1 kHz.  (A pose stream with incompatible QoS still shows: the teleop
+        # holds, "no device pose" on /diagnostics, and its publisher warns.)
+        super().__init__('teleop', **kwargs)
+        self.geom = bk.load_geometry(declare(
+            self, 'geometry', 'jd47', 'machine: a shipped geometry name or a .yaml path',
+            read_only=True))
+        params = load_teleop_params(declare(
+            self, 'teleop', 'touch_jd47', 'teleop parameter file: shipped name or .yaml path',
+            read_only=True))
+        # The target is for plots: 100 Hz draws it, and every publish costs the 1 kHz
+        # loop.  <= 0: with every pose.
+        rate = declare(self, 'target_rate', 100.0, 'rate of backhoe/teleop/target (<= 0: every '
+                       'pose)', 'Hz', -1.0, 10000.0, read_only=True)
+        values = {}
+        for name, (field, text, unit, bounds) in TUNABLES.items():
+            default = getattr(params, field)
+            default = default.tolist() if isinstance(default, np.ndarray) else default
+            values[name] = declare(self, name, default, text, unit,
+                                   *(bounds if bounds else (None, None)))
+        params = self.tuned(params, values)
+        if isinstance(params, str):
+            raise ValueError(f'teleop: {params}')
+        self.params = params
         self.target_period = 1.0 / rate if rate > 0 else 0.0
         self.last_target_time = -math.inf
         self.core = Teleop(self.geom, self.params)
+        self.add_on_set_parameters_callback(self.on_parameters)
         self.pose = self.pose_time = None
         self.enable = False
         self.estop = False
         self.state = self.state_time = None
         self.device_frame = "haptic_device"
         self.last_hold = "starting"
-        quiet = PublisherEventCallbacks(use_default_callbacks=False)
-        pub = lambda kind, topic: self.create_publisher(kind, topic, 10, event_callbacks=quiet)  # noqa: E731
-        self.pub_cmd = pub(CylinderCommand, "/backhoe/cylinders/command")
-        self.pub_force = pub(WrenchStamped, "/haptic/force_feedback")
-        self.pub_target = pub(BucketState, "/backhoe/teleop/target")
-        self.pub_diag = pub(DiagnosticArray, "/diagnostics")
+        self.pub_cmd = quiet_publisher(self, CylinderCommand, 'backhoe/cylinders/command', 10)
+        self.pub_force = quiet_publisher(self, WrenchStamped, 'haptic/force_feedback', 10)
+        self.pub_target = quiet_publisher(self, BucketState, 'backhoe/teleop/target', 10)
+        self.pub_diag = quiet_publisher(self, DiagnosticArray, '/diagnostics', 10)
         # 100 poses (0.1 s at 1 kHz) of queue: a moment's stall delays poses, loses none.
         sub_quiet = SubscriptionEventCallbacks(use_default_callbacks=False)
         sub = lambda kind, topic, cb, depth, raw=False: self.create_subscription(  # noqa: E731
             kind, topic, cb, depth, event_callbacks=sub_quiet, raw=raw)
-        self.sub_pose = sub(PoseStamped, "/haptic/pose", self.on_pose, 100, raw=True)
-        sub(Bool, "/haptic/enable", self.on_enable, 10)
-        sub(Bool, "/backhoe/estop", self.on_estop, 10)
-        sub(CylinderState, "/backhoe/cylinders/state", self.on_state, 10)
+        self.sub_pose = sub(PoseStamped, 'haptic/pose', self.on_pose, 100, raw=True)
+        sub(Bool, 'haptic/enable', self.on_enable, 10)
+        sub(Bool, 'backhoe/estop', self.on_estop, 10)
+        sub(CylinderState, 'backhoe/cylinders/state', self.on_state, 10)
         # The two 1 kHz outputs go out as bytes; the 100 Hz target as a message.
         self._cmd_bytes, self._force_bytes = HeaderAndDoubles(10), HeaderAndDoubles(6)
         self._target = BucketState()
@@ -84,6 +109,42 @@ class TeleopNode(Node):
         self.create_timer(1.0, self.publish_diagnostics)
         self.get_logger().info(f"teleop of {self.geom.name} with {self.params.geometry} mapping, "
                                f"{self.params.mode} mode")
+
+    @staticmethod
+    def tuned(params, values: dict):
+        """
+        Return params with the tunables' values, or the reason they are refused (a str).
+
+        Shapes and types here; the rules on values are the core's (check_teleop_params).
+        """
+        fields = {}
+        for name, value in values.items():
+            field = TUNABLES[name][0]
+            old = getattr(params, field)
+            if isinstance(old, np.ndarray):
+                value = np.asarray(value, dtype=float)
+                if value.shape != old.shape:
+                    return f'{name}: expected {old.size} numbers, got {value.size}'
+            fields[field] = value
+        new = replace(params, **fields)
+        problem = check_teleop_params(new)
+        return f'{name if len(values) == 1 else "parameters"}: {problem[1]}' if problem else new
+
+    def on_parameters(self, changes) -> SetParametersResult:
+        """Validate a change of the tunables and apply it whole, or refuse it whole."""
+        values = {p.name: p.value for p in changes if p.name in TUNABLES}
+        if not values:
+            return SetParametersResult(successful=True)
+        new = self.tuned(self.params, values)
+        if isinstance(new, str):
+            return SetParametersResult(successful=False, reason=new)
+        try:
+            self.core.set_params(new)
+        except ValueError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.params = new
+        self.get_logger().info(f'parameters set: {values}')
+        return SetParametersResult(successful=True)
 
     def on_enable(self, msg: Bool) -> None:
         was, self.enable = self.enable, bool(msg.data)
@@ -100,8 +161,8 @@ class TeleopNode(Node):
         self.state_time = time.monotonic()
 
     def on_pose(self, raw: bytes) -> None:
-        """Answer this pose, then those queued behind it (rosutil.queued: a backlog after
-        a stall drains at the cost of the answers alone), at most rosutil.DRAIN_MAX in all."""
+        """Answer this pose, then those queued behind it (plumbing.queued: a backlog after
+        a stall drains at the cost of the answers alone), at most plumbing.DRAIN_MAX in all."""
         self.answer(raw)
         for m in queued(self.sub_pose):
             self.answer(m)

@@ -1,6 +1,6 @@
 """``ros2 run backhoe_teleop haptic_player``: an operator stand-in for demos and tests.
 
-Publishes /haptic/pose and /haptic/enable at ``rate`` (1 kHz) following the report's
+Publishes haptic/pose and haptic/enable at ``rate`` (1 kHz) following the report's
 desired digging trajectory (backhoe_kinematics.trajectory: reach out, plunge, drag,
 curl, lift, swing, dump, swing back, return), converted to device space with the
 inverse of the teleop mapping (centred on the cycle's start, where the machine rests).
@@ -17,55 +17,43 @@ import sys
 import time
 
 import numpy as np
+from backhoe_kinematics.trajectory import digging_cycle
+from backhoe_ros.plumbing import declare, spin_node
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from std_msgs.msg import Bool
 
-from backhoe_kinematics.rosutil import spin_node
-from backhoe_kinematics.trajectory import digging_cycle
-
-from .core import load_teleop_params, machine_to_device
-
-
-def cycle_in_device_space(params, cycle, t):
-    """Device positions (…, 3) and pitches (…) that make the teleop follow the cycle
-    when it anchors on the cycle's first waypoint."""
-    p, phi, _ = cycle.sample(t)
-    swing = np.arctan2(p[..., 1], p[..., 0])
-    reach = np.hypot(p[..., 0], p[..., 1])
-    target = np.stack([swing, p[..., 2], reach, phi], axis=-1)
-    p0, phi0, _ = cycle.sample(0.0)
-    start = np.array([0.0, p0[2], math.hypot(p0[0], p0[1]), phi0])
-    start_dev, start_pitch = machine_to_device(params, start - params.centre)
-    dev = (target - start) / params.scale
-    pos = np.stack([dev[..., 0], dev[..., 1], -dev[..., 2]], axis=-1) + start_dev
-    return pos, dev[..., 3] + start_pitch
+from .core import cycle_in_device_space, load_teleop_params
 
 
 class HapticPlayer(Node):
     def __init__(self, **kwargs):
         super().__init__("haptic_player", **kwargs)
-        self.declare_parameter("teleop", "touch_jd47")
-        self.declare_parameter("rate", 1000.0)  # Hz
-        self.declare_parameter("start_delay", 1.0)  # s of the start pose, enabled, before the cycle
-        self.declare_parameter("linger", 1.0)  # s at the end pose before releasing the deadman
-        self.declare_parameter("loop", False)
-        self.declare_parameter("frame_id", "haptic_device")
-        self.declare_parameter("wait_for", "teleop")  # node that must hear the stylus first
-        self.declare_parameter("wait_timeout", 30.0)  # s; then it plays anyway, with a warning
-        p = lambda n: self.get_parameter(n).value  # noqa: E731
-        self.params = load_teleop_params(p("teleop"))
+        def fixed(name, default, description, unit='', low=None, high=None):
+            return declare(self, name, default, description, unit, low, high, read_only=True)
+
+        self.params = load_teleop_params(fixed('teleop', 'touch_jd47',
+                                               'teleop parameter file the mapping is taken from'))
+        rate = fixed('rate', 1000.0, 'rate of the stylus poses', 'Hz', 1.0, 10000.0)
+        self.delay = fixed('start_delay', 1.0, 'start pose, enabled, before the cycle', 's',
+                           0.0, 60.0)
+        self.linger = fixed('linger', 1.0, 'end pose before the deadman is released', 's',
+                            0.0, 60.0)
+        self.loop = fixed('loop', False, 'play the cycle again and again')
+        self.frame_id = fixed('frame_id', 'haptic_device', 'frame of the stylus poses')
+        self.wait_for = fixed('wait_for', 'teleop', "node that must subscribe the stylus first "
+                              "('' for nobody)")
+        wait_timeout = fixed('wait_timeout', 30.0, 'then it plays anyway, with a warning', 's',
+                             0.0, 3600.0)
         self.cycle = digging_cycle()
-        self.delay, self.linger, self.loop = float(p("start_delay")), float(p("linger")), bool(p("loop"))
-        self.frame_id = p("frame_id")
-        self.pub_pose = self.create_publisher(PoseStamped, "/haptic/pose", 10)
-        self.pub_enable = self.create_publisher(Bool, "/haptic/enable", 10)
-        self.wait_for, self.wait_until = str(p("wait_for")), time.monotonic() + float(p("wait_timeout"))
+        self.pub_pose = self.create_publisher(PoseStamped, 'haptic/pose', 10)
+        self.pub_enable = self.create_publisher(Bool, 'haptic/enable', 10)
+        self.wait_until = time.monotonic() + wait_timeout
         self.listening = not self.wait_for
         self.next_check = 0.0
         self.t0 = time.monotonic()
         self.done = False
-        self.create_timer(1.0 / float(p("rate")), self.tick)
+        self.create_timer(1.0 / rate, self.tick)
         self.get_logger().info(f"playing the digging cycle ({self.cycle.duration:.1f} s)")
         pos, _ = cycle_in_device_space(self.params, self.cycle, np.linspace(0.0, self.cycle.duration, 1000))
         if np.any(np.abs(pos) > self.params.workspace / 2 + 1e-9):

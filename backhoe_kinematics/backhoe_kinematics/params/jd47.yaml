@@ -65,6 +65,9 @@ cylinders:  # order: swing 1 (y_c(1)), swing 2 (y_c(2)), boom, stick, bucket
   bore: [0.0508, 0.0508, 0.06985, 0.0635, 0.0635]
   rod: [0.028575, 0.028575, 0.038099999999999995, 0.03175, 0.03175]
   relief_pressure: 17236893.23292  # Pa: 2500 psi relief valve setting, dealer spec
+  # How far past a stroke end a length reading is still taken, and put on the end: the
+  # sensors' noise and the end stops' give.  Estimate (no sensor data published).
+  stroke_tolerance: 0.002  # m
 # Joint limits: what the strokes allow (computed from the fitted linkage), rad, in the
 # report's convention (theta_3 in (pi, 2 pi), theta_4 in (pi, 3 pi)).
 # deg: min -90.000, -68.062, 205.383, 218.947; max 90.000, 48.014, 323.680, 398.947

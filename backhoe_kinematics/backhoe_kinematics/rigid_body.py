@@ -1,18 +1,53 @@
-"""The Lagrangian model of the arm (eqs. 90-111), built with Pinocchio.
+"""
+The arm as a rigid body: the Lagrangian model of eqs. 90-111, built with Pinocchio.
 
 M(q) q_dd + V(q, q_d) + G(q) = tau   (eq. 109)
 
-The bodies are the geometry's links: link i's mass, COM (DH frame i, from its origin)
-and inertia about the COM (frame-i axes), attached to joint i, whose Pinocchio frame is
-the DH frame i-1 turned by theta_i; DH frame i sits at Trans_z(d_i) Trans_x(a_i)
-Rot_x(alpha_i) from it (eq. 13).  Gravity is geom.gravity along -z0 (eq. 92).
-SI units: q rad, tau N m.
+Four revolute-z joints named :data:`~.geometry.JOINT_NAMES`; joint i's frame is the DH
+frame i-1 turned by theta_i, and DH frame i sits at Trans_z(d_i) Trans_x(a_i)
+Rot_x(alpha_i) from it (eq. 13).  The bodies are the geometry's links: link i's mass,
+COM (DH frame i, from its origin) and inertia about the COM (frame-i axes).  Gravity is
+geom.gravity along -z0 (eq. 92).  SI units: q rad, tau N m.
+
+Pinocchio is imported when a model is built, so the rest of the machine model runs
+without it.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from backhoe_kinematics.pinocchio_arm import pinocchio_model
+from .geometry import JOINT_NAMES
+
+
+def dh_placement(pin, a: float, alpha: float, d: float):
+    """Trans_z(d) Trans_x(a) Rot_x(alpha): DH frame i seen from the frame of joint i,
+    which is DH frame i-1 turned by theta_i (eq. 13 = Rot_z(theta_i) times this)."""
+    rx = np.array([[1.0, 0.0, 0.0],
+                   [0.0, math.cos(alpha), -math.sin(alpha)],
+                   [0.0, math.sin(alpha), math.cos(alpha)]])
+    return pin.SE3(rx, np.array([a, 0.0, d]))
+
+
+def pinocchio_model(geom, inertias: bool = False):
+    """(model, tip frame id): four revolute-z joints, each placed at the previous DH
+    link's dh_placement, the tip frame after link 4.  With ``inertias`` each joint carries
+    its link's mass, COM and inertia (given in DH frame i, so placed by its
+    dh_placement): the Lagrangian model's bodies."""
+    import pinocchio as pin
+
+    model = pin.Model()
+    parent, placement = 0, pin.SE3.Identity()
+    for i, link in enumerate(geom.links):
+        parent = model.addJoint(parent, pin.JointModelRZ(), placement, JOINT_NAMES[i])
+        placement = dh_placement(pin, geom.dh.a[i], geom.dh.alpha[i], geom.dh.d[i])
+        if inertias:
+            body = pin.Inertia(link.mass, np.asarray(link.com, dtype=float),
+                               np.asarray(link.inertia, dtype=float))
+            model.appendBodyToJoint(parent, placement.act(body), pin.SE3.Identity())
+    fid = model.addFrame(pin.Frame("bucket_tip", parent, 0, placement, pin.FrameType.OP_FRAME))
+    return model, fid
 
 
 class BackhoeModel:

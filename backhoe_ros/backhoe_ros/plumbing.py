@@ -1,0 +1,207 @@
+"""
+The ROS plumbing every node of the suite shares.
+
+Starting and stopping (:func:`spin_node`), answering a backlog in one wake-up
+(:func:`queued`), diagnostics (:func:`diagnostic_array`), parameters with descriptors
+(:func:`declare`), publishers without QoS-event handlers (:func:`quiet_publisher`), and
+the CDR codec of the 1 kHz messages (:class:`HeaderAndDoubles`,
+:func:`read_header_and_doubles`).
+"""
+from __future__ import annotations
+
+import gc
+import struct
+import sys
+import time
+
+
+def spin_node(factory, name: str, args=None, until=None) -> int:
+    """
+    Run a node as its ``main()``: init, build, spin, shut down cleanly.
+
+    A bad parameter file or value (ValueError, ParameterError among them, or a
+    parameter rclpy refuses) is a one-line message and exit status 2, not a traceback.  Spins until SIGINT/SIGTERM, or until
+    ``until(node)`` is true and then 0.2 s more for the last messages to go out.
+    """
+    import rclpy
+    from rclpy.exceptions import ParameterException
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=args)
+    try:
+        node = factory()
+    except (ValueError, ParameterException) as exc:
+        print(f'{name}: {exc}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    freeze_garbage_collector()
+    try:
+        if until is None:
+            rclpy.spin(node)
+        else:
+            while rclpy.ok() and not until(node):
+                rclpy.spin_once(node, timeout_sec=0.1)
+            time.sleep(0.2)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:  # a callback caught by the shutdown (SIGTERM) is no error
+        if rclpy.ok():
+            raise
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+# Messages a 1 kHz callback answers in one wake-up at most, its own and those queued
+# behind it (see queued): 20 ms of poses or readings, a few ms of work, so a backlog
+# drains fast while the other callbacks (a deadman, an estop) get their turn within ms.
+DRAIN_MAX = 20
+
+
+def queued(sub, most: int = DRAIN_MAX - 1):
+    """
+    Yield the messages waiting on subscription sub, at most ``most``, in order.
+
+    For a 1 kHz callback to answer the messages queued behind its own.  The executor
+    takes one message per wake-up, and a wake-up costs more CPU than the answer to a
+    message: after a stall of the machine a queue would drain slowly, and every message
+    in it would wait.  Taken here (the call the executor itself makes), each costs only
+    its answer.  ``most`` bounds the time the other callbacks (a deadman, an estop) wait
+    meanwhile.  ``Subscription.handle.take_message`` is rclpy's own (Jazzy), not a
+    public API: where it is missing this yields nothing, and the executor delivers the
+    messages one per wake-up.
+    """
+    from rclpy.exceptions import InvalidHandle
+
+    try:
+        with sub.handle:
+            for _ in range(most):
+                got = sub.handle.take_message(sub.msg_type, sub.raw)
+                if got is None:
+                    return
+                yield got[0]
+    except (InvalidHandle, AttributeError):  # destroyed at shutdown; another rclpy
+        return
+
+
+def freeze_garbage_collector() -> None:
+    """
+    Move everything alive now (modules, geometry, messages) out of the collector's reach.
+
+    Called once a node is built: a full collection over those objects is a stall of
+    milliseconds at 1 kHz; after the freeze it costs microseconds.
+    """
+    gc.collect()
+    gc.freeze()
+
+
+def diagnostic_array(stamp, level, name: str, message: str, hardware_id: str, values: dict):
+    """Return a DiagnosticArray with one status."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    st = DiagnosticStatus(level=level, name=name, message=message, hardware_id=hardware_id)
+    st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+    arr = DiagnosticArray()
+    arr.header.stamp = stamp
+    arr.status = [st]
+    return arr
+
+
+def quiet_publisher(node, kind, topic: str, depth: int):
+    """
+    Create a publisher without QoS-event handlers.
+
+    Each handler is one more waitable in every wait of the executor at 1 kHz; the
+    subscribers' side reports incompatible QoS anyway.
+    """
+    from rclpy.event_handler import PublisherEventCallbacks
+
+    return node.create_publisher(kind, topic, depth,
+                                 event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+
+
+def declare(node, name: str, default, description: str, unit: str = '', low=None, high=None,
+            read_only: bool = False):
+    """
+    Declare a parameter with its descriptor and return its value.
+
+    ``description`` and ``unit`` show in ``ros2 param describe``; ``low``/``high`` give
+    a number its range (both or neither); ``read_only`` for what a change at run time
+    cannot take back (a machine's geometry, the topics' depths).
+    """
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+    text = f'{description} [{unit}]' if unit else description
+    desc = ParameterDescriptor(description=text, read_only=read_only)
+    if low is not None:
+        if isinstance(default, bool) or not isinstance(default, (int, float)):
+            raise TypeError(f'{name}: a range needs a numeric default')
+        if isinstance(default, int):
+            desc.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=0)]
+        else:
+            desc.floating_point_range = [FloatingPointRange(from_value=float(low),
+                                                            to_value=float(high), step=0.0)]
+    return node.declare_parameter(name, default, desc).value
+
+
+# ---------------------------------------------------------------------------------------
+# The 1 kHz messages as CDR bytes.
+#
+# PoseStamped (in), CylinderCommand and WrenchStamped (out) are all a std_msgs/Header
+# followed by float64s only.  rclpy converts a Python message to C and has the
+# middleware serialize that, and the same the other way in; as bytes, a message skips
+# both.  This writes and reads the bytes: CDR as ROS 2 sends it -- a 4-byte
+# encapsulation header (plain CDR; byte 1 is 1 for little endian, 0 for big), then the
+# fields, each aligned to its size counted from the end of that header.  The tests check
+# the bytes against rclpy's own serializer and deserializer.
+
+_ENCAPSULATION = b'\x00\x01\x00\x00'  # CDR_LE
+
+
+class HeaderAndDoubles:
+    """Serializer of a message whose fields are a Header then ``n`` float64s."""
+
+    def __init__(self, n: int):
+        self.n = n
+        self._frames: dict[str, tuple] = {}  # frame_id -> (its Struct, its CDR string)
+
+    def _frame(self, frame_id: str) -> tuple:
+        got = self._frames.get(frame_id)
+        if got is None:
+            if len(self._frames) >= 16:  # frame ids come from the input: keep a few
+                self._frames.clear()
+            name = frame_id.encode() + b'\x00'  # a CDR string: length with its NUL, bytes
+            end = 12 + len(name)  # after sec, nanosec, the length and the string
+            pad = -end % 8  # the float64s are 8-aligned
+            fmt = struct.Struct(f'<4siII{len(name)}s{pad}x{self.n}d')
+            got = self._frames[frame_id] = (fmt, name)
+        return got
+
+    def __call__(self, sec: int, nanosec: int, frame_id: str, values) -> bytes:
+        if len(values) != self.n:
+            raise ValueError(f'expected {self.n} values, got {len(values)}')
+        fmt, name = self._frame(frame_id)
+        return fmt.pack(_ENCAPSULATION, sec, nanosec, len(name), name, *values)
+
+
+def read_header_and_doubles(raw: bytes, n: int) -> tuple:
+    """
+    Read (sec, nanosec, frame_id, n float64s) of a serialized Header-then-float64s message.
+
+    ValueError if raw is not one.  With n = 0: the header of any message that starts
+    with one.
+    """
+    if len(raw) < 16 or raw[0] != 0 or raw[1] not in (0, 1):
+        raise ValueError('not a plain CDR message')
+    order = '<' if raw[1] == 1 else '>'
+    try:
+        sec, nanosec, size = struct.unpack_from(order + 'iII', raw, 4)
+        end = 16 + size
+        if size == 0 or raw[end - 1] != 0:
+            raise ValueError('frame_id is not a CDR string')
+        frame_id = raw[16:end - 1].decode()
+        values = struct.unpack_from(f'{order}{n}d', raw, end + (-(end - 4) % 8))
+    except (struct.error, IndexError, UnicodeDecodeError) as exc:
+        raise ValueError(f'malformed message: {exc}') from exc
+    return sec, nanosec, frame_id, values
