@@ -9,6 +9,7 @@
 
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>backhoe_interfaces</exec_depend>
+  <exec_depend>backhoe_dynamics</exec_depend>
   <exec_depend>backhoe_kinematics</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>

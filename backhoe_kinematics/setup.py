@@ -12,6 +12,7 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/params",
          ["backhoe_kinematics/params/jd47.yaml", "backhoe_kinematics/params/bobcat435.yaml"]),
+        ("share/" + package_name + "/urdf", ["urdf/jd47.urdf", "urdf/bobcat435.urdf"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

@@ -19,9 +19,11 @@ def executable(pkg: str, exe: str) -> Path:
 
 
 def ros2_run(pkg: str, exe: str, *args: str, domain_id: int | None = None,
-             **popen) -> subprocess.Popen:
-    """Popen of `ros2 run pkg exe args...`, on loopback only, in its own process group."""
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
+             env_extra: dict | None = None, **popen) -> subprocess.Popen:
+    """Popen of `ros2 run pkg exe args...`, on loopback only, in its own process group,
+    with the environment's variables and env_extra's."""
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1",
+               **(env_extra or {}))
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(domain_id)
     path = executable(pkg, exe)

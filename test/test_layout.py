@@ -1,0 +1,114 @@
+"""The layout: what each package loads, and that its manifest declares what it imports."""
+from __future__ import annotations
+
+import ast
+import os
+from pathlib import Path
+import re
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+
+from conftest import wait_for
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / 'tools'))
+
+from ros2run import ros2_run, stop  # noqa: E402
+
+PYTHON_PACKAGES = ('backhoe_ros', 'backhoe_kinematics', 'backhoe_dynamics', 'backhoe_teleop',
+                   'backhoe_bag')
+# Imports that are not ROS packages -> their rosdep keys (Jazzy, Ubuntu 24.04).
+ROSDEP_KEYS = {
+    'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'pinocchio': 'pinocchio',
+    'numba': 'python3-numba', 'matplotlib': 'python3-matplotlib',
+    'mcap': 'mcap-ros2-support', 'mcap_ros2': 'mcap-ros2-support',
+    'rosbags': 'python3-rosbags-pip',
+}
+# Dependencies used through their installed files, not an import.
+USED_WITHOUT_IMPORT = {'backhoe_bag': {'backhoe_interfaces'}}  # its .msg files, for rosbags
+
+
+def _imports(package: str) -> set:
+    """Top-level names the installed Python package of ``package`` imports."""
+    names = set()
+    for path in (ROOT / package / package).rglob('*.py'):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                names.update(a.name.split('.')[0] for a in node.names)
+            elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                names.add(node.module.split('.')[0])
+    return names - set(sys.stdlib_module_names) - {'__future__', package}
+
+
+def _declared(package: str) -> set:
+    root = ET.parse(ROOT / package / 'package.xml').getroot()
+    return {e.text for e in root if e.tag in ('depend', 'exec_depend')}
+
+
+def test_every_package_declares_what_it_imports_and_nothing_else():
+    problems = []
+    for package in PYTHON_PACKAGES:
+        wanted = {ROSDEP_KEYS.get(name, name) for name in _imports(package)}
+        wanted |= USED_WITHOUT_IMPORT.get(package, set())
+        declared = _declared(package)
+        if wanted - declared:
+            problems.append(f'{package}/package.xml lacks {sorted(wanted - declared)}')
+        if declared - wanted:
+            problems.append(f'{package}/package.xml declares unused {sorted(declared - wanted)}')
+    assert not problems, '\n'.join(problems)
+
+
+def test_every_import_is_a_ros_package_or_has_a_known_rosdep_key():
+    """The table above is the only way from an import to a key: a new dependency gets
+    its key there (from rosdep) before a manifest can be right."""
+    from ament_index_python.packages import get_package_prefix, PackageNotFoundError
+
+    unknown = []
+    for package in PYTHON_PACKAGES:
+        for name in sorted(_imports(package) - set(ROSDEP_KEYS)):
+            try:
+                get_package_prefix(name)
+            except PackageNotFoundError:
+                unknown.append(f'{package} imports {name}')
+    assert not unknown, unknown
+
+
+def _loaded_by(code: str) -> set:
+    out = subprocess.run([sys.executable, '-c', code + '\nimport sys; print(" ".join(sys.modules))'],
+                         capture_output=True, text=True, timeout=120, check=True)
+    return set(out.stdout.split())
+
+
+def test_the_machine_model_imports_without_rclpy():
+    loaded = _loaded_by('import backhoe_kinematics, backhoe_kinematics.rigid_body, '
+                        'backhoe_kinematics.trajectory, backhoe_kinematics.sensing, '
+                        'backhoe_kinematics.urdf, backhoe_dynamics.params, backhoe_teleop.core')
+    assert 'backhoe_kinematics.rigid_body' in loaded
+    assert not {m for m in loaded if m == 'rclpy' or m.startswith('rclpy.')}
+    assert 'backhoe_ros' not in loaded and 'numba' not in loaded
+
+
+def test_the_teleop_node_runs_without_the_simulator_or_numba():
+    """Started as `ros2 run` starts it, with Python reporting every import it makes."""
+    proc = ros2_run('backhoe_teleop', 'teleop', domain_id=225, stdout=subprocess.PIPE,
+                    stderr=subprocess.STDOUT, text=True,
+                    env_extra={'PYTHONPROFILEIMPORTTIME': '1'})
+    lines = []
+    try:
+        def running():
+            line = proc.stdout.readline()
+            lines.append(line)
+            return 'teleop of jd47' in line or proc.poll() is not None
+        assert wait_for(running, timeout=60.0, period=0.0), ''.join(lines[-20:])
+        assert proc.poll() is None, ''.join(lines)
+    finally:
+        stop(proc)
+    imported = {m.group(1) for m in (re.search(r'\|\s+(\S+)\s*$', ln) for ln in lines) if m}
+    # (The entry point's own module is loaded through importlib.metadata, which this
+    # report does not list; what it imports is listed.)
+    assert {'backhoe_teleop.core', 'backhoe_ros.plumbing', 'rclpy.node', 'pinocchio',
+            'backhoe_kinematics.rigid_body'} <= imported
+    for heavy in ('backhoe_dynamics', 'backhoe_dynamics.sim', 'backhoe_dynamics.soil',
+                  'backhoe_dynamics.hydraulics', 'numba'):
+        assert heavy not in imported, f'the teleop node loaded {heavy}'
