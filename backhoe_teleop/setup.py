@@ -1,27 +1,27 @@
 from setuptools import find_packages, setup
 
-package_name = "backhoe_teleop"
+package_name = 'backhoe_teleop'
 
 setup(
     name=package_name,
-    version="0.1.0",
-    packages=find_packages(exclude=["test"]),
-    package_data={package_name: ["params/*.yaml"]},
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    package_data={package_name: ['params/*.yaml']},
     data_files=[
-        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
-        ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/params", ["backhoe_teleop/params/touch_jd47.yaml"]),
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/params', ['backhoe_teleop/params/touch_jd47.yaml']),
     ],
-    install_requires=["setuptools"],
+    install_requires=['setuptools'],
     zip_safe=True,
-    maintainer="Backhoe lab",
-    maintainer_email="backhoe-lab@example.org",
-    description="Haptic teleoperation of the backhoe: teleop and haptic_player.",
-    license="Apache-2.0",
+    maintainer='Backhoe lab',
+    maintainer_email='backhoe-lab@example.org',
+    description='Haptic teleoperation of the backhoe: teleop and haptic_player.',
+    license='Apache-2.0',
     entry_points={
-        "console_scripts": [
-            "teleop = backhoe_teleop.node:main",
-            "haptic_player = backhoe_teleop.player:main",
+        'console_scripts': [
+            'teleop = backhoe_teleop.node:main',
+            'haptic_player = backhoe_teleop.player:main',
         ],
     },
 )

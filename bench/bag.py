@@ -18,7 +18,7 @@ from rclpy.node import Node
 from rclpy.serialization import serialize_message
 
 from backhoe_bag.bagfile import BagWriter
-from backhoe_bag.types import typestore
+from backhoe_bag.msgtypes import typestore
 from ros2run import ros2_run, stop
 
 _domain = itertools.count(170 + os.getpid() % 20)

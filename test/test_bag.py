@@ -20,7 +20,7 @@ from std_msgs.msg import Bool
 from backhoe_bag.bagfile import BagError, BagWriter, read_messages, reindex
 from backhoe_bag.cli import info_text
 from backhoe_bag.record import Recorder
-from backhoe_bag.types import typestore
+from backhoe_bag.msgtypes import typestore
 from conftest import run_tool, wait_for
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))

@@ -37,7 +37,7 @@ def test_bag_is_read_by_mcap_ros2_and_rosbags(bag):
     from mcap_ros2.reader import read_ros2_messages
     from rosbags.highlevel import AnyReader
 
-    from backhoe_bag.types import typestore
+    from backhoe_bag.msgtypes import typestore
 
     n_mcap = sum(1 for _ in read_ros2_messages(str(next(bag.glob("*.mcap")))))
     with AnyReader([bag], default_typestore=typestore()) as reader:

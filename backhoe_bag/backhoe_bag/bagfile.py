@@ -1,4 +1,5 @@
-"""rosbag2 directories with MCAP storage, written so that a crash loses little.
+"""
+rosbag2 directories with MCAP storage, written so that a crash loses little.
 
 A bag is a directory with ``metadata.yaml`` (rosbag2 version 9, Jazzy) and
 ``<name>_0.mcap`` (profile ros2, cdr messages, ros2msg schemas with their dependencies,
@@ -9,15 +10,15 @@ so a SIGKILL loses at most that much; metadata.yaml is written on close, or rebu
 """
 from __future__ import annotations
 
-import os
-import time
 from dataclasses import dataclass
+import os
 from pathlib import Path
+import time
 
-import yaml
 from mcap.writer import CompressionType, Writer
+import yaml
 
-from .types import schema_for
+from .msgtypes import schema_for
 
 
 class BagError(RuntimeError):
@@ -26,7 +27,7 @@ class BagError(RuntimeError):
 
 @dataclass
 class TopicStats:
-    type: str
+    msgtype: str
     qos: str
     type_hash: str
     count: int = 0
@@ -46,21 +47,25 @@ class FileStats:
 
 
 class BagWriter:
-    """Writes one bag; ``split_size`` (bytes) and ``split_duration`` (s) start a new MCAP
-    file when exceeded (0: never)."""
+    """
+    Write one bag.
 
-    def __init__(self, path, compression: str = "none", flush_period: float = 0.5,
+    ``split_size`` (bytes) and ``split_duration`` (s) start a new MCAP file when
+    exceeded (0: never).
+    """
+
+    def __init__(self, path, compression: str = 'none', flush_period: float = 0.5,
                  split_size: int = 0, split_duration: float = 0.0):
         self.path = Path(path)
-        comp = {"none": CompressionType.NONE, "zstd": CompressionType.ZSTD}.get(compression)
+        comp = {'none': CompressionType.NONE, 'zstd': CompressionType.ZSTD}.get(compression)
         if comp is None:
             raise BagError(f"compression must be 'none' or 'zstd', not {compression!r}")
         if self.path.exists():
-            raise BagError(f"{self.path}: already exists; refusing to overwrite a bag")
+            raise BagError(f'{self.path}: already exists; refusing to overwrite a bag')
         try:
             self.path.mkdir(parents=True)
         except OSError as exc:
-            raise BagError(f"{self.path}: cannot create the bag: {exc}") from exc
+            raise BagError(f'{self.path}: cannot create the bag: {exc}') from exc
         self._compression = comp
         self.flush_period = flush_period
         self.split_size, self.split_duration = int(split_size), float(split_duration)
@@ -71,13 +76,13 @@ class BagWriter:
         self._open_file()
 
     def _open_file(self) -> None:
-        stats = FileStats(f"{self.path.name}_{len(self.files)}.mcap")
+        stats = FileStats(f'{self.path.name}_{len(self.files)}.mcap')
         try:
-            self._file = open(self.path / stats.name, "wb")
+            self._file = open(self.path / stats.name, 'wb')
         except OSError as exc:
-            raise BagError(f"{self.path / stats.name}: cannot create: {exc}") from exc
+            raise BagError(f'{self.path / stats.name}: cannot create: {exc}') from exc
         self._writer = Writer(self._file, chunk_size=256 * 1024, compression=self._compression)
-        self._writer.start(profile="ros2", library="backhoe_bag")
+        self._writer.start(profile='ros2', library='backhoe_bag')
         self._schema_ids, self._channel_ids = {}, {}
         self.files.append(stats)
         for topic in self._topics:
@@ -86,13 +91,13 @@ class BagWriter:
 
     def _register(self, topic: str) -> None:
         st = self._topics[topic]
-        if st.type not in self._schema_ids:
-            text = self._schema_text[st.type][0]
-            self._schema_ids[st.type] = self._writer.register_schema(
-                name=st.type, encoding="ros2msg", data=text.encode())
+        if st.msgtype not in self._schema_ids:
+            text = self._schema_text[st.msgtype][0]
+            self._schema_ids[st.msgtype] = self._writer.register_schema(
+                name=st.msgtype, encoding='ros2msg', data=text.encode())
         self._channel_ids[topic] = self._writer.register_channel(
-            topic=topic, message_encoding="cdr", schema_id=self._schema_ids[st.type],
-            metadata={"offered_qos_profiles": st.qos})
+            topic=topic, message_encoding='cdr', schema_id=self._schema_ids[st.msgtype],
+            metadata={'offered_qos_profiles': st.qos})
 
     def add_topic(self, topic: str, msg_type: str, qos_yaml: str) -> None:
         """Register a topic (type like 'sensor_msgs/msg/JointState')."""
@@ -126,14 +131,14 @@ class BagWriter:
             if time.monotonic() - self._last_flush >= self.flush_period:
                 self.flush()
         except OSError as exc:  # full disk, yanked drive: say so, loudly
-            raise BagError(f"{self.path / cur.name}: write failed: {exc}") from exc
+            raise BagError(f'{self.path / cur.name}: write failed: {exc}') from exc
 
     def flush(self) -> None:
         """End the open chunk and hand it to the OS (survives a SIGKILL of this process)."""
         try:
             self._writer.flush()
         except OSError as exc:
-            raise BagError(f"{self.path / self.files[-1].name}: write failed: {exc}") from exc
+            raise BagError(f'{self.path / self.files[-1].name}: write failed: {exc}') from exc
         self._last_flush = time.monotonic()
 
     @property
@@ -147,7 +152,7 @@ class BagWriter:
             self._finish_file()
             write_metadata(self.path, self.files, self._topics)
         except OSError as exc:
-            raise BagError(f"{self.path}: could not finish the bag: {exc}") from exc
+            raise BagError(f'{self.path}: could not finish the bag: {exc}') from exc
         self.closed = True
 
 
@@ -157,28 +162,33 @@ def write_metadata(bag: Path, files: list, topics: dict) -> None:
     start = min((f.start_ns for f in used if f.start_ns is not None), default=0)
     end = max((f.end_ns for f in used if f.end_ns is not None), default=0)
     info = {
-        "version": 9,
-        "storage_identifier": "mcap",
-        "duration": {"nanoseconds": max(0, end - start)},
-        "starting_time": {"nanoseconds_since_epoch": start},
-        "message_count": sum(t.count for t in topics.values()),
-        "topics_with_message_count": [
-            {"topic_metadata": {"name": name, "type": t.type, "serialization_format": "cdr",
-                                "offered_qos_profiles": t.qos, "type_description_hash": t.type_hash},
-             "message_count": t.count}
+        'version': 9,
+        'storage_identifier': 'mcap',
+        'duration': {'nanoseconds': max(0, end - start)},
+        'starting_time': {'nanoseconds_since_epoch': start},
+        'message_count': sum(t.count for t in topics.values()),
+        'topics_with_message_count': [
+            {'topic_metadata': {'name': name, 'type': t.msgtype, 'serialization_format': 'cdr',
+                                'offered_qos_profiles': t.qos,
+                                'type_description_hash': t.type_hash},
+             'message_count': t.count}
             for name, t in sorted(topics.items())],
-        "compression_format": "",
-        "compression_mode": "",
-        "relative_file_paths": [f.name for f in files],
-        "files": [{"path": f.name, "starting_time": {"nanoseconds_since_epoch": f.start_ns or 0},
-                   "duration": {"nanoseconds": (f.end_ns or 0) - (f.start_ns or 0)},
-                   "message_count": f.count} for f in files],
-        "custom_data": {},
-        "ros_distro": "jazzy",
+        'compression_format': '',
+        'compression_mode': '',
+        'relative_file_paths': [f.name for f in files],
+        'files': [{'path': f.name, 'starting_time': {'nanoseconds_since_epoch': f.start_ns or 0},
+                   'duration': {'nanoseconds': (f.end_ns or 0) - (f.start_ns or 0)},
+                   'message_count': f.count} for f in files],
+        'custom_data': {},
+        'ros_distro': 'jazzy',
     }
-    tmp = bag / "metadata.yaml.tmp"
-    tmp.write_text(yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False))
-    tmp.replace(bag / "metadata.yaml")
+    tmp = bag / 'metadata.yaml.tmp'
+    tmp.write_text(yaml.safe_dump({'rosbag2_bagfile_information': info}, sort_keys=False))
+    tmp.replace(bag / 'metadata.yaml')
+
+
+def _sec_nsec(ns: int) -> dict:
+    return {'sec': ns // 1_000_000_000, 'nsec': ns % 1_000_000_000}
 
 
 def qos_yaml(profiles) -> str:
@@ -186,44 +196,48 @@ def qos_yaml(profiles) -> str:
     out = []
     for q in profiles:
         out.append({
-            "history": int(q.history), "depth": int(q.depth), "reliability": int(q.reliability),
-            "durability": int(q.durability),
-            "deadline": {"sec": q.deadline.nanoseconds // 1_000_000_000, "nsec": q.deadline.nanoseconds % 1_000_000_000},
-            "lifespan": {"sec": q.lifespan.nanoseconds // 1_000_000_000, "nsec": q.lifespan.nanoseconds % 1_000_000_000},
-            "liveliness": int(q.liveliness),
-            "liveliness_lease_duration": {
-                "sec": q.liveliness_lease_duration.nanoseconds // 1_000_000_000,
-                "nsec": q.liveliness_lease_duration.nanoseconds % 1_000_000_000},
-            "avoid_ros_namespace_conventions": bool(q.avoid_ros_namespace_conventions),
+            'history': int(q.history), 'depth': int(q.depth), 'reliability': int(q.reliability),
+            'durability': int(q.durability),
+            'deadline': _sec_nsec(q.deadline.nanoseconds),
+            'lifespan': _sec_nsec(q.lifespan.nanoseconds),
+            'liveliness': int(q.liveliness),
+            'liveliness_lease_duration': {
+                'sec': q.liveliness_lease_duration.nanoseconds // 1_000_000_000,
+                'nsec': q.liveliness_lease_duration.nanoseconds % 1_000_000_000},
+            'avoid_ros_namespace_conventions': bool(q.avoid_ros_namespace_conventions),
         })
     return yaml.safe_dump(out, sort_keys=False)
 
 
 def read_messages(mcap_path: Path):
-    """Yield (topic, type, log_time_ns, data, qos_yaml) from an MCAP, in file order, as far
-    as it is readable; then raise BagError naming the file and the offset of the damage."""
+    """
+    Yield (topic, type, log_time_ns, data, qos_yaml) from an MCAP, in file order.
+
+    As far as it is readable; then raise BagError naming the file and the offset of the
+    damage.
+    """
     from mcap.reader import NonSeekingReader
 
-    with open(mcap_path, "rb") as f:
+    with open(mcap_path, 'rb') as f:
         reader = NonSeekingReader(f, validate_crcs=True)
         try:
             for schema, channel, message in reader.iter_messages(log_time_order=False):
                 yield (channel.topic, schema.name, message.log_time, message.data,
-                       channel.metadata.get("offered_qos_profiles", ""))
+                       channel.metadata.get('offered_qos_profiles', ''))
         except Exception as exc:  # mcap raises McapError, but also OverflowError etc. on garbage
-            raise BagError(f"{mcap_path}: unreadable from about byte {f.tell()}: "
-                           f"{type(exc).__name__}: {exc}") from exc
+            raise BagError(f'{mcap_path}: unreadable from about byte {f.tell()}: '
+                           f'{type(exc).__name__}: {exc}') from exc
 
 
 def mcap_files(bag: Path) -> list:
-    """The bag's MCAP files in split order (<name>_0.mcap, <name>_1.mcap, ...)."""
+    """Return the bag's MCAP files in split order (<name>_0.mcap, <name>_1.mcap, ...)."""
     def index(p):
-        tail = p.stem.rsplit("_", 1)[-1]
+        tail = p.stem.rsplit('_', 1)[-1]
         return int(tail) if tail.isdigit() else 0
 
-    files = sorted(Path(bag).glob("*.mcap"), key=index)
+    files = sorted(Path(bag).glob('*.mcap'), key=index)
     if not files:
-        raise BagError(f"{bag}: no .mcap file in it")
+        raise BagError(f'{bag}: no .mcap file in it')
     return files
 
 
@@ -234,15 +248,18 @@ def bag_messages(bag: Path):
 
 
 def reindex(bag: Path) -> dict:
-    """Make a bag whole again from what its MCAP files still hold (like ``ros2 bag
-    reindex``): each file rewritten with its index and summary, then metadata.yaml.
-    Returns the counts per topic and the errors that ended a readable part."""
+    """
+    Make a bag whole again from what its MCAP files still hold (like ``ros2 bag reindex``).
+
+    Each file is rewritten with its index and summary, then metadata.yaml.  Returns the
+    counts per topic and the errors that ended a readable part.
+    """
     import shutil
 
     bag = Path(bag)
     topics, files, errors = {}, [], []
     for src in mcap_files(bag):
-        tmp_dir = bag.parent / f".{bag.name}.reindex"
+        tmp_dir = bag.parent / f'.{bag.name}.reindex'
         shutil.rmtree(tmp_dir, ignore_errors=True)
         out = BagWriter(tmp_dir, flush_period=3600.0)
         try:
@@ -263,4 +280,4 @@ def reindex(bag: Path) -> dict:
             else:
                 topics[name] = st
     write_metadata(bag, files, topics)
-    return {"counts": {t: s.count for t, s in topics.items()}, "error": "; ".join(errors) or None}
+    return {'counts': {t: s.count for t, s in topics.items()}, 'error': '; '.join(errors) or None}

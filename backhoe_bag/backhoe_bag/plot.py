@@ -1,24 +1,26 @@
-"""``ros2 run backhoe_bag plot <bag> [--out DIR] [--geometry jd47]``: the report's plots
-of a session, as PNG: cylinder lengths with their strokes, joint angles, the bucket tip
-path in the side view with the arm at several instants, the ground and the target path,
-and the cylinder forces with the force fed back to the operator."""
+"""
+``ros2 run backhoe_bag plot <bag> [--out DIR] [--geometry jd47]``: a session's plots.
+
+The report's plots, as PNG: cylinder lengths with their strokes, joint angles, the
+bucket tip path in the side view with the arm at several instants, the ground and the
+target path, and the cylinder forces with the force fed back to the operator.
+"""
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
-
-import numpy as np
+import sys
 
 import backhoe_kinematics as bk
 from backhoe_kinematics.figure import stick_figure
+import numpy as np
 
 from .bagfile import BagError
-from .types import typestore
+from .msgtypes import typestore
 
 
 def series(bag: Path) -> dict:
-    """topic -> (times s from the bag's start, [decoded messages])."""
+    """Map topic -> (times s from the bag's start, [decoded messages])."""
     from rosbags.highlevel import AnyReader
 
     out = {}
@@ -31,14 +33,14 @@ def series(bag: Path) -> dict:
                 ts.append((t - t0) * 1e-9)
                 ms.append(reader.deserialize(raw, conn.msgtype))
     except Exception as exc:  # rosbags raises its own errors for damaged bags
-        raise BagError(f"{bag}: cannot read: {exc}") from exc
+        raise BagError(f'{bag}: cannot read: {exc}') from exc
     return {k: (np.array(v[0]), v[1]) for k, v in out.items()}
 
 
-def plot(bag: Path, out: Path, geometry: str = "jd47", ground: float | None = None) -> list:
+def plot(bag: Path, out: Path, geometry: str = 'jd47', ground: float | None = None) -> list:
     import matplotlib
 
-    matplotlib.use("Agg")
+    matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
     geom = bk.load_geometry(geometry)
@@ -47,51 +49,54 @@ def plot(bag: Path, out: Path, geometry: str = "jd47", ground: float | None = No
     written = []
     names = geom.cylinders.names
 
-    if "/backhoe/cylinders/state" in s:
-        t, ms = s["/backhoe/cylinders/state"]
+    if '/backhoe/cylinders/state' in s:
+        t, ms = s['/backhoe/cylinders/state']
         y = np.array([m.length for m in ms])
         f = np.array([m.force for m in ms])
         fig, axes = plt.subplots(5, 1, sharex=True, figsize=(8, 10))
         for i, ax in enumerate(axes):
-            ax.plot(t, y[:, i] * 1000, label="length")
-            if "/backhoe/cylinders/command" in s:
-                tc, mc = s["/backhoe/cylinders/command"]
-                ax.plot(tc, np.array([m.length for m in mc])[:, i] * 1000, "--", label="setpoint")
+            ax.plot(t, y[:, i] * 1000, label='length')
+            if '/backhoe/cylinders/command' in s:
+                tc, mc = s['/backhoe/cylinders/command']
+                ax.plot(tc, np.array([m.length for m in mc])[:, i] * 1000, '--', label='setpoint')
             for lim in (geom.cylinders.min_length[i], geom.cylinders.max_length[i]):
-                ax.axhline(lim * 1000, color="r", lw=0.8)
-            ax.set_ylabel(f"{names[i]} mm")
-        axes[0].legend(loc="upper right")
-        axes[-1].set_xlabel("time (s)")
-        fig.suptitle("cylinder lengths and strokes")
-        written.append(_save(fig, out / "cylinders.png"))
+                ax.axhline(lim * 1000, color='r', lw=0.8)
+            ax.set_ylabel(f'{names[i]} mm')
+        axes[0].legend(loc='upper right')
+        axes[-1].set_xlabel('time (s)')
+        fig.suptitle('cylinder lengths and strokes')
+        written.append(_save(fig, out / 'cylinders.png'))
 
         fig, ax = plt.subplots(figsize=(8, 4))
         for i in range(5):
             ax.plot(t, f[:, i] / 1000, label=names[i])
-        if "/haptic/force_feedback" in s:
-            th, mh = s["/haptic/force_feedback"]
+        if '/haptic/force_feedback' in s:
+            th, mh = s['/haptic/force_feedback']
             ax2 = ax.twinx()
-            ax2.plot(th, [np.linalg.norm([m.wrench.force.x, m.wrench.force.y, m.wrench.force.z]) for m in mh],
-                     "k", lw=0.8, label="fed back |F|")
-            ax2.set_ylabel("force fed back (N)")
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("rod force (kN)")
-        ax.legend(loc="upper left")
-        ax.set_title("cylinder forces")
-        written.append(_save(fig, out / "forces.png"))
+            felt = [np.linalg.norm([m.wrench.force.x, m.wrench.force.y, m.wrench.force.z])
+                    for m in mh]
+            ax2.plot(th, felt,
+                     'k', lw=0.8, label='fed back |F|')
+            ax2.set_ylabel('force fed back (N)')
+        ax.set_xlabel('time (s)')
+        ax.set_ylabel('rod force (kN)')
+        ax.legend(loc='upper left')
+        ax.set_title('cylinder forces')
+        written.append(_save(fig, out / 'forces.png'))
 
-    joints_topic = "/backhoe/joint_states" if "/backhoe/joint_states" in s else "/backhoe/sim/joint_states"
+    joints_topic = ('/backhoe/joint_states' if '/backhoe/joint_states' in s
+                    else '/backhoe/sim/joint_states')
     if joints_topic in s:
         t, ms = s[joints_topic]
         th = np.array([m.position for m in ms])
         fig, ax = plt.subplots(figsize=(8, 4))
         for i, n in enumerate(bk.LINK_NAMES):
             ax.plot(t, np.degrees(th[:, i]), label=n)
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("joint angle (deg, report convention)")
+        ax.set_xlabel('time (s)')
+        ax.set_ylabel('joint angle (deg, report convention)')
         ax.legend()
-        ax.set_title("joint angles")
-        written.append(_save(fig, out / "joints.png"))
+        ax.set_title('joint angles')
+        written.append(_save(fig, out / 'joints.png'))
 
         fig, ax = plt.subplots(figsize=(8, 6))
 
@@ -100,21 +105,22 @@ def plot(bag: Path, out: Path, geometry: str = "jd47", ground: float | None = No
             return points[..., 0] * np.cos(swing) + points[..., 1] * np.sin(swing), points[..., 2]
 
         tips = np.array([bk.forward_kinematics(geom, q)[0] for q in th])
-        ax.plot(*side(tips, th[:, 0]), "b", label="bucket tip")
+        ax.plot(*side(tips, th[:, 0]), 'b', label='bucket tip')
         for k in np.linspace(0, len(th) - 1, 6).astype(int):
-            ax.plot(*side(stick_figure(geom, th[k])["joints"], th[k, 0]), "o-", color="0.5", lw=1, ms=3)
-        if "/backhoe/teleop/target" in s:
-            _, mt = s["/backhoe/teleop/target"]
+            ax.plot(*side(stick_figure(geom, th[k])['joints'], th[k, 0]), 'o-', color='0.5',
+                    lw=1, ms=3)
+        if '/backhoe/teleop/target' in s:
+            _, mt = s['/backhoe/teleop/target']
             pts = np.array([[m.tip_position.x, m.tip_position.y, m.tip_position.z] for m in mt])
-            ax.plot(np.hypot(pts[:, 0], pts[:, 1]), pts[:, 2], "g--", label="target")
+            ax.plot(np.hypot(pts[:, 0], pts[:, 1]), pts[:, 2], 'g--', label='target')
         if ground is not None:
-            ax.axhline(ground, color="brown", label="ground")
-        ax.set_aspect("equal")
-        ax.set_xlabel("distance from the swing axis (m)")
-        ax.set_ylabel("height above the boom pivot (m)")
+            ax.axhline(ground, color='brown', label='ground')
+        ax.set_aspect('equal')
+        ax.set_xlabel('distance from the swing axis (m)')
+        ax.set_ylabel('height above the boom pivot (m)')
         ax.legend()
-        ax.set_title("bucket tip path, side view")
-        written.append(_save(fig, out / "tip_path.png"))
+        ax.set_title('bucket tip path, side view')
+        written.append(_save(fig, out / 'tip_path.png'))
     return written
 
 
@@ -129,11 +135,12 @@ def _save(fig, path):
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    ap = argparse.ArgumentParser(prog="ros2 run backhoe_bag plot", description=__doc__.splitlines()[0])
-    ap.add_argument("bag", type=Path)
-    ap.add_argument("--out", type=Path, help="default: <bag>/plots")
-    ap.add_argument("--geometry", default="jd47")
-    ap.add_argument("--ground", type=float, help="ground height, m (default: the dynamics file's)")
+    ap = argparse.ArgumentParser(prog='ros2 run backhoe_bag plot',
+                                 description=__doc__.strip().splitlines()[0])
+    ap.add_argument('bag', type=Path)
+    ap.add_argument('--out', type=Path, help='default: <bag>/plots')
+    ap.add_argument('--geometry', default='jd47')
+    ap.add_argument('--ground', type=float, help="ground height, m (default: the dynamics file's)")
     args = ap.parse_args(argv)
     ground = args.ground
     if ground is None:
@@ -144,13 +151,13 @@ def main(argv=None) -> int:
         except Exception:  # no dynamics package or file: draw no ground
             ground = None
     try:
-        for p in plot(args.bag, args.out or args.bag / "plots", args.geometry, ground):
+        for p in plot(args.bag, args.out or args.bag / 'plots', args.geometry, ground):
             print(p)
     except BagError as exc:
-        print(f"plot: {exc}", file=sys.stderr)
+        print(f'plot: {exc}', file=sys.stderr)
         return 1
     return 0
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

@@ -1,4 +1,5 @@
-"""``ros2 run backhoe_bag record``: the suite's topics, as received, into an MCAP bag.
+"""
+``ros2 run backhoe_bag record``: the suite's topics, as received, into an MCAP bag.
 
 Default: every topic under backhoe/ and haptic/ (in the root namespace or one below it,
 /hoe2/backhoe/...), and /diagnostics, including topics that
@@ -9,12 +10,12 @@ the bag; a SIGKILL loses at most about ``flush_period`` seconds (reindex the bag
 """
 from __future__ import annotations
 
+from datetime import datetime
 import importlib
+from pathlib import Path
 import re
 import sys
 import time
-from datetime import datetime
-from pathlib import Path
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -24,41 +25,43 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from .bagfile import BagError, BagWriter, qos_yaml
 
 # backhoe/ and haptic/ in the root namespace or in one machine's (/hoe2/backhoe/...).
-DEFAULT_REGEX = r"^(/[^/]+)?/(backhoe|haptic)(/.*)?$|^/diagnostics$"
+DEFAULT_REGEX = r'^(/[^/]+)?/(backhoe|haptic)(/.*)?$|^/diagnostics$'
 
 
 def message_class(type_name: str):
     """'sensor_msgs/msg/JointState' -> the generated Python class, or None."""
     try:
-        pkg, kind, name = type_name.split("/")
-        return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+        pkg, kind, name = type_name.split('/')
+        return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
     except (ValueError, ImportError, AttributeError):
         return None
 
 
 class Recorder(Node):
     def __init__(self, **kwargs):
-        super().__init__("backhoe_record", **kwargs)
-        self.declare_parameter("output", "")
-        self.declare_parameter("topics", [""])
-        self.declare_parameter("regex", DEFAULT_REGEX)
-        self.declare_parameter("compression", "none")  # or zstd
-        self.declare_parameter("flush_period", 0.5)  # s
-        self.declare_parameter("split_size", 0)  # bytes per MCAP file, 0: no split
-        self.declare_parameter("split_duration", 0.0)  # s per MCAP file, 0: no split
+        super().__init__('backhoe_record', **kwargs)
+        self.declare_parameter('output', '')
+        self.declare_parameter('topics', [''])
+        self.declare_parameter('regex', DEFAULT_REGEX)
+        self.declare_parameter('compression', 'none')  # or zstd
+        self.declare_parameter('flush_period', 0.5)  # s
+        self.declare_parameter('split_size', 0)  # bytes per MCAP file, 0: no split
+        self.declare_parameter('split_duration', 0.0)  # s per MCAP file, 0: no split
         p = lambda n: self.get_parameter(n).value  # noqa: E731
-        out = p("output") or str(Path("bags") / datetime.now().strftime("session_%Y%m%d_%H%M%S"))
-        self.topics = [t for t in p("topics") if t]
-        self.regex = re.compile(p("regex"))
-        self.bag = BagWriter(Path(out), compression=p("compression"), flush_period=float(p("flush_period")),
-                             split_size=int(p("split_size")), split_duration=float(p("split_duration")))
+        out = p('output') or str(Path('bags') / datetime.now().strftime('session_%Y%m%d_%H%M%S'))
+        self.topics = [t for t in p('topics') if t]
+        self.regex = re.compile(p('regex'))
+        self.bag = BagWriter(Path(out), compression=p('compression'),
+                             flush_period=float(p('flush_period')),
+                             split_size=int(p('split_size')),
+                             split_duration=float(p('split_duration')))
         self.received = {}
         self.failed = None
         self.subs = {}
         self.discover()
         self.create_timer(0.5, self.discover)
-        self.create_timer(float(p("flush_period")), self.bag.flush)
-        self.get_logger().info(f"recording to {self.bag.path}")
+        self.create_timer(float(p('flush_period')), self.bag.flush)
+        self.get_logger().info(f'recording to {self.bag.path}')
 
     def wanted(self, topic: str) -> bool:
         return topic in self.topics if self.topics else bool(self.regex.search(topic))
@@ -69,16 +72,19 @@ class Recorder(Node):
                 continue
             cls = message_class(types[0])
             if cls is None:
-                self.get_logger().warning(f"{topic}: type {types[0]} not known here; not recorded")
+                self.get_logger().warning(f'{topic}: type {types[0]} not known here; not recorded')
                 self.subs[topic] = None
                 continue
             pubs = self.get_publishers_info_by_topic(topic)
             profiles = [i.qos_profile for i in pubs]
-            reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in profiles) if profiles else True
-            latched = bool(profiles) and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in profiles)
+            reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in profiles)
+            latched = bool(profiles) and all(
+                q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in profiles)
             qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+                             reliability=(ReliabilityPolicy.RELIABLE if reliable
+                                          else ReliabilityPolicy.BEST_EFFORT),
+                             durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                                         else DurabilityPolicy.VOLATILE))
             self.bag.add_topic(topic, types[0], qos_yaml(profiles))
             self.received[topic] = 0
             self.subs[topic] = self.create_subscription(
@@ -92,17 +98,17 @@ class Recorder(Node):
             self.bag.write(topic, data, time.time_ns())
         except BagError as exc:
             self.failed = str(exc)
-            self.get_logger().error(f"recording stopped: {exc}")
+            self.get_logger().error(f'recording stopped: {exc}')
             raise SystemExit(1)
 
     def report(self) -> str:
-        lines = [f"bag {self.bag.path}: topic, received, written"]
+        lines = [f'bag {self.bag.path}: topic, received, written']
         written = self.bag.counts
         for topic in sorted(self.received):
-            lines.append(f"  {topic}  {self.received[topic]}  {written.get(topic, 0)}")
+            lines.append(f'  {topic}  {self.received[topic]}  {written.get(topic, 0)}')
         lost = sum(self.received.values()) - sum(written.values())
-        lines.append(f"  lost {lost}" + (f" ({self.failed})" if self.failed else ""))
-        return "\n".join(lines)
+        lines.append(f'  lost {lost}' + (f' ({self.failed})' if self.failed else ''))
+        return '\n'.join(lines)
 
 
 def main(args=None) -> int:
@@ -110,7 +116,7 @@ def main(args=None) -> int:
     try:
         node = Recorder()
     except BagError as exc:
-        print(f"record: {exc}", file=sys.stderr)
+        print(f'record: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
     code = 0
@@ -124,7 +130,7 @@ def main(args=None) -> int:
         try:
             node.bag.close()
         except BagError as exc:
-            print(f"record: {exc}", file=sys.stderr)
+            print(f'record: {exc}', file=sys.stderr)
             code = 1
         print(node.report())
         node.destroy_node()
@@ -132,5 +138,5 @@ def main(args=None) -> int:
     return code
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

@@ -1,4 +1,5 @@
-"""``ros2 run backhoe_bag replay <bag>``: republish a bag with its timing and QoS.
+"""
+``ros2 run backhoe_bag replay <bag>``: republish a bag with its timing and QoS.
 
 Options: --rate (playback speed factor), --start-offset (s into the bag), --loop,
 --topics (only these), --remap FROM:=TO, --clock HZ (publish /clock with the bag's time),
@@ -9,28 +10,28 @@ know are skipped with a warning.  A progress line is shown on a terminal.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 import sys
 import time
-from pathlib import Path
 
 import rclpy
-import yaml
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+import yaml
 
-from .bagfile import BagError, bag_messages
+from .bagfile import bag_messages, BagError
 from .record import message_class
 
 
 def qos_from_yaml(text: str) -> QoSProfile:
-    """The first offered QoS profile of a channel (rosbag2's YAML), or a reliable default."""
+    """Return a channel's first offered QoS profile (rosbag2's YAML), or a reliable default."""
     try:
         profiles = yaml.safe_load(text) or []
         p = profiles[0]
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(int(p.get("depth", 10)), 10),
-                          reliability=ReliabilityPolicy(int(p["reliability"])),
-                          durability=DurabilityPolicy(int(p["durability"])))
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(int(p.get('depth', 10)), 10),
+                          reliability=ReliabilityPolicy(int(p['reliability'])),
+                          durability=DurabilityPolicy(int(p['durability'])))
     except (yaml.YAMLError, IndexError, KeyError, TypeError, ValueError):
         return QoSProfile(depth=100)
 
@@ -48,22 +49,23 @@ def load(bag: Path, topics=None, start_offset=0.0):
 
 class Player(Node):
     def __init__(self, msgs, remap, clock_hz, **kwargs):
-        super().__init__("backhoe_replay", **kwargs)
+        super().__init__('backhoe_replay', **kwargs)
         self.msgs, self.pubs, self.skipped = msgs, {}, set()
         for _, topic, typ, _, qos in msgs:
             if topic in self.pubs or topic in self.skipped:
                 continue
             cls = message_class(typ)
             if cls is None:
-                self.get_logger().warning(f"{topic}: type {typ} unknown here; skipped")
+                self.get_logger().warning(f'{topic}: type {typ} unknown here; skipped')
                 self.skipped.add(topic)
                 continue
-            self.pubs[topic] = self.create_publisher(cls, remap.get(topic, topic), qos_from_yaml(qos))
+            self.pubs[topic] = self.create_publisher(cls, remap.get(topic, topic),
+                                                     qos_from_yaml(qos))
         self.clock_pub = None
         if clock_hz > 0:
             from rosgraph_msgs.msg import Clock
 
-            self.clock_pub = self.create_publisher(Clock, "/clock", 10)
+            self.clock_pub = self.create_publisher(Clock, '/clock', 10)
             self.clock_period = 1e9 / clock_hz
 
     def play(self, rate=1.0, loop=False, progress=False) -> int:
@@ -96,8 +98,9 @@ class Player(Node):
                 pub.publish(bytes(data))
                 sent += 1
                 if progress and sent % 200 == 0:
-                    print(f"\r[replay] {(t - t0) / 1e9:8.2f} / {span / 1e9:.2f} s  {sent} messages",
-                          end="", file=sys.stderr, flush=True)
+                    done = f'{(t - t0) / 1e9:8.2f} / {span / 1e9:.2f} s'
+                    print(f'\r[replay] {done}  {sent} messages',
+                          end='', file=sys.stderr, flush=True)
             if not loop:
                 break
         if progress:
@@ -108,27 +111,28 @@ class Player(Node):
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     argv = rclpy.utilities.remove_ros_args(argv)
-    ap = argparse.ArgumentParser(prog="ros2 run backhoe_bag replay", description=__doc__.splitlines()[0])
-    ap.add_argument("bag", type=Path)
-    ap.add_argument("--rate", type=float, default=1.0)
-    ap.add_argument("--start-offset", type=float, default=0.0)
-    ap.add_argument("--loop", action="store_true")
-    ap.add_argument("--topics", nargs="*")
-    ap.add_argument("--remap", nargs="*", default=[], metavar="FROM:=TO")
-    ap.add_argument("--clock", type=float, default=0.0, metavar="HZ")
-    ap.add_argument("--wait", type=float, default=2.0, metavar="S",
-                    help="wait up to S seconds for a subscriber on every topic before playing")
+    ap = argparse.ArgumentParser(prog='ros2 run backhoe_bag replay',
+                                 description=__doc__.strip().splitlines()[0])
+    ap.add_argument('bag', type=Path)
+    ap.add_argument('--rate', type=float, default=1.0)
+    ap.add_argument('--start-offset', type=float, default=0.0)
+    ap.add_argument('--loop', action='store_true')
+    ap.add_argument('--topics', nargs='*')
+    ap.add_argument('--remap', nargs='*', default=[], metavar='FROM:=TO')
+    ap.add_argument('--clock', type=float, default=0.0, metavar='HZ')
+    ap.add_argument('--wait', type=float, default=2.0, metavar='S',
+                    help='wait up to S seconds for a subscriber on every topic before playing')
     args = ap.parse_args(argv)
     if args.rate <= 0:
-        ap.error("--rate must be positive")
+        ap.error('--rate must be positive')
     try:
-        remap = dict(r.split(":=", 1) for r in args.remap)
+        remap = dict(r.split(':=', 1) for r in args.remap)
     except ValueError:
-        ap.error("--remap takes FROM:=TO")
+        ap.error('--remap takes FROM:=TO')
     try:
         msgs = load(args.bag, set(args.topics) if args.topics else None, args.start_offset)
     except BagError as exc:
-        print(f"replay: {exc}", file=sys.stderr)
+        print(f'replay: {exc}', file=sys.stderr)
         return 1
     rclpy.init()
     node = Player(msgs, remap, args.clock)
@@ -136,11 +140,12 @@ def main(argv=None) -> int:
         # Give subscribers the time to match before the first message: up to --wait s,
         # less once every topic has one.
         end = time.monotonic() + args.wait
-        while time.monotonic() < end and not all(p.get_subscription_count() for p in node.pubs.values()):
+        while time.monotonic() < end and not all(p.get_subscription_count()
+                                                 for p in node.pubs.values()):
             time.sleep(0.02)
         time.sleep(0.1)
         n = node.play(args.rate, args.loop, progress=sys.stderr.isatty())
-        print(f"replay: {n} messages from {args.bag}")
+        print(f'replay: {n} messages from {args.bag}')
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -149,5 +154,5 @@ def main(argv=None) -> int:
     return 0
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

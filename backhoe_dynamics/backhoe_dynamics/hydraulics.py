@@ -1,4 +1,5 @@
-"""The five valve-controlled cylinders: rod forces and the rates of pressures and spools.
+"""
+The five valve-controlled cylinders: rod forces and the rates of pressures and spools.
 
 Cylinder i (CylinderState order): rod force f = p_head A_head - p_rod A_rod - friction +
 end-stop force.  Chambers: p_dot = beta / V (Q_valve -+ A y_dot - leakage - relief),
@@ -25,7 +26,7 @@ try:
     from numba import njit
 except ImportError:  # plain Python: the same arithmetic, slower
     def njit(*function, **_options):
-        """Stand in for numba's njit: ``@njit`` and ``@njit(cache=True)`` leave f as it is."""
+        """Stand in for numba's decorator: a bare one and one with options leave f as it is."""
         if function and callable(function[0]):
             return function[0]
         return lambda f: f
@@ -39,7 +40,8 @@ P_LIN = 1e5  # Pa: the orifice law is linear below 1 bar, so flow is smooth at d
 
 
 def cylinder_constants(geom, hyd) -> tuple[np.ndarray, np.ndarray]:
-    """(per-cylinder constants (10, 5), scalars (12,)) in SI, for :func:`cylinder_rates`.
+    """
+    (per-cylinder constants (10, 5), scalars (12,)) in SI, for :func:`cylinder_rates`.
 
     The valve is sized so that fully open it passes the whole pump flow at the rated
     pressure drop; v_max is the extending speed at full pump flow.
@@ -57,7 +59,8 @@ def cylinder_constants(geom, hyd) -> tuple[np.ndarray, np.ndarray]:
     s[Q_PUMP], s[DP_VALVE] = hyd.pump_flow, hyd.valve_pressure_drop
     s[K_VALVE] = hyd.pump_flow / math.sqrt(hyd.valve_pressure_drop)
     s[T_SPOOL], s[LEAKAGE] = hyd.spool_time_constant, hyd.leakage
-    s[K_RELIEF], s[K_STOP], s[B_STOP] = hyd.relief_conductance, hyd.end_stop_stiffness, hyd.end_stop_damping
+    s[K_RELIEF] = hyd.relief_conductance
+    s[K_STOP], s[B_STOP] = hyd.end_stop_stiffness, hyd.end_stop_damping
     s[V_FRICTION] = hyd.friction_speed
     return per, s
 
@@ -74,7 +77,8 @@ def _orifice(dp):
 
 @njit(cache=True)
 def cylinder_rates(p_h, p_r, spool, y, yd, active, y_set, v_ff, per, s, out):
-    """Rod forces and state rates of the five cylinders.
+    """
+    Rod forces and state rates of the five cylinders.
 
     p_h, p_r: chamber pressures (Pa); spool: openings (-1..1); y, yd: lengths (m) and
     rates (m/s); active: follow (y_set (m), v_ff (m/s)) or close the valves; per, s: from
@@ -100,7 +104,8 @@ def cylinder_rates(p_h, p_r, spool, y, yd, active, y_set, v_ff, per, s, out):
         u = min(max(spool[i], -1.0), 1.0)
         u_cmd = 0.0
         if active:
-            u_cmd = min(max(per[K_POS, i] * (y_set[i] - y[i]) + v_ff[i] / per[V_MAX, i], -1.0), 1.0)
+            u_cmd = per[K_POS, i] * (y_set[i] - y[i]) + v_ff[i] / per[V_MAX, i]
+            u_cmd = min(max(u_cmd, -1.0), 1.0)
         out[3, i] = (u_cmd - u) / s[T_SPOOL]
         if u > 0.0:
             load = max(load, p_h[i])

@@ -1,4 +1,5 @@
-"""``ros2 run backhoe_dynamics dynamics_sim``: the simulated machine, a hardware stand-in.
+"""
+``ros2 run backhoe_dynamics dynamics_sim``: the simulated machine, a hardware stand-in.
 
 Subscribes backhoe/cylinders/command (CylinderCommand).  Runs the Simulator at
 ``physics_rate`` (1 kHz), paced to wall time times ``time_scale``; publishes what the
@@ -16,8 +17,8 @@ import math
 import sys
 import time
 
-import backhoe_kinematics as bk
 from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
+import backhoe_kinematics as bk
 from backhoe_ros.plumbing import declare, diagnostic_array, quiet_publisher, spin_node
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -62,7 +63,7 @@ class DynamicsSim(Node):
                                'no command for this long (simulated): valves closed', 's',
                                0.001, 10.0)
         self.noise = tuple(declare(self, f'noise_{k}', 0.0, f'standard deviation of the {k} '
-                                   'sensors\' noise', unit, 0.0, high)
+                                   "sensors' noise", unit, 0.0, high)
                            for k, unit, high in (('length', 'm', 0.1), ('velocity', 'm/s', 1.0),
                                                  ('force', 'N', 1e5)))
         self.quantum = declare(self, 'quantisation_length', 0.0,
@@ -89,8 +90,8 @@ class DynamicsSim(Node):
         self.create_timer(1.0 / publish_rate, self.tick)
         self.create_timer(1.0, self.publish_diagnostics)
         self.get_logger().info(
-            f"simulating {self.geom.name} ({self.params.source}) at {1 / self.dt:g} Hz, "
-            f"time scale {self.time_scale:g}")
+            f'simulating {self.geom.name} ({self.params.source}) at {1 / self.dt:g} Hz, '
+            f'time scale {self.time_scale:g}')
 
     def on_parameters(self, params) -> None:
         """Take the timeout and sensor models set at run time (ranges checked by rclpy)."""
@@ -99,12 +100,13 @@ class DynamicsSim(Node):
                 self.timeout = p.value
             elif p.name.startswith('noise_'):
                 names = ('noise_length', 'noise_velocity', 'noise_force')
-                self.noise = tuple(p.value if n == p.name else v for n, v in zip(names, self.noise))
+                self.noise = tuple(p.value if n == p.name else v
+                                   for n, v in zip(names, self.noise))
             elif p.name == 'quantisation_length':
                 self.quantum = p.value
 
     def now(self):
-        """The stamp of what is published now: the simulated time on /clock, else the node's."""
+        """Return the stamp of what is published now: simulated time on /clock, else the node's."""
         if not self.sim_clock:
             return self.get_clock().now().to_msg()
         sec = math.floor(self.sim_time)
@@ -117,7 +119,8 @@ class DynamicsSim(Node):
         except (ValueError, TypeError) as exc:
             self.refused += 1
             self.last_refusal = str(exc)
-            self.get_logger().warning(f"refused a cylinder command: {exc}", throttle_duration_sec=1.0)
+            self.get_logger().warning(f'refused a cylinder command: {exc}',
+                                      throttle_duration_sec=1.0)
             self.publish_diagnostics()
             return
         self.commands += 1
@@ -140,7 +143,7 @@ class DynamicsSim(Node):
                 self.sim.step(self.dt)
                 self.sim_time += self.dt
         except FloatingPointError as exc:
-            self.get_logger().error(f"{exc}; valves closed", throttle_duration_sec=1.0)
+            self.get_logger().error(f'{exc}; valves closed', throttle_duration_sec=1.0)
             self.sim.command = Command(self.sim.command.length, np.zeros(5), active=False)
             return
         if self.pub_clock is not None:
@@ -186,25 +189,25 @@ class DynamicsSim(Node):
     def publish_diagnostics(self) -> None:
         active = self.sim.command.active
         if self.last_refusal is not None and self.refused:
-            level, message = DiagnosticStatus.ERROR, f"refused a command: {self.last_refusal}"
+            level, message = DiagnosticStatus.ERROR, f'refused a command: {self.last_refusal}'
         elif self.last_command_wall is None:
-            level, message = DiagnosticStatus.WARN, "no command yet: valves closed, holding"
+            level, message = DiagnosticStatus.WARN, 'no command yet: valves closed, holding'
         elif not active:
-            level, message = DiagnosticStatus.WARN, "command timed out: valves closed, holding"
+            level, message = DiagnosticStatus.WARN, 'command timed out: valves closed, holding'
         else:
-            level, message = DiagnosticStatus.OK, "ok"
-        values = {"sim_time": f"{self.sim_time:.3f}", "commands": self.commands,
-                  "refused": self.refused, "valves": "open" if active else "closed",
-                  "skipped_s": f"{self.skipped:.3f}"}
+            level, message = DiagnosticStatus.OK, 'ok'
+        values = {'sim_time': f'{self.sim_time:.3f}', 'commands': self.commands,
+                  'refused': self.refused, 'valves': 'open' if active else 'closed',
+                  'skipped_s': f'{self.skipped:.3f}'}
         self.pub_diag.publish(diagnostic_array(self.now(), level,
-                                               "backhoe_dynamics: dynamics_sim", message,
-                                               f"sim/{self.geom.name}", values))
+                                               'backhoe_dynamics: dynamics_sim', message,
+                                               f'sim/{self.geom.name}', values))
         self.last_refusal = None
 
 
 def main(args=None) -> int:
-    return spin_node(DynamicsSim, "dynamics_sim", args)
+    return spin_node(DynamicsSim, 'dynamics_sim', args)
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

@@ -4,9 +4,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from backhoe_kinematics.parameters import read_parameter_file
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -49,38 +48,38 @@ class DynamicsParams:
     rest_pose: np.ndarray  # rad, the default initial joint angles
 
 
-def load_dynamics_params(name_or_path: str | Path = "jd47") -> DynamicsParams:
-    """The hydraulic and soil parameters of a machine; ParameterError if malformed."""
-    r = read_parameter_file(name_or_path, "backhoe_dynamics")
-    h = lambda key, **kw: r.num(f"hydraulics.{key}", **kw)  # noqa: E731
-    h5 = lambda key: r.vec(f"hydraulics.{key}", 5, nonnegative=True)  # noqa: E731
+def load_dynamics_params(name_or_path: str | Path = 'jd47') -> DynamicsParams:
+    """Read the hydraulic and soil parameters of a machine; ParameterError if malformed."""
+    r = read_parameter_file(name_or_path, 'backhoe_dynamics')
+    h = lambda key, **kw: r.num(f'hydraulics.{key}', **kw)  # noqa: E731
+    h5 = lambda key: r.vec(f'hydraulics.{key}', 5, nonnegative=True)  # noqa: E731
     hyd = Hydraulics(
-        bulk_modulus=h("bulk_modulus", positive=True),
-        tank_pressure=h("tank_pressure", nonnegative=True),
-        pump_flow=h("pump_flow", positive=True),
-        valve_pressure_drop=h("valve_pressure_drop", positive=True),
-        position_gain=h5("position_gain"),
-        line_volume_head=h5("line_volume_head"),
-        line_volume_rod=h5("line_volume_rod"),
-        leakage=h("leakage", nonnegative=True),
-        coulomb_friction=h5("coulomb_friction"),
-        viscous_friction=h5("viscous_friction"),
-        relief_conductance=h("relief_conductance", positive=True),
-        end_stop_stiffness=h("end_stop_stiffness", positive=True),
-        end_stop_damping=h("end_stop_damping", nonnegative=True),
-        friction_speed=h("friction_speed", positive=True),
-        spool_time_constant=h("spool_time_constant", positive=True),
+        bulk_modulus=h('bulk_modulus', positive=True),
+        tank_pressure=h('tank_pressure', nonnegative=True),
+        pump_flow=h('pump_flow', positive=True),
+        valve_pressure_drop=h('valve_pressure_drop', positive=True),
+        position_gain=h5('position_gain'),
+        line_volume_head=h5('line_volume_head'),
+        line_volume_rod=h5('line_volume_rod'),
+        leakage=h('leakage', nonnegative=True),
+        coulomb_friction=h5('coulomb_friction'),
+        viscous_friction=h5('viscous_friction'),
+        relief_conductance=h('relief_conductance', positive=True),
+        end_stop_stiffness=h('end_stop_stiffness', positive=True),
+        end_stop_damping=h('end_stop_damping', nonnegative=True),
+        friction_speed=h('friction_speed', positive=True),
+        spool_time_constant=h('spool_time_constant', positive=True),
     )
-    for key in ("line_volume_head", "line_volume_rod"):
+    for key in ('line_volume_head', 'line_volume_rod'):
         if np.any(getattr(hyd, key) <= 0):
-            raise r.error(f"hydraulics.{key}", "line volumes must be positive")
+            raise r.error(f'hydraulics.{key}', 'line volumes must be positive')
     soil = Soil(
-        ground_height=r.num("soil.ground_height"),
-        stiffness=r.num("soil.stiffness", nonnegative=True),
-        damping=r.num("soil.damping", nonnegative=True),
-        cutting_coefficient=r.num("soil.cutting_coefficient", nonnegative=True),
-        cutting_speed_ref=r.num("soil.cutting_speed_ref", positive=True),
-        speed_epsilon=r.num("soil.speed_epsilon", positive=True),
+        ground_height=r.num('soil.ground_height'),
+        stiffness=r.num('soil.stiffness', nonnegative=True),
+        damping=r.num('soil.damping', nonnegative=True),
+        cutting_coefficient=r.num('soil.cutting_coefficient', nonnegative=True),
+        cutting_speed_ref=r.num('soil.cutting_speed_ref', positive=True),
+        speed_epsilon=r.num('soil.speed_epsilon', positive=True),
     )
-    return DynamicsParams(geometry=r.text("geometry"), source=r.source, hydraulics=hyd, soil=soil,
-                          rest_pose=r.vec("rest_pose", 4))
+    return DynamicsParams(geometry=r.text('geometry'), source=r.source, hydraulics=hyd, soil=soil,
+                          rest_pose=r.vec('rest_pose', 4))

@@ -1,4 +1,5 @@
-"""The simulated machine: rigid arm (eq. 109) + valve-controlled cylinders + soil.
+"""
+The simulated machine: rigid arm (eq. 109) + valve-controlled cylinders + soil.
 
 State x = [q (4, rad), q_dot (4, rad/s), p_head (5, Pa), p_rod (5, Pa), spool (5)], integrated by
 classical RK4 at a fixed step (1 ms by default): semi-implicit Euler drifts badly in
@@ -26,14 +27,13 @@ every argument of a compiled call costs time on each call.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-
-import numpy as np
+import math
 
 import backhoe_kinematics as bk
 from backhoe_kinematics.linkage import CYLINDER_JOINT, pose_lengths_and_arms, torque_sum
 from backhoe_kinematics.rigid_body import BackhoeModel
+import numpy as np
 
 from .hydraulics import cylinder_constants, cylinder_rates, njit
 from .params import DynamicsParams
@@ -69,11 +69,15 @@ class Command:
 # computed garbage after an edit.  So it is compiled at start; they come from their caches.
 @njit
 def _stage(i, x, k, qdd, dt, lin, cmd, soil_on, per, s, soil_c, rates, F, xs, tau):
-    """RK4 stage i (0..3) of a step of dt from x, linearised by lin (see the module
-    docstring), but for the rigid body: k[i - 1]'s joint accelerations are qdd, Pinocchio's
-    answer to stage i - 1.  Sets the stage state xs = x + h k[i - 1] (h = 0, dt/2, dt/2,
-    dt), fills k[i] but for its q_dd, the joint torques tau (4, N m) there, the cylinders'
-    rates (4, 5) as :func:`cylinder_rates` does and the soil force F (3, N)."""
+    """
+    Run RK4 stage i (0..3) of a step of dt from x, linearised by lin.
+
+    See the module docstring; but for the rigid body: k[i - 1]'s joint accelerations
+    are qdd, Pinocchio's answer to stage i - 1.  Sets the stage state xs = x + h k[i - 1]
+    (h = RK4_NODES[i] dt), fills k[i] but for its q_dd, the joint torques tau (4, N m)
+    there, the cylinders' rates (4, 5) as :func:`cylinder_rates` does and the soil force
+    F (3, N).
+    """
     if i == 0:
         xs[:] = x
     else:
@@ -166,18 +170,22 @@ class Simulator:
         return np.concatenate([p_h, p_r])
 
     def set_command(self, command: Command) -> None:
-        """Take a command; a setpoint outside the strokes or a NaN raises StrokeError and
-        leaves the previous command in force."""
+        """
+        Take a command.
+
+        A setpoint outside the strokes or a NaN raises StrokeError and leaves the
+        previous command in force.
+        """
         if command.active:
             bk.check_lengths(self.geom, command.length)
             vel = np.asarray(command.velocity, dtype=float)
             if vel.shape != (5,) or not np.all(np.isfinite(vel)):
-                raise bk.StrokeError(f"feed-forward velocity is not 5 finite numbers: {vel}")
+                raise bk.StrokeError(f'feed-forward velocity is not 5 finite numbers: {vel}')
         self.command = command
 
     @property
     def command(self) -> Command:
-        """The command in force (assigning one skips set_command's checks)."""
+        """Return the command in force (assigning one skips set_command's checks)."""
         return self._command
 
     @command.setter
@@ -188,9 +196,12 @@ class Simulator:
 
     # -- the model -----------------------------------------------------------------
     def linearise(self, q) -> np.ndarray:
-        """The kinematic maps at q, packed (LIN_*) for a step to be linearised about:
+        """
+        Pack the kinematic maps at q (LIN_*) for a step to be linearised about.
+
         q, the lengths y (5, m, eqs. 26-43), their moment arms dy/dq (5, eqs. 44-89), and
-        Pinocchio's tip (3, m) and J_v (3, 4).  Into the simulator's own work array."""
+        Pinocchio's tip (3, m) and J_v (3, 4).  Into the simulator's own work array.
+        """
         y, arm = pose_lengths_and_arms(self.geom, q)
         tip, J = self.model.tip_and_jacobian(q)
         np.concatenate((q, y, arm, tip, J.ravel()), out=self._lin)
@@ -204,8 +215,11 @@ class Simulator:
         return m.pin.aba(m.model, m.data, self._qs, self._vs, self._tau)
 
     def derivative(self, x, command: Command):
-        """dx/dt at x (the maps evaluated at x itself), the rod forces (N), the cylinder
-        lengths (m) and rates (m/s), the soil force (N)."""
+        """
+        Return dx/dt at x, the rod forces (N), cylinder lengths (m), rates (m/s), soil force (N).
+
+        The maps are evaluated at x itself.
+        """
         lin = self.linearise(np.array(x[0:4]))
         qdd = self._stage(0, x, self._tau, 0.0, lin, command.packed())
         dx = self._k[0].copy()
@@ -225,7 +239,7 @@ class Simulator:
         self._k[3, 4:8] = qdd
         x_new = np.empty(23)
         if not _rk4_combine(x, self._k, dt, x_new):
-            raise FloatingPointError(f"simulation diverged at t = {self.t:.4f} s")
+            raise FloatingPointError(f'simulation diverged at t = {self.t:.4f} s')
         self.x = x_new
         self.t += dt
 

@@ -1,4 +1,5 @@
-"""The soil's push on the bucket tip.
+"""
+The soil's push on the bucket tip.
 
 Below the ground at depth d: a vertical penetration resistance k d (plus damping while
 pushing in), and a cutting resistance against the horizontal motion that grows with depth
@@ -17,15 +18,19 @@ GROUND, K_SOIL, B_SOIL, C_CUT, V_REF, V_EPS = range(6)
 
 
 def soil_constants(soil) -> np.ndarray:
-    """The Soil parameters as the array :func:`soil_force_into` takes."""
+    """Return the Soil parameters as the array :func:`soil_force_into` takes."""
     return np.array([soil.ground_height, soil.stiffness, soil.damping, soil.cutting_coefficient,
                      soil.cutting_speed_ref, soil.speed_epsilon], dtype=float)
 
 
 @njit(cache=True)
 def soil_force_into(c, tip, v, out):
-    """Force of the soil on the tip (N, base frame) into out (3,), for a tip at tip (m)
-    moving at v (m/s); c from :func:`soil_constants`.  Returns whether it is in the soil."""
+    """
+    Put the soil's force on the tip (N, base frame) into out (3,).
+
+    For a tip at tip (m) moving at v (m/s); c from :func:`soil_constants`.  Returns
+    whether it is in the soil.
+    """
     out[0] = out[1] = out[2] = 0.0
     depth = c[GROUND] - tip[2]
     if depth <= 0.0:

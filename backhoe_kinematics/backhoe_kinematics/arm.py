@@ -1,4 +1,5 @@
-"""The serial arm: forward and reverse displacement analysis and the Jacobian (eqs. 13-25).
+"""
+The serial arm: forward and reverse displacement analysis and the Jacobian (eqs. 13-25).
 
 Positions m in the base frame (frame 0: swing pivot, z0 up), angles rad, last axis 4
 for joint angles; leading axes are batch axes.  The bucket angle phi is eq. 16's: the
@@ -24,15 +25,19 @@ class UnreachableError(ValueError):
 
 
 def bucket_angle(ops, psi):
-    """phi of eq. 16 from psi = theta_2 + theta_3 + theta_4, the direction of x4 in
-    the x1-y1 plane: phi = atan2(y1.x4, x1.x4) + pi, or - pi on the curled branch."""
+    """
+    Return phi of eq. 16 from psi = theta_2 + theta_3 + theta_4.
+
+    psi is the direction of x4 in the x1-y1 plane: phi = atan2(y1.x4, x1.x4) + pi, or
+    - pi on the curled branch.
+    """
     phi = ops.arctan2(ops.sin(psi), ops.cos(psi)) + math.pi
     return ops.where(phi >= 1.5 * math.pi, phi - TWO_PI, phi)
 
 
 def tip_offsets(ops, a, t2, t3, t4) -> tuple:
     """
-    The planar chain of eqs. 13-14 for Table 1: (r1, z1, r2, z2, r3, z3).
+    Return the planar chain of eqs. 13-14 for Table 1: (r1, z1, r2, z2, r3, z3).
 
     The bucket tip out (r_k) and up (z_k) from joint k = O1, O2, O3 in the arm's
     vertical plane, for link lengths a (4,) and joint angles theta_2..4 (rad).  The
@@ -77,7 +82,7 @@ def dh_transform(theta, a, alpha, d):
 
 
 def frames(geom: Geometry, theta) -> np.ndarray:
-    """The frames 0..4 in the base frame, (…, 5, 4, 4): A_1^0 A_2^1 … (eq. 14)."""
+    """Return the frames 0..4 in the base frame, (…, 5, 4, 4): A_1^0 A_2^1 … (eq. 14)."""
     theta = np.asarray(theta, dtype=float)
     out = np.empty(theta.shape[:-1] + (5, 4, 4))
     out[..., 0, :, :] = np.eye(4)
@@ -88,11 +93,15 @@ def frames(geom: Geometry, theta) -> np.ndarray:
 
 
 def jacobian(geom: Geometry, theta) -> np.ndarray:
-    """Geometric Jacobian of the bucket tip, (…, 6, 4): rows v (m/s), omega (rad/s) in
-    the base frame; column j = [z_{j-1} x (p_4 - p_{j-1}); z_{j-1}] (revolute, eqs.
-    95-96).  Multiplied out for Table 1: z0 is up, z1 = z2 = z3 = (s1, -c1, 0), and
-    z1 x (dr x1 + dz z0) = dr z0 - dz x1 for a point dr out and dz up from the joint."""
-    (t1, t2, t3, t4), ops, pack = split(theta, 4, "joint angles")
+    """
+    Geometric Jacobian of the bucket tip, (…, 6, 4), base frame.
+
+    Rows v (m/s), omega (rad/s); column j = [z_{j-1} x (p_4 - p_{j-1}); z_{j-1}]
+    (revolute, eqs. 95-96).  Multiplied out for Table 1: z0 is up, z1 = z2 = z3 =
+    (s1, -c1, 0), and z1 x (dr x1 + dz z0) = dr z0 - dz x1 for a point dr out and dz up
+    from the joint.
+    """
+    (t1, t2, t3, t4), ops, pack = split(theta, 4, 'joint angles')
     a = geom.dh.a
     c1, s1 = ops.cos(t1), ops.sin(t1)
     r1, z1, r2, z2, r3, z3 = tip_offsets(ops, a, t2, t3, t4)
@@ -112,9 +121,12 @@ def jacobian(geom: Geometry, theta) -> np.ndarray:
 
 
 def bucket_rotation(geom: Geometry, theta) -> np.ndarray:
-    """R_4^0 of eq. 15, (…, 3, 3), multiplied out for Table 1: x4 and y4 turn by
-    psi = theta_2 + theta_3 + theta_4 in the x1-y1 plane, z4 = z1."""
-    (t1, t2, t3, t4), ops, _ = split(theta, 4, "joint angles")
+    """
+    Return R_4^0 of eq. 15, (…, 3, 3), multiplied out for Table 1.
+
+    x4 and y4 turn by psi = theta_2 + theta_3 + theta_4 in the x1-y1 plane, z4 = z1.
+    """
+    (t1, t2, t3, t4), ops, _ = split(theta, 4, 'joint angles')
     c1, s1 = ops.cos(t1), ops.sin(t1)
     psi = t2 + t3 + t4
     cp, sp = ops.cos(psi), ops.sin(psi)
@@ -126,12 +138,13 @@ def bucket_rotation(geom: Geometry, theta) -> np.ndarray:
 
 
 def _wrap_near(ops, angle, centre):
-    """angle + 2 pi k closest to centre."""
+    """Return angle + 2 pi k closest to centre."""
     return centre + ops.arctan2(ops.sin(angle - centre), ops.cos(angle - centre))
 
 
 def reverse_kinematics(geom: Geometry, p, phi, check: bool = True):
-    """Joint angles (…, 4) for a bucket tip position p (…, 3) and bucket angle phi (…).
+    """
+    Joint angles (…, 4) for a bucket tip position p (…, 3) and bucket angle phi (…).
 
     Eqs. 17-25.  The swing of eq. 17 is taken inside the swing arc (a tip behind the
     swing axis gives theta_1 + pi by atan2 and a negative horizontal distance); theta_2
@@ -139,18 +152,19 @@ def reverse_kinematics(geom: Geometry, p, phi, check: bool = True):
     target outside the arm's reach, or one that needs a joint outside the range its
     cylinder strokes allow, raises UnreachableError.
     """
-    (px, py, pz), ops, pack = split(p, 3, "tip position")
+    (px, py, pz), ops, pack = split(p, 3, 'tip position')
     phi_arr = np.asarray(phi, dtype=float)
     if ops is MATH:
         if phi_arr.ndim != 0:
-            raise ValueError(f"bucket angle: expected a scalar for one target, got {phi_arr.shape}")
+            raise ValueError(
+                f'bucket angle: expected a scalar for one target, got {phi_arr.shape}')
         phi = float(phi_arr)
         finite = all(math.isfinite(v) for v in (px, py, pz, phi))
     else:
         phi = phi_arr
         finite = bool(np.all(np.isfinite(np.asarray(p))) and np.all(np.isfinite(phi)))
     if not finite:
-        raise ValueError("reverse kinematics: target is not finite")
+        raise ValueError('reverse kinematics: target is not finite')
     a, d = geom.dh.a, geom.dh.d
     lo, hi = geom.joint_range
     t1 = ops.arctan2(py, px)  # eq. 17
@@ -168,8 +182,8 @@ def reverse_kinematics(geom: Geometry, p, phi, check: bool = True):
         if np.any(bad):
             reach = float(np.max(np.asarray(r13)[...] if ops is not MATH else r13))
             raise UnreachableError(
-                f"target out of reach: wrist O3 {reach:.4f} m from the boom pivot, the "
-                f"boom and stick span [{abs(a[1] - a[2]):.4f}, {a[1] + a[2]:.4f}] m")
+                f'target out of reach: wrist O3 {reach:.4f} m from the boom pivot, the '
+                f'boom and stick span [{abs(a[1] - a[2]):.4f}, {a[1] + a[2]:.4f}] m')
     th_321 = ops.arccos(ops.clip(c321, -1.0, 1.0))  # eq. 21
     th_213 = ops.arccos(ops.clip(c213, -1.0, 1.0))  # eq. 22
     t2 = _wrap_near(ops, th_31x1 + th_213, 0.5 * (lo[1] + hi[1]))  # eq. 23
@@ -190,7 +204,6 @@ def check_joint_range(geom: Geometry, theta, tol: float = 1e-9) -> None:
         idx = np.argwhere(bad)[0]
         j = int(idx[-1])
         raise UnreachableError(
-            f"target needs {LINK_NAMES[j]} angle {math.degrees(th[tuple(idx)]):.3f} deg, outside "
-            f"[{math.degrees(lo[j]):.3f}, {math.degrees(hi[j]):.3f}] deg that its "
-            f"cylinder strokes allow")
-
+            f'target needs {LINK_NAMES[j]} angle {math.degrees(th[tuple(idx)]):.3f} deg, outside '
+            f'[{math.degrees(lo[j]):.3f}, {math.degrees(hi[j]):.3f}] deg that its '
+            f'cylinder strokes allow')

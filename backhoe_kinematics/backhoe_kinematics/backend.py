@@ -16,14 +16,17 @@ import numpy as np
 class _Numpy:
     """Array backend."""
 
-    cos, sin, sqrt, arccos, arctan2, abs = np.cos, np.sin, np.sqrt, np.arccos, np.arctan2, np.abs
+    # The names of numpy's functions, which both backends offer.
+    cos, sin, sqrt, arccos, arctan2 = np.cos, np.sin, np.sqrt, np.arccos, np.arctan2
+    abs = np.abs  # noqa: A003
     where, clip, minimum = staticmethod(np.where), staticmethod(np.clip), staticmethod(np.minimum)
 
 
 class _Scalar:
     """Scalar backend: the same operations on Python floats."""
 
-    cos, sin, sqrt, arccos, arctan2, abs = math.cos, math.sin, math.sqrt, math.acos, math.atan2, abs
+    cos, sin, sqrt, arccos, arctan2 = math.cos, math.sin, math.sqrt, math.acos, math.atan2
+    abs = abs  # noqa: A003
 
     @staticmethod
     def where(cond, a, b):

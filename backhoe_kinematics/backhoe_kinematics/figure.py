@@ -1,4 +1,5 @@
-"""The arm as a stick figure in the base frame: joints and cylinder pins (m).
+"""
+The arm as a stick figure in the base frame: joints and cylinder pins (m).
 
 Used by the node's RViz/Foxglove markers and by the bag plots.
 """
@@ -16,8 +17,12 @@ def _in_frame(T: np.ndarray, x: float, y: float, z: float = 0.0) -> np.ndarray:
 
 
 def stick_figure(geom: Geometry, theta) -> dict:
-    """{'joints': (5, 3) O0..O4, 'cylinders': (5, 2, 3) base and rod-end pins,
-    'bucket_links': (2, 2, 3) F-H and H-G} for one pose theta (4,)."""
+    """
+    Return the stick figure of one pose theta (4,).
+
+    {'joints': (5, 3) O0..O4, 'cylinders': (5, 2, 3) base and rod-end pins,
+    'bucket_links': (2, 2, 3) F-H and H-G}.
+    """
     theta = np.asarray(theta, dtype=float)
     T = frames(geom, theta)
     lk, a = geom.linkage, geom.dh.a
@@ -36,4 +41,4 @@ def stick_figure(geom: Geometry, theta) -> dict:
     H = _in_frame(T3, *bucket_H_from_theta4(geom, float(theta[3])))
     G = _in_frame(T4, lk.pin_G[0] - a[3], lk.pin_G[1])
     cylinders = np.array([[J, K], [Jp, Kp], [A, B], [C, D], [E, H]])
-    return {"joints": joints, "cylinders": cylinders, "bucket_links": np.array([[F, H], [H, G]])}
+    return {'joints': joints, 'cylinders': cylinders, 'bucket_links': np.array([[F, H], [H, G]])}

@@ -1,4 +1,5 @@
-"""The machine's geometry: DH parameters, the linkage dimensions, cylinders, link masses.
+"""
+The machine's geometry: DH parameters, the linkage dimensions, cylinders, link masses.
 
 One :class:`Geometry` is loaded once from a parameter file (YAML, SI units) and passed
 to every function of the suite; nothing here is global.  The parameter files hold every
@@ -20,16 +21,16 @@ Conventions (the report's, Frankel "Backhoe Kinematics & Dynamics"):
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import cached_property
+import math
 
 import numpy as np
 
-CYLINDER_NAMES = ("swing_1", "swing_2", "boom", "stick", "bucket")
-LINK_NAMES = ("swing", "boom", "stick", "bucket")
+CYLINDER_NAMES = ('swing_1', 'swing_2', 'boom', 'stick', 'bucket')
+LINK_NAMES = ('swing', 'boom', 'stick', 'bucket')
 # The joints' names: JointState, the URDF and the Pinocchio models use these.
-JOINT_NAMES = tuple(f"{n}_joint" for n in LINK_NAMES)
+JOINT_NAMES = tuple(f'{n}_joint' for n in LINK_NAMES)
 
 
 @dataclass(frozen=True)
@@ -43,8 +44,12 @@ class DH:
 
 @dataclass(frozen=True)
 class Link:
-    """Mass properties of link i in DH frame i: mass (kg), com (m, from frame i's origin),
-    inertia (kg m^2, about the COM, frame-i axes)."""
+    """
+    Mass properties of link i in DH frame i.
+
+    mass (kg), com (m, from frame i's origin), inertia (kg m^2, about the COM, frame-i
+    axes).
+    """
 
     name: str
     mass: float
@@ -54,9 +59,12 @@ class Link:
 
 @dataclass(frozen=True)
 class Cylinders:
-    """The five cylinders in the message order (y_c(1..5)): lengths pin to pin (m),
-    bore and rod diameters (m), relief pressure (Pa), and how far past a stroke end
-    (m) a sensor reading is still taken, and put on the end."""
+    """
+    Five cylinders in the message order (y_c(1..5)).
+
+    Lengths pin to pin (m), bore and rod diameters (m), relief pressure (Pa), and how far
+    past a stroke end (m) a sensor reading is still taken, and put on the end.
+    """
 
     names: tuple
     min_length: np.ndarray
@@ -88,7 +96,8 @@ class Cylinders:
 
 @dataclass(frozen=True)
 class Linkage:
-    """The report's constant dimensions (m, rad) and the pins they put in the link frames.
+    """
+    The report's constant dimensions (m, rad) and the pins they put in the link frames.
 
     Swing (Fig. 4, top view): base pins J = (-r_0M, -r_JM), J' = (-r_0M, +r_JM) in the
     base frame; swing-link pins K = r_QK x1 + p_1K_z z1 and K' = r_QK x1 - p_1K_z z1.
@@ -150,7 +159,7 @@ class Linkage:
     # Pins in their link planes (2-D, x along the link, y = z_i x x_i), m.
     @cached_property
     def pin_A(self) -> tuple:
-        """A in frame 1, from O1."""
+        """Pin A in frame 1, from O1."""
         return _scaled(self.r_1A, math.pi - self.theta_01A)
 
     @cached_property

@@ -1,4 +1,5 @@
-"""Cylinder space <-> joint space and the actuator statics (report eqs. 1-12, 26-89).
+"""
+Cylinder space <-> joint space and the actuator statics (report eqs. 1-12, 26-89).
 
 Every function takes the :class:`~backhoe_kinematics.geometry.Geometry` and arrays whose
 last axis is the cylinder index (5, the message order) or the joint index (4); leading
@@ -26,7 +27,8 @@ class StrokeError(ValueError):
 
 
 def check_lengths(geom: Geometry, y, tolerance: float = 0.0) -> np.ndarray:
-    """Return y as an array, or raise StrokeError naming the first bad cylinder.
+    """
+    Return y as an array, or raise StrokeError naming the first bad cylinder.
 
     ``tolerance`` (m) accepts readings that far beyond a stroke end (sensor noise at
     the end stops); callers that accept them should clamp with :func:`clamp_lengths`.
@@ -40,7 +42,7 @@ def check_lengths(geom: Geometry, y, tolerance: float = 0.0) -> np.ndarray:
             return np.asarray(y, dtype=float)
     arr = np.asarray(y, dtype=float)
     if arr.ndim == 0 or arr.shape[-1] != 5:
-        raise StrokeError(f"cylinder lengths: expected last axis 5, got shape {arr.shape}")
+        raise StrokeError(f'cylinder lengths: expected last axis 5, got shape {arr.shape}')
     lo = geom.cylinders.min_length - tolerance
     hi = geom.cylinders.max_length + tolerance
     bad = ~np.isfinite(arr) | (arr < lo) | (arr > hi)
@@ -48,19 +50,21 @@ def check_lengths(geom: Geometry, y, tolerance: float = 0.0) -> np.ndarray:
         idx = np.argwhere(bad)[0]
         i = int(idx[-1])
         val = arr[tuple(idx)]
-        where = "" if arr.ndim == 1 else f" (sample {tuple(int(k) for k in idx[:-1])}, {int(bad.any(-1).sum())} bad)"
+        where = ('' if arr.ndim == 1 else
+                 f' (sample {tuple(int(k) for k in idx[:-1])}, {int(bad.any(-1).sum())} bad)')
         if not math.isfinite(val):
-            raise StrokeError(f"cylinder {CYLINDER_NAMES[i]}: length is {val}{where}")
+            raise StrokeError(f'cylinder {CYLINDER_NAMES[i]}: length is {val}{where}')
         raise StrokeError(
-            f"cylinder {CYLINDER_NAMES[i]}: length {val:.6f} m outside its stroke "
-            f"[{geom.cylinders.min_length[i]:.6f}, {geom.cylinders.max_length[i]:.6f}] m{where}"
+            f'cylinder {CYLINDER_NAMES[i]}: length {val:.6f} m outside its stroke '
+            f'[{geom.cylinders.min_length[i]:.6f}, {geom.cylinders.max_length[i]:.6f}] m{where}'
         )
     return arr
 
 
 def clamp_lengths(geom: Geometry, y) -> np.ndarray:
     """Clip lengths onto the strokes (after :func:`check_lengths` with a tolerance)."""
-    return np.clip(np.asarray(y, dtype=float), geom.cylinders.min_length, geom.cylinders.max_length)
+    c = geom.cylinders
+    return np.clip(np.asarray(y, dtype=float), c.min_length, c.max_length)
 
 
 # ---------------------------------------------------------------------------------------
@@ -68,7 +72,8 @@ def clamp_lengths(geom: Geometry, y) -> np.ndarray:
 
 
 def _swing_candidates(lk, ops, y1, y2):
-    """Both swing cylinders' estimates of theta_1 and their weights (eqs. 1-2).
+    """
+    Both swing cylinders' estimates of theta_1 and their weights (eqs. 1-2).
 
     theta_K0J comes from eq. 1 as arccos, which folds angles above 180 deg; so does
     theta_J'0K' for cylinder 2.  theta_K0J + theta_J'0K' = 2 beta (eqs. 27, 30), so at
@@ -91,21 +96,25 @@ def _swing_candidates(lk, ops, y1, y2):
 
 
 def cylinders_to_joints(geom: Geometry, y, check: bool = True):
-    """Joint angles theta (…, 4) from cylinder lengths y (…, 5) by eqs. 1-12.
+    """
+    Joint angles theta (…, 4) from cylinder lengths y (…, 5) by eqs. 1-12.
 
     Raises StrokeError for a NaN or a length outside its stroke (``check=False`` skips
     that for callers that already checked).
     """
     if check:
         check_lengths(geom, y)
-    cols, ops, pack = split(y, 5, "cylinder lengths")
+    cols, ops, pack = split(y, 5, 'cylinder lengths')
     th1, th2, th3, th4, _, _ = _joint_angles(geom.linkage, ops, cols)
     return pack([th1, th2, th3, th4])
 
 
 def _joint_angles(lk, ops, cols):
-    """theta_1..4, pin H (frame 3) and the swing cylinders' disagreement (rad) from the
-    five lengths (eqs. 1-12)."""
+    """
+    Return theta_1..4, pin H (frame 3) and the swing cylinders' disagreement (rad).
+
+    From the five lengths (eqs. 1-12).
+    """
     y1, y2, y3, y4, y5 = cols
     c1, c2, w1, w2, gap = _swing_candidates(lk, ops, y1, y2)
     th1 = (w1 * c1 + w2 * c2) / (w1 + w2)
@@ -122,7 +131,8 @@ def _joint_angles(lk, ops, cols):
 
 
 def _bucket_H(lk, ops, y5):
-    """Pin H in frame 3 from the bucket cylinder length (eqs. 7-9).
+    """
+    Pin H in frame 3 from the bucket cylinder length (eqs. 7-9).
 
     theta_EFH from eq. 7; eq. 8 turns the ray F->E by -theta_EFH onto F->H; H is then
     placed with coordinates instead of eqs. 9-10's second cosine law, which loses the
@@ -155,7 +165,7 @@ def bucket_points(geom: Geometry, y5):
 
 def swing_disagreement(geom: Geometry, y) -> np.ndarray:
     """How far apart the two swing cylinders put theta_1, rad (…)."""
-    (y1, y2, *_), ops, _ = split(y, 5, "cylinder lengths")
+    (y1, y2, *_), ops, _ = split(y, 5, 'cylinder lengths')
     return np.asarray(_swing_candidates(geom.linkage, ops, y1, y2)[4])
 
 
@@ -164,19 +174,20 @@ def swing_disagreement(geom: Geometry, y) -> np.ndarray:
 
 
 def joints_to_cylinders(geom: Geometry, theta, check: bool = True):
-    """Cylinder lengths y (…, 5) for joint angles theta (…, 4), eqs. 26-43.
+    """
+    Cylinder lengths y (…, 5) for joint angles theta (…, 4), eqs. 26-43.
 
     With ``check`` (default) a pose the strokes cannot reach raises StrokeError; lengths
     within 1e-9 m of a stroke end are put on it (round-off of a round trip).
     """
-    (t1, t2, t3, t4), ops, pack = split(theta, 4, "joint angles")
+    (t1, t2, t3, t4), ops, pack = split(theta, 4, 'joint angles')
     cols, _, h2 = _lengths(geom, ops, t1, t2, t3, t4)
     y = pack(cols)
     if check:
         if np.any(np.asarray(h2) < 0.0):
-            raise StrokeError("bucket angle outside what the bucket linkage can assemble")
+            raise StrokeError('bucket angle outside what the bucket linkage can assemble')
         if not np.all(np.isfinite(theta)):
-            raise StrokeError("joint angles are not finite")
+            raise StrokeError('joint angles are not finite')
         tol = 1e-9
         check_lengths(geom, y, tolerance=tol)
         y = clamp_lengths(geom, y)
@@ -203,10 +214,13 @@ def _lengths(geom, ops, t1, t2, t3, t4):
 
 
 def _bucket_H_inverse(geom, ops, t4):
-    """Pin H in frame 3 for a bucket angle (eqs. 36-42): G from theta_4, H where the
-    circles about F (r_FH) and G (r_GH) meet, on the side of FG fixed by the four-bar's
-    assembly mode.  This replaces the report's branch on theta_4 + theta_G34 > 2 pi.
-    Returns (H, h2); h2 < 0 means the four-bar cannot close at that angle."""
+    """
+    Return pin H in frame 3 for a bucket angle (eqs. 36-42), and h2.
+
+    G from theta_4, H where the circles about F (r_FH) and G (r_GH) meet, on the side of
+    FG fixed by the four-bar's assembly mode.  This replaces the report's branch on
+    theta_4 + theta_G34 > 2 pi.  h2 < 0 means the four-bar cannot close at that angle.
+    """
     lk = geom.linkage
     G = rot(ops, t4, lk.pin_G)
     F = lk.pin_F
@@ -228,7 +242,8 @@ def bucket_H_from_theta4(geom: Geometry, theta4: float) -> tuple:
 
 
 def cylinder_moment_arms(geom: Geometry, y, check: bool = True):
-    """Torque per unit rod force, (…, 5): d y_i / d theta_j of the joint cylinder i drives.
+    """
+    Torque per unit rod force, (…, 5): d y_i / d theta_j of the joint cylinder i drives.
 
     Entries: swing cylinders 1 and 2 about z0 (eqs. 44-50), boom about z1 (53-57), stick
     about z2 (58-63), bucket about z3 through the four-bar (64-89).  By virtual work this
@@ -236,22 +251,28 @@ def cylinder_moment_arms(geom: Geometry, y, check: bool = True):
     """
     if check:
         check_lengths(geom, y)
-    cols, ops, pack = split(y, 5, "cylinder lengths")
+    cols, ops, pack = split(y, 5, 'cylinder lengths')
     return pack(_statics(geom.linkage, ops, cols)[1])
 
 
 def solve_reading(geom: Geometry, y) -> tuple:
-    """One reading (5,) in one pass: (theta (4,), moment arms (5,), swing disagreement
-    rad), plain floats, no stroke check.  The per-message core of the sensor node."""
+    """
+    Solve one reading (5,) in one pass: (theta (4,), moment arms (5,), disagreement rad).
+
+    Plain floats, no stroke check.  The per-message core of the sensor node.
+    """
     cols = [float(v) for v in y]
     theta, arm, gap = _statics(geom.linkage, MATH, cols)
     return theta, arm, gap
 
 
 def pose_lengths_and_arms(geom: Geometry, theta) -> tuple:
-    """(y (5,), moment arms (5,)) of one pose theta (4,), plain floats, no stroke check:
+    """
+    Return (y (5,), moment arms (5,)) of one pose theta (4,), plain floats, unchecked.
+
     joints_to_cylinders and cylinder_moment_arms at once, the arms from the pose's own
-    angles rather than solved again from y.  The simulator's per-step kinematics."""
+    angles rather than solved again from y.  The simulator's per-step kinematics.
+    """
     t1, t2, t3, t4 = (float(v) for v in theta)
     y, H, _ = _lengths(geom, MATH, t1, t2, t3, t4)
     return np.array(y), np.array(_moment_arms(geom.linkage, MATH, y, t1, t2, t3, t4, H))
@@ -264,7 +285,7 @@ def _statics(lk, ops, cols):
 
 
 def _moment_arms(lk, ops, cols, th1, th2, th3, th4, H):
-    """The five moment arms at lengths cols, pose th1..4 and bucket pin H (frame 3)."""
+    """Return the five moment arms at lengths cols, pose th1..4 and bucket pin H (frame 3)."""
     y1, y2, y3, y4, y5 = cols
     # Swing (eqs. 44-50), in the base frame seen from above: K = r_QK x1 + p_1K_z z1.
     s1, co1 = ops.sin(th1), ops.cos(th1)
@@ -294,7 +315,8 @@ def _moment_arms(lk, ops, cols, th1, th2, th3, th4, H):
 
 
 def cylinder_forces_to_joint_torques(geom: Geometry, y, f, check: bool = True):
-    """Joint torques tau (…, 4) from rod forces f (…, 5; + pushing the rod out), eqs. 44-89.
+    """
+    Joint torques tau (…, 4) from rod forces f (…, 5; + pushing the rod out), eqs. 44-89.
 
     The report's eq. 49 uses |f_r|; here the sign is kept, so a pulling cylinder gives
     the opposite torque.  Internal forces through the joint axes do no work and are
@@ -333,12 +355,12 @@ def _columns(x, what):
 
 
 def joint_torques(arm, f) -> np.ndarray:
-    """tau (..., 4) from moment arms (..., 5) and rod forces (..., 5) by :func:`torque_sum`."""
+    """Return tau (..., 4) from moment arms and rod forces (..., 5) by :func:`torque_sum`."""
     return np.stack(torque_sum(_columns(arm, 'moment arms'), _columns(f, 'rod forces')), axis=-1)
 
 
 def cylinder_rates_to_joint_rates(geom: Geometry, y, ydot, check: bool = True):
-    """Joint rates theta_dot (..., 4) from cylinder rates y_dot (..., 5), rad/s (:func:`rate_solve`)."""
+    """Return joint rates theta_dot (..., 4, rad/s) from cylinder rates (..., 5) by rate_solve."""
     arm = cylinder_moment_arms(geom, y, check)
     return np.stack(rate_solve(_columns(arm, 'moment arms'), _columns(ydot, 'cylinder rates')),
                     axis=-1)
@@ -349,9 +371,12 @@ def cylinder_rates_to_joint_rates(geom: Geometry, y, ydot, check: bool = True):
 
 
 def random_cylinder_lengths(geom: Geometry, n: int, rng) -> np.ndarray:
-    """n readings uniform over the stroke box, (n, 5): boom, stick and bucket lengths
-    uniform in their strokes, the two swing cylinders from a swing angle uniform in the
-    arc (they are one degree of freedom)."""
+    """
+    Return n readings uniform over the stroke box, (n, 5).
+
+    Boom, stick and bucket lengths uniform in their strokes, the two swing cylinders
+    from a swing angle uniform in the arc (they are one degree of freedom).
+    """
     lo, hi = geom.joint_range
     c = geom.cylinders
     theta = np.zeros((n, 4)) + 0.5 * (lo + hi)
@@ -363,8 +388,12 @@ def random_cylinder_lengths(geom: Geometry, n: int, rng) -> np.ndarray:
 
 
 def linkage_margins(geom: Geometry, i: int, ys) -> np.ndarray:
-    """Smallest transmission sine along cylinder i's lengths ys (2, 3 or 4 = boom, stick,
-    bucket): 0 at a dead point, where the cylinder can no longer turn its joint."""
+    """
+    Smallest transmission sine along cylinder i's lengths ys (i = 2, 3, 4).
+
+    0 at a dead point, where the cylinder (boom, stick, bucket) can no longer turn its
+    joint.
+    """
     lk = geom.linkage
     ys = np.asarray(ys, dtype=float)
     cos_arg = {

@@ -1,4 +1,5 @@
-"""``ros2 run backhoe_kinematics cylinder_to_joint``: cylinder sensors -> joint states.
+"""
+``ros2 run backhoe_kinematics cylinder_to_joint``: cylinder sensors -> joint states.
 
 Subscribes backhoe/cylinders/state (backhoe_interfaces/CylinderState) and publishes
 backhoe/joint_states (sensor_msgs/JointState, the URDF's joint names),
@@ -15,8 +16,8 @@ import sys
 import time
 
 from backhoe_interfaces.msg import BucketState, CylinderState
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from backhoe_ros.plumbing import declare, diagnostic_array, queued, quiet_publisher, spin_node
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Point, PoseStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -27,7 +28,7 @@ from .geometry import JOINT_NAMES
 from .loader import load_geometry
 from .sensing import arm_state, rotation_to_quaternion, SensorError
 
-REASONS = ("not_finite", "out_of_stroke", "swing_disagree", "internal")
+REASONS = ('not_finite', 'out_of_stroke', 'swing_disagree', 'internal')
 RECENT_DROP_S = 1.0  # a drop keeps the status at ERROR this long
 
 
@@ -86,7 +87,7 @@ class CylinderToJoint(Node):
         if marker_rate > 0:
             self.create_timer(1.0 / marker_rate, self.publish_markers)
         self.get_logger().info(
-            f"geometry {self.geom.name} ({self.geom.source}), frame {self.frame_id}")
+            f'geometry {self.geom.name} ({self.geom.source}), frame {self.frame_id}')
 
     def on_parameters(self, params) -> None:
         """Take the tolerances set at run time (their ranges were checked by rclpy)."""
@@ -96,8 +97,11 @@ class CylinderToJoint(Node):
 
     # -- input ---------------------------------------------------------------------
     def on_state(self, msg: CylinderState) -> None:
-        """Handle this reading, then those queued behind it (plumbing.queued), at most
-        plumbing.DRAIN_MAX in all."""
+        """
+        Handle this reading, then those queued behind it (plumbing.queued).
+
+        At most plumbing.DRAIN_MAX in all.
+        """
         self.handle_reading(msg)
         for m in queued(self.sub_state):
             self.handle_reading(m)
@@ -110,13 +114,13 @@ class CylinderToJoint(Node):
             st = arm_state(self.geom, msg.length, msg.velocity, msg.force,
                            self.stroke_tolerance, self.swing_tolerance)
             if not all(map(math.isfinite, (*st.theta, *st.theta_dot, *st.tau, *st.tip,
-                                            st.phi, *st.tip_velocity, *st.tip_force))):
-                raise SensorError("internal", "computed a non-finite state")
+                                           st.phi, *st.tip_velocity, *st.tip_force))):
+                raise SensorError('internal', 'computed a non-finite state')
         except SensorError as exc:
             self.drop(now, exc.reason, str(exc))
             return
         except Exception as exc:  # never die on a message; report it instead
-            self.drop(now, "internal", f"{type(exc).__name__}: {exc}")
+            self.drop(now, 'internal', f'{type(exc).__name__}: {exc}')
             return
         self.publish(msg.header.stamp, st)
         self.last_pose = (msg.header.stamp, st.theta)
@@ -124,7 +128,7 @@ class CylinderToJoint(Node):
     def drop(self, now_ns: int, reason: str, message: str) -> None:
         self.dropped[reason] += 1
         self.last_drop = (now_ns, reason, message)
-        self.get_logger().warning(f"dropped a cylinder state ({reason}): {message}",
+        self.get_logger().warning(f'dropped a cylinder state ({reason}): {message}',
                                   throttle_duration_sec=1.0)
         self.check_status()
 
@@ -149,21 +153,21 @@ class CylinderToJoint(Node):
         self.published += 1
 
     def publish_markers(self) -> None:
-        """The stick figure of the latest good reading; nothing new, nothing sent."""
+        """Publish the stick figure of the latest good reading; nothing new, nothing sent."""
         if self.last_pose is not None:
             self.pub_markers.publish(self.markers(*self.last_pose))
             self.last_pose = None
 
     def markers(self, stamp, theta) -> MarkerArray:
-        """The arm as lines; the MarkerArray is built once and its points refilled."""
+        """Return the arm as lines; the MarkerArray is built once and its points refilled."""
         fig = stick_figure(self.geom, theta)
         if self._markers is None:
             self._markers = MarkerArray()
             for ns, kind, scale, rgba, n in (
-                    ("arm", Marker.LINE_STRIP, 0.04, (1.0, 0.8, 0.0, 1.0), 5),
-                    ("joints", Marker.SPHERE_LIST, 0.06, (0.2, 0.2, 0.2, 1.0), 5),
-                    ("cylinders", Marker.LINE_LIST, 0.025, (0.1, 0.4, 0.9, 1.0), 10),
-                    ("bucket_links", Marker.LINE_LIST, 0.02, (0.5, 0.5, 0.5, 1.0), 4)):
+                    ('arm', Marker.LINE_STRIP, 0.04, (1.0, 0.8, 0.0, 1.0), 5),
+                    ('joints', Marker.SPHERE_LIST, 0.06, (0.2, 0.2, 0.2, 1.0), 5),
+                    ('cylinders', Marker.LINE_LIST, 0.025, (0.1, 0.4, 0.9, 1.0), 10),
+                    ('bucket_links', Marker.LINE_LIST, 0.02, (0.5, 0.5, 0.5, 1.0), 4)):
                 m = Marker()
                 m.header.frame_id = self.frame_id
                 m.ns, m.id, m.type, m.action = ns, 0, kind, Marker.ADD
@@ -173,9 +177,9 @@ class CylinderToJoint(Node):
                 m.points = [Point() for _ in range(n)]
                 self._markers.markers.append(m)
         arm, joints, cylinders, links = self._markers.markers
-        for m, pts in ((arm, fig["joints"]), (joints, fig["joints"]),
-                       (cylinders, fig["cylinders"].reshape(-1, 3)),
-                       (links, fig["bucket_links"].reshape(-1, 3))):
+        for m, pts in ((arm, fig['joints']), (joints, fig['joints']),
+                       (cylinders, fig['cylinders'].reshape(-1, 3)),
+                       (links, fig['bucket_links'].reshape(-1, 3))):
             m.header.stamp = stamp
             for p, xyz in zip(m.points, pts.tolist()):
                 p.x, p.y, p.z = xyz
@@ -184,37 +188,37 @@ class CylinderToJoint(Node):
     # -- diagnostics ---------------------------------------------------------------
     def status(self, now_ns: int) -> tuple:
         if self.last_input_ns is None:
-            return DiagnosticStatus.STALE, "no cylinder state received yet"
+            return DiagnosticStatus.STALE, 'no cylinder state received yet'
         age = (now_ns - self.last_input_ns) * 1e-9
         if age > self.stale_timeout:
-            return DiagnosticStatus.STALE, f"cylinder state stale: last {age:.3f} s ago"
+            return DiagnosticStatus.STALE, f'cylinder state stale: last {age:.3f} s ago'
         if self.last_drop is not None and (now_ns - self.last_drop[0]) * 1e-9 < RECENT_DROP_S:
-            return DiagnosticStatus.ERROR, f"dropped ({self.last_drop[1]}): {self.last_drop[2]}"
-        return DiagnosticStatus.OK, "ok"
+            return DiagnosticStatus.ERROR, f'dropped ({self.last_drop[1]}): {self.last_drop[2]}'
+        return DiagnosticStatus.OK, 'ok'
 
     def check_status(self) -> None:
         now = time.monotonic_ns()
         level, message = self.status(now)
         # Compare without the numbers after the colon, so a growing age is no change.
-        key = (level, message.split(":")[0])
+        key = (level, message.split(':')[0])
         changed = key != self.last_status
         if changed and level == DiagnosticStatus.STALE:
             self.get_logger().warning(message, throttle_duration_sec=1.0)
         if changed or now - self.last_diag_ns >= self.diag_period_ns:
             self.last_status = key
             self.last_diag_ns = now
-            values = {"received": self.received, "published": self.published,
-                      **{f"dropped_{k}": v for k, v in self.dropped.items()}}
+            values = {'received': self.received, 'published': self.published,
+                      **{f'dropped_{k}': v for k, v in self.dropped.items()}}
             if self.last_drop is not None:
-                values["last_drop_reason"] = self.last_drop[1]
+                values['last_drop_reason'] = self.last_drop[1]
             self.pub_diag.publish(diagnostic_array(
-                self.get_clock().now().to_msg(), level, "backhoe_kinematics: cylinder_to_joint",
-                message, f"backhoe/{self.geom.name}", values))
+                self.get_clock().now().to_msg(), level, 'backhoe_kinematics: cylinder_to_joint',
+                message, f'backhoe/{self.geom.name}', values))
 
 
 def main(args=None) -> int:
-    return spin_node(CylinderToJoint, "cylinder_to_joint", args)
+    return spin_node(CylinderToJoint, 'cylinder_to_joint', args)
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

@@ -1,4 +1,5 @@
-"""Parameter files: one reader and one error type for every file of the suite.
+"""
+Parameter files: one reader and one error type for every file of the suite.
 
 Geometry, hydraulics and soil, and teleop files alike are YAML mappings in SI units,
 each number with its source beside it.  A file is named by a shipped name (``jd47``,
@@ -6,15 +7,16 @@ looked up in ``<package>/params/``) or by a ``.yaml`` path.
 """
 from __future__ import annotations
 
-import math
 from importlib import resources
+import math
 from pathlib import Path
 
 import numpy as np
 
 
 class ParameterError(ValueError):
-    """A parameter file that is missing, malformed or impossible.
+    """
+    A parameter file that is missing, malformed or impossible.
 
     ``path`` is the file and ``key`` the dotted key at fault (None when the whole file
     is); the message names both.
@@ -22,7 +24,7 @@ class ParameterError(ValueError):
 
     def __init__(self, path, message: str, key: str | None = None):
         self.path, self.key = str(path), key
-        super().__init__(f"{path}: {key}: {message}" if key else f"{path}: {message}")
+        super().__init__(f'{path}: {key}: {message}' if key else f'{path}: {message}')
 
 
 def params_path(name: str, package: str = 'backhoe_kinematics') -> Path:
@@ -37,9 +39,10 @@ def shipped_names(package: str) -> list:
 
 
 def read_parameter_file(name_or_path: str | Path, package: str) -> ParameterReader:
-    """A reader over a parameter file: a ``.yaml`` path, or the name of one shipped in
-    ``<package>/params/``.
+    """
+    Return a reader over a parameter file.
 
+    The file is a ``.yaml`` path, or the name of one shipped in ``<package>/params/``.
     ParameterError naming the file when it is unknown, cannot be read or is not a YAML
     mapping.
     """
@@ -62,8 +65,11 @@ def read_parameter_file(name_or_path: str | Path, package: str) -> ParameterRead
 
 
 class ParameterReader:
-    """Typed access to a parameter file's nested mapping by dotted keys (``a.b[2].c``),
-    with errors naming the file and the key."""
+    """
+    Typed access to a parameter file's nested mapping by dotted keys (``a.b[2].c``).
+
+    Its errors name the file and the key.
+    """
 
     def __init__(self, raw, source: str):
         if not isinstance(raw, dict):
@@ -71,11 +77,11 @@ class ParameterReader:
         self.raw, self.source = raw, source
 
     def error(self, key: str, message: str) -> ParameterError:
-        """The error for ``key`` of this file."""
+        """Return the error for ``key`` of this file."""
         return ParameterError(self.source, message, key)
 
     def get(self, dotted: str):
-        """The value at a dotted key; ParameterError if it is missing."""
+        """Return the value at a dotted key; ParameterError if it is missing."""
         node = self.raw
         for part in dotted.replace(']', '').replace('[', '.').split('.'):
             try:
@@ -85,7 +91,7 @@ class ParameterReader:
         return node
 
     def text(self, dotted: str, choices=None) -> str:
-        """A string, one of ``choices`` if given."""
+        """Return a string, one of ``choices`` if given."""
         val = self.get(dotted)
         if not isinstance(val, str) or (choices is not None and val not in choices):
             want = f'one of {list(choices)}' if choices is not None else 'a string'
@@ -93,7 +99,7 @@ class ParameterReader:
         return val
 
     def num(self, dotted: str, positive=False, nonnegative=False) -> float:
-        """A finite number (int or float, not bool), optionally > 0 or >= 0."""
+        """Return a finite number (int or float, not bool), optionally > 0 or >= 0."""
         val = self.get(dotted)
         if isinstance(val, dict) and 'value' in val:
             val = val['value']
@@ -106,7 +112,7 @@ class ParameterReader:
         return val
 
     def vec(self, dotted: str, n: int, positive=False, nonnegative=False) -> np.ndarray:
-        """A read-only array of n finite numbers, optionally each > 0 or >= 0."""
+        """Return a read-only array of n finite numbers, optionally each > 0 or >= 0."""
         val = self.get(dotted)
         if not isinstance(val, list) or len(val) != n:
             raise self.error(dotted, f'must be a list of {n} numbers, got {val!r}')

@@ -22,8 +22,12 @@ from .geometry import JOINT_NAMES
 
 
 def dh_placement(pin, a: float, alpha: float, d: float):
-    """Trans_z(d) Trans_x(a) Rot_x(alpha): DH frame i seen from the frame of joint i,
-    which is DH frame i-1 turned by theta_i (eq. 13 = Rot_z(theta_i) times this)."""
+    """
+    Return Trans_z(d) Trans_x(a) Rot_x(alpha): DH frame i seen from joint i's frame.
+
+    Joint i's frame is DH frame i-1 turned by theta_i (eq. 13 = Rot_z(theta_i) times
+    this).
+    """
     rx = np.array([[1.0, 0.0, 0.0],
                    [0.0, math.cos(alpha), -math.sin(alpha)],
                    [0.0, math.sin(alpha), math.cos(alpha)]])
@@ -31,10 +35,13 @@ def dh_placement(pin, a: float, alpha: float, d: float):
 
 
 def pinocchio_model(geom, inertias: bool = False):
-    """(model, tip frame id): four revolute-z joints, each placed at the previous DH
-    link's dh_placement, the tip frame after link 4.  With ``inertias`` each joint carries
-    its link's mass, COM and inertia (given in DH frame i, so placed by its
-    dh_placement): the Lagrangian model's bodies."""
+    """
+    Build (model, tip frame id): four revolute-z joints and the tip frame after link 4.
+
+    Each joint is placed at the previous DH link's dh_placement.  With ``inertias`` each
+    joint carries its link's mass, COM and inertia (given in DH frame i, so placed by
+    its dh_placement): the Lagrangian model's bodies.
+    """
     import pinocchio as pin
 
     model = pin.Model()
@@ -46,7 +53,7 @@ def pinocchio_model(geom, inertias: bool = False):
             body = pin.Inertia(link.mass, np.asarray(link.com, dtype=float),
                                np.asarray(link.inertia, dtype=float))
             model.appendBodyToJoint(parent, placement.act(body), pin.SE3.Identity())
-    fid = model.addFrame(pin.Frame("bucket_tip", parent, 0, placement, pin.FrameType.OP_FRAME))
+    fid = model.addFrame(pin.Frame('bucket_tip', parent, 0, placement, pin.FrameType.OP_FRAME))
     return model, fid
 
 
@@ -75,7 +82,8 @@ class BackhoeModel:
 
     def gravity(self, q) -> np.ndarray:
         """G(q) of eq. 111, N m."""
-        return self.pin.computeGeneralizedGravity(self.model, self.data, np.asarray(q, dtype=float)).copy()
+        q = np.asarray(q, dtype=float)
+        return self.pin.computeGeneralizedGravity(self.model, self.data, q).copy()
 
     def forward_dynamics(self, q, qd, tau) -> np.ndarray:
         """q_dd of eq. 109 (articulated-body algorithm), rad/s^2."""
@@ -83,9 +91,12 @@ class BackhoeModel:
                             np.asarray(qd, dtype=float), np.asarray(tau, dtype=float)).copy()
 
     def tip_and_jacobian(self, q) -> tuple:
-        """The bucket tip's position (3, m, base frame) and its translational Jacobian
-        J_v (3, 4, m/rad): Pinocchio's tip frame, the same point and J as the
-        kinematics' forward_kinematics and jacobian (eqs. 13-25), five times cheaper."""
+        """
+        Return the bucket tip (3, m, base frame) and its translational Jacobian J_v (3, 4).
+
+        Pinocchio's tip frame: the same point and J (m/rad) as the kinematics'
+        forward_kinematics and jacobian (eqs. 13-25), and cheaper.
+        """
         pin, model, data = self.pin, self.model, self.data
         J = pin.computeFrameJacobian(model, data, np.asarray(q, dtype=float), self.tip_frame,
                                      pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
@@ -98,9 +109,9 @@ class BackhoeModel:
                                               np.asarray(qd, dtype=float)).copy()
 
     def energy(self, q, qd) -> float:
-        """Kinetic plus potential energy (eqs. 101, 92), J; U = 0 at z0 = 0."""
+        """Return the kinetic plus potential energy, J, of eqs. 101 and 92; U = 0 at z0 = 0."""
         q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
         kinetic = 0.5 * qd @ self.mass_matrix(q) @ qd
         self.pin.centerOfMass(self.model, self.data, q)
-        mass = sum(l.mass for l in self.geom.links)
+        mass = sum(link.mass for link in self.geom.links)
         return float(kinetic + mass * self.geom.gravity * self.data.com[0][2])

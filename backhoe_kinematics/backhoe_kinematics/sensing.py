@@ -1,11 +1,12 @@
-"""One cylinder-sensor reading -> everything known about the arm (the node's core).
+"""
+One cylinder-sensor reading -> everything known about the arm (the node's core).
 
 Pure numpy: the ROS node, the tests and the bag tools all call :func:`arm_state`.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
 import numpy as np
 
@@ -16,8 +17,11 @@ from .linkage import check_lengths, rate_solve, solve_reading, StrokeError, torq
 
 
 class SensorError(ValueError):
-    """A reading that cannot be turned into a pose.  ``reason`` is one of
-    'not_finite', 'out_of_stroke', 'swing_disagree'."""
+    """
+    A reading that cannot be turned into a pose.
+
+    ``reason`` is one of 'not_finite', 'out_of_stroke', 'swing_disagree'.
+    """
 
     def __init__(self, reason: str, message: str):
         super().__init__(message)
@@ -26,10 +30,14 @@ class SensorError(ValueError):
 
 @dataclass(frozen=True)
 class ArmState:
-    """theta (4, rad), theta_dot (4, rad/s), tau (4, N m: joint torques from the rod
+    """
+    Everything one reading says about the arm.
+
+    theta (4, rad), theta_dot (4, rad/s), tau (4, N m: joint torques from the rod
     forces, eqs. 44-89), tip (3, m, base frame), phi (rad, eq. 16), tip_velocity (3, m/s),
     tip_force (3, N: the force the cylinders' torques put on the tip, the arm's own
-    weight included), R04 (3x3, bucket frame in the base frame)."""
+    weight included), R04 (3x3, bucket frame in the base frame).
+    """
 
     theta: np.ndarray
     theta_dot: np.ndarray
@@ -43,26 +51,28 @@ class ArmState:
 
 def arm_state(geom: Geometry, length, velocity, force, stroke_tolerance: float = 0.0,
               swing_tolerance: float = math.inf) -> ArmState:
-    """Joint state, tip pose, tip velocity and tip force from one CylinderState reading.
+    """
+    Joint state, tip pose, tip velocity and tip force from one CylinderState reading.
 
     Lengths within ``stroke_tolerance`` (m) beyond a stroke end are put on it; beyond
     that, or NaN anywhere, or swing cylinders whose theta_1 differ by more than
     ``swing_tolerance`` (rad), raise SensorError and nothing is computed.
     Runs on plain floats: it is the node's per-message work (1 kHz).
     """
-    y, yd, f = _floats("length", length), _floats("velocity", velocity), _floats("force", force)
+    y, yd, f = _floats('length', length), _floats('velocity', velocity), _floats('force', force)
     try:
         check_lengths(geom, y, tolerance=stroke_tolerance)
     except StrokeError as exc:
-        raise SensorError("out_of_stroke", str(exc)) from None
+        raise SensorError('out_of_stroke', str(exc)) from None
     c = geom.cylinders
     y = [min(max(v, lo), hi) for v, lo, hi in zip(y, c.min_lengths, c.max_lengths)]
     theta, arm, gap = solve_reading(geom, y)
     if gap > swing_tolerance:
         raise SensorError(
-            "swing_disagree",
-            f"swing cylinders disagree on the swing angle by {math.degrees(gap):.2f} deg "
-            f"(tolerance {math.degrees(swing_tolerance):.2f} deg): lengths {y[0]:.4f}, {y[1]:.4f} m")
+            'swing_disagree',
+            f'swing cylinders disagree on the swing angle by {math.degrees(gap):.2f} deg '
+            f'(tolerance {math.degrees(swing_tolerance):.2f} deg): '
+            f'lengths {y[0]:.4f}, {y[1]:.4f} m')
     theta_dot = rate_solve(arm, yd)
     tau = torque_sum(arm, f)
     tip, phi = forward_kinematics(geom, theta)
@@ -76,19 +86,22 @@ def _floats(name, values) -> list:
     try:
         out = [float(v) for v in values]
     except (TypeError, ValueError):
-        raise SensorError("not_finite", f"cylinder {name}: not a list of numbers") from None
+        raise SensorError('not_finite', f'cylinder {name}: not a list of numbers') from None
     if len(out) != 5:
-        raise SensorError("not_finite", f"cylinder {name}: expected 5 values, got {len(out)}")
+        raise SensorError('not_finite', f'cylinder {name}: expected 5 values, got {len(out)}')
     if not all(map(math.isfinite, out)):
-        raise SensorError("not_finite", f"cylinder {name} is not finite: {out}")
+        raise SensorError('not_finite', f'cylinder {name} is not finite: {out}')
     return out
 
 
 def tip_velocity_and_force(geom, theta, theta_dot, tau):
-    """v = Jv theta_dot and the least-squares F of tau = Jv^T F, with Jv of
-    :func:`~backhoe_kinematics.arm.jacobian` taken apart: the swing joint sees only the
-    tangential force, r0 F_t; joints 2-4 see the in-plane force, -z_k F_r + r_k F_z,
-    for the tip at (r_k, z_k) from joint k (normal equations of that 3x2 system)."""
+    """
+    Return v = Jv theta_dot and the least-squares F of tau = Jv^T F.
+
+    Jv of :func:`~backhoe_kinematics.arm.jacobian` taken apart: the swing joint sees only
+    the tangential force, r0 F_t; joints 2-4 see the in-plane force, -z_k F_r + r_k F_z,
+    for the tip at (r_k, z_k) from joint k (normal equations of that 3x2 system).
+    """
     t1, t2, t3, t4 = theta
     a = geom.dh.a
     r1, z1, r2, z2, r3, z3 = tip_offsets(MATH, a, t2, t3, t4)
@@ -121,7 +134,8 @@ def rotation_to_quaternion(R: np.ndarray) -> tuple:
     tr = m[0, 0] + m[1, 1] + m[2, 2]
     if tr > 0:
         s = 2.0 * math.sqrt(tr + 1.0)
-        return ((m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s)
+        return ((m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s,
+                0.25 * s)
     i = int(np.argmax([m[0, 0], m[1, 1], m[2, 2]]))
     j, k = (i + 1) % 3, (i + 2) % 3
     s = 2.0 * math.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])

@@ -1,4 +1,5 @@
-"""The report's desired digging trajectory: a digging cycle in the machine's space.
+"""
+The report's desired digging trajectory: a digging cycle in the machine's space.
 
 Waypoints of the bucket tip (horizontal distance r from the swing axis and height z,
 m, base frame), bucket angle phi (eq. 16, rad) and swing theta_1 (rad), joined by
@@ -8,8 +9,8 @@ pivot); ``scale`` stretches it in r and z for a bigger machine.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
 import numpy as np
 
@@ -29,16 +30,16 @@ _D = math.radians
 # inside the strokes less the teleop's margins (backhoe_teleop's touch_jd47.yaml), and
 # each segment asks at most 0.85 of a cylinder's teleop speed limit at its peak.
 DIGGING_CYCLE = (
-    Waypoint("ready", 1.8, 0.0, _D(30), 0.0, 0.0),
-    Waypoint("reach out", 2.6, -0.2, _D(150), 0.0, 5.5),
-    Waypoint("plunge", 2.5, -0.9, _D(120), 0.0, 2.0),
-    Waypoint("drag", 1.6, -1.0, _D(60), 0.0, 3.0),
-    Waypoint("curl", 1.3, -0.7, _D(-20), 0.0, 2.5),
-    Waypoint("lift", 1.6, 0.0, _D(10), 0.0, 3.2),
-    Waypoint("swing", 1.6, 0.0, _D(10), _D(60), 1.5),
-    Waypoint("dump", 2.2, 0.0, _D(100), _D(60), 2.2),
-    Waypoint("swing back", 2.2, 0.0, _D(100), 0.0, 1.5),
-    Waypoint("return", 1.8, 0.0, _D(30), 0.0, 2.0),
+    Waypoint('ready', 1.8, 0.0, _D(30), 0.0, 0.0),
+    Waypoint('reach out', 2.6, -0.2, _D(150), 0.0, 5.5),
+    Waypoint('plunge', 2.5, -0.9, _D(120), 0.0, 2.0),
+    Waypoint('drag', 1.6, -1.0, _D(60), 0.0, 3.0),
+    Waypoint('curl', 1.3, -0.7, _D(-20), 0.0, 2.5),
+    Waypoint('lift', 1.6, 0.0, _D(10), 0.0, 3.2),
+    Waypoint('swing', 1.6, 0.0, _D(10), _D(60), 1.5),
+    Waypoint('dump', 2.2, 0.0, _D(100), _D(60), 2.2),
+    Waypoint('swing back', 2.2, 0.0, _D(100), 0.0, 1.5),
+    Waypoint('return', 1.8, 0.0, _D(30), 0.0, 2.0),
 )
 
 
@@ -64,12 +65,12 @@ class Trajectory:
 
     def phase(self, t: float) -> str:
         """Name of the waypoint being approached at time t."""
-        k = int(np.searchsorted(self.times, t, side="right"))
+        k = int(np.searchsorted(self.times, t, side='right'))
         return self.waypoints[min(k, len(self.waypoints) - 1)].name
 
     def _rzps(self, t):
         t = np.clip(np.asarray(t, dtype=float), 0.0, self.duration)
-        k = np.clip(np.searchsorted(self.times, t, side="right"), 1, len(self.times) - 1)
+        k = np.clip(np.searchsorted(self.times, t, side='right'), 1, len(self.times) - 1)
         t0, t1 = self.times[k - 1], self.times[k]
         s = (t - t0) / (t1 - t0)
         q0, q1 = self._q[k - 1], self._q[k]
@@ -90,6 +91,9 @@ class Trajectory:
 
 
 def digging_cycle(scale: float = 1.0) -> Trajectory:
-    """The default digging cycle (reach out, plunge, drag, curl, lift, swing, dump,
-    swing back, return), ``scale`` times the JD 47's size."""
+    """
+    Return the default digging cycle, ``scale`` times the JD 47's size.
+
+    Reach out, plunge, drag, curl, lift, swing, dump, swing back, return.
+    """
     return Trajectory(DIGGING_CYCLE, scale)

@@ -81,15 +81,16 @@ def urdf_text(geom: Geometry) -> str:
         # The body: COM and inertia given in DH frame i, which sits at
         # Trans_z(d) Trans_x(a) Rot_x(alpha) in this joint's frame.
         com = np.array([a, 0.0, d]) + _rot_x(alpha) @ np.asarray(link.com)
-        I = link.inertia
+        inertia = link.inertia
         length = math.hypot(a, d)
         out += [
             f'  <link name="{LINK_NAMES[i]}">',
             '    <inertial>',
             f'      {_origin(com, (alpha, 0.0, 0.0))}',
             f'      <mass value="{_f(link.mass)}"/>',
-            f'      <inertia ixx="{_f(I[0, 0])}" ixy="{_f(I[0, 1])}" ixz="{_f(I[0, 2])}" '
-            f'iyy="{_f(I[1, 1])}" iyz="{_f(I[1, 2])}" izz="{_f(I[2, 2])}"/>',
+            '      <inertia ' + ' '.join(f'{k}="{_f(inertia[i, j])}"' for k, i, j in (
+                ('ixx', 0, 0), ('ixy', 0, 1), ('ixz', 0, 2), ('iyy', 1, 1), ('iyz', 1, 2),
+                ('izz', 2, 2))) + '/>',
             '    </inertial>',
             '    <visual>',
             f'      {_origin((a / 2, 0.0, d / 2), (0.0, -math.atan2(d, a), 0.0))}',

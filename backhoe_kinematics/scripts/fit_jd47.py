@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Estimate the John Deere 47's linkage and write params/jd47.yaml.
+"""
+Estimate the John Deere 47's linkage and write params/jd47.yaml.
 
 No pin coordinates of this machine are published.  This script fits the report's
 dimensions (Table 1's a_i and the pins of Figs. 4-7, in the report's arrangement) so
@@ -9,7 +10,7 @@ that the cylinder strokes reproduce the published dealer figures:
 * maximum digging depth: 91 in below ground, boom pivot 14 in above ground
 * swing arc 180 deg (two swing cylinders) and bucket rotation 180 deg
 
-with the strokes of ``../shared/reference/machines.md`` (stick 27.25-44.625 in, bucket
+with the strokes of the Georgia Tech simulator file (README "Sources") (stick 27.25-44.625 in, bucket
 23.375-37.125 in, boom max 44.625 in).  The problem has more unknowns than targets, so
 each dimension is pulled weakly toward a prior (a plausible layout for a backhoe of this
 size) and every linkage is kept away from its dead points (transmission angles of at
@@ -22,8 +23,8 @@ to the machine: edit the YAML, keep the comments honest.
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
+import sys
 
 import numpy as np
 from scipy.optimize import least_squares, minimize
@@ -31,13 +32,14 @@ from scipy.optimize import least_squares, minimize
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from backhoe_kinematics.arm import forward_kinematics  # noqa: E402
-from backhoe_kinematics.loader import geometry_from_dict  # noqa: E402
-from backhoe_kinematics.parameters import ParameterError  # noqa: E402
-from backhoe_kinematics.linkage import cylinders_to_joints, linkage_margins  # noqa: E402
-from paramfile import DEG, IN, JD47_MASS_PROPERTIES, LB, LB_IN2, PSI, STROKE_TOLERANCE_YAML, links_yaml, num, vec, write  # noqa: E402
+from backhoe_kinematics.arm import forward_kinematics  # noqa: E402, I100
+from backhoe_kinematics.linkage import cylinders_to_joints, linkage_margins  # noqa: E402, I100
+from backhoe_kinematics.loader import geometry_from_dict  # noqa: E402, I100
+from backhoe_kinematics.parameters import ParameterError  # noqa: E402, I100
+from paramfile import (DEG, IN, JD47_MASS_PROPERTIES, LB, LB_IN2, links_yaml, num,  # noqa: E402, I100
+                       PSI, STROKE_TOLERANCE_YAML, vec, write)
 
-# Published (machines.md), inches and degrees.
+# Published (JD dealer specification, README "Sources"), inches and degrees.
 REACH_AT_GROUND = 114.0
 DEPTH = 91.0
 PIVOT_HEIGHT = 14.0
@@ -53,9 +55,9 @@ BOOM_MIN = 0.5 * (BOOM_MAX + DEAD_LENGTH)  # a boom cylinder built like the othe
 MIN_TRANSMISSION = 15.0 * DEG
 
 # Unknowns (in, deg) with priors and prior scales.
-NAMES = ["a1", "a2", "a3", "a4", "r_1A", "theta_01A", "r_1B", "theta_B12", "r_2C", "theta_12C",
-         "r_2D", "theta_D23", "r_3F", "theta_23F", "r_EF", "theta_DFE", "r_FH", "r_GH",
-         "r_3G", "theta_G34"]
+NAMES = ['a1', 'a2', 'a3', 'a4', 'r_1A', 'theta_01A', 'r_1B', 'theta_B12', 'r_2C', 'theta_12C',
+         'r_2D', 'theta_D23', 'r_3F', 'theta_23F', 'r_EF', 'theta_DFE', 'r_FH', 'r_GH',
+         'r_3G', 'theta_G34']
 PRIOR = np.array([12.0, 58.0, 40.0, 16.0, 12.0, 70.0, 36.0, 12.0, 36.0, 12.0,
                   11.0, 160.0, 8.0, 4.0, 30.0, 12.0, 9.0, 9.0, 6.0, 95.0])
 SCALE = np.array([4.0, 15.0, 10.0, 5.0, 4.0, 30.0, 10.0, 15.0, 10.0, 15.0,
@@ -64,7 +66,8 @@ PRIOR_WEIGHT = 0.02
 
 
 def swing_layout():
-    """The swing triangle (Fig. 4) in closed form, inches and radians.
+    """
+    The swing triangle (Fig. 4) in closed form, inches and radians.
 
     Swing cylinders built like the others (dead length 9.75 in), 20 in from the swing
     pivot to the base pins J and 6 in to the swing-link pins K (estimates); the maximum
@@ -87,30 +90,30 @@ def swing_layout():
 def geometry_dict(p, swing):
     """The parameter mapping (SI) for an unknown vector p (in, deg)."""
     v = dict(zip(NAMES, p))
-    ang = {k: v[k] * DEG for k in NAMES if k.startswith("theta")}
-    lin = {k: v[k] * IN for k in NAMES if not k.startswith("theta")}
-    mins = [swing["y_min"], swing["y_min"], BOOM_MIN, STICK[0], BUCKET[0]]
-    maxs = [swing["y_max"], swing["y_max"], BOOM_MAX, STICK[1], BUCKET[1]]
+    ang = {k: v[k] * DEG for k in NAMES if k.startswith('theta')}
+    lin = {k: v[k] * IN for k in NAMES if not k.startswith('theta')}
+    mins = [swing['y_min'], swing['y_min'], BOOM_MIN, STICK[0], BUCKET[0]]
+    maxs = [swing['y_max'], swing['y_max'], BOOM_MAX, STICK[1], BUCKET[1]]
     eye = [1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0]
     return {
-        "name": "jd47",
-        "gravity": 9.80665,
-        "dh": {"a": [lin["a1"], lin["a2"], lin["a3"], lin["a4"]],
-               "alpha": [math.pi / 2, 0.0, 0.0, 0.0], "d": [0.0, 0.0, 0.0, 0.0]},
-        "linkage": {
-            "swing": {k: swing[k] * IN for k in ("r_0M", "r_JM", "r_QK", "p_1K_z")},
-            "boom": {"r_1A": lin["r_1A"], "theta_01A": ang["theta_01A"], "r_1B": lin["r_1B"],
-                     "theta_B12": ang["theta_B12"], "sense": 1},
-            "stick": {"r_2C": lin["r_2C"], "theta_12C": ang["theta_12C"], "r_2D": lin["r_2D"],
-                      "theta_D23": ang["theta_D23"], "sense": 1},
-            "bucket": {k: (lin[k] if k in lin else ang[k]) for k in
-                       ("r_3F", "theta_23F", "r_EF", "theta_DFE", "r_FH", "r_GH", "r_3G",
-                        "theta_G34")},
+        'name': 'jd47',
+        'gravity': 9.80665,
+        'dh': {'a': [lin['a1'], lin['a2'], lin['a3'], lin['a4']],
+               'alpha': [math.pi / 2, 0.0, 0.0, 0.0], 'd': [0.0, 0.0, 0.0, 0.0]},
+        'linkage': {
+            'swing': {k: swing[k] * IN for k in ('r_0M', 'r_JM', 'r_QK', 'p_1K_z')},
+            'boom': {'r_1A': lin['r_1A'], 'theta_01A': ang['theta_01A'], 'r_1B': lin['r_1B'],
+                     'theta_B12': ang['theta_B12'], 'sense': 1},
+            'stick': {'r_2C': lin['r_2C'], 'theta_12C': ang['theta_12C'], 'r_2D': lin['r_2D'],
+                      'theta_D23': ang['theta_D23'], 'sense': 1},
+            'bucket': {k: (lin[k] if k in lin else ang[k]) for k in
+                       ('r_3F', 'theta_23F', 'r_EF', 'theta_DFE', 'r_FH', 'r_GH', 'r_3G',
+                        'theta_G34')},
         },
-        "cylinders": {"min_length": [m * IN for m in mins], "max_length": [m * IN for m in maxs],
-                      "bore": [0.05] * 5, "rod": [0.025] * 5, "relief_pressure": 1.7e7, "stroke_tolerance": 0.002},
-        "links": [{"mass": 1.0, "com": [0.0, 0.0, 0.0], "inertia": eye} for _ in range(4)],
-        "joint_limits": {"min": [-4.0] * 4, "max": [10.0] * 4},
+        'cylinders': {'min_length': [m * IN for m in mins], 'max_length': [m * IN for m in maxs],
+                      'bore': [0.05] * 5, 'rod': [0.025] * 5, 'relief_pressure': 1.7e7, 'stroke_tolerance': 0.002},
+        'links': [{'mass': 1.0, 'com': [0.0, 0.0, 0.0], 'inertia': eye} for _ in range(4)],
+        'joint_limits': {'min': [-4.0] * 4, 'max': [10.0] * 4},
     }
 
 
@@ -118,7 +121,7 @@ def workspace(geom, n=31):
     """Tip positions over a grid of the boom, stick and bucket strokes (swing 0)."""
     c = geom.cylinders
     axes = [np.linspace(c.min_length[i], c.max_length[i], n) for i in (2, 3, 4)]
-    g3, g4, g5 = np.meshgrid(*axes, indexing="ij")
+    g3, g4, g5 = np.meshgrid(*axes, indexing='ij')
     y = np.stack([np.full_like(g3, c.min_length[0] + 0.5 * (c.max_length[0] - c.min_length[0])),
                   np.full_like(g3, c.min_length[1] + 0.5 * (c.max_length[1] - c.min_length[1])),
                   g3, g4, g5], axis=-1)
@@ -139,28 +142,32 @@ def _tip(geom, u):
 
 
 def reach_and_depth(geom):
-    """(reach at ground, depth below ground), inches: the best grid point, polished by a
-    bounded local optimisation so that both are smooth functions of the dimensions."""
+    """
+    (reach at ground, depth below ground), inches: the best grid point, polished by a
+    bounded local optimisation so that both are smooth functions of the dimensions.
+    """
     x, z = workspace(geom)
     n = x.shape[0]
     ground = -PIVOT_HEIGHT * IN
     k = np.unravel_index(np.argmin(z), z.shape)
-    sol = minimize(lambda u: _tip(geom, u)[1], np.array(k) / (n - 1), method="L-BFGS-B",
-                   bounds=[(0, 1)] * 3, options={"eps": 1e-7})
+    sol = minimize(lambda u: _tip(geom, u)[1], np.array(k) / (n - 1), method='L-BFGS-B',
+                   bounds=[(0, 1)] * 3, options={'eps': 1e-7})
     depth = ground - min(float(sol.fun), float(z[k]))
     near = np.where(np.abs(z - ground) < 0.03, x, -np.inf)
     k = np.unravel_index(np.argmax(near), near.shape)
-    sol = minimize(lambda u: -_tip(geom, u)[0], np.array(k) / (n - 1), method="SLSQP",
-                   bounds=[(0, 1)] * 3, options={"eps": 1e-7, "ftol": 1e-12},
-                   constraints=[{"type": "eq", "fun": lambda u: _tip(geom, u)[1] - ground}])
+    sol = minimize(lambda u: -_tip(geom, u)[0], np.array(k) / (n - 1), method='SLSQP',
+                   bounds=[(0, 1)] * 3, options={'eps': 1e-7, 'ftol': 1e-12},
+                   constraints=[{'type': 'eq', 'fun': lambda u: _tip(geom, u)[1] - ground}])
     reach = -float(sol.fun) if sol.success else float(near[k])
     return reach / IN, depth / IN
 
 
 def transmission_excess(geom, n=31):
-    """For the boom, stick and bucket linkages: how far each triangle's cosine goes past
+    """
+    For the boom, stick and bucket linkages: how far each triangle's cosine goes past
     cos(MIN_TRANSMISSION) along the stroke (0 where the angle stays inside).  Unclipped,
-    so that the fit is pushed back even from linkages that cannot close at all."""
+    so that the fit is pushed back even from linkages that cannot close at all.
+    """
     lk, c = geom.linkage, geom.cylinders
     limit = math.cos(MIN_TRANSMISSION)
 
@@ -191,7 +198,7 @@ def transmission_excess(geom, n=31):
 
 def residuals(p, swing, report=False):
     try:
-        geom = geometry_from_dict(geometry_dict(p, swing), source="fit", check_strokes=False)
+        geom = geometry_from_dict(geometry_dict(p, swing), source='fit', check_strokes=False)
     except ParameterError:
         return np.full(8 + len(NAMES), 50.0)
     reach, depth = reach_and_depth(geom)
@@ -216,58 +223,58 @@ def main():
     for step in (1e-3, 1e-5):  # coarse, then fine finite-difference steps
         sol = least_squares(residuals, p, args=(swing,), diff_step=step, x_scale=SCALE,
                             max_nfev=1500, ftol=1e-12, xtol=1e-12, gtol=1e-12)
-        print(f"diff_step {step:g}: cost {sol.cost:.6g}, {sol.nfev} evaluations", flush=True)
+        print(f'diff_step {step:g}: cost {sol.cost:.6g}, {sol.nfev} evaluations', flush=True)
         p = sol.x
     rep = residuals(p, swing, report=True)
-    geom = rep["geom"]
+    geom = rep['geom']
     lo, hi = geom.joint_range
     swing_arc = math.degrees(hi[0] - lo[0])
     res = {
-        "reach at ground": (rep["reach"], REACH_AT_GROUND, "in"),
-        "digging depth": (rep["depth"], DEPTH, "in"),
-        "swing arc": (swing_arc, SWING_ARC, "deg"),
-        "bucket rotation": (rep["rotation"], BUCKET_ROTATION, "deg"),
+        'reach at ground': (rep['reach'], REACH_AT_GROUND, 'in'),
+        'digging depth': (rep['depth'], DEPTH, 'in'),
+        'swing arc': (swing_arc, SWING_ARC, 'deg'),
+        'bucket rotation': (rep['rotation'], BUCKET_ROTATION, 'deg'),
     }
     c = geom.cylinders
-    for i, name in ((2, "boom"), (3, "stick"), (4, "bucket")):
+    for i, name in ((2, 'boom'), (3, 'stick'), (4, 'bucket')):
         m = linkage_margins(geom, i, np.linspace(c.min_length[i], c.max_length[i], 201))
-        res[f"{name} smallest transmission angle"] = (math.degrees(math.asin(m.min())),
-                                                      math.degrees(MIN_TRANSMISSION), "deg")
+        res[f'{name} smallest transmission angle'] = (math.degrees(math.asin(m.min())),
+                                                      math.degrees(MIN_TRANSMISSION), 'deg')
     for k, (got, want, unit) in res.items():
-        print(f"{k:16s} {got:10.4f} {unit}  target {want:8.3f}  residual {got - want:+.2e}")
+        print(f'{k:16s} {got:10.4f} {unit}  target {want:8.3f}  residual {got - want:+.2e}')
     for n, v in zip(NAMES, p):
-        print(f"  {n:10s} {v:10.4f}")
-    print("joint range (deg):", np.round(np.degrees(lo), 2), np.round(np.degrees(hi), 2))
-    path = write("jd47", render(p, swing, geom, res))
-    print(f"wrote {path}")
+        print(f'  {n:10s} {v:10.4f}')
+    print('joint range (deg):', np.round(np.degrees(lo), 2), np.round(np.degrees(hi), 2))
+    path = write('jd47', render(p, swing, geom, res))
+    print(f'wrote {path}')
 
 
 def render(p, swing, geom, res) -> str:
     v = dict(zip(NAMES, p))
     lo, hi = geom.joint_range
-    resid = "\n".join(
+    resid = '\n'.join(
         f"#   {k}: {got:.4f} {u} ({'published' if 'transmission' not in k else 'asked at least'} "
-        f"{want:g} {u}, residual {got - want:+.2e} {u})" for k, (got, want, u) in res.items())
+        f'{want:g} {u}, residual {got - want:+.2e} {u})' for k, (got, want, u) in res.items())
 
     def L(name):
-        return f"{num(v[name] * IN)}  # {v[name]:.4f} in, fitted"
+        return f'{num(v[name] * IN)}  # {v[name]:.4f} in, fitted'
 
     def A(name):
-        return f"{num(v[name] * DEG)}  # {v[name]:.4f} deg, fitted"
+        return f'{num(v[name] * DEG)}  # {v[name]:.4f} deg, fitted'
 
-    a4 = v["a4"]
+    a4 = v['a4']
     links = []
-    frames = {"swing": 1, "boom": 2, "stick": 3, "bucket": 4}
+    frames = {'swing': 1, 'boom': 2, 'stick': 3, 'bucket': 4}
     for name, mp in JD47_MASS_PROPERTIES.items():
-        com_in = np.array(mp["com"])
+        com_in = np.array(mp['com'])
         note = (f"report appendix, {mp['cad']}: {mp['mass']:.4f} lb, COM "
-                f"({com_in[0]:.4f}, {com_in[1]:.4f}, {com_in[2]:.4f}) in")
-        if name == "bucket":
+                f'({com_in[0]:.4f}, {com_in[1]:.4f}, {com_in[2]:.4f}) in')
+        if name == 'bucket':
             # CAD frame at the bucket pivot O3 (x toward the tip): move to frame 4 at O4.
             com_in = com_in - np.array([a4, 0.0, 0.0])
-            note += f"; CAD origin at O3, so x - a4 ({a4:.4f} in) for frame 4 at the tip"
-        links.append(dict(name=name, mass=mp["mass"] * LB, com=com_in * IN,
-                          inertia=np.array(mp["inertia"]) * LB_IN2, note=note,
+            note += f'; CAD origin at O3, so x - a4 ({a4:.4f} in) for frame 4 at the tip'
+        links.append(dict(name=name, mass=mp['mass'] * LB, com=com_in * IN,
+                          inertia=np.array(mp['inertia']) * LB_IN2, note=note,
                           frame=frames[name]))
     c = geom.cylinders
     mins_in = c.min_length / IN
@@ -323,7 +330,7 @@ linkage:
     theta_G34: {A('theta_G34')}
 cylinders:  # order: swing 1 (y_c(1)), swing 2 (y_c(2)), boom, stick, bucket
   # Strokes: stick and bucket, and the boom maximum, from a Georgia Tech simulator file
-  # derived from the JD backhoe code (machines.md: likely, not certain): stick
+  # derived from the JD backhoe code (README "Sources": likely, not certain): stick
   # 27.25-44.625 in, bucket 23.375-37.125 in, boom max 44.625 in.  Boom minimum and the
   # swing cylinders: estimates, built with the same dead length (closed length - stroke
   # = {DEAD_LENGTH:.4f} in) as the stick and bucket cylinders.
@@ -354,5 +361,5 @@ links:
 {links_yaml(links)}"""
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     main()

@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
-"""Write params/bobcat435.yaml from the Bobcat 435's public parameter file.
+"""
+Write params/bobcat435.yaml from the Bobcat 435's public parameter file.
 
 Source: the Georgia Tech excavator-simulator parameter file quoted in
-``../shared/reference/machines.md`` (inches; same r_xy naming as the report).  Its
+the Georgia Tech simulator parameter file (README "Sources") (inches; same r_xy naming as the report).  Its
 figures are drawn mirrored to the DH frames (x toward the previous joint), so its
 angles turn into the report's as follows, checked by the joint limits it states:
 
@@ -22,27 +23,27 @@ inertia s^5) -- ESTIMATES.  Run after fit_jd47.py.
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
+import sys
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from backhoe_kinematics.loader import geometry_from_dict, load_geometry  # noqa: E402
-from paramfile import DEG, IN, STROKE_TOLERANCE_YAML, links_yaml, num, vec, write  # noqa: E402
+from backhoe_kinematics.loader import geometry_from_dict, load_geometry  # noqa: E402, I100
+from paramfile import DEG, IN, links_yaml, num, STROKE_TOLERANCE_YAML, vec, write  # noqa: E402, I100
 
-# machines.md, Bobcat 435 table (inches, degrees where stated).
+# The Georgia Tech file, Bobcat 435 table (inches, degrees where stated).
 a1, a2, a3, a4, d1 = 31.5423, 104.0, 54.0, 34.6133, -1.68
 r1A, r1B, r1C, r2B, r2C, r2D = 14.8486, 54.4949, 69.6644, 54.4949, 53.1519, 14.8011
 r3D, r3F, r3G, rEF, rFH, rGH, r4G = 66.3633, 7.7154, 8.65592, 40.8296, 10.9881, 12.3942, 35.9042
 alfa = 16.6878 * DEG
 ro1, roA, t01o = 6.76942, 15.6884, 0.57
 rFI = 0.576462  # r3I = r3F
-CYL = {"boom": (40.5807, 67.3780, 3.75, 2.0), "stick": (39.8290, 65.8375, 3.25, 2.0),
-       "bucket": (30.2084, 49.9174, 3.0, 1.75)}
-LIMITS_DEG = {"theta_2": (-63.0, 66.0), "theta_3": (-145.0, -22.0), "theta_4": (-154.0, 33.0)}
+CYL = {'boom': (40.5807, 67.3780, 3.75, 2.0), 'stick': (39.8290, 65.8375, 3.25, 2.0),
+       'bucket': (30.2084, 49.9174, 3.0, 1.75)}
+LIMITS_DEG = {'theta_2': (-63.0, 66.0), 'theta_3': (-145.0, -22.0), 'theta_4': (-154.0, 33.0)}
 
 
 def cos_law(p, q, opposite):
@@ -51,7 +52,7 @@ def cos_law(p, q, opposite):
 
 
 def main():
-    jd = load_geometry("jd47")
+    jd = load_geometry('jd47')
     t01A = t01o + cos_law(ro1, r1A, roA)
     tB12 = cos_law(r1B, a2, r2B)
     t12C = cos_law(a2, r2C, r1C)
@@ -60,22 +61,22 @@ def main():
     th23F = math.atan2(rFI, r3F)
     # Joint limits: theta_3, theta_4 from the previous link's x axis in that file;
     # the report's convention adds 2 pi (theta_3 in (pi, 2 pi), theta_4 in (pi, 3 pi)).
-    jlo = [jd.joint_limits_min[0], LIMITS_DEG["theta_2"][0] * DEG,
-           LIMITS_DEG["theta_3"][0] * DEG + 2 * math.pi, LIMITS_DEG["theta_4"][0] * DEG + 2 * math.pi]
-    jhi = [jd.joint_limits_max[0], LIMITS_DEG["theta_2"][1] * DEG,
-           LIMITS_DEG["theta_3"][1] * DEG + 2 * math.pi, LIMITS_DEG["theta_4"][1] * DEG + 2 * math.pi]
+    jlo = [jd.joint_limits_min[0], LIMITS_DEG['theta_2'][0] * DEG,
+           LIMITS_DEG['theta_3'][0] * DEG + 2 * math.pi, LIMITS_DEG['theta_4'][0] * DEG + 2 * math.pi]
+    jhi = [jd.joint_limits_max[0], LIMITS_DEG['theta_2'][1] * DEG,
+           LIMITS_DEG['theta_3'][1] * DEG + 2 * math.pi, LIMITS_DEG['theta_4'][1] * DEG + 2 * math.pi]
     scales = [a1 / (jd.dh.a[0] / IN), a2 / (jd.dh.a[1] / IN), a3 / (jd.dh.a[2] / IN),
               a4 / (jd.dh.a[3] / IN)]
     links = []
     for i, (lk, s) in enumerate(zip(jd.links, scales)):
         links.append(dict(name=lk.name, mass=lk.mass * s**3, com=lk.com * s,
                           inertia=lk.inertia * s**5, frame=i + 1,
-                          note=f"ESTIMATE: JD 47 {lk.name} scaled by s = {s:.4f} (a_i ratio)"))
+                          note=f'ESTIMATE: JD 47 {lk.name} scaled by s = {s:.4f} (a_i ratio)'))
     c = jd.cylinders
     text = f"""\
 # Bobcat 435 compact excavator.  SI units; every number converted here, once, from
 # the inch values of the Georgia Tech excavator-simulator parameter file (quoted in
-# shared/reference/machines.md), given beside it.  Written by
+# README "Sources"), given beside it.  Written by
 # backhoe_kinematics/scripts/make_bobcat435.py, which explains the angle conversions.
 # This machine swings with a hydraulic motor: the swing entries (linkage.swing and the
 # first two cylinders) BORROW the JD 47's swing-cylinder layout so that the same code
@@ -127,15 +128,15 @@ joint_limits:
   max: {vec(jhi)}
 links:
 {links_yaml(links)}"""
-    path = write("bobcat435", text)
+    path = write('bobcat435', text)
     import yaml
 
     geom = geometry_from_dict(yaml.safe_load(path.read_text()), source=str(path))
     lo, hi = geom.joint_range
-    print(f"wrote {path}")
-    print("stroke joint range (deg):", np.round(np.degrees(lo), 3), np.round(np.degrees(hi), 3))
+    print(f'wrote {path}')
+    print('stroke joint range (deg):', np.round(np.degrees(lo), 3), np.round(np.degrees(hi), 3))
     print("file's joint limits (deg):", np.round(np.degrees(jlo), 3), np.round(np.degrees(jhi), 3))
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     main()

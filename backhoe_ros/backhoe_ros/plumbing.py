@@ -20,7 +20,8 @@ def spin_node(factory, name: str, args=None, until=None) -> int:
     Run a node as its ``main()``: init, build, spin, shut down cleanly.
 
     A bad parameter file or value (ValueError, ParameterError among them, or a
-    parameter rclpy refuses) is a one-line message and exit status 2, not a traceback.  Spins until SIGINT/SIGTERM, or until
+    parameter rclpy refuses) is a one-line message and exit status 2, not a traceback.
+    Spins until SIGINT/SIGTERM, or until
     ``until(node)`` is true and then 0.2 s more for the last messages to go out.
     """
     import rclpy
@@ -117,8 +118,8 @@ def quiet_publisher(node, kind, topic: str, depth: int):
     """
     from rclpy.event_handler import PublisherEventCallbacks
 
-    return node.create_publisher(kind, topic, depth,
-                                 event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+    quiet = PublisherEventCallbacks(use_default_callbacks=False)
+    return node.create_publisher(kind, topic, depth, event_callbacks=quiet)
 
 
 def declare(node, name: str, default, description: str, unit: str = '', low=None, high=None,

@@ -1,22 +1,22 @@
-"""Haptic pose -> bucket target -> reverse kinematics -> cylinder setpoints, and the
-force fed back.  ROS-free; the teleop node is a thin layer over :class:`Teleop`.
+"""
+Haptic pose -> bucket target -> reverse kinematics -> cylinder setpoints, and force.
 
-Machine target: (swing theta_1 rad, tip height z0 m, reach from the swing axis m,
-bucket angle phi rad of eq. 16).  Device: the stylus position (m, the driver's frame:
-x right, y up, z toward the operator) and its pitch (rad).
+ROS-free; the teleop node is a thin layer over :class:`Teleop`.  Machine target: (swing
+theta_1 rad, tip height z0 m, reach from the swing axis m, bucket angle phi rad of eq.
+16).  Device: the stylus position (m, the driver's frame: x right, y up, z toward the
+operator) and its pitch (rad).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from pathlib import Path
-
-import numpy as np
 
 import backhoe_kinematics as bk
 from backhoe_kinematics.parameters import ParameterError, ParameterReader, read_parameter_file
 from backhoe_kinematics.rigid_body import BackhoeModel
 from backhoe_kinematics.sensing import arm_state, SensorError, tip_velocity_and_force
+import numpy as np
 
 AXES = ('swing', 'height', 'reach', 'bucket_angle')
 # Device axes (x right, y up, z toward the operator, pitch) -> machine axes (swing,
@@ -54,7 +54,7 @@ def load_teleop_params(name_or_path: str | Path = 'touch_jd47') -> TeleopParams:
 
 def teleop_params_from_reader(r: ParameterReader) -> TeleopParams:
     """Build and check TeleopParams from a parameter file's reader."""
-    pos = dict(positive=True)
+    pos = {'positive': True}
     p = TeleopParams(
         geometry=r.text('geometry'),
         workspace=r.vec('device.workspace', 3, **pos),
@@ -112,8 +112,8 @@ def check_teleop_params(p: TeleopParams):
 
 def device_to_machine(params: TeleopParams, pos, pitch) -> np.ndarray:
     """Device (x, y, z, pitch) -> machine axes (swing, height, reach, phi) displacement."""
-    return params.scale * np.array(AXIS_SIGN) * np.array([pos[0], pos[1], pos[2], pitch],
-                                                          dtype=float)
+    device = np.array([pos[0], pos[1], pos[2], pitch], dtype=float)
+    return params.scale * np.array(AXIS_SIGN) * device
 
 
 def machine_to_device(params: TeleopParams, delta) -> tuple:
@@ -123,8 +123,11 @@ def machine_to_device(params: TeleopParams, delta) -> tuple:
 
 
 def cycle_in_device_space(params, cycle, t):
-    """Device positions (…, 3) and pitches (…) that make the teleop follow the cycle
-    when it anchors on the cycle's first waypoint."""
+    """
+    Return device positions (…, 3) and pitches (…) that make the teleop follow the cycle.
+
+    When it anchors on the cycle's first waypoint.
+    """
     p, phi, _ = cycle.sample(t)
     swing = np.arctan2(p[..., 1], p[..., 0])
     reach = np.hypot(p[..., 0], p[..., 1])
@@ -156,7 +159,8 @@ class Output:
 
 
 class Teleop:
-    """The controller between the stylus and the cylinders.
+    """
+    The controller between the stylus and the cylinders.
 
     Every call of :meth:`step` gives setpoints.  Holds (the setpoints are the measured
     lengths and the force is zero) when: no cylinder state yet or an old one, the
@@ -209,11 +213,15 @@ class Teleop:
     # -- kinematics of targets ----------------------------------------------------
     def measured_target(self, theta) -> np.ndarray:
         p, phi = bk.forward_kinematics(self.geom, theta)
-        return np.array([float(theta[0]), p[2], p[0] * math.cos(theta[0]) + p[1] * math.sin(theta[0]), phi])
+        reach = p[0] * math.cos(theta[0]) + p[1] * math.sin(theta[0])
+        return np.array([float(theta[0]), p[2], reach, phi])
 
     def setpoints_for(self, target):
-        """Cylinder lengths for a target, or None if no pose inside the strokes (less
-        the margin) reaches it."""
+        """
+        Return cylinder lengths for a target.
+
+        None if no pose inside the strokes (less the margin) reaches it.
+        """
         # The planar arm in the swing-0 plane, then the target's swing: the reverse
         # displacement analysis (eqs. 17-25) without eq. 17's folding of theta_1.  Plain
         # floats and no exceptions: this runs once a pose (1 kHz), more on the boundary.
@@ -232,8 +240,11 @@ class Teleop:
         return y
 
     def reachable(self, wanted):
-        """The wanted target, or the reachable one nearest to it on the way from the
-        last reachable target (bisection), and its setpoints."""
+        """
+        Return the wanted target, or the reachable one nearest to it, and its setpoints.
+
+        The nearest on the way from the last reachable target (bisection).
+        """
         y = self.setpoints_for(wanted)
         if y is not None or self.last_reachable is None:
             return wanted, y
@@ -256,25 +267,26 @@ class Teleop:
         """pose: (position (3,), pitch) or None; state: (lengths (5,), forces (5,)) or None."""
         p = self.p
         if state is None or state_time is None or t - state_time > p.state_timeout:
-            return self._hold(None, "no cylinder state" if state is None else "cylinder state too old")
+            why = 'no cylinder state' if state is None else 'cylinder state too old'
+            return self._hold(None, why)
         y_meas = state[0]
         reason = None
         if estop:
-            reason = "estop"
+            reason = 'estop'
         elif not enable:
-            reason = "deadman released"
+            reason = 'deadman released'
         elif pose is None or pose_time is None:
-            reason = "no device pose"
+            reason = 'no device pose'
         elif t - pose_time > p.pose_timeout:
-            reason = "device pose too old"
+            reason = 'device pose too old'
         elif not (all(map(math.isfinite, pose[0])) and math.isfinite(pose[1])):
-            reason = "device pose is NaN"
+            reason = 'device pose is NaN'
         if reason is not None:
             return self._hold(y_meas, reason)
         try:
             st, F_dig = self.measured(np.asarray(y_meas, dtype=float), state[1], state_time)
         except SensorError as exc:
-            return self._hold(y_meas, f"cylinder state unusable: {exc}")
+            return self._hold(y_meas, f'cylinder state unusable: {exc}')
         # Plain floats from here to the limiter: this runs once a pose (1 kHz).
         device = (*map(float, pose[0]), float(pose[1]))
         dt = 0.0 if self.last_t is None else max(t - self.last_t, 0.0)
@@ -285,7 +297,7 @@ class Teleop:
             self.last_v = np.zeros(5)
             dt = 0.0
         a_dev, a_machine = self.anchor
-        if p.mode == "position":  # device_to_machine of the stylus' offset from the anchor
+        if p.mode == 'position':  # device_to_machine of the stylus' offset from the anchor
             d = [s * (x - x0) for s, x, x0 in zip(AXIS_SIGN, device, a_dev)]
             wanted = a_machine + p.scale * np.array(d)
         else:  # rate: the offset from the anchor beyond the dead band sets the velocity
@@ -296,7 +308,7 @@ class Teleop:
             wanted = self.last_reachable + rate * dt
         target, y_target = self.reachable(wanted)
         if y_target is None:  # not even the last reachable target is: hold where we are
-            return self._hold(y_meas, "no reachable target")
+            return self._hold(y_meas, 'no reachable target')
         self.last_reachable = target
         y_cmd, v_cmd = self._limit(y_target, dt)
         self.last_y, self.last_v, self.last_t = y_cmd, v_cmd, t
@@ -316,11 +328,14 @@ class Teleop:
         return Output(y_cmd, v_cmd, F_dev.copy(), target, None)
 
     def _limit(self, y_target, dt):
-        """(setpoints, their rates) on the way from the last setpoints to y_target in dt:
-        limited to what the cylinders can do -- speed, acceleration, and a speed from
+        """
+        Return (setpoints, their rates) on the way from the last setpoints to y_target in dt.
+
+        Limited to what the cylinders can do -- speed, acceleration, and a speed from
         which each can still stop before its margin (v^2 <= 2 a d), so that the rod is
         not driven into its end stop -- and never outside the strokes less the margin
-        (a cylinder that starts in the margin is only let out of it)."""
+        (a cylinder that starts in the margin is only let out of it).
+        """
         if dt <= 0:
             return self.last_y.copy(), np.zeros(5)
         y_out, v_out = [0.0] * 5, [0.0] * 5
@@ -329,15 +344,19 @@ class Teleop:
                 self._a_limit, self._v_limit, *self._y_range)):
             v = _clip((yt - y0) / dt, -vmax, vmax)
             v = _clip(v, v0 - a * dt, v0 + a * dt)
-            v = _clip(v, -math.sqrt(2.0 * a * max(y0 - lo, 0.0)), math.sqrt(2.0 * a * max(hi - y0, 0.0)))
+            v = _clip(v, -math.sqrt(2.0 * a * max(y0 - lo, 0.0)),
+                      math.sqrt(2.0 * a * max(hi - y0, 0.0)))
             y = _clip(y0 + v * dt, min(lo, y0), max(hi, y0))
             y_out[i], v_out[i] = y, (y - y0) / dt
         return np.array(y_out), np.array(v_out)
 
     def measured(self, y, f, state_time):
-        """(arm state, digging force on the stylus (3,), N, device axes) of a cylinder
-        reading; computed once per reading (the device's poses come faster than the
-        sensors' readings), raises SensorError for an unusable one."""
+        """
+        Return (arm state, digging force on the stylus (3,), N, device axes) of a reading.
+
+        Computed once per reading (the device's poses come faster than the sensors'
+        readings); raises SensorError for an unusable one.
+        """
         key = (state_time, y.tobytes(), np.asarray(f, dtype=float).tobytes())
         if key != self._measured[0]:
             st = arm_state(self.geom, y, np.zeros(5), f,

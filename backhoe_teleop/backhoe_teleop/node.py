@@ -1,4 +1,5 @@
-"""``ros2 run backhoe_teleop teleop``: the operator's stylus drives the backhoe.
+"""
+``ros2 run backhoe_teleop teleop``: the operator's stylus drives the backhoe.
 
 Subscribes haptic/pose (PoseStamped, m), haptic/enable (Bool, the deadman),
 backhoe/estop (Bool), backhoe/cylinders/state (CylinderState).  For every device pose
@@ -19,8 +20,8 @@ import math
 import sys
 import time
 
-import backhoe_kinematics as bk
 from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
+import backhoe_kinematics as bk
 from backhoe_ros.plumbing import (declare, diagnostic_array, HeaderAndDoubles, queued,
                                   quiet_publisher, read_header_and_doubles, spin_node)
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -87,8 +88,8 @@ class TeleopNode(Node):
         self.enable = False
         self.estop = False
         self.state = self.state_time = None
-        self.device_frame = "haptic_device"
-        self.last_hold = "starting"
+        self.device_frame = 'haptic_device'
+        self.last_hold = 'starting'
         self.pub_cmd = quiet_publisher(self, CylinderCommand, 'backhoe/cylinders/command', 10)
         self.pub_force = quiet_publisher(self, WrenchStamped, 'haptic/force_feedback', 10)
         self.pub_target = quiet_publisher(self, BucketState, 'backhoe/teleop/target', 10)
@@ -104,11 +105,11 @@ class TeleopNode(Node):
         # The two 1 kHz outputs go out as bytes; the 100 Hz target as a message.
         self._cmd_bytes, self._force_bytes = HeaderAndDoubles(10), HeaderAndDoubles(6)
         self._target = BucketState()
-        self._target.header.frame_id = "backhoe_base"
+        self._target.header.frame_id = 'backhoe_base'
         self.create_timer(0.01, self.on_timer)
         self.create_timer(1.0, self.publish_diagnostics)
-        self.get_logger().info(f"teleop of {self.geom.name} with {self.params.geometry} mapping, "
-                               f"{self.params.mode} mode")
+        self.get_logger().info(f'teleop of {self.geom.name} with {self.params.geometry} mapping, '
+                               f'{self.params.mode} mode')
 
     @staticmethod
     def tuned(params, values: dict):
@@ -161,8 +162,12 @@ class TeleopNode(Node):
         self.state_time = time.monotonic()
 
     def on_pose(self, raw: bytes) -> None:
-        """Answer this pose, then those queued behind it (plumbing.queued: a backlog after
-        a stall drains at the cost of the answers alone), at most plumbing.DRAIN_MAX in all."""
+        """
+        Answer this pose, then those queued behind it (plumbing.queued).
+
+        A backlog after a stall drains at the cost of the answers alone, at most
+        plumbing.DRAIN_MAX in all.
+        """
         self.answer(raw)
         for m in queued(self.sub_pose):
             self.answer(m)
@@ -172,7 +177,7 @@ class TeleopNode(Node):
         try:
             sec, nanosec, frame, (px, py, pz, qx, qy, qz, qw) = read_header_and_doubles(raw, 7)
         except ValueError as exc:  # never die on a message: the pose goes stale and holds
-            self.get_logger().error(f"unreadable /haptic/pose: {exc}", throttle_duration_sec=1.0)
+            self.get_logger().error(f'unreadable /haptic/pose: {exc}', throttle_duration_sec=1.0)
             return
         self.pose = ((px, py, pz), stylus_pitch(qx, qy, qz, qw))
         self.pose_time = time.monotonic()
@@ -185,13 +190,18 @@ class TeleopNode(Node):
             self.control()  # no fresh poses: keep holding (and ramping from the measured lengths)
 
     def control(self, stamp=None) -> None:
-        """One step of the core; outputs carry the stamp (sec, nanosec) of the pose they
-        answer (now, when holding on the timer)."""
+        """
+        Run one step of the core and publish its outputs.
+
+        They carry the stamp (sec, nanosec) of the pose they answer (now, when holding on
+        the timer).
+        """
         try:
-            out = self.core.step(time.monotonic(), self.pose, self.pose_time, self.enable, self.estop,
+            out = self.core.step(time.monotonic(), self.pose, self.pose_time, self.enable,
+                                 self.estop,
                                  self.state, self.state_time)
         except Exception as exc:  # never die in the control loop; hold instead
-            self.get_logger().error(f"teleop step failed: {exc}", throttle_duration_sec=1.0)
+            self.get_logger().error(f'teleop step failed: {exc}', throttle_duration_sec=1.0)
             self.core.anchor = None
             return
         if stamp is None:
@@ -199,7 +209,7 @@ class TeleopNode(Node):
         sec, nanosec = stamp
         setpoints = None if out.length is None else out.length.tolist() + out.velocity.tolist()
         if setpoints is not None and all(map(math.isfinite, setpoints)):
-            self.pub_cmd.publish(self._cmd_bytes(sec, nanosec, "", setpoints))
+            self.pub_cmd.publish(self._cmd_bytes(sec, nanosec, '', setpoints))
         self.pub_force.publish(self._force_bytes(sec, nanosec, self.device_frame,
                                                  out.wrench.tolist() + [0.0, 0.0, 0.0]))
         now = time.monotonic()
@@ -214,20 +224,20 @@ class TeleopNode(Node):
         if out.hold != self.last_hold:
             self.last_hold = out.hold
             if out.hold:
-                self.get_logger().info(f"holding: {out.hold}", throttle_duration_sec=1.0)
+                self.get_logger().info(f'holding: {out.hold}', throttle_duration_sec=1.0)
             self.publish_diagnostics()
 
     def publish_diagnostics(self) -> None:
         level = DiagnosticStatus.OK if self.last_hold is None else DiagnosticStatus.WARN
         self.pub_diag.publish(diagnostic_array(
-            self.get_clock().now().to_msg(), level, "backhoe_teleop: teleop",
-            "driving" if self.last_hold is None else f"holding: {self.last_hold}",
-            f"teleop/{self.geom.name}", {"enable": self.enable, "estop": self.estop}))
+            self.get_clock().now().to_msg(), level, 'backhoe_teleop: teleop',
+            'driving' if self.last_hold is None else f'holding: {self.last_hold}',
+            f'teleop/{self.geom.name}', {'enable': self.enable, 'estop': self.estop}))
 
 
 def main(args=None) -> int:
-    return spin_node(TeleopNode, "teleop", args)
+    return spin_node(TeleopNode, 'teleop', args)
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

@@ -1,4 +1,5 @@
-"""``ros2 run backhoe_teleop haptic_player``: an operator stand-in for demos and tests.
+"""
+``ros2 run backhoe_teleop haptic_player``: an operator stand-in for demos and tests.
 
 Publishes haptic/pose and haptic/enable at ``rate`` (1 kHz) following the report's
 desired digging trajectory (backhoe_kinematics.trajectory: reach out, plunge, drag,
@@ -16,10 +17,10 @@ import math
 import sys
 import time
 
-import numpy as np
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_ros.plumbing import declare, spin_node
 from geometry_msgs.msg import PoseStamped
+import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Bool
 
@@ -28,7 +29,8 @@ from .core import cycle_in_device_space, load_teleop_params
 
 class HapticPlayer(Node):
     def __init__(self, **kwargs):
-        super().__init__("haptic_player", **kwargs)
+        super().__init__('haptic_player', **kwargs)
+
         def fixed(name, default, description, unit='', low=None, high=None):
             return declare(self, name, default, description, unit, low, high, read_only=True)
 
@@ -41,7 +43,7 @@ class HapticPlayer(Node):
                             0.0, 60.0)
         self.loop = fixed('loop', False, 'play the cycle again and again')
         self.frame_id = fixed('frame_id', 'haptic_device', 'frame of the stylus poses')
-        self.wait_for = fixed('wait_for', 'teleop', "node that must subscribe the stylus first "
+        self.wait_for = fixed('wait_for', 'teleop', 'node that must subscribe the stylus first '
                               "('' for nobody)")
         wait_timeout = fixed('wait_timeout', 30.0, 'then it plays anyway, with a warning', 's',
                              0.0, 3600.0)
@@ -54,15 +56,17 @@ class HapticPlayer(Node):
         self.t0 = time.monotonic()
         self.done = False
         self.create_timer(1.0 / rate, self.tick)
-        self.get_logger().info(f"playing the digging cycle ({self.cycle.duration:.1f} s)")
-        pos, _ = cycle_in_device_space(self.params, self.cycle, np.linspace(0.0, self.cycle.duration, 1000))
+        self.get_logger().info(f'playing the digging cycle ({self.cycle.duration:.1f} s)')
+        every = np.linspace(0.0, self.cycle.duration, 1000)
+        pos, _ = cycle_in_device_space(self.params, self.cycle, every)
         if np.any(np.abs(pos) > self.params.workspace / 2 + 1e-9):
             self.get_logger().warning("the cycle leaves the device's workspace with this mapping: "
-                                      "a real stylus could not follow it")
+                                      'a real stylus could not follow it')
 
     def heard(self) -> bool:
         """Whether the node wait_for subscribes both /haptic/pose and /haptic/enable."""
-        return all(any(i.node_name == self.wait_for for i in self.get_subscriptions_info_by_topic(pub.topic_name))
+        return all(any(i.node_name == self.wait_for
+                       for i in self.get_subscriptions_info_by_topic(pub.topic_name))
                    for pub in (self.pub_pose, self.pub_enable))
 
     def tick(self) -> None:
@@ -73,7 +77,8 @@ class HapticPlayer(Node):
             self.next_check = now + 0.1
             self.listening = self.heard()
             if not self.listening and now > self.wait_until:
-                self.get_logger().warning(f"no {self.wait_for} subscribes the stylus: playing anyway")
+                self.get_logger().warning(
+                    f'no {self.wait_for} subscribes the stylus: playing anyway')
                 self.listening = True
             if self.listening:
                 self.t0 = now  # start_delay counts from here
@@ -88,9 +93,10 @@ class HapticPlayer(Node):
             else:
                 self.pub_enable.publish(Bool(data=False))
                 self.done = True
-                self.get_logger().info("cycle done; deadman released")
+                self.get_logger().info('cycle done; deadman released')
                 return
-        pos, pitch = cycle_in_device_space(self.params, self.cycle, min(max(t, 0.0), self.cycle.duration))
+        t = min(max(t, 0.0), self.cycle.duration)
+        pos, pitch = cycle_in_device_space(self.params, self.cycle, t)
         msg = PoseStamped()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = self.frame_id
@@ -102,8 +108,8 @@ class HapticPlayer(Node):
 
 
 def main(args=None) -> int:
-    return spin_node(HapticPlayer, "haptic_player", args, until=lambda node: node.done)
+    return spin_node(HapticPlayer, 'haptic_player', args, until=lambda node: node.done)
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())
