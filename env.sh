@@ -14,7 +14,7 @@ else
   echo "env.sh: $_bh_root/install is missing; run 'make setup' first" >&2
 fi
 # The PyPI wheels install into the venv, which has no local_setup.* for setup.bash to
-# chain: put it back on the ament index (ros2-from-pypi.md, pitfall 3).
+# chain: put it back on the ament index (README, "ROS 2 from PyPI").
 if [ ! -d /opt/ros/jazzy ] && [ -d "$_bh_root/.venv/share/ament_index" ]; then
   case ":${AMENT_PREFIX_PATH:-}:" in
     *":$_bh_root/.venv:"*) ;;

@@ -15,7 +15,7 @@
    bare Pinocchio aba and RTB fdyn, the integrator's energy error (dynamics.py).
 6. The bags: writer throughput, and the recorder's losses at 5000 msg/s (bag.py).
 
-The machine's speed drifts (by a third to a half on the development VM): the bare
+The machine's speed can drift (by a third to a half on a shared 2-core VM): the bare
 relay and the bare aba of the same run say how fast it was.
 
 Everything on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).

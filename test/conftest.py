@@ -73,7 +73,7 @@ class RosEnv:
         self._thread.start()
 
     def close(self):
-        # Stop and join the executor before shutting rclpy down (ros2-from-pypi.md).
+        # Stop and join the executor before shutting rclpy down (README, "ROS 2 from PyPI").
         self._stop.set()
         if self._thread.is_alive():
             self._thread.join(timeout=5)

@@ -17,10 +17,11 @@ from ros2run import executable, ros2_run, stop  # noqa: E402
 
 
 def readme_commands():
-    """Every `ros2 run PKG EXE ARGS...` line of the README, as written."""
+    """Every `ros2 run PKG EXE ARGS...` line of the README for this suite's packages, as
+    written (the lab PC's robot_state_publisher is not on these machines)."""
     found = []
     for line in (ROOT / "README.md").read_text().splitlines():
-        m = re.match(r"\s*ros2 run (\w+) (\w+)(.*)$", line)
+        m = re.match(r"\s*ros2 run (backhoe_\w+) (\w+)(.*)$", line)
         if m:
             args = m.group(3).split("#")[0].replace("&", " ").split()
             found.append((m.group(1), m.group(2), tuple(args)))

@@ -1,5 +1,5 @@
 # Hydraulics and soil of the simulated Bobcat 435 (backhoe_dynamics).  SI units; the
-# GT excavator simulator's startup file (shared/reference/machines.md) where it gives a
+# GT excavator simulator's startup file (README "Sources") where it gives a
 # value, otherwise as the JD 47's file.
 geometry: bobcat435
 hydraulics:

@@ -1,7 +1,7 @@
 # Hydraulics and soil of the simulated JD 47 (backhoe_dynamics).  SI units; sources
 # beside each value.  Where the JD 47 has no published figure, the Georgia Tech
 # excavator simulator's startup file (Bobcat 435, partly Purdue excavator data, quoted
-# in shared/reference/machines.md) is used and scaled as stated: ESTIMATES.
+# in the Georgia Tech excavator-simulator parameter file, see README "Sources") is used and scaled as stated: ESTIMATES.
 geometry: jd47
 hydraulics:
   bulk_modulus: 1.0342e+9  # Pa: 150000 psi, GT simulator startup file

@@ -1,6 +1,6 @@
 # Bobcat 435 compact excavator.  SI units; every number converted here, once, from
 # the inch values of the Georgia Tech excavator-simulator parameter file (quoted in
-# shared/reference/machines.md), given beside it.  Written by
+# README "Sources"), given beside it.  Written by
 # backhoe_kinematics/scripts/make_bobcat435.py, which explains the angle conversions.
 # This machine swings with a hydraulic motor: the swing entries (linkage.swing and the
 # first two cylinders) BORROW the JD 47's swing-cylinder layout so that the same code

@@ -54,7 +54,7 @@ linkage:
     theta_G34: 1.6580627646912078  # 95.0000 deg, fitted
 cylinders:  # order: swing 1 (y_c(1)), swing 2 (y_c(2)), boom, stick, bucket
   # Strokes: stick and bucket, and the boom maximum, from a Georgia Tech simulator file
-  # derived from the JD backhoe code (machines.md: likely, not certain): stick
+  # derived from the JD backhoe code (README "Sources": likely, not certain): stick
   # 27.25-44.625 in, bucket 23.375-37.125 in, boom max 44.625 in.  Boom minimum and the
   # swing cylinders: estimates, built with the same dead length (closed length - stroke
   # = 9.7500 in) as the stick and bucket cylinders.

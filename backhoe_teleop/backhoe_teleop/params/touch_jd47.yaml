@@ -1,7 +1,7 @@
 # Teleoperation of the JD 47 from a Geomagic Touch (PHANToM Omni).  SI units.
 # Device frame (the Touch's driver): x to the operator's right, y up, z toward the
 # operator; origin at the workspace centre.  Workspace 160 x 120 x 70 mm, maximum
-# force 3.3 N, continuous 0.88 N (shared/reference/machines.md).
+# force 3.3 N, continuous 0.88 N (Geomagic Touch data sheet, README "Sources").
 geometry: jd47
 device:
   workspace: [0.160, 0.120, 0.070]  # m, x y z extents (Touch data sheet)
@@ -33,7 +33,7 @@ force:
 safety:
   pose_timeout: 0.05  # s: an older device pose holds the machine
   # s: an older cylinder state holds the machine (50-125 readings missed at 200-500 Hz).
-  # Not 0.1 s: on the loaded 2-core development VM the demo's simulator stalled 116 ms
-  # once in four runs, and the hold re-anchored the mapping mid-cycle.  The setpoints do
-  # not depend on the state between holds (only the force fed back and the anchor do).
+  # Not 0.1 s: on a loaded machine the simulator's readings can pause for over 0.1 s,
+  # and a hold re-anchors the mapping mid-cycle.  Between holds the setpoints do not
+  # depend on the state (only the force fed back and the anchor do).
   state_timeout: 0.25
