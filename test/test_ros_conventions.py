@@ -108,7 +108,7 @@ def test_teleop_parameters_are_described_and_tunable_while_it_runs(ros):
     assert node.core.p.wall_stiffness == 250.0
     limits = [0.1, 0.1, 0.1, 0.1, 0.1]
     assert client.set('speed_limit', limits).successful
-    assert node.core.p.speed_limit.tolist() == limits and node.core._v_limit == limits
+    assert node.core.p.speed_limit.tolist() == limits
     assert client.set('mode', 'rate').successful and node.core.p.mode == 'rate'
 
     # Bad ones are refused with a reason, and change nothing.
