@@ -140,8 +140,8 @@ def test_player_holds_the_start_pose_until_the_teleop_listens(ros):
         Parameter("rate", value=200.0), Parameter("start_delay", value=0.2)]))
     other = ros.add(_Ear(ros.context, "recorder"))
     ros.start()
-    assert wait_for(lambda: len(other.poses) > 100)  # 0.5 s of poses, and more
-    time.sleep(1.0)
+    # 1.5 s of poses at 200 Hz, well past the start delay: counted, not slept.
+    assert wait_for(lambda: len(other.poses) > 300, timeout=30)
     assert np.ptp(np.array(other.poses), axis=0).max() < 1e-12  # all the start pose
     teleop = ros.add(_Ear(ros.context, "teleop"))  # the executor takes it while spinning
     assert wait_for(lambda: len(teleop.poses) > 400, timeout=10)  # 2 s of poses
