@@ -110,9 +110,10 @@ def geometry_from_reader(r: ParameterReader, check_strokes: bool = True) -> Geom
         bucket_mode=1,
     )
     geom = _with_bucket_mode(geom)
+    geom = replace(geom, joint_range=lkmod.stroke_joint_range(geom))
     if check_strokes:
         _check_strokes(r, geom)
-    return replace(geom, joint_range=lkmod.stroke_joint_range(geom))
+    return geom
 
 
 def _with_bucket_mode(geom: Geometry) -> Geometry:
@@ -136,6 +137,6 @@ def _check_strokes(r: ParameterReader, geom: Geometry, samples: int = 201) -> No
                 f"the {cyl.names[i]} cylinder's stroke [{cyl.min_length[i]:.4f}, "
                 f'{cyl.max_length[i]:.4f}] m reaches a dead point of its linkage (smallest '
                 f'transmission sine {np.nanmin(margin):.3f}): its triangles cannot close')
-    lo, hi = lkmod.stroke_joint_range(geom)
+    lo, hi = geom.joint_range
     if not hi[0] > lo[0]:
         raise r.error('cylinders.min_length', 'swing strokes give no swing arc')

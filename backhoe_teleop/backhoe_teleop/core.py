@@ -79,10 +79,6 @@ def teleop_params_from_reader(r: ParameterReader) -> TeleopParams:
     return p
 
 
-# The file keys of the fields that check_teleop_params checks beyond their sign.
-_KEYS = {'scale': 'mapping.scale', 'mode': 'mapping.mode'}
-
-
 def check_teleop_params(p: TeleopParams):
     """
     Return (file key, reason) of the first thing wrong with p, or None.
@@ -91,9 +87,9 @@ def check_teleop_params(p: TeleopParams):
     loader asks for, a known mode, no zero scale (the mapping is inverted).
     """
     if p.mode not in MODES:
-        return _KEYS['mode'], f'{p.mode!r} must be one of {list(MODES)}'
+        return 'mapping.mode', f'{p.mode!r} must be one of {list(MODES)}'
     if not np.all(np.isfinite(p.scale)) or np.any(p.scale == 0):
-        return _KEYS['scale'], f'{p.scale.tolist()} must be finite and non-zero'
+        return 'mapping.scale', f'{p.scale.tolist()} must be finite and non-zero'
     checks = (('device.max_force', [p.max_force], 0.0, False),
               ('setpoints.speed_limit', p.speed_limit, 0.0, False),
               ('setpoints.acceleration_limit', p.acceleration_limit, 0.0, False),

@@ -32,7 +32,7 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from std_msgs.msg import Bool
 
-from .core import AXES, check_teleop_params, load_teleop_params, MODES, target_to_pose, Teleop
+from .core import AXES, load_teleop_params, MODES, target_to_pose, Teleop
 
 # The tunables: ROS parameter -> (TeleopParams field, description, unit, range).
 TUNABLES = {
@@ -76,10 +76,7 @@ class TeleopNode(Node):
             default = default.tolist() if isinstance(default, np.ndarray) else default
             values[name] = declare(self, name, default, text, unit,
                                    *(bounds if bounds else (None, None)))
-        params = self.tuned(params, values)
-        if isinstance(params, str):
-            raise ValueError(f'teleop: {params}')
-        self.params = params
+        self.params = self.tuned(params, values)
         self.target_period = 1.0 / rate if rate > 0 else 0.0
         self.last_target_time = -math.inf
         self.core = Teleop(self.geom, self.params)
@@ -114,9 +111,9 @@ class TeleopNode(Node):
     @staticmethod
     def tuned(params, values: dict):
         """
-        Return params with the tunables' values, or the reason they are refused (a str).
+        Return params with the tunables' values; ValueError if an array has the wrong size.
 
-        Shapes and types here; the rules on values are the core's (check_teleop_params).
+        Shapes here; the rules on values are the core's (Teleop.set_params).
         """
         fields = {}
         for name, value in values.items():
@@ -125,21 +122,17 @@ class TeleopNode(Node):
             if isinstance(old, np.ndarray):
                 value = np.asarray(value, dtype=float)
                 if value.shape != old.shape:
-                    return f'{name}: expected {old.size} numbers, got {value.size}'
+                    raise ValueError(f'{name}: expected {old.size} numbers, got {value.size}')
             fields[field] = value
-        new = replace(params, **fields)
-        problem = check_teleop_params(new)
-        return f'{name if len(values) == 1 else "parameters"}: {problem[1]}' if problem else new
+        return replace(params, **fields)
 
     def on_parameters(self, changes) -> SetParametersResult:
         """Validate a change of the tunables and apply it whole, or refuse it whole."""
         values = {p.name: p.value for p in changes if p.name in TUNABLES}
         if not values:
             return SetParametersResult(successful=True)
-        new = self.tuned(self.params, values)
-        if isinstance(new, str):
-            return SetParametersResult(successful=False, reason=new)
         try:
+            new = self.tuned(self.params, values)
             self.core.set_params(new)
         except ValueError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
