@@ -10,15 +10,12 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ('backhoe_ros', 'backhoe_kinematics', 'backhoe_dynamics', 'backhoe_teleop',
             'backhoe_bag')
-# The parameter-file generators (backhoe_kinematics/scripts) are development tools, not
-# installed: their YAML templates are lines of the files they write.
-EXCLUDE = [str(ROOT / 'backhoe_kinematics' / 'scripts')]
 
 
 @pytest.mark.parametrize('tool', ['ament_flake8', 'ament_pep257'])
 def test_the_packages_are_lint_clean(tool):
     exe = shutil.which(tool)
     assert exe, f'{tool} is not installed (tools/requirements-py.txt)'
-    out = subprocess.run([exe, '--exclude', *EXCLUDE, '--', *(str(ROOT / p) for p in PACKAGES)],
+    out = subprocess.run([exe, *(str(ROOT / p) for p in PACKAGES)],
                          capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stdout[-6000:] + out.stderr[-2000:]

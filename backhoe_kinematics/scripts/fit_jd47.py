@@ -10,13 +10,16 @@ that the cylinder strokes reproduce the published dealer figures:
 * maximum digging depth: 91 in below ground, boom pivot 14 in above ground
 * swing arc 180 deg (two swing cylinders) and bucket rotation 180 deg
 
-with the strokes of the Georgia Tech simulator file (README "Sources") (stick 27.25-44.625 in, bucket
-23.375-37.125 in, boom max 44.625 in).  The problem has more unknowns than targets, so
-each dimension is pulled weakly toward a prior (a plausible layout for a backhoe of this
-size) and every linkage is kept away from its dead points (transmission angles of at
-least 15 deg).  It prints the residuals and writes them into the parameter file.
+with the strokes of the Georgia Tech simulator file (README "Sources"): stick
+27.25-44.625 in, bucket 23.375-37.125 in, boom max 44.625 in.  The problem has more
+unknowns than targets, so each dimension is pulled weakly toward a prior (a plausible
+layout for a backhoe of this size) and every linkage is kept away from its dead
+points (transmission angles of at least 15 deg).  It prints the residuals and writes
+them into the parameter file.
 
 Run:  python backhoe_kinematics/scripts/fit_jd47.py        (about 10-30 s)
+The optimum depends on the SciPy and NumPy versions (a local optimiser on a fit with
+more unknowns than targets): a rerun may move the estimate by tenths of an inch.
 Replace the estimate with measured values as soon as somebody takes a tape measure
 to the machine: edit the YAML, keep the comments honest.
 """
@@ -36,8 +39,8 @@ from backhoe_kinematics.arm import forward_kinematics  # noqa: E402, I100
 from backhoe_kinematics.linkage import cylinders_to_joints, linkage_margins  # noqa: E402, I100
 from backhoe_kinematics.loader import geometry_from_dict  # noqa: E402, I100
 from backhoe_kinematics.parameters import ParameterError  # noqa: E402, I100
-from paramfile import (DEG, IN, JD47_MASS_PROPERTIES, LB, LB_IN2, links_yaml, num,  # noqa: E402, I100
-                       PSI, STROKE_TOLERANCE_YAML, vec, write)
+from paramfile import (DEG, IN, JD47_MASS_PROPERTIES, LB, LB_IN2,  # noqa: E402, I100
+                       links_yaml, num, PSI, STROKE_TOLERANCE_YAML, vec, write)
 
 # Published (JD dealer specification, README "Sources"), inches and degrees.
 REACH_AT_GROUND = 114.0
@@ -67,7 +70,7 @@ PRIOR_WEIGHT = 0.02
 
 def swing_layout():
     """
-    The swing triangle (Fig. 4) in closed form, inches and radians.
+    Lay out the swing triangle (Fig. 4) in closed form, inches and radians.
 
     Swing cylinders built like the others (dead length 9.75 in), 20 in from the swing
     pivot to the base pins J and 6 in to the swing-link pins K (estimates); the maximum
@@ -82,13 +85,13 @@ def swing_layout():
     beta = alpha_min + 0.5 * SWING_ARC * DEG
     theta_10K = 10.0 * DEG  # K 10 deg off the arm's centre line (estimate)
     theta_MJ0 = beta - (math.pi / 2 - theta_10K)
-    return dict(r_0M=r_0J * math.sin(theta_MJ0), r_JM=r_0J * math.cos(theta_MJ0),
-                r_QK=r_0K * math.cos(theta_10K), p_1K_z=r_0K * math.sin(theta_10K),
-                y_min=y_min, y_max=y_max)
+    return {'r_0M': r_0J * math.sin(theta_MJ0), 'r_JM': r_0J * math.cos(theta_MJ0),
+            'r_QK': r_0K * math.cos(theta_10K), 'p_1K_z': r_0K * math.sin(theta_10K),
+            'y_min': y_min, 'y_max': y_max}
 
 
 def geometry_dict(p, swing):
-    """The parameter mapping (SI) for an unknown vector p (in, deg)."""
+    """Build the parameter mapping (SI) for an unknown vector p (in, deg)."""
     v = dict(zip(NAMES, p))
     ang = {k: v[k] * DEG for k in NAMES if k.startswith('theta')}
     lin = {k: v[k] * IN for k in NAMES if not k.startswith('theta')}
@@ -111,7 +114,8 @@ def geometry_dict(p, swing):
                         'theta_G34')},
         },
         'cylinders': {'min_length': [m * IN for m in mins], 'max_length': [m * IN for m in maxs],
-                      'bore': [0.05] * 5, 'rod': [0.025] * 5, 'relief_pressure': 1.7e7, 'stroke_tolerance': 0.002},
+                      'bore': [0.05] * 5, 'rod': [0.025] * 5, 'relief_pressure': 1.7e7,
+                      'stroke_tolerance': 0.002},
         'links': [{'mass': 1.0, 'com': [0.0, 0.0, 0.0], 'inertia': eye} for _ in range(4)],
         'joint_limits': {'min': [-4.0] * 4, 'max': [10.0] * 4},
     }
@@ -134,7 +138,8 @@ def workspace(geom, n=31):
 def _tip(geom, u):
     """Tip (horizontal distance, height) for normalised strokes u in [0, 1]^3, swing 0."""
     c = geom.cylinders
-    y = c.min_length + np.concatenate([[0.5, 0.5], np.clip(u, 0, 1)]) * (c.max_length - c.min_length)
+    u = np.concatenate([[0.5, 0.5], np.clip(u, 0, 1)])
+    y = c.min_length + u * (c.max_length - c.min_length)
     theta = cylinders_to_joints(geom, y, check=False)
     theta[0] = 0.0
     p, _ = forward_kinematics(geom, theta)
@@ -143,8 +148,10 @@ def _tip(geom, u):
 
 def reach_and_depth(geom):
     """
-    (reach at ground, depth below ground), inches: the best grid point, polished by a
-    bounded local optimisation so that both are smooth functions of the dimensions.
+    Find the reach at ground and the depth below ground, inches.
+
+    The best grid point, polished by a bounded local optimisation so that both are
+    smooth functions of the dimensions.
     """
     x, z = workspace(geom)
     n = x.shape[0]
@@ -164,6 +171,8 @@ def reach_and_depth(geom):
 
 def transmission_excess(geom, n=31):
     """
+    Measure how near the linkages come to their dead points.
+
     For the boom, stick and bucket linkages: how far each triangle's cosine goes past
     cos(MIN_TRANSMISSION) along the stroke (0 where the angle stays inside).  Unclipped,
     so that the fit is pushed back even from linkages that cannot close at all.
@@ -180,7 +189,8 @@ def transmission_excess(geom, n=31):
     stick = excess(lk.r_2C, lk.r_2D, ys[1])
     # Bucket: E-F-H (eq. 7), then O3-H-G (eq. 11) and F-H-G (the four-bar's toggle).
     F, E = np.array(lk.pin_F), np.array(lk.pin_E)
-    th_EFH = np.arccos(np.clip((lk.r_EF**2 + lk.r_FH**2 - ys[2] ** 2) / (2 * lk.r_EF * lk.r_FH), -1, 1))
+    cos_EFH = (lk.r_EF**2 + lk.r_FH**2 - ys[2] ** 2) / (2 * lk.r_EF * lk.r_FH)
+    th_EFH = np.arccos(np.clip(cos_EFH, -1, 1))
     ang = math.atan2(E[1] - F[1], E[0] - F[0]) - th_EFH
     H = F[:, None] + lk.r_FH * np.array([np.cos(ang), np.sin(ang)])
     r_3H = np.hypot(H[0], H[1])
@@ -213,7 +223,7 @@ def residuals(p, swing, report=False):
     res = np.concatenate([[reach - REACH_AT_GROUND, depth - DEPTH, rotation - BUCKET_ROTATION],
                           pen, PRIOR_WEIGHT * (p - PRIOR) / SCALE * 10.0])
     if report:
-        return dict(reach=reach, depth=depth, rotation=rotation, geom=geom)
+        return {'reach': reach, 'depth': depth, 'rotation': rotation, 'geom': geom}
     return res
 
 
@@ -273,12 +283,19 @@ def render(p, swing, geom, res) -> str:
             # CAD frame at the bucket pivot O3 (x toward the tip): move to frame 4 at O4.
             com_in = com_in - np.array([a4, 0.0, 0.0])
             note += f'; CAD origin at O3, so x - a4 ({a4:.4f} in) for frame 4 at the tip'
-        links.append(dict(name=name, mass=mp['mass'] * LB, com=com_in * IN,
-                          inertia=np.array(mp['inertia']) * LB_IN2, note=note,
-                          frame=frames[name]))
+        links.append({'name': name, 'mass': mp['mass'] * LB, 'com': com_in * IN,
+                      'inertia': np.array(mp['inertia']) * LB_IN2, 'note': note,
+                      'frame': frames[name]})
     c = geom.cylinders
     mins_in = c.min_length / IN
     maxs_in = c.max_length / IN
+    # The long comments of the file, built here to keep the template's lines short.
+    swing_note = 'Fig. 4 (top view), eqs. 1-2, 26-31, 44-50. Closed-form layout, see'
+    limits_deg = (f"min {', '.join(f'{x:.3f}' for x in np.degrees(lo))}; "
+                  f"max {', '.join(f'{x:.3f}' for x in np.degrees(hi))}")
+    weight_lb = sum(m['mass'] for m in JD47_MASS_PROPERTIES.values())
+    tolerance = STROKE_TOLERANCE_YAML
+    p1k = f"{swing['p_1K_z']:.4f} in, estimate (theta_10K = 10 deg)"
     return f"""\
 # John Deere Model 47 backhoe: the machine of Frankel's report.  SI units throughout;
 # every number converted here, once, from the inch/pound source given beside it.
@@ -302,11 +319,11 @@ dh:  # report Table 1: a(i), alpha(i), d(i); theta(i) are the joint variables
   alpha: {vec([math.pi / 2, 0, 0, 0])}  # Table 1: 90, 0, 0, 0 deg
   d: [0.0, 0.0, 0.0, 0.0]  # Table 1; the boom pivot is at the swing frame's height
 linkage:
-  swing:  # Fig. 4 (top view), eqs. 1-2, 26-31, 44-50. Closed-form layout, see fit_jd47.swing_layout
+  swing:  # {swing_note} fit_jd47.swing_layout
     r_0M: {num(swing['r_0M'] * IN)}  # {swing['r_0M']:.4f} in, estimate (r_0J = 20 in)
     r_JM: {num(swing['r_JM'] * IN)}  # {swing['r_JM']:.4f} in, estimate, set by the 180 deg arc
     r_QK: {num(swing['r_QK'] * IN)}  # {swing['r_QK']:.4f} in, estimate (r_0K = 6 in)
-    p_1K_z: {num(swing['p_1K_z'] * IN)}  # {swing['p_1K_z']:.4f} in, estimate (theta_10K = 10 deg)
+    p_1K_z: {num(swing['p_1K_z'] * IN)}  # {p1k}
   boom:  # Fig. 5, eqs. 3-4, 32-33, 53-57
     r_1A: {L('r_1A')}
     theta_01A: {A('theta_01A')}
@@ -341,9 +358,9 @@ cylinders:  # order: swing 1 (y_c(1)), swing 2 (y_c(2)), boom, stick, bucket
   bore: {vec(np.array([2.0, 2.0, 2.75, 2.5, 2.5]) * IN)}
   rod: {vec(np.array([1.125, 1.125, 1.5, 1.25, 1.25]) * IN)}
   relief_pressure: {num(2500 * PSI)}  # Pa: 2500 psi relief valve setting, dealer spec
-{STROKE_TOLERANCE_YAML}# Joint limits: what the strokes allow (computed from the fitted linkage), rad, in the
+{tolerance}# Joint limits: what the strokes allow (computed from the fitted linkage), rad, in the
 # report's convention (theta_3 in (pi, 2 pi), theta_4 in (pi, 3 pi)).
-# deg: min {', '.join(f'{x:.3f}' for x in np.degrees(lo))}; max {', '.join(f'{x:.3f}' for x in np.degrees(hi))}
+# deg: {limits_deg}
 joint_limits:
   min: {vec(lo)}
   max: {vec(hi)}
@@ -355,7 +372,7 @@ joint_limits:
 # x, between the joints).  For the bucket a COM at x = +7.79 in can only lie inside the
 # bucket if the CAD origin is the bucket pivot O3 with x toward the tip, so the COM is
 # moved by -a4 along x4 into DH frame 4 (origin at the tip).  Inertia axes are taken
-# parallel to the DH axes.  These four parts weigh {sum(m['mass'] for m in JD47_MASS_PROPERTIES.values()):.1f} lb of the published
+# parallel to the DH axes.  These four parts weigh {weight_lb:.1f} lb of the published
 # 1013 lb backhoe (the frame, stabilisers and seat are not in the model).
 links:
 {links_yaml(links)}"""

@@ -2,8 +2,8 @@
 """
 Write params/bobcat435.yaml from the Bobcat 435's public parameter file.
 
-Source: the Georgia Tech excavator-simulator parameter file quoted in
-the Georgia Tech simulator parameter file (README "Sources") (inches; same r_xy naming as the report).  Its
+Source: the Georgia Tech excavator-simulator parameter file (README "Sources"), in
+inches, with the same r_xy naming as the report.  Its
 figures are drawn mirrored to the DH frames (x toward the previous joint), so its
 angles turn into the report's as follows, checked by the joint limits it states:
 
@@ -32,7 +32,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from backhoe_kinematics.loader import geometry_from_dict, load_geometry  # noqa: E402, I100
-from paramfile import DEG, IN, links_yaml, num, STROKE_TOLERANCE_YAML, vec, write  # noqa: E402, I100
+from paramfile import (DEG, IN, links_yaml, num, STROKE_TOLERANCE_YAML, vec,  # noqa: E402, I100
+                       write)
 
 # The Georgia Tech file, Bobcat 435 table (inches, degrees where stated).
 a1, a2, a3, a4, d1 = 31.5423, 104.0, 54.0, 34.6133, -1.68
@@ -61,18 +62,36 @@ def main():
     th23F = math.atan2(rFI, r3F)
     # Joint limits: theta_3, theta_4 from the previous link's x axis in that file;
     # the report's convention adds 2 pi (theta_3 in (pi, 2 pi), theta_4 in (pi, 3 pi)).
-    jlo = [jd.joint_limits_min[0], LIMITS_DEG['theta_2'][0] * DEG,
-           LIMITS_DEG['theta_3'][0] * DEG + 2 * math.pi, LIMITS_DEG['theta_4'][0] * DEG + 2 * math.pi]
-    jhi = [jd.joint_limits_max[0], LIMITS_DEG['theta_2'][1] * DEG,
-           LIMITS_DEG['theta_3'][1] * DEG + 2 * math.pi, LIMITS_DEG['theta_4'][1] * DEG + 2 * math.pi]
+    turn = [0.0, 0.0, 2 * math.pi, 2 * math.pi]
+    jlo = [jd.joint_limits_min[0]] + [LIMITS_DEG[k][0] * DEG + turn[i]
+                                      for i, k in enumerate(('theta_2', 'theta_3', 'theta_4'), 1)]
+    jhi = [jd.joint_limits_max[0]] + [LIMITS_DEG[k][1] * DEG + turn[i]
+                                      for i, k in enumerate(('theta_2', 'theta_3', 'theta_4'), 1)]
     scales = [a1 / (jd.dh.a[0] / IN), a2 / (jd.dh.a[1] / IN), a3 / (jd.dh.a[2] / IN),
               a4 / (jd.dh.a[3] / IN)]
     links = []
     for i, (lk, s) in enumerate(zip(jd.links, scales)):
-        links.append(dict(name=lk.name, mass=lk.mass * s**3, com=lk.com * s,
-                          inertia=lk.inertia * s**5, frame=i + 1,
-                          note=f'ESTIMATE: JD 47 {lk.name} scaled by s = {s:.4f} (a_i ratio)'))
+        links.append({'name': lk.name, 'mass': lk.mass * s**3, 'com': lk.com * s,
+                      'inertia': lk.inertia * s**5, 'frame': i + 1,
+                      'note': f'ESTIMATE: JD 47 {lk.name} scaled by s = {s:.4f} (a_i ratio)'})
     c = jd.cylinders
+    # The long comments of the file, built here to keep the template's lines short.
+    note = {
+        't01A': ('2 pi - t01A; t01A = t01o + acos((ro1^2 + r1A^2 - roA^2)/(2 ro1 r1A)) = '
+                 f'{math.degrees(t01A):.4f} deg (t01o {t01o} rad, ro1 {ro1}, roA {roA} in)'),
+        'tB12': f'tB12 = {math.degrees(tB12):.4f} deg by the cosine law (r1B, a2, r2B = {r2B} in)',
+        't12C': f't12C = {math.degrees(t12C):.4f} deg by the cosine law (a2, r2C, r1C = {r1C} in)',
+        'tD23': f'tD23 = {math.degrees(tD23):.4f} deg by the cosine law (r2D, a3, r3D = {r3D} in)',
+        'tG34': f'tG34 = {math.degrees(tG34):.4f} deg by the cosine law (r3G, a4, r4G = {r4G} in)',
+        'limits': (f"theta_2 {LIMITS_DEG['theta_2']}, theta_3 {LIMITS_DEG['theta_3']},"),
+    }
+    arm = ('boom', 'stick', 'bucket')
+    cyl = {}
+    for j, key in enumerate(('min_length', 'max_length', 'bore', 'rod')):
+        values = [getattr(c, key)[0], getattr(c, key)[1]] + [CYL[k][j] * IN for k in arm]
+        inches = ', '.join(str(CYL[k][j]) for k in arm)
+        what = 'boom/stick/bucket in' if j == 0 else 'in'
+        cyl[key] = f'{vec(values)}  # {what}: {inches}'
     text = f"""\
 # Bobcat 435 compact excavator.  SI units; every number converted here, once, from
 # the inch values of the Georgia Tech excavator-simulator parameter file (quoted in
@@ -95,15 +114,15 @@ linkage:
     p_1K_z: {num(jd.linkage.p_1K_z)}
   boom:
     r_1A: {num(r1A * IN)}  # r1A = {r1A} in
-    theta_01A: {num(2 * math.pi - t01A)}  # 2 pi - t01A; t01A = t01o + acos((ro1^2 + r1A^2 - roA^2)/(2 ro1 r1A)) = {math.degrees(t01A):.4f} deg (t01o {t01o} rad, ro1 {ro1}, roA {roA} in)
+    theta_01A: {num(2 * math.pi - t01A)}  # {note['t01A']}
     r_1B: {num(r1B * IN)}  # r1B = {r1B} in
-    theta_B12: {num(tB12)}  # tB12 = {math.degrees(tB12):.4f} deg by the cosine law (r1B, a2, r2B = {r2B} in)
+    theta_B12: {num(tB12)}  # {note['tB12']}
     sense: -1  # boom cylinder below the boom: extending it raises the boom
   stick:
     r_2C: {num(r2C * IN)}  # r2C = {r2C} in
-    theta_12C: {num(t12C)}  # t12C = {math.degrees(t12C):.4f} deg by the cosine law (a2, r2C, r1C = {r1C} in)
+    theta_12C: {num(t12C)}  # {note['t12C']}
     r_2D: {num(r2D * IN)}  # r2D = {r2D} in
-    theta_D23: {num(tD23)}  # tD23 = {math.degrees(tD23):.4f} deg by the cosine law (r2D, a3, r3D = {r3D} in)
+    theta_D23: {num(tD23)}  # {note['tD23']}
     sense: 1
   bucket:
     r_3F: {num(math.hypot(r3F, rFI) * IN)}  # |(r3I, rFI)| = |({r3F}, {rFI})| in
@@ -113,14 +132,14 @@ linkage:
     r_FH: {num(rFH * IN)}  # rFH = {rFH} in
     r_GH: {num(rGH * IN)}  # rGH = {rGH} in
     r_3G: {num(r3G * IN)}  # r3G = {r3G} in
-    theta_G34: {num(tG34)}  # tG34 = {math.degrees(tG34):.4f} deg by the cosine law (r3G, a4, r4G = {r4G} in)
+    theta_G34: {num(tG34)}  # {note['tG34']}
 cylinders:  # swing 1, swing 2 (BORROWED from jd47), boom, stick, bucket
-  min_length: {vec([c.min_length[0], c.min_length[1]] + [CYL[k][0] * IN for k in ("boom", "stick", "bucket")])}  # boom/stick/bucket in: {CYL['boom'][0]}, {CYL['stick'][0]}, {CYL['bucket'][0]}
-  max_length: {vec([c.max_length[0], c.max_length[1]] + [CYL[k][1] * IN for k in ("boom", "stick", "bucket")])}  # in: {CYL['boom'][1]}, {CYL['stick'][1]}, {CYL['bucket'][1]}
-  bore: {vec([c.bore[0], c.bore[1]] + [CYL[k][2] * IN for k in ("boom", "stick", "bucket")])}  # in: {CYL['boom'][2]}, {CYL['stick'][2]}, {CYL['bucket'][2]}
-  rod: {vec([c.rod[0], c.rod[1]] + [CYL[k][3] * IN for k in ("boom", "stick", "bucket")])}  # in: {CYL['boom'][3]}, {CYL['stick'][3]}, {CYL['bucket'][3]}
+  min_length: {cyl['min_length']}
+  max_length: {cyl['max_length']}
+  bore: {cyl['bore']}
+  rod: {cyl['rod']}
   relief_pressure: {num(193e5)}  # Pa: 193 bar, that simulator's startup file
-{STROKE_TOLERANCE_YAML}# Joint limits of that file (deg): theta_2 {LIMITS_DEG['theta_2']}, theta_3 {LIMITS_DEG['theta_3']},
+{STROKE_TOLERANCE_YAML}# Joint limits of that file (deg): {note['limits']}
 # theta_4 {LIMITS_DEG['theta_4']}, measured from the previous link's x axis; the report's
 # convention adds 2 pi to theta_3 and theta_4.  Swing: the JD 47's arc (borrowed).
 joint_limits:

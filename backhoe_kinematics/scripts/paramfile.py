@@ -19,26 +19,26 @@ PARAMS = Path(__file__).resolve().parents[1] / 'backhoe_kinematics' / 'params'
 
 # The report's appendix (Pro/ENGINEER, pounds and inches, about the COM, ASM_DEF_CSYS).
 JD47_MASS_PROPERTIES = {
-    'swing': dict(mass=7.4799154e01, com=(-7.9450335e00, 3.2953767e00, 6.6521587e-02),
-                  inertia=((2.3229143e03, -5.2539074e02, 5.7118446e01),
-                           (-5.2539074e02, 5.2772512e03, 1.0302013e01),
-                           (5.7118446e01, 1.0302013e01, 5.3568896e03)),
-                  cad='BASE ASSEMBLY WITH CYLINDERS'),
-    'boom': dict(mass=1.0892037e02, com=(-2.6439663e01, 3.1270699e00, 0.0),
-                 inertia=((2.0186501e03, 7.6399946e02, 0.0),
-                          (7.6399946e02, 1.5264085e04, 0.0),
-                          (0.0, 0.0, 1.6083935e04)),
-                 cad='BOOM ASSEMBLY WITH CYLINDER'),
-    'stick': dict(mass=9.5274297e01, com=(-2.3363210e01, 2.8479407e00, 0.0),
-                  inertia=((1.3518286e03, -5.4510614e02, 0.0),
-                           (-5.4510614e02, 2.2033641e04, 0.0),
-                           (0.0, 0.0, 2.2529499e04)),
-                  cad='STICK ASSEMBLY WITH CYLINDER'),
-    'bucket': dict(mass=6.4423099e01, com=(7.7946254e00, 3.3482795e00, -7.3503549e-04),
-                   inertia=((2.0413482e03, -4.5279092e02, 5.9602768e-01),
-                            (-4.5279092e02, 6.2054163e03, -9.1988628e-02),
-                            (5.9602768e-01, -9.1988628e-02, 5.9272355e03)),
-                   cad='BUCKET ASSEMBLY WITH CYLINDER'),
+    'swing': {'mass': 7.4799154e01, 'com': (-7.9450335e00, 3.2953767e00, 6.6521587e-02),
+              'inertia': ((2.3229143e03, -5.2539074e02, 5.7118446e01),
+                          (-5.2539074e02, 5.2772512e03, 1.0302013e01),
+                          (5.7118446e01, 1.0302013e01, 5.3568896e03)),
+              'cad': 'BASE ASSEMBLY WITH CYLINDERS'},
+    'boom': {'mass': 1.0892037e02, 'com': (-2.6439663e01, 3.1270699e00, 0.0),
+             'inertia': ((2.0186501e03, 7.6399946e02, 0.0),
+                         (7.6399946e02, 1.5264085e04, 0.0),
+                         (0.0, 0.0, 1.6083935e04)),
+             'cad': 'BOOM ASSEMBLY WITH CYLINDER'},
+    'stick': {'mass': 9.5274297e01, 'com': (-2.3363210e01, 2.8479407e00, 0.0),
+              'inertia': ((1.3518286e03, -5.4510614e02, 0.0),
+                          (-5.4510614e02, 2.2033641e04, 0.0),
+                          (0.0, 0.0, 2.2529499e04)),
+              'cad': 'STICK ASSEMBLY WITH CYLINDER'},
+    'bucket': {'mass': 6.4423099e01, 'com': (7.7946254e00, 3.3482795e00, -7.3503549e-04),
+               'inertia': ((2.0413482e03, -4.5279092e02, 5.9602768e-01),
+                           (-4.5279092e02, 6.2054163e03, -9.1988628e-02),
+                           (5.9602768e-01, -9.1988628e-02, 5.9272355e03)),
+               'cad': 'BUCKET ASSEMBLY WITH CYLINDER'},
 }
 
 
@@ -50,7 +50,7 @@ STROKE_TOLERANCE_YAML = (
 
 
 def num(x: float) -> str:
-    """A float as YAML text, enough digits to round-trip."""
+    """Write a float as YAML text, enough digits to round-trip."""
     return repr(float(x))
 
 
