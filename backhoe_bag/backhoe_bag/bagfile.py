@@ -142,6 +142,11 @@ class BagWriter:
         self._last_flush = time.monotonic()
 
     @property
+    def topics(self) -> dict:
+        """Each topic's TopicStats, by name."""
+        return dict(self._topics)
+
+    @property
     def counts(self) -> dict:
         return {t: s.count for t, s in self._topics.items()}
 
@@ -274,7 +279,7 @@ def reindex(bag: Path) -> dict:
         stats = out.files[0]
         stats.name = src.name
         files.append(stats)
-        for name, st in out._topics.items():
+        for name, st in out.topics.items():
             if name in topics:
                 topics[name].count += st.count
             else:
