@@ -1,8 +1,10 @@
 # The suite's four commands.  Each runs `make setup` first when the sources changed.
 SHELL := /bin/bash
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
-SOURCES := $(shell find backhoe_interfaces backhoe_ros backhoe_kinematics backhoe_dynamics backhoe_teleop backhoe_bag -type f -not -path '*/__pycache__/*' 2>/dev/null) tools/setup.sh tools/requirements.txt tools/requirements-py.txt tools/constraints.txt
-STAMP := install/.backhoe-built
+SOURCES := $(shell find backhoe_interfaces backhoe_ros backhoe_kinematics backhoe_dynamics backhoe_teleop backhoe_bag -type f -not -path '*/__pycache__/*' 2>/dev/null) tools/setup.sh tools/requirements.txt tools/requirements-py.txt tools/constraints.txt tools/lab-pc.txt
+# One stamp per profile (tools/setup.sh): switching profiles sets the workspace up again.
+export BACKHOE_PROFILE ?= default
+STAMP := install/.backhoe-built-$(BACKHOE_PROFILE)
 
 .PHONY: setup test demo bench clean
 

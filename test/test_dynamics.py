@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 
 import numpy as np
 import pytest
@@ -311,6 +312,8 @@ def test_linearised_steps_are_as_accurate_as_rk4(jd47):
     assert np.abs(coarse - fine).max() < 1e-5
 
 
+@pytest.mark.skipif(os.environ.get('BACKHOE_PROFILE') == 'lab-pc-no-numba',
+                    reason='the profile without numba (tools/setup.sh) has no compiled kernels')
 def test_compiled_kernels_equal_the_plain_python_ones(jd47):
     """numba compiles the simulator's inner loops (make setup installs it); the compiled
     and the plain-Python versions of each agree."""
@@ -341,3 +344,4 @@ def test_malformed_dynamics_file_is_a_clear_error(tmp_path):
     bad.write_text("geometry: jd47\nhydraulics: {bulk_modulus: 1.0e9}\nsoil: {}\n")
     with pytest.raises(bk.ParameterError, match="d.yaml"):
         load_dynamics_params(bad)
+
