@@ -345,3 +345,37 @@ def test_malformed_dynamics_file_is_a_clear_error(tmp_path):
     with pytest.raises(bk.ParameterError, match="d.yaml"):
         load_dynamics_params(bad)
 
+
+def test_an_end_stop_is_the_cylinders_steel_and_the_sensor_reads_past_it(jd47):
+    """Pushed 1 mm into its end stop, a rod is held by the stop's steel (E x rod section /
+    max length); the simulated sensor reads the rod's true length there, and the
+    kinematics of that reading is the simulator's joint angle."""
+    from backhoe_dynamics.hydraulics import cylinder_constants, cylinder_rates, end_stop_stiffness
+    from backhoe_kinematics.sensing import arm_state
+
+    geom, params = jd47
+    c = geom.cylinders
+    k = end_stop_stiffness(geom, params.hydraulics)
+    rod_section = np.pi / 4 * c.rod**2
+    np.testing.assert_allclose(k, 2.0e11 * rod_section / c.max_length)
+    assert np.all((k > 1e8) & (k < 3e8))  # N/m: a 1 mm give at 100-300 kN
+    # The stop's force alone: chambers at tank, no motion, no command.
+    per, s = cylinder_constants(geom, params.hydraulics)
+    y = 0.5 * (c.min_length + c.max_length)
+    y[4] = c.max_length[4] + 1e-3
+    pt = np.full(5, params.hydraulics.tank_pressure)
+    out = np.zeros((4, 5))
+    cylinder_rates(pt, pt, np.zeros(5), y, np.zeros(5), False, y, np.zeros(5), per, s, out)
+    f_tank = pt * c.area_head - pt * c.area_rod
+    assert out[0, 4] - f_tank[4] == pytest.approx(-k[4] * 1e-3, rel=1e-9)
+    # The simulator there: its reading is the true length, and the kinematics agrees.
+    theta = bk.cylinders_to_joints(geom, y, check=False)
+    sim = Simulator(geom, params, theta0=bk.cylinders_to_joints(geom, np.minimum(y, c.max_length)),
+                    soil_enabled=False)
+    sim.x[0:4] = theta
+    y_read, _, f, _ = sim.readout()
+    assert y_read[4] == pytest.approx(c.max_length[4] + 1e-3, abs=1e-12)
+    lo, hi = c.sensor_range
+    assert lo[4] < y_read[4] < hi[4]
+    st = arm_state(geom, y_read, np.zeros(5), f, sensor_overrange=c.sensor_overrange)
+    np.testing.assert_allclose(st.theta, sim.theta, atol=1e-12)

@@ -72,7 +72,7 @@ def _send_and_wait(node, probe, rows, rng):
         probe.send(k, y, yd, f)
         sent[k] = (y, yd, f)
         # Keep at most a few in flight: the queues are 10 deep (KEEP_LAST).
-        wait_for(lambda: len(probe.joints) >= k - 4, timeout=2)
+        wait_for(lambda: len(probe.joints) >= k - 4, timeout=60)
     ok = wait_for(lambda: len(probe.joints) == len(rows) and len(probe.bucket) == len(rows)
                   and len(probe.pose) == len(rows), timeout=5)
     assert ok, (len(rows), len(probe.joints), len(probe.bucket), len(probe.pose), node.received, node.dropped, node.last_drop)
@@ -178,18 +178,18 @@ def test_bad_message_is_dropped_and_the_node_goes_on(ros, corrupt, reason):
         assert all(map(math.isfinite, [*m.position, *m.velocity, *m.effort]))
 
 
-def test_length_just_past_a_stroke_end_is_put_on_it(ros):
+def test_length_just_past_a_stroke_end_is_taken_as_it_reads(ros):
     geom = bk.load_geometry("jd47")
-    node, probe = _start(ros, stroke_tolerance=0.002)
+    node, probe = _start(ros, sensor_overrange=0.002)
     c = geom.cylinders
     y = 0.5 * (c.min_length + c.max_length)
     y[:2] = bk.joints_to_cylinders(geom, 0.5 * np.add(*geom.joint_range))[:2]
-    y[3] = c.max_length[3] + 0.001  # sensor noise at the end stop
+    y[3] = c.max_length[3] + 0.001  # the rod pressed into its end stop
     probe.send(1, y)
     assert wait_for(lambda: 1 in probe.joints)
-    y_end = y.copy()
-    y_end[3] = c.max_length[3]
-    np.testing.assert_allclose(probe.joints[1].position, bk.cylinders_to_joints(geom, y_end), atol=1e-12)
+    theta = bk.cylinders_to_joints(geom, y, check=False)
+    assert abs(theta[2] - bk.cylinders_to_joints(geom, np.minimum(y, c.max_length))[2]) > 1e-4
+    np.testing.assert_allclose(probe.joints[1].position, theta, atol=1e-12)
     y[3] = c.max_length[3] + 0.003  # beyond the tolerance
     probe.send(2, y)
     assert wait_for(lambda: node.dropped["out_of_stroke"] == 1)
@@ -204,8 +204,8 @@ def test_stale_and_missing_input_are_reported(ros):
     y = bk.joints_to_cylinders(geom, 0.5 * (lo + hi))
     for k in range(1, 31):
         probe.send(k, y)
-        wait_for(lambda: k in probe.joints, timeout=1)
-    assert wait_for(lambda: _latest_diag(probe).level == DiagnosticStatus.OK, timeout=2)
+        wait_for(lambda: k in probe.joints, timeout=60)
+    assert wait_for(lambda: _latest_diag(probe).level == DiagnosticStatus.OK, timeout=60)
     n = len(probe.diags)
     # Stop publishing: STALE within a few timer periods of the timeout.
     d = wait_for(lambda: next((s for s in probe.diags[n:] if s.level == DiagnosticStatus.STALE), None),

@@ -10,7 +10,8 @@ highest working pressure + the valves' rated drop, at most the relief setting) w
 is shared (all flows scaled down together when the inflows would exceed it); the outlet
 is held to the flow of the pump-limited speed, so an overrunning load cannot outrun the
 pump.  Relief and make-up valves keep each chamber in [tank, relief].  The end stops are
-a spring and a one-way damper: they store and dissipate energy, never make it.
+a spring and a one-way damper: they store and dissipate energy, never make it; the
+spring is the cylinder's steel load path (:func:`end_stop_stiffness`).
 
 :func:`cylinder_rates` is the simulator's inner loop, four times per physics step: it is
 compiled by numba when numba is installed and runs as plain Python otherwise (about
@@ -32,35 +33,47 @@ except ImportError:  # plain Python: the same arithmetic, slower
         return lambda f: f
 
 # Rows of the per-cylinder constants array (see cylinder_constants).
-A_H, A_R, Y_MIN, Y_MAX, V_H0, V_R0, F_C, B_V, V_MAX, K_POS = range(10)
+A_H, A_R, Y_MIN, Y_MAX, V_H0, V_R0, F_C, B_V, V_MAX, K_POS, K_STOP = range(11)
 # Entries of the scalar constants array.
 (BETA, P_TANK, P_RELIEF, Q_PUMP, DP_VALVE, K_VALVE, T_SPOOL, LEAKAGE, K_RELIEF,
- K_STOP, B_STOP, V_FRICTION) = range(12)
+ B_STOP, V_FRICTION) = range(11)
 P_LIN = 1e5  # Pa: the orifice law is linear below 1 bar, so flow is smooth at dp = 0
+
+
+def end_stop_stiffness(geom, hyd) -> np.ndarray:
+    """
+    Return each end stop's stiffness (5, N/m): E x rod section / max length.
+
+    The piston bottoms on steel; what gives is the load path, the rod in compression
+    (pins and barrel in series, stiffer, are left out: an upper bound).
+    """
+    c = geom.cylinders
+    return hyd.end_stop_modulus * (math.pi / 4.0) * c.rod**2 / c.max_length
 
 
 def cylinder_constants(geom, hyd) -> tuple[np.ndarray, np.ndarray]:
     """
-    (per-cylinder constants (10, 5), scalars (12,)) in SI, for :func:`cylinder_rates`.
+    (per-cylinder constants (11, 5), scalars (11,)) in SI, for :func:`cylinder_rates`.
 
     The valve is sized so that fully open it passes the whole pump flow at the rated
     pressure drop; v_max is the extending speed at full pump flow.
     """
     c = geom.cylinders
-    per = np.zeros((10, 5))
+    per = np.zeros((11, 5))
     per[A_H], per[A_R] = c.area_head, c.area_rod
     per[Y_MIN], per[Y_MAX] = c.min_length, c.max_length
     per[V_H0], per[V_R0] = hyd.line_volume_head, hyd.line_volume_rod
     per[F_C], per[B_V] = hyd.coulomb_friction, hyd.viscous_friction
     per[V_MAX] = hyd.pump_flow / c.area_head
     per[K_POS] = hyd.position_gain
-    s = np.zeros(12)
+    per[K_STOP] = end_stop_stiffness(geom, hyd)
+    s = np.zeros(11)
     s[BETA], s[P_TANK], s[P_RELIEF] = hyd.bulk_modulus, hyd.tank_pressure, float(c.relief_pressure)
     s[Q_PUMP], s[DP_VALVE] = hyd.pump_flow, hyd.valve_pressure_drop
     s[K_VALVE] = hyd.pump_flow / math.sqrt(hyd.valve_pressure_drop)
     s[T_SPOOL], s[LEAKAGE] = hyd.spool_time_constant, hyd.leakage
     s[K_RELIEF] = hyd.relief_conductance
-    s[K_STOP], s[B_STOP] = hyd.end_stop_stiffness, hyd.end_stop_damping
+    s[B_STOP] = hyd.end_stop_damping
     s[V_FRICTION] = hyd.friction_speed
     return per, s
 
@@ -92,9 +105,9 @@ def cylinder_rates(p_h, p_r, spool, y, yd, active, y_set, v_ff, per, s, out):
         f -= per[F_C, i] * math.tanh(yd[i] / s[V_FRICTION]) + per[B_V, i] * yd[i]
         under, over = per[Y_MIN, i] - y[i], y[i] - per[Y_MAX, i]
         if under > 0.0:
-            f += s[K_STOP] * under - s[B_STOP] * min(yd[i], 0.0)
+            f += per[K_STOP, i] * under - s[B_STOP] * min(yd[i], 0.0)
         elif over > 0.0:
-            f -= s[K_STOP] * over + s[B_STOP] * max(yd[i], 0.0)
+            f -= per[K_STOP, i] * over + s[B_STOP] * max(yd[i], 0.0)
         out[0, i] = f
     # Valves: the servo law commands the spool, which follows with a first-order lag.
     # Load-sensing pump: supply at the highest working inlet pressure plus the valves'

@@ -153,14 +153,14 @@ class DynamicsSim(Node):
     def publish(self) -> None:
         y, yd, f, F_soil = self.sim.readout()
         stamp = self.now()
-        c = self.geom.cylinders
-        y_meas = np.clip(y, c.min_length, c.max_length)  # the sensors end at the end stops
+        y_meas = y
         if any(self.noise):
             y_meas = y_meas + self.rng.normal(0.0, self.noise[0], 5)
             yd = yd + self.rng.normal(0.0, self.noise[1], 5)
             f = f + self.rng.normal(0.0, self.noise[2], 5)
         if self.quantum > 0:
             y_meas = np.round(y_meas / self.quantum) * self.quantum
+        y_meas = np.clip(y_meas, *self.geom.cylinders.sensor_range)  # where the sensors saturate
         msg = CylinderState()
         msg.header.stamp = stamp
         msg.header.frame_id = self.frame_id

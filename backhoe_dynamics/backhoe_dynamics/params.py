@@ -23,7 +23,7 @@ class Hydraulics:
     coulomb_friction: np.ndarray  # N
     viscous_friction: np.ndarray  # N s/m
     relief_conductance: float  # m^3/(s Pa) past the relief (and make-up) valves
-    end_stop_stiffness: float  # N/m
+    end_stop_modulus: float  # Pa: the stop's stiffness is this x rod section / max length
     end_stop_damping: float  # N s/m
     friction_speed: float  # m/s over which Coulomb friction builds up (tanh)
     spool_time_constant: float  # s, first-order lag of the valve spool
@@ -65,7 +65,7 @@ def load_dynamics_params(name_or_path: str | Path = 'jd47') -> DynamicsParams:
         coulomb_friction=h5('coulomb_friction'),
         viscous_friction=h5('viscous_friction'),
         relief_conductance=h('relief_conductance', positive=True),
-        end_stop_stiffness=h('end_stop_stiffness', positive=True),
+        end_stop_modulus=h('end_stop_modulus', positive=True),
         end_stop_damping=h('end_stop_damping', nonnegative=True),
         friction_speed=h('friction_speed', positive=True),
         spool_time_constant=h('spool_time_constant', positive=True),

@@ -63,7 +63,7 @@ class Cylinders:
     Five cylinders in the message order (y_c(1..5)).
 
     Lengths pin to pin (m), bore and rod diameters (m), relief pressure (Pa), and how far
-    past a stroke end (m) a sensor reading is still taken, and put on the end.
+    past each stroke end (m) the length sensors read (a rod pressed into its end stop).
     """
 
     names: tuple
@@ -72,7 +72,7 @@ class Cylinders:
     bore: np.ndarray
     rod: np.ndarray
     relief_pressure: float
-    stroke_tolerance: float
+    sensor_overrange: float
 
     @cached_property
     def min_lengths(self) -> tuple:
@@ -82,6 +82,11 @@ class Cylinders:
     @cached_property
     def max_lengths(self) -> tuple:
         return tuple(float(v) for v in self.max_length)
+
+    @property
+    def sensor_range(self) -> tuple:
+        """(lowest, highest) length the sensors read (5, m): the strokes and the overrange."""
+        return self.min_length - self.sensor_overrange, self.max_length + self.sensor_overrange
 
     @property
     def area_head(self) -> np.ndarray:

@@ -69,7 +69,7 @@ def geometry_from_reader(r: ParameterReader, check_strokes: bool = True) -> Geom
         bore=r.vec('cylinders.bore', 5, positive=True),
         rod=r.vec('cylinders.rod', 5, positive=True),
         relief_pressure=r.num('cylinders.relief_pressure', positive=True),
-        stroke_tolerance=r.num('cylinders.stroke_tolerance', nonnegative=True),
+        sensor_overrange=r.num('cylinders.sensor_overrange', nonnegative=True),
     )
     for i, n in enumerate(CYLINDER_NAMES):
         if not cyl.min_length[i] < cyl.max_length[i]:

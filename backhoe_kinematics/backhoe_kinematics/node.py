@@ -40,9 +40,9 @@ class CylinderToJoint(Node):
             read_only=True))
         self.frame_id = declare(self, 'frame_id', 'backhoe_base', 'frame of the tip pose',
                                 read_only=True)
-        self.stroke_tolerance = declare(
-            self, 'stroke_tolerance', float(self.geom.cylinders.stroke_tolerance),
-            'a reading this far past a stroke end is put on it (default: the geometry file)',
+        self.sensor_overrange = declare(
+            self, 'sensor_overrange', float(self.geom.cylinders.sensor_overrange),
+            'the sensors read this far past a stroke end (default: the geometry file)',
             'm', 0.0, 0.05)
         self.swing_tolerance = declare(
             self, 'swing_tolerance', math.radians(2.0),
@@ -92,7 +92,7 @@ class CylinderToJoint(Node):
     def on_parameters(self, params) -> None:
         """Take the tolerances set at run time (their ranges were checked by rclpy)."""
         for p in params:
-            if p.name in ('stroke_tolerance', 'swing_tolerance'):
+            if p.name in ('sensor_overrange', 'swing_tolerance'):
                 setattr(self, p.name, float(p.value))
 
     # -- input ---------------------------------------------------------------------
@@ -112,7 +112,7 @@ class CylinderToJoint(Node):
         self.last_input_ns = now
         try:
             st = arm_state(self.geom, msg.length, msg.velocity, msg.force,
-                           self.stroke_tolerance, self.swing_tolerance)
+                           self.sensor_overrange, self.swing_tolerance)
             if not all(map(math.isfinite, (*st.theta, *st.theta_dot, *st.tau, *st.tip,
                                            st.phi, *st.tip_velocity, *st.tip_force))):
                 raise SensorError('internal', 'computed a non-finite state')

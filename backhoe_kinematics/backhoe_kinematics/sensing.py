@@ -49,23 +49,22 @@ class ArmState:
     R04: np.ndarray
 
 
-def arm_state(geom: Geometry, length, velocity, force, stroke_tolerance: float = 0.0,
+def arm_state(geom: Geometry, length, velocity, force, sensor_overrange: float = 0.0,
               swing_tolerance: float = math.inf) -> ArmState:
     """
     Joint state, tip pose, tip velocity and tip force from one CylinderState reading.
 
-    Lengths within ``stroke_tolerance`` (m) beyond a stroke end are put on it; beyond
-    that, or NaN anywhere, or swing cylinders whose theta_1 differ by more than
+    Lengths up to ``sensor_overrange`` (m) beyond a stroke end are a rod pressed into its
+    end stop, and taken as they are (the linkage closes there too); beyond that, or NaN
+    anywhere, or swing cylinders whose theta_1 differ by more than
     ``swing_tolerance`` (rad), raise SensorError and nothing is computed.
     Runs on plain floats: it is the node's per-message work (1 kHz).
     """
     y, yd, f = _floats('length', length), _floats('velocity', velocity), _floats('force', force)
     try:
-        check_lengths(geom, y, tolerance=stroke_tolerance)
+        check_lengths(geom, y, tolerance=sensor_overrange)
     except StrokeError as exc:
         raise SensorError('out_of_stroke', str(exc)) from None
-    c = geom.cylinders
-    y = [min(max(v, lo), hi) for v, lo, hi in zip(y, c.min_lengths, c.max_lengths)]
     theta, arm, gap = solve_reading(geom, y)
     if gap > swing_tolerance:
         raise SensorError(

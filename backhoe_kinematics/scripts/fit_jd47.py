@@ -40,7 +40,7 @@ from backhoe_kinematics.linkage import cylinders_to_joints, linkage_margins  # n
 from backhoe_kinematics.loader import geometry_from_dict  # noqa: E402, I100
 from backhoe_kinematics.parameters import ParameterError  # noqa: E402, I100
 from paramfile import (DEG, IN, JD47_MASS_PROPERTIES, LB, LB_IN2,  # noqa: E402, I100
-                       links_yaml, num, PSI, STROKE_TOLERANCE_YAML, vec, write)
+                       links_yaml, num, PSI, SENSOR_OVERRANGE_YAML, vec, write)
 
 # Published (JD dealer specification, README "Sources"), inches and degrees.
 REACH_AT_GROUND = 114.0
@@ -115,7 +115,7 @@ def geometry_dict(p, swing):
         },
         'cylinders': {'min_length': [m * IN for m in mins], 'max_length': [m * IN for m in maxs],
                       'bore': [0.05] * 5, 'rod': [0.025] * 5, 'relief_pressure': 1.7e7,
-                      'stroke_tolerance': 0.002},
+                      'sensor_overrange': 0.005},
         'links': [{'mass': 1.0, 'com': [0.0, 0.0, 0.0], 'inertia': eye} for _ in range(4)],
         'joint_limits': {'min': [-4.0] * 4, 'max': [10.0] * 4},
     }
@@ -294,7 +294,7 @@ def render(p, swing, geom, res) -> str:
     limits_deg = (f"min {', '.join(f'{x:.3f}' for x in np.degrees(lo))}; "
                   f"max {', '.join(f'{x:.3f}' for x in np.degrees(hi))}")
     weight_lb = sum(m['mass'] for m in JD47_MASS_PROPERTIES.values())
-    tolerance = STROKE_TOLERANCE_YAML
+    tolerance = SENSOR_OVERRANGE_YAML
     p1k = f"{swing['p_1K_z']:.4f} in, estimate (theta_10K = 10 deg)"
     return f"""\
 # John Deere Model 47 backhoe: the machine of Frankel's report.  SI units throughout;

@@ -32,7 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from backhoe_kinematics.loader import geometry_from_dict, load_geometry  # noqa: E402, I100
-from paramfile import (DEG, IN, links_yaml, num, STROKE_TOLERANCE_YAML, vec,  # noqa: E402, I100
+from paramfile import (DEG, IN, links_yaml, num, SENSOR_OVERRANGE_YAML, vec,  # noqa: E402, I100
                        write)
 
 # The Georgia Tech file, Bobcat 435 table (inches, degrees where stated).
@@ -139,7 +139,7 @@ cylinders:  # swing 1, swing 2 (BORROWED from jd47), boom, stick, bucket
   bore: {cyl['bore']}
   rod: {cyl['rod']}
   relief_pressure: {num(193e5)}  # Pa: 193 bar, that simulator's startup file
-{STROKE_TOLERANCE_YAML}# Joint limits of that file (deg): {note['limits']}
+{SENSOR_OVERRANGE_YAML}# Joint limits of that file (deg): {note['limits']}
 # theta_4 {LIMITS_DEG['theta_4']}, measured from the previous link's x axis; the report's
 # convention adds 2 pi to theta_3 and theta_4.  Swing: the JD 47's arc (borrowed).
 joint_limits:

@@ -42,11 +42,14 @@ JD47_MASS_PROPERTIES = {
 }
 
 
-# The cylinders' stroke_tolerance, the same for every machine (no sensor data published).
-STROKE_TOLERANCE_YAML = (
-    '  # How far past a stroke end a length reading is still taken, and put on the end: the\n'
-    "  # sensors' noise and the end stops' give.  Estimate (no sensor data published).\n"
-    '  stroke_tolerance: 0.002  # m\n')
+# The cylinders' sensor_overrange, the same for every machine (no sensor data published).
+SENSOR_OVERRANGE_YAML = (
+    "  # The length sensors' measuring range reaches this far past each stroke end: a reading\n"
+    "  # there is the rod's true length (a rod pressed into its end stop) and is taken as it\n"
+    "  # is; the sensor saturates at the range's ends, and a reading beyond is refused.\n"
+    '  # Estimate: linear position sensors are ordered with a measuring length a little over\n'
+    "  # the stroke (no data of this machine's sensors published).\n"
+    '  sensor_overrange: 0.005  # m\n')
 
 
 def num(x: float) -> str:

@@ -356,7 +356,7 @@ class Teleop:
         key = (state_time, y.tobytes(), np.asarray(f, dtype=float).tobytes())
         if key != self._measured[0]:
             st = arm_state(self.geom, y, np.zeros(5), f,
-                           stroke_tolerance=self.geom.cylinders.stroke_tolerance)
+                           sensor_overrange=self.geom.cylinders.sensor_overrange)
             # The soil's push on the bucket: the statics of the measured forces, less the
             # arm's own weight (G of eq. 111), so the operator feels the soil, not the steel.
             tau_load = st.tau - self.model.gravity(st.theta)

@@ -22,7 +22,7 @@ hydraulics:
   coulomb_friction: [1450.0, 1450.0, 15300.0, 1450.0, 100.0]  # N: GT file (swing as stick)
   viscous_friction: [19300.0, 19300.0, 1260.0, 19300.0, 28800.0]  # N s/m: GT file (swing as stick)
   relief_conductance: 1.0e-9  # m^3/(s Pa): as jd47.yaml
-  end_stop_stiffness: 5.0e+7  # N/m: as jd47.yaml
+  end_stop_modulus: 2.0e+11  # Pa: steel, as jd47.yaml (stiffness = E x rod section / max length)
   end_stop_damping: 2.0e+5  # N s/m: as jd47.yaml
   spool_time_constant: 0.05  # s: proportional valve spool lag (typical 30-80 ms; estimate)
   friction_speed: 0.002  # m/s: as jd47.yaml

@@ -26,7 +26,12 @@ hydraulics:
   coulomb_friction: [145.0, 145.0, 1530.0, 145.0, 10.0]
   viscous_friction: [1930.0, 1930.0, 126.0, 1930.0, 2880.0]  # N s/m: GT file values / 10 (estimate)
   relief_conductance: 1.0e-9  # m^3/(s Pa): 1 L/s per MPa over the relief setting (stiff relief; numerical choice)
-  end_stop_stiffness: 5.0e+7  # N/m: steel end stop (numerical choice; under 2 mm at relief force)
+  # End stops: the piston bottoms on steel.  What gives is the load path, the rod in
+  # compression first: stiffness = E x rod section / max length, per cylinder (jd47:
+  # 1.4e8-2.0e8 N/m, under 1 mm at 100 kN).  E: Young's modulus of steel, 200 GPa
+  # (handbook value); the pins and the barrel in series would make the stop a little
+  # softer (estimate, an upper bound).
+  end_stop_modulus: 2.0e+11  # Pa
   end_stop_damping: 2.0e+5  # N s/m: dissipates only while moving into the stop
   spool_time_constant: 0.05  # s: proportional valve spool lag (typical 30-80 ms; estimate)
   friction_speed: 0.002  # m/s: Coulomb friction smoothed over 2 mm/s (numerical choice)

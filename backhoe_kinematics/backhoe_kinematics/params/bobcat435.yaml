@@ -44,9 +44,12 @@ cylinders:  # swing 1, swing 2 (BORROWED from jd47), boom, stick, bucket
   bore: [0.0508, 0.0508, 0.09525, 0.08255, 0.07619999999999999]  # in: 3.75, 3.25, 3.0
   rod: [0.028575, 0.028575, 0.0508, 0.0508, 0.044449999999999996]  # in: 2.0, 2.0, 1.75
   relief_pressure: 19300000.0  # Pa: 193 bar, that simulator's startup file
-  # How far past a stroke end a length reading is still taken, and put on the end: the
-  # sensors' noise and the end stops' give.  Estimate (no sensor data published).
-  stroke_tolerance: 0.002  # m
+  # The length sensors' measuring range reaches this far past each stroke end: a reading
+  # there is the rod's true length (a rod pressed into its end stop) and is taken as it
+  # is; the sensor saturates at the range's ends, and a reading beyond is refused.
+  # Estimate: linear position sensors are ordered with a measuring length a little over
+  # the stroke (no data of this machine's sensors published).
+  sensor_overrange: 0.005  # m
 # Joint limits of that file (deg): theta_2 (-63.0, 66.0), theta_3 (-145.0, -22.0),
 # theta_4 (-154.0, 33.0), measured from the previous link's x axis; the report's
 # convention adds 2 pi to theta_3 and theta_4.  Swing: the JD 47's arc (borrowed).

@@ -65,9 +65,12 @@ cylinders:  # order: swing 1 (y_c(1)), swing 2 (y_c(2)), boom, stick, bucket
   bore: [0.0508, 0.0508, 0.06985, 0.0635, 0.0635]
   rod: [0.028575, 0.028575, 0.038099999999999995, 0.03175, 0.03175]
   relief_pressure: 17236893.23292  # Pa: 2500 psi relief valve setting, dealer spec
-  # How far past a stroke end a length reading is still taken, and put on the end: the
-  # sensors' noise and the end stops' give.  Estimate (no sensor data published).
-  stroke_tolerance: 0.002  # m
+  # The length sensors' measuring range reaches this far past each stroke end: a reading
+  # there is the rod's true length (a rod pressed into its end stop) and is taken as it
+  # is; the sensor saturates at the range's ends, and a reading beyond is refused.
+  # Estimate: linear position sensors are ordered with a measuring length a little over
+  # the stroke (no data of this machine's sensors published).
+  sensor_overrange: 0.005  # m
 # Joint limits: what the strokes allow (computed from the fitted linkage), rad, in the
 # report's convention (theta_3 in (pi, 2 pi), theta_4 in (pi, 3 pi)).
 # deg: min -90.000, -68.062, 205.383, 218.947; max 90.000, 48.014, 323.680, 398.947
