@@ -136,6 +136,7 @@ def main(argv=None) -> int:
         return 1
     rclpy.init()
     node = Player(msgs, remap, args.clock)
+    print(f'replay: {len(msgs)} messages from {args.bag} at rate {args.rate:g}', flush=True)
     try:
         # Give subscribers the time to match before the first message: up to --wait s,
         # less once every topic has one.
@@ -145,11 +146,14 @@ def main(argv=None) -> int:
             time.sleep(0.02)
         time.sleep(0.1)
         n = node.play(args.rate, args.loop, progress=sys.stderr.isatty())
-        print(f'replay: {n} messages from {args.bag}')
+        print(f'replay: {n} messages played')
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        node.destroy_node()
+        try:
+            node.destroy_node()
+        except KeyboardInterrupt:  # a second Ctrl-C while closing: closing anyway
+            pass
         rclpy.try_shutdown()
     return 0
 

@@ -23,19 +23,26 @@ def spin_node(factory, name: str, args=None, until=None) -> int:
     parameter rclpy refuses) is a one-line message and exit status 2, not a traceback.
     Spins until SIGINT/SIGTERM, or until
     ``until(node)`` is true and then 0.2 s more for the last messages to go out.
+    Returns the node's ``exit_code`` attribute if it has one, else 0.
     """
     import rclpy
     from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
 
     rclpy.init(args=args)
+    node = None
     try:
         node = factory()
+        freeze_garbage_collector()
     except (ValueError, ParameterException) as exc:
         print(f'{name}: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    freeze_garbage_collector()
+    except KeyboardInterrupt:  # Ctrl-C while starting: stop as cleanly as when running
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        return 0
     try:
         if until is None:
             rclpy.spin(node)
@@ -51,7 +58,7 @@ def spin_node(factory, name: str, args=None, until=None) -> int:
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return int(getattr(node, 'exit_code', 0))  # a node that gave up says so
 
 
 # Messages a 1 kHz callback answers in one wake-up at most, its own and those queued
