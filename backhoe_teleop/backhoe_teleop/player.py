@@ -5,11 +5,14 @@ Publishes haptic/pose and haptic/enable at ``rate`` (1 kHz) following the report
 desired digging trajectory (backhoe_kinematics.trajectory: reach out, plunge, drag,
 curl, lift, swing, dump, swing back, return), converted to device space with the
 inverse of the teleop mapping (centred on the cycle's start, where the machine rests).
-It holds the start pose, deadman pressed, until the node ``wait_for`` (default teleop;
-'' for nobody) subscribes both topics -- discovery can take seconds on a busy machine,
-and a teleop that anchored mid-cycle would follow it offset -- then ``start_delay`` s
-more, and plays.  After the cycle it keeps the last pose for ``linger`` s, releases the
-deadman and, with ``loop`` false, stops publishing.
+It holds the start pose, deadman pressed, until the loop is closed: the node
+``wait_for`` (default teleop; '' for nobody) subscribes both topics and the teleop
+sends targets (backhoe/teleop/target: it has the machine's state and has anchored on
+this pose).  Discovery can take seconds on a busy machine and the simulator longer on a
+first start; a teleop that anchored mid-cycle would follow it offset.  Then it waits
+``start_delay`` s more and plays.  Not closed within ``wait_timeout`` s: it gives up,
+exit 1.  After the cycle it keeps the last pose for ``linger`` s, releases the deadman
+and, with ``loop`` false, stops publishing.
 """
 from __future__ import annotations
 
@@ -17,6 +20,7 @@ import math
 import sys
 import time
 
+from backhoe_interfaces.msg import BucketState
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_ros.plumbing import declare, spin_node
 from geometry_msgs.msg import PoseStamped
@@ -45,12 +49,15 @@ class HapticPlayer(Node):
         self.frame_id = fixed('frame_id', 'haptic_device', 'frame of the stylus poses')
         self.wait_for = fixed('wait_for', 'teleop', 'node that must subscribe the stylus first '
                               "('' for nobody)")
-        wait_timeout = fixed('wait_timeout', 30.0, 'then it plays anyway, with a warning', 's',
-                             0.0, 3600.0)
+        self.wait_timeout = fixed('wait_timeout', 300.0, 'longest wait for the teleop to engage, '
+                                  'then exit 1', 's', 0.0, 3600.0)
         self.cycle = digging_cycle()
         self.pub_pose = self.create_publisher(PoseStamped, 'haptic/pose', 10)
         self.pub_enable = self.create_publisher(Bool, 'haptic/enable', 10)
-        self.wait_until = time.monotonic() + wait_timeout
+        self.engaged = False  # a target from the teleop heard: it has anchored
+        self.create_subscription(BucketState, 'backhoe/teleop/target', self._on_target, 10)
+        self.wait_until = time.monotonic() + self.wait_timeout
+        self.exit_code = 0
         self.listening = not self.wait_for
         self.next_check = 0.0
         self.t0 = time.monotonic()
@@ -63,8 +70,11 @@ class HapticPlayer(Node):
             self.get_logger().warning("the cycle leaves the device's workspace with this mapping: "
                                       'a real stylus could not follow it')
 
+    def _on_target(self, _msg) -> None:
+        self.engaged = True
+
     def heard(self) -> bool:
-        """Whether the node wait_for subscribes both /haptic/pose and /haptic/enable."""
+        """Whether the node wait_for subscribes both haptic/pose and haptic/enable."""
         return all(any(i.node_name == self.wait_for
                        for i in self.get_subscriptions_info_by_topic(pub.topic_name))
                    for pub in (self.pub_pose, self.pub_enable))
@@ -75,12 +85,15 @@ class HapticPlayer(Node):
         now = time.monotonic()
         if not self.listening and now >= self.next_check:  # a graph query, 10 times a second
             self.next_check = now + 0.1
-            self.listening = self.heard()
+            self.listening = self.engaged and self.heard()
             if not self.listening and now > self.wait_until:
-                self.get_logger().warning(
-                    f'no {self.wait_for} subscribes the stylus: playing anyway')
-                self.listening = True
+                self.get_logger().error(
+                    f'{self.wait_for} did not engage within {self.wait_timeout:g} s '
+                    f'(subscribed: {self.heard()}, targets heard: {self.engaged}): giving up')
+                self.exit_code, self.done = 1, True
+                return
             if self.listening:
+                self.get_logger().info(f'{self.wait_for} engaged: playing')
                 self.t0 = now  # start_delay counts from here
         if not self.listening:
             self.t0 = now  # hold the start pose
