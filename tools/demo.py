@@ -6,17 +6,19 @@ backhoe_bag record, and backhoe_teleop haptic_player, the operator stand-in that
 plays the report's digging cycle on the stylus.  At the end it stops them cleanly,
 prints the tracking error, the peak force fed back and how the kinematics node agreed
 with the simulator's ground truth, and writes the plots next to the bag.
-Everything on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).
+Everything goes under demo_output/ (the bag in demo_output/bag/, the plots beside it),
+replacing the last run's.  Ctrl-C at any moment stops every process cleanly; the bag
+it leaves reads.  Everything on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).
 """
 from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import subprocess
 import sys
 import threading
 import time
-from datetime import datetime
 from pathlib import Path
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -56,7 +58,8 @@ class Observer(Node):
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, help="bag directory (default build/demo/<time>)")
+    ap.add_argument("--out", type=Path, default=ROOT / "demo_output",
+                    help="output directory, replaced (default demo_output/)")
     ap.add_argument("--domain", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "77")))
     ap.add_argument("--stylus-rate", type=float, default=250.0,
                     help="haptic_player rate, Hz (the device's is 1 kHz; 250 leaves a 2-core "
@@ -64,8 +67,9 @@ def main() -> int:
     ap.add_argument("--sensor-rate", type=float, default=200.0,
                     help="dynamics_sim publish rate, Hz (its default is 500)")
     args = ap.parse_args()
-    out = args.out or ROOT / "build" / "demo" / datetime.now().strftime("dig_%Y%m%d_%H%M%S")
-    out.parent.mkdir(parents=True, exist_ok=True)
+    shutil.rmtree(args.out, ignore_errors=True)
+    args.out.mkdir(parents=True)
+    out = args.out / "bag"
     print(f"demo: one digging cycle on the simulated JD 47 through the haptic teleop, bag {out}, "
           f"ROS_DOMAIN_ID {args.domain}")
     quiet = dict(domain_id=args.domain, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -84,24 +88,32 @@ def main() -> int:
     executor.add_node(obs)
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
-    codes = {}
+    codes, interrupted = {}, False
+    t0 = t1 = time.time()
     try:
-        end = time.monotonic() + 30
-        while not (obs.truth and obs.measured):
-            if time.monotonic() > end or any(p.poll() is not None for p in procs.values()):
-                print("demo: the nodes did not come up", file=sys.stderr)
-                return 1
-            time.sleep(0.05)
-        time.sleep(1.0)  # the recorder finds the topics every 0.5 s
+        # Up when the machine's state and joints flow and the recorder subscribes them
+        # (it looks for topics twice a second); generous limits, for a first start that
+        # compiles the simulator's kernels on a busy machine.
+        recorded = ("/backhoe/cylinders/state", "/backhoe/joint_states")
+        if not _wait(lambda: obs.truth and obs.measured and all(
+                any(i.node_name == "backhoe_record" for i in obs.get_subscriptions_info_by_topic(t))
+                for t in recorded), procs, 120):
+            print("demo: the nodes did not come up", file=sys.stderr)
+            return 1
         t0 = time.time()  # the clock the stamps are on
-        player = ros2_run("backhoe_teleop", "haptic_player", "--ros-args", "-p",
-                          f"rate:={args.stylus_rate}", **quiet)
-        codes["haptic_player"] = player.wait(timeout=120)
-        time.sleep(0.5)
+        procs["haptic_player"] = ros2_run("backhoe_teleop", "haptic_player", "--ros-args", "-p",
+                                          f"rate:={args.stylus_rate}", **quiet)
+        codes["haptic_player"] = procs["haptic_player"].wait(timeout=300)
+        n = len(obs.sim_bucket)  # the machine's last moves, then stop
+        nodes = {k: v for k, v in procs.items() if k != "haptic_player"}
+        _wait(lambda: len(obs.sim_bucket) > n + 50, nodes, 30)
         t1 = time.time()
+    except KeyboardInterrupt:
+        interrupted = True
     finally:
-        for name in ("record", "teleop", "cylinder_to_joint", "dynamics_sim"):
-            codes[name] = stop(procs[name])
+        for name in ("haptic_player", "record", "teleop", "cylinder_to_joint", "dynamics_sim"):
+            if name in procs:
+                codes[name] = stop(procs[name])
         executor.shutdown()
         spinner.join(timeout=5)
         obs.destroy_node()
@@ -124,10 +136,24 @@ def main() -> int:
     rec_out = procs["record"].stdout.read() if procs["record"].stdout else ""
     print("demo: " + rec_out.strip().replace("\n", "\ndemo: "))
     print(f"demo: exit codes {codes}")
-    r = subprocess.run([sys.executable, "-m", "backhoe_bag.plot", str(out)], capture_output=True, text=True)
+    r = subprocess.run([sys.executable, "-m", "backhoe_bag.plot", str(out), "--out", str(args.out)],
+                       capture_output=True, text=True)
     print("demo: plots:", " ".join(Path(x).name for x in r.stdout.split()) or r.stderr.strip())
+    if interrupted:
+        print("demo: interrupted; every process stopped, the bag is closed")
+        return 130
     ok = all(c == 0 for c in codes.values()) and agree < 1e-6 and r.returncode == 0
     return 0 if ok else 1
+
+
+def _wait(condition, procs, timeout: float) -> bool:
+    """Wait until condition() holds (True), a process ends or timeout s pass (False)."""
+    end = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > end or any(p.poll() is not None for p in procs.values()):
+            return False
+        time.sleep(0.05)
+    return True
 
 
 if __name__ == "__main__":
