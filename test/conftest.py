@@ -91,8 +91,13 @@ def ros():
     env.close()
 
 
-def wait_for(predicate, timeout=5.0, period=0.005):
-    """Poll predicate until true or timeout; return its last value."""
+def wait_for(predicate, timeout=60.0, period=0.005):
+    """
+    Poll predicate until true or timeout; return its last value.
+
+    The limit is generous: a true condition returns at once, and a busy machine may
+    take many times longer than an idle one.
+    """
     import time
 
     end = time.monotonic() + timeout

@@ -82,7 +82,7 @@ def test_record_reads_back_byte_identical_for_every_type(ros, tmp_path):
     src = ros.add(Source(ros.context))
     ros.start()
     for t, pub in src.pubs.items():
-        assert wait_for(lambda pub=pub: pub.get_subscription_count() >= 2, timeout=10), t
+        assert wait_for(lambda pub=pub: pub.get_subscription_count() >= 2, timeout=60), t
     n = 40
     for k in range(n):
         for t, pub in src.pubs.items():
@@ -121,7 +121,7 @@ def test_sigkill_loses_at_most_a_second_and_reindex_mends_the_bag(ros, tmp_path)
     pub = node.create_publisher(CylinderState, "/backhoe/cylinders/state", 100)
     ros.start()
     try:
-        assert wait_for(lambda: pub.get_subscription_count() > 0, timeout=15)
+        assert wait_for(lambda: pub.get_subscription_count() > 0, timeout=60)
         time.sleep(0.3)
         sent = []
         t_end = time.monotonic() + 3.0
@@ -264,7 +264,7 @@ def test_replay_skips_unknown_types_with_a_warning(ros, tmp_path):
     code, out = run_tool(ros, "backhoe_bag", "replay", str(bag))
     assert code == 0, out
     assert "/haptic/bar" in out and "unknown" in out
-    assert wait_for(lambda: len(got) == 20, timeout=5)
+    assert wait_for(lambda: len(got) == 20, timeout=60)
 
 
 def test_plot_writes_the_report_figures(tmp_path):

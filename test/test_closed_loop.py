@@ -59,12 +59,13 @@ def test_player_teleop_sim_kinematics_dig_a_cycle(ros):
     w = ros.add(Watcher(ros.context))
     ros.start()
     try:
-        assert wait_for(lambda: len(w.state) > 20 and len(w.joints) > 20, timeout=20)
+        assert wait_for(lambda: len(w.state) > 20 and len(w.joints) > 20, timeout=60)
         t_start = time.time()
         player = ros2_run("backhoe_teleop", "haptic_player", "--ros-args", "-p", "rate:=250.0", **quiet)
         player.wait(timeout=60)
         assert player.returncode == 0
-        time.sleep(0.5)
+        n = len(w.truth)  # the machine's last moves after the deadman's release
+        assert wait_for(lambda: len(w.truth) > n + 50, timeout=60)
         t_end = time.time()
     finally:
         for p in procs:

@@ -56,7 +56,7 @@ def rig(ros):
     kin = ros.add(CylinderToJoint(context=ros.context))
     op = ros.add(Operator(ros.context))
     ros.start()
-    assert wait_for(lambda: len(op.states) > 10 and len(op.measured) > 10, timeout=10)
+    assert wait_for(lambda: len(op.states) > 10 and len(op.measured) > 10, timeout=60)
     return sim, kin, op
 
 
@@ -100,7 +100,7 @@ def test_step_command_is_followed_and_a_bad_one_refused(rig):
     n = len(op.diags)
     boom_before = op.states[-1].length[2]
     op.hold_for(0.3, bad)
-    assert wait_for(lambda: any("refused" in d.message for d in op.diags[n:]), timeout=2)
+    assert wait_for(lambda: any("refused" in d.message for d in op.diags[n:]), timeout=60)
     assert sim.refused > 0
     np.testing.assert_allclose(sim.sim.command.length, target)
     # The boom did not go for it (it may settle by a millimetre or two when its valve
@@ -115,15 +115,15 @@ def test_without_commands_the_valves_close_and_the_arm_holds(rig):
     target[3] -= 0.1
     op.hold_for(0.3, target)  # stop while the stick is on its way
     assert sim.sim.command.active
-    assert wait_for(lambda: not sim.sim.command.active, timeout=1.0)
-    time.sleep(0.5)
-    v = np.array(op.states[-1].velocity)
-    assert np.max(np.abs(v)) < 2e-3
+    assert wait_for(lambda: not sim.sim.command.active, timeout=60)
+    # The valves close (spool lag, oil compressing): the arm comes to rest, then stays.
+    assert wait_for(lambda: np.max(np.abs(op.states[-1].velocity)) < 2e-3, timeout=60)
+    n = len(op.states)
     before = np.array(op.states[-1].length)
-    time.sleep(0.5)
+    assert wait_for(lambda: len(op.states) > n + 50, timeout=60)  # 50 readings later
     after = np.array(op.states[-1].length)
     assert np.max(np.abs(after - before)) < 1e-3  # holds (leakage sag only)
-    assert wait_for(lambda: any("timed out" in d.message for d in op.diags), timeout=2)
+    assert wait_for(lambda: any("timed out" in d.message for d in op.diags), timeout=60)
 
 
 def test_sensor_noise_and_quantisation(ros):
@@ -133,7 +133,7 @@ def test_sensor_noise_and_quantisation(ros):
         Parameter("noise_force", value=50.0), Parameter("quantisation_length", value=0.0005)]))
     op = ros.add(Operator(ros.context))
     ros.start()
-    assert wait_for(lambda: len(op.states) > 150, timeout=10)
+    assert wait_for(lambda: len(op.states) > 150, timeout=60)
     L = np.array([s.length for s in op.states[20:]])
     F = np.array([s.force for s in op.states[20:]])
     # The arm holds still (valves closed): what varies is the sensors' noise.

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+import re
 
 import backhoe_kinematics as bk
 from backhoe_kinematics.rigid_body import BackhoeModel
@@ -16,9 +17,21 @@ def _poses(geom, n=200, seed=3):
     return np.random.default_rng(seed).uniform(lo, hi, (n, 4))
 
 
+NUMBER = re.compile(r'-?\d+\.\d+(?:e[-+]?\d+)?')
+
+
+def same_urdf(a: str, b: str) -> bool:
+    """The same text, numbers equal to 1e-12 relative (NumPy versions round the joint
+    range's last digit differently)."""
+    if NUMBER.sub('#', a) != NUMBER.sub('#', b):
+        return False
+    x, y = (np.array([float(v) for v in NUMBER.findall(t)]) for t in (a, b))
+    return x.shape == y.shape and np.allclose(x, y, rtol=1e-12, atol=1e-12)
+
+
 def test_the_shipped_urdf_is_the_one_the_geometry_generates(geom):
     shipped = ROOT / 'backhoe_kinematics' / 'urdf' / f'{geom.name}.urdf'
-    assert shipped.read_text() == urdf_text(geom), \
+    assert same_urdf(shipped.read_text(), urdf_text(geom)), \
         f'{shipped} is stale: python3 -m backhoe_kinematics.urdf backhoe_kinematics/urdf'
 
 
@@ -26,7 +39,7 @@ def test_the_urdf_is_installed_with_the_package(geom):
     from ament_index_python.packages import get_package_share_directory
 
     share = Path(get_package_share_directory('backhoe_kinematics'))
-    assert (share / 'urdf' / f'{geom.name}.urdf').read_text() == urdf_text(geom)
+    assert same_urdf((share / 'urdf' / f'{geom.name}.urdf').read_text(), urdf_text(geom))
 
 
 def test_pinocchio_of_the_urdf_is_the_arm_and_the_rigid_body(geom, tmp_path):

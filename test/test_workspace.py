@@ -6,6 +6,7 @@ import re
 import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import pytest
@@ -13,7 +14,11 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
 
+from conftest import wait_for  # noqa: E402
 from ros2run import executable, ros2_run, stop  # noqa: E402
+
+# The README's tools, which finish by themselves; everything else is a node.
+TOOLS = {"info", "plot", "reindex"}
 
 
 def readme_commands():
@@ -44,20 +49,25 @@ def workdir(tmp_path_factory):
 @pytest.mark.parametrize("pkg, exe, args", readme_commands(),
                          ids=[f"{p}-{e}{'-' + '_'.join(a)[:20] if a else ''}" for p, e, a in readme_commands()])
 def test_readme_ros2_run_lines_resolve_and_work(pkg, exe, args, workdir):
-    """What `ros2 run` resolves exists; a node keeps running until SIGINT and then exits
-    cleanly; a tool finishes by itself with status 0."""
+    """What `ros2 run` resolves exists; a node runs (it logs that it is up) until SIGINT
+    and then exits cleanly; a tool finishes by itself with status 0."""
     path = executable(pkg, exe)
     assert path.is_file() and os.access(path, os.X_OK), path
     proc = ros2_run(pkg, exe, *args, domain_id=200 + os.getpid() % 20, stdout=subprocess.PIPE,
                     stderr=subprocess.STDOUT, text=True, cwd=workdir)
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(proc.stdout), daemon=True)
+    reader.start()
     try:
-        try:
-            proc.wait(timeout=4.0)  # a tool is done by now; a node is still running
-        except subprocess.TimeoutExpired:
-            pass
+        if exe in TOOLS:
+            code = proc.wait(timeout=300)
+        else:
+            assert wait_for(lambda: lines or proc.poll() is not None, timeout=120), f"{exe}: silent"
+            assert proc.poll() is None, f"{exe} {args} ended by itself:\n{''.join(lines)}"
     finally:
         code = stop(proc)
-        out = proc.stdout.read()
+        reader.join(timeout=30)
+    out = "".join(lines)
     assert code in (0, -signal.SIGINT), f"{exe} {args} exited with {code}:\n{out}"
     assert "Traceback" not in out, out
 

@@ -1,0 +1,78 @@
+"""The teleop keeps the rods off their end stops while digging, in lockstep with the
+simulator (1 kHz, the machine's speed plays no part): the report's cycle dug with the
+stiffest soil of the machine's parameter files, with and without commands that stall."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import backhoe_kinematics as bk
+from backhoe_dynamics.params import load_dynamics_params
+from backhoe_dynamics.sim import Command, Simulator
+from backhoe_kinematics.parameters import shipped_names
+from backhoe_kinematics.trajectory import digging_cycle
+from backhoe_teleop import load_teleop_params, Teleop
+from backhoe_teleop.core import cycle_in_device_space
+
+DT = 1e-3
+COMMAND_TIMEOUT = 0.1  # s, dynamics_sim's default: then its valves close
+
+
+def stiffest_soil(geometry):
+    """The soil that pushes back hardest of the shipped dynamics files for a machine.
+
+    (A soil made for a bigger machine overpowers this one: the Bobcat 435's, four times as
+    stiff, pulls the JD 47's bucket cylinder open at its relief pressure and into its
+    end stop whatever the valve does -- the steel stop holds it, the sensor reads it.)
+    """
+    files = [load_dynamics_params(n) for n in shipped_names('backhoe_dynamics')]
+    soils = [f.soil for f in files if f.geometry == geometry]
+    return max(soils, key=lambda s: (s.stiffness, s.cutting_coefficient))
+
+
+def dig(stall_every=None):
+    """
+    Play the cycle through the teleop core onto the simulator; return the measured lengths.
+
+    stall_every: every so many s, no command reaches the machine for 0.11 s (past the
+    command timeout: the valves close), as when the teleop's process is starved.
+    """
+    import dataclasses
+
+    geom = bk.load_geometry('jd47')
+    params = dataclasses.replace(load_dynamics_params('jd47'), soil=stiffest_soil('jd47'))
+    sim, cycle = Simulator(geom, params), digging_cycle()
+    tp = load_teleop_params('touch_jd47')
+    teleop = Teleop(geom, tp)
+    lengths, last_cmd, depth = [], 0.0, 0.0
+    for k in range(int((cycle.duration + 1.0) / DT)):
+        t = k * DT
+        y, _, f, _ = sim.readout()
+        lengths.append(y)
+        depth = max(depth, params.soil.ground_height - bk.forward_kinematics(geom, sim.theta)[0][2])
+        pos, pitch = cycle_in_device_space(tp, cycle, min(t, cycle.duration))
+        out = teleop.step(t, (pos, float(pitch)), t, True, False, (y, f), t)
+        stalled = stall_every is not None and t % stall_every > stall_every - 0.11
+        if out.length is not None and not stalled:
+            sim.set_command(Command(out.length, out.velocity))
+            last_cmd = t
+        elif t - last_cmd > COMMAND_TIMEOUT:
+            sim.command = Command(sim.command.length, np.zeros(5), active=False)
+        sim.step(DT)
+    return geom, tp, np.array(lengths), depth
+
+
+@pytest.mark.parametrize('stall_every', [None, 0.37], ids=['steady', 'stalling'])
+def test_digging_keeps_every_rod_inside_its_margins(stall_every):
+    geom, tp, y, depth = dig(stall_every)
+    assert depth > 0.1, 'the bucket never dug'
+    c = geom.cylinders
+    lo, hi = c.min_length + tp.stroke_margin, c.max_length - tp.stroke_margin
+    # The setpoints stay inside the margins; the rods may pass a setpoint under load,
+    # but by less than a third of the margin, far from the end stop.
+    slack = tp.stroke_margin / 3
+    over = np.max(np.maximum(y - hi, lo - y), axis=0)
+    print('deepest into the margins (mm):', np.round(over * 1e3, 2))
+    assert np.all(over < slack), f'into the margin (mm): {np.round(over * 1e3, 2)}'
+    # The bucket cylinder did work at its stroke end (the cycle's curl asks for more).
+    assert np.max(y[:, 4]) > hi[4] - 0.005
