@@ -117,6 +117,50 @@ def test_every_hold_case_holds_the_measured_lengths_with_no_force(setup):
     np.testing.assert_array_equal(out.length, y)
 
 
+def test_a_lost_machine_gets_no_commands_and_the_loop_resumes_on_the_next_press(setup):
+    geom, params, model = setup
+    tel = Teleop(geom, params)
+    y, f = _state(geom, model, _rest(geom))
+    pose = (np.zeros(3), 0.0)
+    assert tel.step(0.0, pose, 0.0, True, state=(y, f), state_time=0.0).hold is None
+    # The simulator dies: after state_lost_timeout, nothing is commanded, no force.
+    t = params.state_lost_timeout + 0.01
+    out = tel.step(t, pose, t, True, state=(y, f), state_time=0.0)
+    assert out.length is None and out.hold == "cylinder state lost" and np.all(out.wrench == 0)
+    # It comes back, the deadman still pressed: held where it is, not driven.
+    y2 = y + 0.01 * np.array([0, 0, 1, -1, 1])
+    for k in range(3):
+        out = tel.step(t + k, pose, t + k, True, state=(y2, f), state_time=t + k)
+        assert out.hold == "cylinder state was lost: press the deadman again"
+        np.testing.assert_array_equal(out.length, y2)
+    # Released, pressed again: driving, from where the machine is.
+    assert tel.step(t + 3, pose, t + 3, False, state=(y2, f), state_time=t + 3).hold == "deadman released"
+    out = tel.step(t + 4, pose, t + 4, True, state=(y2, f), state_time=t + 4)
+    assert out.hold is None
+    np.testing.assert_allclose(out.length, y2, atol=1e-12)
+
+
+def test_a_pose_that_jumps_holds_and_the_machine_does_not_follow(setup):
+    geom, params, model = setup
+    tel = Teleop(geom, params)
+    y, f = _state(geom, model, _rest(geom))
+    state = dict(state=(y, f))
+    for k in range(10):  # driving, still
+        t = 0.001 * k
+        assert tel.step(t, (np.zeros(3), 0.0), t, True, state_time=t, **state).hold is None
+    jumped = np.array([0.0, 1.0, 0.0])  # a metre in one sample
+    t = 0.010
+    out = tel.step(t, (jumped, 0.0), t, True, state_time=t, **state)
+    assert out.hold == "device pose jumped" and np.all(out.wrench == 0)
+    c = geom.cylinders
+    assert np.all(out.length >= c.min_length) and np.all(out.length <= c.max_length)
+    # Re-anchored on the jumped pose: the machine's target is where it was.
+    out = tel.step(t + 0.001, (jumped, 0.0), t + 0.001, True, state_time=t, **state)
+    assert out.hold is None
+    np.testing.assert_allclose(out.target, tel.measured_target(bk.cylinders_to_joints(geom, y)),
+                               atol=1e-9)
+
+
 def test_clutch_reanchors_without_a_jump(setup):
     geom, params, model = setup
     tel = Teleop(geom, params)
@@ -141,8 +185,10 @@ def test_clutch_reanchors_without_a_jump(setup):
 
 
 def test_setpoints_are_rate_limited_and_stay_inside_the_strokes(setup):
+    from dataclasses import replace
+
     geom, params, model = setup
-    tel = Teleop(geom, params)
+    tel = Teleop(geom, replace(params, max_pose_step=1.0))  # a wild hand, every sample
     y, f = _state(geom, model, _rest(geom))
     rng = np.random.default_rng(4)
     t, dt = 0.0, 1e-3
@@ -212,7 +258,7 @@ def test_rate_mode_moves_the_target_at_the_offset(setup):
     from dataclasses import replace
 
     geom, params, model = setup
-    tel = Teleop(geom, replace(params, mode="rate"))
+    tel = Teleop(geom, replace(params, mode="rate", max_pose_step=1.0))  # offsets at once
     y, f = _state(geom, model, _rest(geom))
     t = 0.0
     tel.step(t, (np.zeros(3), 0.0), t, True, state=(y, f), state_time=t)

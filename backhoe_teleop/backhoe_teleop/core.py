@@ -43,7 +43,9 @@ class TeleopParams:
     wall_stiffness: float  # N/m
     wall_damping: float  # N s/m
     pose_timeout: float  # s
-    state_timeout: float  # s
+    state_timeout: float  # s: older, hold
+    state_lost_timeout: float  # s: older, stop commanding until the deadman's next press
+    max_pose_step: float  # m between two poses, more is a glitch: hold
 
 
 def load_teleop_params(name_or_path: str | Path = 'touch_jd47') -> TeleopParams:
@@ -72,6 +74,8 @@ def teleop_params_from_reader(r: ParameterReader) -> TeleopParams:
         wall_damping=r.num('force.wall_damping', nonnegative=True),
         pose_timeout=r.num('safety.pose_timeout', **pos),
         state_timeout=r.num('safety.state_timeout', **pos),
+        state_lost_timeout=r.num('safety.state_lost_timeout', **pos),
+        max_pose_step=r.num('safety.max_pose_step', **pos),
     )
     problem = check_teleop_params(p)
     if problem is not None:
@@ -98,7 +102,8 @@ def check_teleop_params(p: TeleopParams):
               ('mapping.rate_gain', [p.rate_gain], 0.0, False),
               ('force.digging_scale', [p.digging_scale], 0.0, True),
               ('force.wall_stiffness', [p.wall_stiffness], 0.0, True),
-              ('force.wall_damping', [p.wall_damping], 0.0, True))
+              ('force.wall_damping', [p.wall_damping], 0.0, True),
+              ('safety.max_pose_step', [p.max_pose_step], 0.0, False))
     for key, values, bound, inclusive in checks:
         v = np.asarray(values, dtype=float)
         if not np.all(np.isfinite(v)) or np.any(v < bound if inclusive else v <= bound):
@@ -159,10 +164,13 @@ class Teleop:
     The controller between the stylus and the cylinders.
 
     Every call of :meth:`step` gives setpoints.  Holds (the setpoints are the measured
-    lengths and the force is zero) when: no cylinder state yet or an old one, the
-    estop, the deadman released, no device pose, an old pose, a NaN pose.  Leaving a
-    hold re-anchors the mapping on the measured pose (a clutch: no jump), and the
-    setpoints ramp from the measured lengths at the cylinders' speed limits.
+    lengths and the force is zero) when: the estop, the deadman released, no device
+    pose, an old pose, a NaN pose, a pose that jumped (more than max_pose_step), and
+    after the machine's state was lost until the deadman is pressed again.  An old
+    cylinder state keeps the last setpoints; none for state_lost_timeout (or none ever)
+    sends none at all.  Leaving a hold re-anchors the mapping on the measured pose (a
+    clutch: no jump), and the setpoints ramp from the measured lengths at the
+    cylinders' speed limits.
     """
 
     def __init__(self, geom, params: TeleopParams):
@@ -176,6 +184,7 @@ class Teleop:
         self.set_params(params)
         self.anchor = None  # (device (4,), machine target (4,)) of the clutch
         self.last_y = None
+        self.state_lost = False  # until the deadman's next press, after losing the state
         self.last_v = np.zeros(5)
         self.last_reachable = None
         self.last_t = None
@@ -262,13 +271,21 @@ class Teleop:
              state=None, state_time=None) -> Output:
         """pose: (position (3,), pitch) or None; state: (lengths (5,), forces (5,)) or None."""
         p = self.p
-        if state is None or state_time is None or t - state_time > p.state_timeout:
-            why = 'no cylinder state' if state is None else 'cylinder state too old'
-            return self._hold(None, why)
+        age = math.inf if state is None or state_time is None else t - state_time
+        if age > p.state_lost_timeout:  # the machine is gone: command nothing
+            self.state_lost = self.state_lost or self.last_y is not None
+            self.last_y = None
+            return self._hold(None, 'no cylinder state' if state is None else 'cylinder state lost')
+        if age > p.state_timeout:
+            return self._hold(None, 'cylinder state too old')
         y_meas = state[0]
+        if self.state_lost and not enable:
+            self.state_lost = False  # released: the next press drives again
         reason = None
         if estop:
             reason = 'estop'
+        elif self.state_lost:
+            reason = 'cylinder state was lost: press the deadman again'
         elif not enable:
             reason = 'deadman released'
         elif pose is None or pose_time is None:
@@ -277,6 +294,9 @@ class Teleop:
             reason = 'device pose too old'
         elif not (all(map(math.isfinite, pose[0])) and math.isfinite(pose[1])):
             reason = 'device pose is NaN'
+        elif (self.last_device is not None
+              and math.dist(self.last_device, pose[0]) > p.max_pose_step):
+            reason = 'device pose jumped'
         if reason is not None:
             return self._hold(y_meas, reason)
         try:

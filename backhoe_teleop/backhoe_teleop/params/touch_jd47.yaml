@@ -37,3 +37,12 @@ safety:
   # and a hold re-anchors the mapping mid-cycle.  Between holds the setpoints do not
   # depend on the state (only the force fed back and the anchor do).
   state_timeout: 0.25
+  # s: no cylinder state this long and the machine is gone (simulator or driver down):
+  # no more commands (the machine's own command timeout closes its valves), and the
+  # loop resumes only on the deadman's next press, never by itself (estimate: 4x the
+  # state timeout, past any pause of a loaded machine).
+  state_lost_timeout: 1.0
+  # m: the stylus moving farther than this between two poses is a glitch, not a hand (a
+  # hand at 2 m/s moves 2 mm per 1 kHz sample, 8 mm per 250 Hz one): hold, and re-anchor
+  # at the next pose, so the machine does not follow the jump (estimate).
+  max_pose_step: 0.02
