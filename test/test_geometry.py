@@ -97,6 +97,12 @@ def _raw(name="jd47"):
     (lambda r: r["dh"].__setitem__("alpha", [0.0, 0.0, 0.0, 0.0]), "dh.alpha"),
     # A bucket stroke so long the four-bar passes a dead point.
     (lambda r: r["cylinders"]["max_length"].__setitem__(4, 1.2), "dead point"),
+    # Inches where metres belong, psi where pascals do.
+    (lambda r: r["cylinders"].__setitem__("max_length", [26.25, 26.25, 44.625, 44.625, 37.125]),
+     "cylinders.max_length"),
+    (lambda r: r["dh"].__setitem__("a", [9.91, 55.31, 38.89, 15.69]), "dh.a"),
+    (lambda r: r["cylinders"].__setitem__("bore", [2.0, 2.0, 2.75, 2.5, 2.5]), "cylinders.bore"),
+    (lambda r: r["cylinders"].__setitem__("relief_pressure", 2500), "relief_pressure"),
 ])
 def test_malformed_parameter_file_is_a_clear_error(mutate, needle):
     raw = _raw()

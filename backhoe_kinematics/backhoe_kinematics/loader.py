@@ -12,6 +12,11 @@ from .backend import cross
 from .geometry import CYLINDER_NAMES, Cylinders, DH, Geometry, Link, LINK_NAMES, Linkage
 from .parameters import ParameterReader, read_parameter_file, shipped_names
 
+# Plausible sizes, m (and Pa), to catch a file in the wrong units: the report's data are
+# inches and pounds, and an unconverted number is 39x too big (inches for metres).
+LARGEST = {'dh': 10.0, 'linkage': 5.0, 'cylinders': 5.0, 'bore': 0.5, 'sensor_overrange': 0.05}
+RELIEF_RANGE = (1e6, 1e8)  # Pa: 10 to 1000 bar (a number in psi or bar is far below)
+
 
 def available_geometries() -> list:
     """Names of the geometry files shipped with the package."""
@@ -71,6 +76,7 @@ def geometry_from_reader(r: ParameterReader, check_strokes: bool = True) -> Geom
         relief_pressure=r.num('cylinders.relief_pressure', positive=True),
         sensor_overrange=r.num('cylinders.sensor_overrange', nonnegative=True),
     )
+    _check_units(r, dh, lk, cyl)
     for i, n in enumerate(CYLINDER_NAMES):
         if not cyl.min_length[i] < cyl.max_length[i]:
             raise r.error(f'cylinders.max_length[{i}]', f'{n}: min_length >= max_length')
@@ -114,6 +120,25 @@ def geometry_from_reader(r: ParameterReader, check_strokes: bool = True) -> Geom
     if check_strokes:
         _check_strokes(r, geom)
     return geom
+
+
+def _check_units(r: ParameterReader, dh: DH, lk: dict, cyl: Cylinders) -> None:
+    """Refuse numbers too big for metres (or too small for pascals): wrong units."""
+    sizes = [('dh.a', dh.a, LARGEST['dh']), ('dh.d', np.abs(dh.d), LARGEST['dh'])]
+    sizes += [(f'linkage.{k}', [v], LARGEST['linkage']) for k, v in lk.items()
+              if k.startswith(('r_', 'p_'))]
+    sizes += [(f'cylinders.{k}', getattr(cyl, k), LARGEST['cylinders'])
+              for k in ('min_length', 'max_length')]
+    sizes += [(f'cylinders.{k}', getattr(cyl, k), LARGEST['bore']) for k in ('bore', 'rod')]
+    sizes += [('cylinders.sensor_overrange', [cyl.sensor_overrange], LARGEST['sensor_overrange'])]
+    for key, values, largest in sizes:
+        if np.max(values) > largest:
+            raise r.error(key, f'{np.max(values):g} m is more than {largest:g} m: the file must '
+                          'be in metres (inches or millimetres?)')
+    lo, hi = RELIEF_RANGE
+    if not lo <= cyl.relief_pressure <= hi:
+        raise r.error('cylinders.relief_pressure', f'{cyl.relief_pressure:g} Pa is outside '
+                      f'[{lo:g}, {hi:g}] Pa: the file must be in pascals (psi or bar?)')
 
 
 def _with_bucket_mode(geom: Geometry) -> Geometry:
