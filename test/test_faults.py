@@ -1,0 +1,231 @@
+"""Faults survived, with real processes: the teleop or the simulator killed and
+restarted, a stylus stream that stops, sends NaN or jumps, malformed parameter files.
+(The recorder killed with SIGKILL is test_bag's.)  Every wait is on a condition."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from backhoe_interfaces.msg import CylinderCommand, CylinderState
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.node import Node
+from std_msgs.msg import Bool
+
+import backhoe_kinematics as bk
+from backhoe_kinematics.parameters import params_path
+from backhoe_teleop import load_teleop_params
+from conftest import wait_for
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+from ros2run import ros2_run, stop  # noqa: E402
+
+GEOM = bk.load_geometry("jd47")
+TELEOP = load_teleop_params("touch_jd47")
+
+
+class Bench(Node):
+    """The test's eyes, and its hand on the stylus when no player runs."""
+
+    def __init__(self, context):
+        super().__init__("fault_bench", context=context)
+        self.lock = threading.Lock()
+        self.cmd, self.state, self.force, self.diag = [], [], [], []
+        self.create_subscription(CylinderCommand, "/backhoe/cylinders/command",
+                                 lambda m: self.cmd.append(np.array(m.length)), 100)
+        self.create_subscription(CylinderState, "/backhoe/cylinders/state",
+                                 lambda m: self.state.append(np.array(m.length)), 100)
+        self.create_subscription(WrenchStamped, "/haptic/force_feedback", lambda m: self.force.append(
+            np.array([m.wrench.force.x, m.wrench.force.y, m.wrench.force.z])), 100)
+        self.create_subscription(DiagnosticArray, "/diagnostics", lambda m: self.diag.extend(
+            (s.name, s.level, s.message) for s in m.status), 100)
+        self.pub_pose = self.create_publisher(PoseStamped, "/haptic/pose", 10)
+        self.pub_enable = self.create_publisher(Bool, "/haptic/enable", 10)
+        self.hand = None  # (x, y, z) of the stylus, None: no poses
+        self.pressed = False
+        self.create_timer(0.005, self.tick)  # a 200 Hz stylus
+
+    def tick(self):
+        if self.hand is None:
+            return
+        m = PoseStamped()
+        m.header.stamp = self.get_clock().now().to_msg()
+        m.header.frame_id = "haptic_device"
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = self.hand
+        m.pose.orientation.w = 1.0
+        self.pub_enable.publish(Bool(data=self.pressed))
+        self.pub_pose.publish(m)
+
+    def said(self, who, text, since=0):
+        return any(who in n and text in msg for n, _, msg in self.diag[since:])
+
+
+def _start(ros, *names, **extra):
+    args = {"dynamics_sim": ("backhoe_dynamics", ["-p", "publish_rate:=200.0"]),
+            "cylinder_to_joint": ("backhoe_kinematics", []),
+            "teleop": ("backhoe_teleop", []),
+            "haptic_player": ("backhoe_teleop", ["-p", "rate:=250.0"])}
+    return {n: ros2_run(args[n][0], n, "--ros-args", *args[n][1], domain_id=ros.domain_id,
+                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, **extra)
+            for n in names}
+
+
+def _kill(proc):
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+
+
+def _inside_the_strokes(cmds):
+    c = GEOM.cylinders
+    L = np.array(cmds)
+    return bool(np.all(L >= c.min_length) and np.all(L <= c.max_length))
+
+
+def test_teleop_killed_mid_dig_the_arm_holds_and_a_new_teleop_ramps_from_it(ros):
+    b = ros.add(Bench(ros.context))
+    ros.start()
+    procs = _start(ros, "dynamics_sim", "cylinder_to_joint", "teleop", "haptic_player")
+    try:
+        # Mid-cycle: the commands have moved the stick cylinder by 5 cm.
+        assert wait_for(lambda: len(b.cmd) > 10, timeout=180)
+        y0 = b.cmd[0]
+        assert wait_for(lambda: np.max(np.abs(b.cmd[-1] - y0)) > 0.05, timeout=120)
+        _kill(procs["teleop"])
+        n_cmd, k = len(b.cmd), len(b.state)
+        y_kill = b.state[-1]
+        # The simulator's command timeout closes the valves: the arm comes to rest...
+        assert wait_for(lambda: b.said("dynamics_sim", "timed out"), timeout=60)
+        k1 = len(b.state)
+        assert wait_for(lambda: len(b.state) > k1 + 100, timeout=60)  # 0.5 s of readings
+        y_rest = b.state[-1]
+        assert wait_for(lambda: len(b.state) > k1 + 300, timeout=60)
+        held = b.state[-1]
+        # ...having moved no more than the speed limits allow for the timeout and the
+        # valves' closing, and stays there (the oil's give only).
+        moved = np.abs(y_rest - y_kill)
+        assert np.all(moved <= TELEOP.speed_limit * 0.3), moved
+        assert np.max(np.abs(held - y_rest)) < 2e-3
+        assert len(b.cmd) == n_cmd and k < k1
+        # A new teleop, the player still playing: it anchors where the arm is and ramps.
+        procs.update(_start(ros, "teleop"))
+        assert wait_for(lambda: len(b.cmd) > n_cmd + 50, timeout=180)
+        new = np.array(b.cmd[n_cmd:])
+        assert np.max(np.abs(new[0] - b.state[-1])) < 5e-3 or np.max(np.abs(new[0] - held)) < 5e-3
+        assert np.max(np.abs(np.diff(new, axis=0))) < 0.01  # no jump, a ramp
+        print(f"after the kill: moved {np.round(moved * 1e3, 1)} mm, then {np.max(np.abs(held - y_rest)) * 1e3:.2f} mm; "
+              f"new teleop's first command {np.max(np.abs(new[0] - held)) * 1e3:.1f} mm from the held lengths, "
+              f"largest step {np.max(np.abs(np.diff(new, axis=0))) * 1e3:.2f} mm")
+        assert _inside_the_strokes(b.cmd)
+    finally:
+        for p in procs.values():
+            stop(p)
+
+
+def test_simulator_killed_the_teleop_stops_and_drives_again_on_the_next_press(ros):
+    b = ros.add(Bench(ros.context))
+    ros.start()
+    procs = _start(ros, "dynamics_sim", "cylinder_to_joint", "teleop")
+    try:
+        b.hand, b.pressed = (0.0, 0.0, 0.0), True
+        assert wait_for(lambda: len(b.cmd) > 50 and len(b.state) > 50, timeout=180)
+        d = len(b.diag)
+        _kill(procs["dynamics_sim"])
+        # The kinematics node reports stale input; the teleop stops commanding.
+        assert wait_for(lambda: b.said("cylinder_to_joint", "stale", d), timeout=60)
+        assert wait_for(lambda: b.said("teleop", "cylinder state lost", d), timeout=60)
+        n, f = len(b.cmd), len(b.force)
+        assert wait_for(lambda: len(b.force) > f + 200, timeout=60)  # 1 s of poses
+        assert len(b.cmd) == n, "the teleop kept commanding a machine it cannot see"
+        assert all(np.all(x == 0) for x in b.force[f:])
+        # The simulator back, the deadman still pressed: held, no command yet.
+        d = len(b.diag)
+        procs.update(_start(ros, "dynamics_sim"))
+        k = len(b.state)
+        assert wait_for(lambda: len(b.state) > k + 100, timeout=180)
+        assert wait_for(lambda: b.said("teleop", "press the deadman again", d), timeout=60)
+        n = len(b.cmd)
+        # Released, pressed: the loop resumes.
+        b.pressed = False
+        assert wait_for(lambda: b.said("teleop", "deadman released", d), timeout=60)
+        b.pressed = True
+        assert wait_for(lambda: len(b.cmd) > n + 50 and b.said("teleop", "driving", d), timeout=60)
+        assert np.max(np.abs(b.cmd[-1] - b.state[-1])) < 5e-3  # from where the machine is
+        assert _inside_the_strokes(b.cmd)
+    finally:
+        for p in procs.values():
+            stop(p)
+
+
+def test_a_stylus_that_stops_sends_nan_or_jumps_holds_the_machine(ros):
+    b = ros.add(Bench(ros.context))
+    ros.start()
+    procs = _start(ros, "dynamics_sim", "cylinder_to_joint", "teleop")
+    try:
+        b.hand, b.pressed = (0.0, 0.0, 0.0), True
+        assert wait_for(lambda: b.said("teleop", "driving"), timeout=180)
+        for fault, reason in [((float("nan"), 0.0, 0.0), "NaN"),
+                              ((0.0, 1.0, 0.0), "jumped"),  # a metre in one sample
+                              (None, "too old")]:  # the stream stops
+            d = len(b.diag)
+            b.hand = fault
+            assert wait_for(lambda r=reason: b.said("teleop", r, d), timeout=60), reason
+            n = len(b.force)
+            if fault is not None:
+                assert wait_for(lambda: len(b.force) > n + 20, timeout=60)
+            b.hand = (0.0, 0.0, 0.0)  # back to normal: driving again
+            assert wait_for(lambda: b.said("teleop", "driving", d), timeout=60)
+        assert _inside_the_strokes(b.cmd)
+        assert max(np.linalg.norm(x) for x in b.force) <= TELEOP.max_force + 1e-9
+    finally:
+        for p in procs.values():
+            stop(p)
+
+
+def _bad_file(tmp_path, package, shipped, edit):
+    raw = yaml.safe_load(params_path(shipped, package).read_text())
+    edit(raw)
+    path = tmp_path / f"bad_{shipped}.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return path
+
+
+GEOMETRY_FAULTS = {  # name: (edit of jd47.yaml, the key the message must name)
+    "missing_key": (lambda r: r["linkage"]["boom"].pop("r_1A"), "linkage.boom.r_1A"),
+    "wrong_type": (lambda r: r["cylinders"].__setitem__("relief_pressure", "high"),
+                   "cylinders.relief_pressure"),
+    "inches": (lambda r: r["dh"].__setitem__("a", [9.91, 55.31, 38.89, 15.69]), "dh.a"),
+    "cannot_close": (lambda r: r["cylinders"]["max_length"].__setitem__(4, 1.2),
+                     "cylinders.max_length[4]"),
+}
+CASES = [  # (package, executable, parameter, file's package, shipped file, edit, key)
+    *[("backhoe_kinematics", "cylinder_to_joint", "geometry", "backhoe_kinematics", "jd47", *f)
+      for f in GEOMETRY_FAULTS.values()],
+    ("backhoe_teleop", "teleop", "geometry", "backhoe_kinematics", "jd47",
+     *GEOMETRY_FAULTS["inches"]),
+    ("backhoe_dynamics", "dynamics_sim", "geometry", "backhoe_kinematics", "jd47",
+     *GEOMETRY_FAULTS["cannot_close"]),
+    ("backhoe_teleop", "teleop", "teleop", "backhoe_teleop", "touch_jd47",
+     lambda r: r["safety"].pop("state_lost_timeout"), "safety.state_lost_timeout"),
+    ("backhoe_dynamics", "dynamics_sim", "dynamics", "backhoe_dynamics", "jd47",
+     lambda r: r["hydraulics"].__setitem__("pump_flow", [1.0]), "hydraulics.pump_flow"),
+]
+
+
+@pytest.mark.parametrize("pkg, exe, param, file_pkg, shipped, edit, key", CASES,
+                         ids=[f"{c[1]}-{c[2]}-{c[6]}" for c in CASES])
+def test_a_malformed_parameter_file_stops_a_node_with_exit_2_naming_file_and_key(
+        tmp_path, ros, pkg, exe, param, file_pkg, shipped, edit, key):
+    path = _bad_file(tmp_path, file_pkg, shipped, edit)
+    proc = ros2_run(pkg, exe, "--ros-args", "-p", f"{param}:={path}", domain_id=ros.domain_id,
+                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    out, err = proc.communicate(timeout=180)
+    assert proc.returncode == 2, (out, err)
+    assert str(path) in err and key in err, err
+    assert "Traceback" not in err + out
