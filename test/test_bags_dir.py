@@ -145,3 +145,22 @@ def test_replay_options_rate_filter_remap_offset_and_clock(ros, tmp_path):
     dt = np.median(np.diff([got[k] for k in ks]) / np.diff(ks))
     assert abs(dt - 0.010) < 5e-4  # 20 ms at rate 2
     assert clock and clock[0].clock.sec == 1
+
+
+def test_plot_thins_a_long_session_to_a_fixed_number_of_points():
+    """An hour's bag is plotted from at most max_points messages a topic (memory bounded),
+    spread over the whole session."""
+    from backhoe_bag.bagfile import bag_topics
+    from backhoe_bag.plot import series
+
+    bag = ROOT / "bags" / "dig_cycle_teleop_jd47"
+    counts = {t: n for t, (_, _, n) in bag_topics(bag).items()}
+    full, thin = series(bag), series(bag, max_points=100)
+    assert sum(counts.values()) > 5000
+    for topic, n in counts.items():
+        if n == 0:
+            assert topic not in full
+            continue
+        assert len(full[topic][1]) == n
+        assert (len(thin[topic][1]) == n) if n <= 100 else (50 <= len(thin[topic][1]) <= 100)
+        assert thin[topic][0][-1] > 0.9 * full[topic][0][-1]  # to the end of the session

@@ -252,6 +252,28 @@ def bag_messages(bag: Path):
         yield from read_messages(f)
 
 
+def bag_topics(bag: Path) -> dict:
+    """
+    Map each topic of a bag to (type, offered QoS YAML, message count).
+
+    From metadata.yaml when it names the topics (this recorder's and rosbag2's), else
+    from one pass over the messages: either way nothing of the bag is held in memory.
+    """
+    try:
+        info = yaml.safe_load((Path(bag) / 'metadata.yaml').read_text())
+        entries = info['rosbag2_bagfile_information']['topics_with_message_count']
+        return {e['topic_metadata']['name']: (e['topic_metadata']['type'],
+                                              e['topic_metadata'].get('offered_qos_profiles', ''),
+                                              int(e['message_count'])) for e in entries}
+    except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError):
+        pass
+    found = {}
+    for topic, typ, _, _, qos in bag_messages(bag):
+        _, _, n = found.get(topic, (typ, qos, 0))
+        found[topic] = (typ, qos, n + 1)
+    return found
+
+
 def reindex(bag: Path) -> dict:
     """
     Make a bag whole again from what its MCAP files still hold (like ``ros2 bag reindex``).

@@ -15,20 +15,28 @@ import backhoe_kinematics as bk
 from backhoe_kinematics.figure import stick_figure
 import numpy as np
 
-from .bagfile import BagError
+from .bagfile import bag_topics, BagError
 from .msgtypes import typestore
 
+# Points a plot line holds at most: a long session is thinned to this (every n-th
+# message), so plotting an hour's bag takes the memory of a minute's.
+MAX_POINTS = 20000
 
-def series(bag: Path) -> dict:
-    """Map topic -> (times s from the bag's start, [decoded messages])."""
+
+def series(bag: Path, max_points: int = MAX_POINTS) -> dict:
+    """Map topic -> (times s from the bag's start, [decoded messages]), thinned."""
     from rosbags.highlevel import AnyReader
 
-    out = {}
+    stride = {t: max(1, -(-n // max_points)) for t, (_, _, n) in bag_topics(bag).items()}
+    out, seen = {}, {}
     try:
         with AnyReader([Path(bag)], default_typestore=typestore()) as reader:
             t0 = None
             for conn, t, raw in reader.messages():
                 t0 = t if t0 is None else t0
+                k = seen[conn.topic] = seen.get(conn.topic, -1) + 1
+                if k % stride.get(conn.topic, 1):
+                    continue
                 ts, ms = out.setdefault(conn.topic, ([], []))
                 ts.append((t - t0) * 1e-9)
                 ms.append(reader.deserialize(raw, conn.msgtype))

@@ -4,8 +4,10 @@
 Options: --rate (playback speed factor), --start-offset (s into the bag), --loop,
 --topics (only these), --remap FROM:=TO, --clock HZ (publish /clock with the bag's time),
 --wait S (for subscribers, before the first message).
-The bytes are republished as recorded (raw).  Topics whose type this machine does not
-know are skipped with a warning.  A progress line is shown on a terminal.
+The bytes are republished as recorded (raw), streamed from the files in their order
+(the recorder writes as messages arrive, so in time order): memory stays flat however
+long the bag.  Topics whose type this machine does not know are skipped with a warning.
+A progress line is shown on a terminal.
 """
 from __future__ import annotations
 
@@ -20,7 +22,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 import yaml
 
-from .bagfile import bag_messages, BagError
+from .bagfile import bag_messages, bag_topics, BagError
 from .record import message_class
 
 
@@ -36,24 +38,32 @@ def qos_from_yaml(text: str) -> QoSProfile:
         return QoSProfile(depth=100)
 
 
-def load(bag: Path, topics=None, start_offset=0.0):
-    """Messages (log_time ns, topic, type, data, qos) sorted by time, from start_offset s."""
-    msgs = [(t, topic, typ, data, qos) for topic, typ, t, data, qos in bag_messages(bag)
-            if topics is None or topic in topics]
-    msgs.sort(key=lambda m: m[0])
-    if msgs and start_offset > 0:
-        t0 = msgs[0][0] + int(start_offset * 1e9)
-        msgs = [m for m in msgs if m[0] >= t0]
-    return msgs
+def stream(bag: Path, topics=None, start_offset=0.0):
+    """
+    Yield (log_time ns, topic, data) of the chosen topics, from start_offset s on.
+
+    The offset counts from the first chosen message.
+    """
+    t_from = None
+    for topic, _, t, data, _ in bag_messages(bag):
+        if topics is not None and topic not in topics:
+            continue
+        if t_from is None:
+            t_from = t + int(start_offset * 1e9)
+        if t >= t_from:
+            yield t, topic, data
 
 
 class Player(Node):
-    def __init__(self, msgs, remap, clock_hz, **kwargs):
+    def __init__(self, bag, topics, start_offset, remap, clock_hz, **kwargs):
         super().__init__('backhoe_replay', **kwargs)
-        self.msgs, self.pubs, self.skipped = msgs, {}, set()
-        for _, topic, typ, _, qos in msgs:
-            if topic in self.pubs or topic in self.skipped:
+        self.bag, self.topics, self.start_offset = bag, topics, start_offset
+        self.pubs, self.skipped = {}, set()
+        self.count = 0
+        for topic, (typ, qos, n) in bag_topics(bag).items():
+            if topics is not None and topic not in topics:
                 continue
+            self.count += n
             cls = message_class(typ)
             if cls is None:
                 self.get_logger().warning(f'{topic}: type {typ} unknown here; skipped')
@@ -71,15 +81,13 @@ class Player(Node):
     def play(self, rate=1.0, loop=False, progress=False) -> int:
         from rosgraph_msgs.msg import Clock
 
-        if not self.msgs:
-            return 0
         sent = 0
         while True:
-            t0 = self.msgs[0][0]
-            span = max(self.msgs[-1][0] - t0, 1)
+            t0 = None
             start = time.perf_counter()
             next_clock = 0.0
-            for t, topic, _, data, _ in self.msgs:
+            for t, topic, data in stream(self.bag, self.topics, self.start_offset):
+                t0 = t if t0 is None else t0
                 pub = self.pubs.get(topic)
                 if pub is None:
                     continue
@@ -98,10 +106,9 @@ class Player(Node):
                 pub.publish(bytes(data))
                 sent += 1
                 if progress and sent % 200 == 0:
-                    done = f'{(t - t0) / 1e9:8.2f} / {span / 1e9:.2f} s'
-                    print(f'\r[replay] {done}  {sent} messages',
+                    print(f'\r[replay] {(t - t0) / 1e9:8.2f} s  {sent} / {self.count} messages',
                           end='', file=sys.stderr, flush=True)
-            if not loop:
+            if not loop or t0 is None:
                 break
         if progress:
             print(file=sys.stderr)
@@ -129,14 +136,15 @@ def main(argv=None) -> int:
         remap = dict(r.split(':=', 1) for r in args.remap)
     except ValueError:
         ap.error('--remap takes FROM:=TO')
+    topics = set(args.topics) if args.topics else None
+    rclpy.init()
     try:
-        msgs = load(args.bag, set(args.topics) if args.topics else None, args.start_offset)
+        node = Player(args.bag, topics, args.start_offset, remap, args.clock)
     except BagError as exc:
         print(f'replay: {exc}', file=sys.stderr)
+        rclpy.try_shutdown()
         return 1
-    rclpy.init()
-    node = Player(msgs, remap, args.clock)
-    print(f'replay: {len(msgs)} messages from {args.bag} at rate {args.rate:g}', flush=True)
+    print(f'replay: {node.count} messages from {args.bag} at rate {args.rate:g}', flush=True)
     try:
         # Give subscribers the time to match before the first message: up to --wait s,
         # less once every topic has one.
@@ -147,6 +155,9 @@ def main(argv=None) -> int:
         time.sleep(0.1)
         n = node.play(args.rate, args.loop, progress=sys.stderr.isatty())
         print(f'replay: {n} messages played')
+    except BagError as exc:  # damaged further on: what was readable has been played
+        print(f'replay: {exc}', file=sys.stderr)
+        return 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
