@@ -1,4 +1,4 @@
-# The suite's four commands.  Each runs `make setup` first when the sources changed.
+# The suite's commands.  Each runs `make setup` first when the sources changed.
 SHELL := /bin/bash
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 SOURCES := $(shell find backhoe_interfaces backhoe_ros backhoe_kinematics backhoe_dynamics backhoe_teleop backhoe_bag -type f -not -path '*/__pycache__/*' 2>/dev/null) tools/setup.sh tools/requirements.txt tools/requirements-py.txt tools/constraints.txt tools/lab-pc.txt
@@ -6,7 +6,7 @@ SOURCES := $(shell find backhoe_interfaces backhoe_ros backhoe_kinematics backho
 export BACKHOE_PROFILE ?= default
 STAMP := install/.backhoe-built-$(BACKHOE_PROFILE)
 
-.PHONY: setup test demo bench clean
+.PHONY: setup test demo bench soak clean
 
 setup: $(STAMP)
 
@@ -22,6 +22,10 @@ demo: $(STAMP)
 
 bench: $(STAMP)
 	source ./env.sh && python3 bench/run.py
+
+# An hour of the closed loop, recorded, replayed and plotted (not in CI; MINUTES=60).
+soak: $(STAMP)
+	source ./env.sh && python3 bench/soak.py --minutes $(or $(MINUTES),60)
 
 clean:
 	rm -rf build install log
