@@ -3,6 +3,7 @@ restarted, a stylus stream that stops, sends NaN or jumps, malformed parameter f
 (The recorder killed with SIGKILL is test_bag's.)  Every wait is on a condition."""
 from __future__ import annotations
 
+from contextlib import contextmanager
 import os
 import signal
 import subprocess
@@ -77,6 +78,19 @@ def _start(ros, *names, **extra):
             for n in names}
 
 
+@contextmanager
+def _loop(ros, *names):
+    """The bench and the named processes, all stopped at the end: (bench, processes)."""
+    b = ros.add(Bench(ros.context))
+    ros.start()
+    procs = _start(ros, *names)
+    try:
+        yield b, procs
+    finally:
+        for p in procs.values():
+            stop(p)
+
+
 def _kill(proc):
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
@@ -89,11 +103,8 @@ def _inside_the_strokes(cmds):
 
 
 def test_teleop_killed_mid_dig_the_arm_holds_and_a_new_teleop_ramps_from_it(ros):
-    b = ros.add(Bench(ros.context))
-    ros.start()
-    procs = _start(ros, "dynamics_sim", "cylinder_to_joint", "teleop", "haptic_player")
-    try:
-        # Mid-cycle: the commands have moved the stick cylinder by 5 cm.
+    with _loop(ros, "dynamics_sim", "cylinder_to_joint", "teleop", "haptic_player") as (b, procs):
+        # Mid-cycle: the commands have moved a cylinder by 5 cm.
         assert wait_for(lambda: len(b.cmd) > 10, timeout=180)
         y0 = b.cmd[0]
         assert wait_for(lambda: np.max(np.abs(b.cmd[-1] - y0)) > 0.05, timeout=120)
@@ -123,16 +134,10 @@ def test_teleop_killed_mid_dig_the_arm_holds_and_a_new_teleop_ramps_from_it(ros)
               f"new teleop's first command {np.max(np.abs(new[0] - held)) * 1e3:.1f} mm from the held lengths, "
               f"largest step {np.max(np.abs(np.diff(new, axis=0))) * 1e3:.2f} mm")
         assert _inside_the_strokes(b.cmd)
-    finally:
-        for p in procs.values():
-            stop(p)
 
 
 def test_simulator_killed_the_teleop_stops_and_drives_again_on_the_next_press(ros):
-    b = ros.add(Bench(ros.context))
-    ros.start()
-    procs = _start(ros, "dynamics_sim", "cylinder_to_joint", "teleop")
-    try:
+    with _loop(ros, "dynamics_sim", "cylinder_to_joint", "teleop") as (b, procs):
         b.hand, b.pressed = (0.0, 0.0, 0.0), True
         assert wait_for(lambda: len(b.cmd) > 50 and len(b.state) > 50, timeout=180)
         d = len(b.diag)
@@ -158,16 +163,10 @@ def test_simulator_killed_the_teleop_stops_and_drives_again_on_the_next_press(ro
         assert wait_for(lambda: len(b.cmd) > n + 50 and b.said("teleop", "driving", d), timeout=60)
         assert np.max(np.abs(b.cmd[-1] - b.state[-1])) < 5e-3  # from where the machine is
         assert _inside_the_strokes(b.cmd)
-    finally:
-        for p in procs.values():
-            stop(p)
 
 
 def test_a_stylus_that_stops_sends_nan_or_jumps_holds_the_machine(ros):
-    b = ros.add(Bench(ros.context))
-    ros.start()
-    procs = _start(ros, "dynamics_sim", "cylinder_to_joint", "teleop")
-    try:
+    with _loop(ros, "dynamics_sim", "cylinder_to_joint", "teleop") as (b, procs):
         b.hand, b.pressed = (0.0, 0.0, 0.0), True
         assert wait_for(lambda: b.said("teleop", "driving"), timeout=180)
         for fault, reason in [((float("nan"), 0.0, 0.0), "NaN"),
@@ -183,9 +182,6 @@ def test_a_stylus_that_stops_sends_nan_or_jumps_holds_the_machine(ros):
             assert wait_for(lambda: b.said("teleop", "driving", d), timeout=60)
         assert _inside_the_strokes(b.cmd)
         assert max(np.linalg.norm(x) for x in b.force) <= TELEOP.max_force + 1e-9
-    finally:
-        for p in procs.values():
-            stop(p)
 
 
 def _bad_file(tmp_path, package, shipped, edit):

@@ -1,7 +1,8 @@
 """The closed loop started in any order: the player first and the simulator last, or
 all four at once as a person typing in four terminals might.  Each process waits on
 the others by itself (the player until the teleop engages, the teleop until it has a
-state); the test only waits for each to show up in the graph before starting the next."""
+state); the test only waits for each to show up in the graph before starting the next.
+In the worst order the simulator starts as after install, its numba cache empty."""
 from __future__ import annotations
 
 import subprocess
@@ -31,6 +32,12 @@ NODES = {  # executable: (package, node name, arguments)
     (["dynamics_sim", "haptic_player", "teleop", "cylinder_to_joint"], False),
 ], ids=["worst-order", "all-at-once"])
 def test_the_cycle_reaches_the_machine_whatever_the_start_order(ros, order, one_by_one):
+    if one_by_one:  # and the simulator's first start after install: numba compiles it all
+        import backhoe_dynamics
+
+        cache = Path(backhoe_dynamics.__file__).parent / "__pycache__"
+        for f in [*cache.glob("*.nbi"), *cache.glob("*.nbc")]:
+            f.unlink()
     w = ros.add(Watcher(ros.context))
     ros.start()
     procs = {}
