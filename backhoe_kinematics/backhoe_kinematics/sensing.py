@@ -66,6 +66,8 @@ def arm_state(geom: Geometry, length, velocity, force, sensor_overrange: float =
     except StrokeError as exc:
         raise SensorError('out_of_stroke', str(exc)) from None
     theta, arm, gap = solve_reading(geom, y)
+    if not all(map(math.isfinite, theta)):  # past a stroke end, a linkage may not close
+        raise SensorError('out_of_stroke', f'lengths {y}: a linkage does not close there')
     if gap > swing_tolerance:
         raise SensorError(
             'swing_disagree',

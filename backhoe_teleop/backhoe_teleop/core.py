@@ -108,6 +108,9 @@ def check_teleop_params(p: TeleopParams):
         v = np.asarray(values, dtype=float)
         if not np.all(np.isfinite(v)) or np.any(v < bound if inclusive else v <= bound):
             return key, f'{v.tolist()} must be {">=" if inclusive else ">"} {bound}'
+    if not p.state_lost_timeout > p.state_timeout:
+        return 'safety.state_lost_timeout', (f'{p.state_lost_timeout} must exceed '
+                                             f'safety.state_timeout ({p.state_timeout})')
     return None
 
 
