@@ -156,6 +156,7 @@ def test_plot_thins_a_long_session_to_a_fixed_number_of_points():
     bag = ROOT / "bags" / "dig_cycle_teleop_jd47"
     counts = {t: n for t, (_, _, n) in bag_topics(bag).items()}
     full, thin = series(bag), series(bag, max_points=100)
+    assert set(series(bag, {'/backhoe/joint_states'})) == {'/backhoe/joint_states'}
     assert sum(counts.values()) > 5000
     for topic, n in counts.items():
         if n == 0:

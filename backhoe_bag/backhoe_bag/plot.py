@@ -23,7 +23,12 @@ from .msgtypes import typestore
 MAX_POINTS = 20000
 
 
-def series(bag: Path, max_points: int = MAX_POINTS) -> dict:
+# The topics the plots draw; the others (markers, stylus poses, ...) are not decoded.
+PLOTTED = ('/backhoe/cylinders/state', '/backhoe/cylinders/command', '/haptic/force_feedback',
+           '/backhoe/joint_states', '/backhoe/sim/joint_states', '/backhoe/teleop/target')
+
+
+def series(bag: Path, topics=None, max_points: int = MAX_POINTS) -> dict:
     """Map topic -> (times s from the bag's start, [decoded messages]), thinned."""
     from rosbags.highlevel import AnyReader
 
@@ -31,9 +36,9 @@ def series(bag: Path, max_points: int = MAX_POINTS) -> dict:
     out, seen = {}, {}
     try:
         with AnyReader([Path(bag)], default_typestore=typestore()) as reader:
-            t0 = None
-            for conn, t, raw in reader.messages():
-                t0 = t if t0 is None else t0
+            t0 = reader.start_time
+            wanted = [c for c in reader.connections if topics is None or c.topic in topics]
+            for conn, t, raw in reader.messages(connections=wanted):
                 k = seen[conn.topic] = seen.get(conn.topic, -1) + 1
                 if k % stride.get(conn.topic, 1):
                     continue
@@ -52,7 +57,7 @@ def plot(bag: Path, out: Path, geometry: str = 'jd47', ground: float | None = No
     import matplotlib.pyplot as plt
 
     geom = bk.load_geometry(geometry)
-    s = series(bag)
+    s = series(bag, PLOTTED)
     out.mkdir(parents=True, exist_ok=True)
     written = []
     names = geom.cylinders.names
