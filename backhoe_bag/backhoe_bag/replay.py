@@ -160,6 +160,9 @@ def main(argv=None) -> int:
         return 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:  # Ctrl-C shut the context down under a publish or a graph query
+        if rclpy.ok():
+            raise
     finally:
         try:
             node.destroy_node()

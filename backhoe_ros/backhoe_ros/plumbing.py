@@ -27,12 +27,16 @@ def spin_node(factory, name: str, args=None, until=None) -> int:
     """
     import rclpy
     from rclpy.exceptions import ParameterException
-    from rclpy.executors import ExternalShutdownException
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
     rclpy.init(args=args)
+    # Built before the node logs that it is up, so a Ctrl-C that follows cannot catch
+    # the executor half-built (its __del__ then prints a traceback).
+    executor = SingleThreadedExecutor()
     node = None
     try:
         node = factory()
+        executor.add_node(node)
         freeze_garbage_collector()
     except (ValueError, ParameterException) as exc:
         print(f'{name}: {exc}', file=sys.stderr)
@@ -45,10 +49,10 @@ def spin_node(factory, name: str, args=None, until=None) -> int:
         return 0
     try:
         if until is None:
-            rclpy.spin(node)
+            executor.spin()
         else:
             while rclpy.ok() and not until(node):
-                rclpy.spin_once(node, timeout_sec=0.1)
+                executor.spin_once(timeout_sec=0.1)
             time.sleep(0.2)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -278,7 +278,8 @@ class Teleop:
         if age > p.state_lost_timeout:  # the machine is gone: command nothing
             self.state_lost = self.state_lost or self.last_y is not None
             self.last_y = None
-            return self._hold(None, 'no cylinder state' if state is None else 'cylinder state lost')
+            why = 'no cylinder state' if state is None else 'cylinder state lost'
+            return self._hold(None, why)
         if age > p.state_timeout:
             return self._hold(None, 'cylinder state too old')
         y_meas = state[0]
