@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -39,8 +40,9 @@ class Bench(Node):
         super().__init__("fault_bench", context=context)
         self.lock = threading.Lock()
         self.cmd, self.state, self.force, self.diag = [], [], [], []
-        self.create_subscription(CylinderCommand, "/backhoe/cylinders/command",
-                                 lambda m: self.cmd.append(np.array(m.length)), 100)
+        self.cmd_stamp = []  # each command's stamp: the stylus pose's it answers (s)
+        self.state_at_cmd = []  # the last reading heard when each command came
+        self.create_subscription(CylinderCommand, "/backhoe/cylinders/command", self.on_cmd, 100)
         self.create_subscription(CylinderState, "/backhoe/cylinders/state",
                                  lambda m: self.state.append(np.array(m.length)), 100)
         self.create_subscription(WrenchStamped, "/haptic/force_feedback", lambda m: self.force.append(
@@ -52,6 +54,11 @@ class Bench(Node):
         self.hand = None  # (x, y, z) of the stylus, None: no poses
         self.pressed = False
         self.create_timer(0.005, self.tick)  # a 200 Hz stylus
+
+    def on_cmd(self, m):
+        self.cmd_stamp.append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)
+        self.state_at_cmd.append(self.state[-1] if self.state else None)
+        self.cmd.append(np.array(m.length))
 
     def tick(self):
         if self.hand is None:
@@ -108,8 +115,9 @@ def test_teleop_killed_mid_dig_the_arm_holds_and_a_new_teleop_ramps_from_it(ros)
         assert wait_for(lambda: len(b.cmd) > 10, timeout=180)
         y0 = b.cmd[0]
         assert wait_for(lambda: np.max(np.abs(b.cmd[-1] - y0)) > 0.05, timeout=120)
+        t_kill = time.time()
         _kill(procs["teleop"])
-        n_cmd, k = len(b.cmd), len(b.state)
+        k = len(b.state)
         y_kill = b.state[-1]
         # The simulator's command timeout closes the valves: the arm comes to rest...
         assert wait_for(lambda: b.said("dynamics_sim", "timed out"), timeout=60)
@@ -123,15 +131,23 @@ def test_teleop_killed_mid_dig_the_arm_holds_and_a_new_teleop_ramps_from_it(ros)
         moved = np.abs(y_rest - y_kill)
         assert np.all(moved <= TELEOP.speed_limit * 0.3), moved
         assert np.max(np.abs(held - y_rest)) < 2e-3
-        assert len(b.cmd) == n_cmd and k < k1
+        assert k < k1 and max(b.cmd_stamp) < t_kill + 0.05  # nobody commanded since
         # A new teleop, the player still playing: it anchors where the arm is and ramps.
+        t_restart = time.time()
         procs.update(_start(ros, "teleop"))
-        assert wait_for(lambda: len(b.cmd) > n_cmd + 50, timeout=180)
-        new = np.array(b.cmd[n_cmd:])
-        assert np.max(np.abs(new[0] - b.state[-1])) < 5e-3 or np.max(np.abs(new[0] - held)) < 5e-3
+
+        def new_commands():  # (command, the reading heard then) of the new teleop
+            return [(c, y) for c, y, s in zip(list(b.cmd), list(b.state_at_cmd), list(b.cmd_stamp))
+                    if s >= t_restart]
+        assert wait_for(lambda: len(new_commands()) > 50, timeout=180)
+        pairs = new_commands()
+        new = np.array([c for c, _ in pairs])
+        # Its first command is the lengths the arm has then (held, sagging only with the
+        # pistons' leakage while no teleop ran).
+        assert np.max(np.abs(new[0] - pairs[0][1])) < 5e-3
         assert np.max(np.abs(np.diff(new, axis=0))) < 0.01  # no jump, a ramp
         print(f"after the kill: moved {np.round(moved * 1e3, 1)} mm, then {np.max(np.abs(held - y_rest)) * 1e3:.2f} mm; "
-              f"new teleop's first command {np.max(np.abs(new[0] - held)) * 1e3:.1f} mm from the held lengths, "
+              f"new teleop's first command {np.max(np.abs(new[0] - pairs[0][1])) * 1e3:.1f} mm from the reading, "
               f"largest step {np.max(np.abs(np.diff(new, axis=0))) * 1e3:.2f} mm")
         assert _inside_the_strokes(b.cmd)
 
