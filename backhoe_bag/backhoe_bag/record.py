@@ -18,7 +18,7 @@ import sys
 import time
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -113,6 +113,9 @@ class Recorder(Node):
 
 def main(args=None) -> int:
     rclpy.init(args=args)
+    # Built before the node logs that it records, so a Ctrl-C right after cannot find
+    # rclpy.spin's executor half-built or gone (see backhoe_ros.plumbing.spin_node).
+    executor = SingleThreadedExecutor()
     try:
         node = Recorder()
     except BagError as exc:
@@ -121,7 +124,8 @@ def main(args=None) -> int:
         return 2
     code = 0
     try:
-        rclpy.spin(node)
+        executor.add_node(node)
+        executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SystemExit as exc:
