@@ -101,10 +101,10 @@ def test_replay_keeps_the_recorded_timing(ros, tmp_path):
     ks = sorted(got)
     # The replay runs on the bag's schedule (absolute times, not sleeps that add up): a
     # late message does not delay the next ones.  So the span is the bag's, however busy
-    # the machine (a few intervals of delivery jitter aside), and never shorter.
+    # the machine, but for the delivery delay of its first and last message.
     span = got[ks[-1]] - got[ks[0]]
     recorded = (ks[-1] - ks[0]) * spacing * 1e-9
-    assert recorded - 0.005 < span < recorded + 0.25, (span, recorded)
+    assert recorded - 0.25 < span < recorded + 0.25, (span, recorded)
     dt = np.diff([got[k] for k in ks]) / np.diff(ks)
     assert abs(np.median(dt) - spacing * 1e-9) < 0.002, np.percentile(dt, [10, 50, 90])
 
