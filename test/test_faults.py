@@ -143,8 +143,9 @@ def test_teleop_killed_mid_dig_the_arm_holds_and_a_new_teleop_ramps_from_it(ros)
         pairs = new_commands()
         new = np.array([c for c, _ in pairs])
         # Its first command is the lengths the arm has then (held, sagging only with the
-        # pistons' leakage while no teleop ran).
-        assert np.max(np.abs(new[0] - pairs[0][1])) < 5e-3
+        # pistons' leakage while no teleop ran), to the few readings this process may
+        # be behind the teleop; a jump to the player's mid-cycle target is decimetres.
+        assert np.max(np.abs(new[0] - pairs[0][1])) < 0.02
         assert np.max(np.abs(np.diff(new, axis=0))) < 0.01  # no jump, a ramp
         print(f"after the kill: moved {np.round(moved * 1e3, 1)} mm, then {np.max(np.abs(held - y_rest)) * 1e3:.2f} mm; "
               f"new teleop's first command {np.max(np.abs(new[0] - pairs[0][1])) * 1e3:.1f} mm from the reading, "
