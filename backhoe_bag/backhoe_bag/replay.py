@@ -16,6 +16,7 @@ from pathlib import Path
 import sys
 import time
 
+from backhoe_ros.plumbing import shutdown
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -142,7 +143,7 @@ def main(argv=None) -> int:
         node = Player(args.bag, topics, args.start_offset, remap, args.clock)
     except BagError as exc:
         print(f'replay: {exc}', file=sys.stderr)
-        rclpy.try_shutdown()
+        shutdown()
         return 1
     print(f'replay: {node.count} messages from {args.bag} at rate {args.rate:g}', flush=True)
     try:
@@ -168,7 +169,7 @@ def main(argv=None) -> int:
             node.destroy_node()
         except KeyboardInterrupt:  # a second Ctrl-C while closing: closing anyway
             pass
-        rclpy.try_shutdown()
+        shutdown()
     return 0
 
 

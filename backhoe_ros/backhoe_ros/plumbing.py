@@ -1,7 +1,7 @@
 """
 The ROS plumbing every node of the suite shares.
 
-Starting and stopping (:func:`spin_node`), answering a backlog in one wake-up
+Starting and stopping (:func:`spin_node`, :func:`shutdown`), answering a backlog in one wake-up
 (:func:`queued`), diagnostics (:func:`diagnostic_array`), parameters with descriptors
 (:func:`declare`), publishers without QoS-event handlers (:func:`quiet_publisher`), and
 the CDR codec of the 1 kHz messages (:class:`HeaderAndDoubles`,
@@ -40,12 +40,12 @@ def spin_node(factory, name: str, args=None, until=None) -> int:
         freeze_garbage_collector()
     except (ValueError, ParameterException) as exc:
         print(f'{name}: {exc}', file=sys.stderr)
-        rclpy.try_shutdown()
+        shutdown()
         return 2
     except KeyboardInterrupt:  # Ctrl-C while starting: stop as cleanly as when running
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown()
+        shutdown()
         return 0
     try:
         if until is None:
@@ -61,8 +61,26 @@ def spin_node(factory, name: str, args=None, until=None) -> int:
             raise
     finally:
         node.destroy_node()
-        rclpy.try_shutdown()
+        shutdown()
     return int(getattr(node, 'exit_code', 0))  # a node that gave up says so
+
+
+def shutdown() -> None:
+    """
+    Shut the default context down unless it is already: ``rclpy.try_shutdown`` made safe.
+
+    On SIGINT rclpy's signal handler shuts the contexts down from a thread of its own;
+    it can do so between try_shutdown's check and its call, and rcl then refuses the
+    second shutdown (RCLError) although the context is down as wanted.
+    """
+    import rclpy
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+    try:
+        rclpy.try_shutdown()
+    except _rclpy.RCLError:
+        if rclpy.ok():
+            raise
 
 
 # Messages a 1 kHz callback answers in one wake-up at most, its own and those queued
