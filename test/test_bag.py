@@ -304,3 +304,53 @@ def test_a_full_disk_is_a_clear_error_not_a_silent_loss(tmp_path):
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 3, r.stdout + r.stderr
     assert "write failed" in r.stdout and "full_0.mcap" in r.stdout
+
+
+def _file_size_limit(size):
+    """preexec_fn: writes past `size` bytes fail with EFBIG, as on a full disk (ENOSPC)."""
+    def limit():
+        import resource
+
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (size, size))
+    return limit
+
+
+def test_the_recorder_stops_with_status_1_when_its_disk_fills(ros, tmp_path):
+    out = tmp_path / "full"
+    proc = ros2_run("backhoe_bag", "record", "--ros-args", "-p", f"output:={out}",
+                    "-p", "flush_period:=0.05", domain_id=ros.domain_id,
+                    env_extra={"ROS_LOG_DIR": str(tmp_path / "log")},
+                    preexec_fn=_file_size_limit(300_000), stdout=subprocess.PIPE,
+                    stderr=subprocess.STDOUT, text=True)
+    node = ros.add(Node("filling_source", context=ros.context))
+    pub = node.create_publisher(CylinderState, "/backhoe/cylinders/state", 100)
+    ros.start()
+    try:
+        assert wait_for(lambda: pub.get_subscription_count() > 0, timeout=60)
+        m = CylinderState()
+        m.length = [0.5] * 5
+        end = time.monotonic() + 120  # a few thousand messages fill the limit
+        while proc.poll() is None and time.monotonic() < end:
+            pub.publish(m)
+            time.sleep(0.0005)
+        out_text = proc.communicate(timeout=60)[0]
+    finally:
+        stop(proc)
+    assert proc.returncode == 1, out_text
+    assert "recording stopped" in out_text and "lost" in out_text, out_text
+    assert "Traceback" not in out_text, out_text
+
+
+@pytest.mark.parametrize("param, value, said", [
+    ("regex", "(backhoe", "regex '(backhoe'"),
+    ("output", "FILE", "exists"),
+])
+def test_a_bad_recorder_parameter_is_exit_2_and_one_line(ros, tmp_path, param, value, said):
+    if value == "FILE":  # an output that is already there, and not a bag
+        value = str(tmp_path / "taken")
+        Path(value).write_text("not a bag")
+    code, out = run_tool(ros, "backhoe_bag", "record", "--ros-args", "-p", f"{param}:={value}",
+                         timeout=120)
+    assert code == 2, out
+    assert "record: " in out and said in out and "Traceback" not in out, out

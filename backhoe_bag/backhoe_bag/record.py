@@ -17,8 +17,7 @@ import re
 import sys
 import time
 
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from backhoe_ros.plumbing import spin_node
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -50,17 +49,24 @@ class Recorder(Node):
         p = lambda n: self.get_parameter(n).value  # noqa: E731
         out = p('output') or str(Path('bags') / datetime.now().strftime('session_%Y%m%d_%H%M%S'))
         self.topics = [t for t in p('topics') if t]
-        self.regex = re.compile(p('regex'))
-        self.bag = BagWriter(Path(out), compression=p('compression'),
-                             flush_period=float(p('flush_period')),
-                             split_size=int(p('split_size')),
-                             split_duration=float(p('split_duration')))
+        try:
+            self.regex = re.compile(p('regex'))
+        except re.error as exc:
+            raise ValueError(f'regex {p("regex")!r}: {exc}') from exc
+        try:
+            self.bag = BagWriter(Path(out), compression=p('compression'),
+                                 flush_period=float(p('flush_period')),
+                                 split_size=int(p('split_size')),
+                                 split_duration=float(p('split_duration')))
+        except BagError as exc:  # a bag that cannot be opened is a bad parameter
+            raise ValueError(str(exc)) from exc
         self.received = {}
-        self.failed = None
+        self.failed = None  # why writing stopped (spin_node then ends, exit status 1)
+        self.exit_code = 0
         self.subs = {}
         self.discover()
         self.create_timer(0.5, self.discover)
-        self.create_timer(float(p('flush_period')), self.bag.flush)
+        self.create_timer(float(p('flush_period')), self.flush)
         self.get_logger().info(f'recording to {self.bag.path}')
 
     def wanted(self, topic: str) -> bool:
@@ -92,14 +98,31 @@ class Recorder(Node):
 
     def on_message(self, topic: str, data: bytes) -> None:
         self.received[topic] += 1
-        if self.failed:
-            return
+        if not self.failed:
+            self._guarded(self.bag.write, topic, data, time.time_ns())
+
+    def flush(self) -> None:
+        if not self.failed:
+            self._guarded(self.bag.flush)
+
+    def _guarded(self, write, *args) -> None:
+        """Run a write; if it fails (disk full), stop the recording: logged, exit status 1."""
         try:
-            self.bag.write(topic, data, time.time_ns())
+            write(*args)
         except BagError as exc:
             self.failed = str(exc)
+            self.exit_code = 1
             self.get_logger().error(f'recording stopped: {exc}')
-            raise SystemExit(1)
+
+    def destroy_node(self) -> None:
+        """Close the bag (metadata.yaml) and print what was received and written."""
+        try:
+            self.bag.close()
+        except BagError as exc:
+            print(f'record: {exc}', file=sys.stderr)
+            self.exit_code = 1
+        print(self.report(), flush=True)
+        super().destroy_node()
 
     def report(self) -> str:
         lines = [f'bag {self.bag.path}: topic, received, written']
@@ -112,34 +135,7 @@ class Recorder(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    # Built before the node logs that it records, so a Ctrl-C right after cannot find
-    # rclpy.spin's executor half-built or gone (see backhoe_ros.plumbing.spin_node).
-    executor = SingleThreadedExecutor()
-    try:
-        node = Recorder()
-    except BagError as exc:
-        print(f'record: {exc}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    code = 0
-    try:
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except SystemExit as exc:
-        code = int(exc.code or 1)
-    finally:
-        try:
-            node.bag.close()
-        except BagError as exc:
-            print(f'record: {exc}', file=sys.stderr)
-            code = 1
-        print(node.report())
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return spin_node(Recorder, 'record', args, until=lambda node: node.failed)
 
 
 if __name__ == '__main__':
