@@ -80,8 +80,8 @@ def _start(ros, *names, **extra):
             "cylinder_to_joint": ("backhoe_kinematics", []),
             "teleop": ("backhoe_teleop", []),
             "haptic_player": ("backhoe_teleop", ["-p", "rate:=250.0"])}
-    return {n: ros2_run(args[n][0], n, "--ros-args", *args[n][1], domain_id=ros.domain_id,
-                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, **extra)
+    out = dict(stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) | extra
+    return {n: ros2_run(args[n][0], n, "--ros-args", *args[n][1], domain_id=ros.domain_id, **out)
             for n in names}
 
 
@@ -109,7 +109,7 @@ def _inside_the_strokes(cmds):
     return bool(np.all(L >= c.min_length) and np.all(L <= c.max_length))
 
 
-def test_teleop_killed_mid_dig_the_arm_holds_and_a_new_teleop_ramps_from_it(ros):
+def test_teleop_killed_mid_dig_the_arm_holds_and_a_new_teleop_ramps_from_it(ros, tmp_path):
     with _loop(ros, "dynamics_sim", "cylinder_to_joint", "teleop", "haptic_player") as (b, procs):
         # Mid-cycle: the commands have moved a cylinder by 5 cm.
         assert wait_for(lambda: len(b.cmd) > 10, timeout=180)
@@ -117,10 +117,11 @@ def test_teleop_killed_mid_dig_the_arm_holds_and_a_new_teleop_ramps_from_it(ros)
         assert wait_for(lambda: np.max(np.abs(b.cmd[-1] - y0)) > 0.05, timeout=120)
         t_kill = time.time()
         _kill(procs["teleop"])
-        k = len(b.state)
+        k, d = len(b.state), len(b.diag)
         y_kill = b.state[-1]
         # The simulator's command timeout closes the valves: the arm comes to rest...
-        assert wait_for(lambda: b.said("dynamics_sim", "timed out"), timeout=60)
+        # (said since the kill: a loaded machine may have timed out mid-dig before)
+        assert wait_for(lambda: b.said("dynamics_sim", "timed out", d), timeout=60)
         k1 = len(b.state)
         assert wait_for(lambda: len(b.state) > k1 + 100, timeout=60)  # 0.5 s of readings
         y_rest = b.state[-1]
@@ -134,12 +135,15 @@ def test_teleop_killed_mid_dig_the_arm_holds_and_a_new_teleop_ramps_from_it(ros)
         assert k < k1 and max(b.cmd_stamp) < t_kill + 0.05  # nobody commanded since
         # A new teleop, the player still playing: it anchors where the arm is and ramps.
         t_restart = time.time()
-        procs.update(_start(ros, "teleop"))
+        log = open(tmp_path / "teleop.log", "w")
+        procs.update(_start(ros, "teleop", stdout=log, stderr=subprocess.STDOUT))
 
         def new_commands():  # (command, the reading heard then) of the new teleop
             return [(c, y) for c, y, s in zip(list(b.cmd), list(b.state_at_cmd), list(b.cmd_stamp))
                     if s >= t_restart]
-        assert wait_for(lambda: len(new_commands()) > 50, timeout=180)
+        assert wait_for(lambda: len(new_commands()) > 50, timeout=180), (
+            f"{len(new_commands())} commands from the new teleop; it said:\n"
+            f"{(tmp_path / 'teleop.log').read_text()}\ndiagnostics since: {b.diag[d:][-5:]}")
         pairs = new_commands()
         new = np.array([c for c, _ in pairs])
         # Its first command is the lengths the arm has then (held, sagging only with the
