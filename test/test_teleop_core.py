@@ -12,7 +12,8 @@ from backhoe_kinematics.rigid_body import BackhoeModel
 from backhoe_kinematics.arm import check_joint_range
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import Teleop, load_teleop_params
-from backhoe_teleop.core import machine_to_device
+from backhoe_teleop.core import (compression_force, machine_to_device, rendered_magnitude,
+                                 target_to_pose)
 from backhoe_teleop.core import cycle_in_device_space
 
 
@@ -202,8 +203,11 @@ def test_setpoints_are_rate_limited_and_stay_inside_the_strokes(setup):
         out = tel.step(t, (pos, rng.uniform(-1, 1)), t, True, state=(y, f), state_time=t)
         assert out.hold is None
         assert np.all(np.abs(out.length - last) <= params.speed_limit * dt + 1e-12)
-        assert np.all(np.abs(out.velocity - last_v) <= params.acceleration_limit * dt + 1e-9)
-        last_v = out.velocity
+        rate = (out.length - last) / dt
+        assert np.all(np.abs(rate - last_v) <= params.acceleration_limit * dt + 1e-6)
+        # The feed-forward is the setpoints' rate, or less of it on the leash.
+        assert np.all(np.abs(out.velocity) <= np.abs(rate) + 1e-9)
+        last_v = rate
         assert np.all(out.length >= c.min_length + params.stroke_margin - 1e-12)
         assert np.all(out.length <= c.max_length - params.stroke_margin + 1e-12)
         assert np.linalg.norm(out.wrench) <= params.max_force + 1e-9
@@ -241,24 +245,62 @@ def test_digging_force_is_the_soil_not_the_steel(setup):
     out = tel.step(t, (np.zeros(3), 0.0), t, True, state=_state(geom, model, theta), state_time=t)
     assert np.linalg.norm(out.wrench) < 1e-6
     # The bucket pushed into the ground, which pushes back up with 8 kN: the stylus is
-    # pushed up, scaled down.
+    # pushed up, by the compressive map of 8 kN.
     tel = Teleop(geom, params)
     out = tel.step(t, (np.zeros(3), 0.0), t, True,
                    state=_state(geom, model, theta, tip_load=np.array([0.0, 0.0, 8000.0])), state_time=t)
-    assert out.wrench[1] == pytest.approx(8000.0 * params.digging_scale, rel=1e-6)
+    Fc = compression_force(params)
+    assert out.wrench[1] == pytest.approx(rendered_magnitude(params, 8000.0, Fc), rel=1e-6)
     assert abs(out.wrench[0]) < 1e-6 and abs(out.wrench[2]) < 1e-6
-    # A huge load saturates at the device's force limit.
+    # A load far beyond the relief's saturates at the device's force limit.
     tel = Teleop(geom, params)
     out = tel.step(t, (np.zeros(3), 0.0), t, True,
-                   state=_state(geom, model, theta, tip_load=np.array([-40000.0, 0.0, -40000.0])), state_time=t)
+                   state=_state(geom, model, theta, tip_load=np.array([-150000.0, 0.0, -150000.0])), state_time=t)
     assert np.linalg.norm(out.wrench) == pytest.approx(params.max_force)
+
+
+def test_the_target_leads_a_machine_that_does_not_follow_by_the_leash_and_pulls_back(setup):
+    geom, params, model = setup
+    tel = Teleop(geom, params)
+    y, f = _state(geom, model, _rest(geom))  # a machine that stays where it is
+    t = 0.0
+    tel.step(t, (np.zeros(3), 0.0), t, True, state=(y, f), state_time=t)
+    start = target_to_pose(tel.last_reachable)[0]
+    for k in range(1, 400):  # the stylus 2 cm up, slowly: 22 cm of height asked
+        t += 1e-3
+        out = tel.step(t, (np.array([0.0, 0.02 * k / 399, 0.0]), 0.0), t, True,
+                       state=(y, f), state_time=t)
+    assert math.dist(target_to_pose(out.target)[0], start) == pytest.approx(params.leash, rel=1e-6)
+    # The gap is felt: the stylus pulled down, toward the machine, within the soil's room.
+    assert out.wrench[1] < -0.5
+    assert np.linalg.norm(out.wrench) <= params.max_force - params.dig_max + 1e-9
+
+
+def test_the_force_map_is_distinct_up_to_full_scale_and_saturates_only_beyond(setup):
+    from dataclasses import replace
+
+    _, params, _ = setup
+    Fc = compression_force(params)
+    F = np.linspace(params.soil_dead_band, params.full_scale, 3001)
+    f = np.array([rendered_magnitude(params, x, Fc) for x in F])
+    assert f[-1] == pytest.approx(params.dig_max, rel=1e-9)  # full scale -> dig_max
+    assert np.all(np.diff(f) > 0)  # monotone past the dead band, every 10 N distinct
+    assert rendered_magnitude(params, params.soil_dead_band, Fc) == 0.0  # the dead band
+    small = rendered_magnitude(params, params.soil_dead_band + 1.0, Fc)
+    assert small == pytest.approx(params.digging_scale, rel=1e-3)  # the small-force slope
+    assert f[-1] < params.max_force  # no saturation inside the digging range
+    # Where the linear map already fits, it is the linear map.
+    lin = replace(params, full_scale=params.dig_max / params.digging_scale / 2, soil_dead_band=0.0)
+    assert math.isinf(compression_force(lin))
+    assert rendered_magnitude(lin, 1000.0, math.inf) == pytest.approx(1000.0 * params.digging_scale)
 
 
 def test_rate_mode_moves_the_target_at_the_offset(setup):
     from dataclasses import replace
 
     geom, params, model = setup
-    tel = Teleop(geom, replace(params, mode="rate", max_pose_step=1.0))  # offsets at once
+    # Offsets at once, and no leash: the machine here does not move.
+    tel = Teleop(geom, replace(params, mode="rate", max_pose_step=1.0, leash=10.0))
     y, f = _state(geom, model, _rest(geom))
     t = 0.0
     tel.step(t, (np.zeros(3), 0.0), t, True, state=(y, f), state_time=t)

@@ -24,6 +24,7 @@ AXES = ('swing', 'height', 'reach', 'bucket_angle')
 # place the device's z is flipped; forces come back through the same signs.
 AXIS_SIGN = (1.0, 1.0, -1.0, 1.0)
 MODES = ('position', 'rate')
+RATE_SCALING = ('together', 'each')  # all cylinders' rates scaled as one, or each on its own
 
 
 @dataclass(frozen=True)
@@ -39,7 +40,15 @@ class TeleopParams:
     stroke_margin: np.ndarray  # m per cylinder
     speed_limit: np.ndarray  # m/s per cylinder
     acceleration_limit: np.ndarray  # m/s^2 per cylinder
-    digging_scale: float  # N at the stylus per N at the tip
+    pump_flow: float  # m^3/s the machine's pump gives all cylinders together
+    rate_scaling: str  # together | each
+    leash: float  # m: the target's tip leads the measured tip by at most this
+    digging_scale: float  # N at the stylus per N at the tip, for small forces
+    soil_dead_band: float  # N at the tip: less is not rendered (the statics' error in the air)
+    full_scale: float  # N at the tip rendered as dig_max (the compressive map)
+    dig_max: float  # N at the stylus for a soil force of full_scale
+    tracking_stiffness: float  # N/m at the stylus per m of tip lag, in device space
+    max_passivity_damping: float  # N s/m: the passivity controller's largest damping
     wall_stiffness: float  # N/m
     wall_damping: float  # N s/m
     pose_timeout: float  # s
@@ -69,7 +78,15 @@ def teleop_params_from_reader(r: ParameterReader) -> TeleopParams:
         stroke_margin=r.vec('setpoints.stroke_margin', 5, nonnegative=True),
         speed_limit=r.vec('setpoints.speed_limit', 5, **pos),
         acceleration_limit=r.vec('setpoints.acceleration_limit', 5, **pos),
+        pump_flow=r.num('setpoints.pump_flow', **pos),
+        rate_scaling=r.text('setpoints.rate_scaling', RATE_SCALING),
+        leash=r.num('setpoints.leash', **pos),
         digging_scale=r.num('force.digging_scale', nonnegative=True),
+        soil_dead_band=r.num('force.soil_dead_band', nonnegative=True),
+        full_scale=r.num('force.full_scale', **pos),
+        dig_max=r.num('force.dig_max', **pos),
+        tracking_stiffness=r.num('force.tracking_stiffness', nonnegative=True),
+        max_passivity_damping=r.num('force.max_passivity_damping', nonnegative=True),
         wall_stiffness=r.num('force.wall_stiffness', nonnegative=True),
         wall_damping=r.num('force.wall_damping', nonnegative=True),
         pose_timeout=r.num('safety.pose_timeout', **pos),
@@ -92,15 +109,24 @@ def check_teleop_params(p: TeleopParams):
     """
     if p.mode not in MODES:
         return 'mapping.mode', f'{p.mode!r} must be one of {list(MODES)}'
+    if p.rate_scaling not in RATE_SCALING:
+        return 'setpoints.rate_scaling', f'{p.rate_scaling!r} must be one of {list(RATE_SCALING)}'
     if not np.all(np.isfinite(p.scale)) or np.any(p.scale == 0):
         return 'mapping.scale', f'{p.scale.tolist()} must be finite and non-zero'
     checks = (('device.max_force', [p.max_force], 0.0, False),
               ('setpoints.speed_limit', p.speed_limit, 0.0, False),
               ('setpoints.acceleration_limit', p.acceleration_limit, 0.0, False),
+              ('setpoints.pump_flow', [p.pump_flow], 0.0, False),
+              ('setpoints.leash', [p.leash], 0.0, False),
               ('setpoints.stroke_margin', p.stroke_margin, 0.0, True),
               ('mapping.rate_dead_band', [p.rate_dead_band], 0.0, True),
               ('mapping.rate_gain', [p.rate_gain], 0.0, False),
               ('force.digging_scale', [p.digging_scale], 0.0, True),
+              ('force.soil_dead_band', [p.soil_dead_band], 0.0, True),
+              ('force.full_scale', [p.full_scale], 0.0, False),
+              ('force.dig_max', [p.dig_max], 0.0, False),
+              ('force.tracking_stiffness', [p.tracking_stiffness], 0.0, True),
+              ('force.max_passivity_damping', [p.max_passivity_damping], 0.0, True),
               ('force.wall_stiffness', [p.wall_stiffness], 0.0, True),
               ('force.wall_damping', [p.wall_damping], 0.0, True),
               ('safety.max_pose_step', [p.max_pose_step], 0.0, False))
@@ -108,6 +134,10 @@ def check_teleop_params(p: TeleopParams):
         v = np.asarray(values, dtype=float)
         if not np.all(np.isfinite(v)) or np.any(v < bound if inclusive else v <= bound):
             return key, f'{v.tolist()} must be {">=" if inclusive else ">"} {bound}'
+    if not p.soil_dead_band < p.full_scale:
+        return 'force.soil_dead_band', f'{p.soil_dead_band} must be below force.full_scale'
+    if not p.dig_max <= p.max_force:
+        return 'force.dig_max', f'{p.dig_max} must not exceed device.max_force ({p.max_force})'
     if not p.state_lost_timeout > p.state_timeout:
         return 'safety.state_lost_timeout', (f'{p.state_lost_timeout} must exceed '
                                              f'safety.state_timeout ({p.state_timeout})')
@@ -143,6 +173,41 @@ def cycle_in_device_space(params, cycle, t):
     return pos + start_dev, pitch + start_pitch
 
 
+def compression_force(params: TeleopParams) -> float:
+    """
+    F_c (N) of the compressive map, or inf when the linear map already fits.
+
+    The map f(F) = digging_scale F_c ln(1 + F / F_c) (F past the dead band) has slope
+    digging_scale at small forces and reaches dig_max at full_scale; F_c solves f = dig_max
+    (bisection on ln F_c: f grows with F_c toward the linear digging_scale F).
+    """
+    s, F, f = params.digging_scale, params.full_scale - params.soil_dead_band, params.dig_max
+    if s * F <= f:
+        return math.inf
+    lo, hi = math.log(F) - 30.0, math.log(F) + 30.0
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        Fc = math.exp(mid)
+        if s * Fc * math.log1p(F / Fc) < f:
+            lo = mid
+        else:
+            hi = mid
+    return math.exp(0.5 * (lo + hi))
+
+
+def rendered_magnitude(params: TeleopParams, F: float, Fc: float) -> float:
+    """
+    Return |force at the stylus| (N) for a soil force of magnitude F (N): the map.
+
+    Nothing below soil_dead_band (what the statics of the measured forces make of the
+    arm's own inertia and friction in the air); past it the compressive map.
+    """
+    F = max(F - params.soil_dead_band, 0.0)
+    if math.isinf(Fc):
+        return params.digging_scale * F
+    return params.digging_scale * Fc * math.log1p(F / Fc)
+
+
 def _clip(x: float, lo: float, hi: float) -> float:
     return lo if x < lo else hi if x > hi else x
 
@@ -160,6 +225,9 @@ class Output:
     wrench: np.ndarray  # force on the stylus, N, device frame
     target: np.ndarray | None  # the reachable machine target sent (None when holding)
     hold: str | None  # why the machine holds, or None
+    energy: float = 0.0  # J: the passivity observer, since the last anchor
+    damping: float = 0.0  # N s/m: the passivity controller's damping of this step
+    soil: np.ndarray | None = None  # N at the stylus: the soil's part of the wrench, mapped
 
 
 class Teleop:
@@ -192,7 +260,10 @@ class Teleop:
         self.last_reachable = None
         self.last_t = None
         self.last_device = None
-        self._measured = (None, None)  # (key, (arm state, digging force)) of the last reading
+        self._measured = (None, None)  # (key, (arm state, soil force, tip)) of the last reading
+        self.energy = 0.0  # J: the passivity observer (Hannaford & Ryu 2002)
+        self._feed_forward = 1.0  # share of the setpoints' rate sent (the leash)
+        self.last_force = np.zeros(3)
 
     def set_params(self, params: TeleopParams) -> None:
         """
@@ -212,7 +283,10 @@ class Teleop:
         self.y_hi = c.max_length - params.stroke_margin
         self._y_range = (self.y_lo.tolist(), self.y_hi.tolist())
         self._a_limit = params.acceleration_limit.tolist()
+        self._areas = (c.area_head.tolist(), c.area_rod.tolist())
         self._v_limit = params.speed_limit.tolist()
+        self._Fc = compression_force(params)
+        self._measured = (None, None)  # the rendered force depends on the map
         if old is not None and (old.mode != params.mode or np.any(old.scale != params.scale)
                                 or np.any(old.centre != params.centre)
                                 or np.any(old.stroke_margin != params.stroke_margin)):
@@ -304,14 +378,16 @@ class Teleop:
         if reason is not None:
             return self._hold(y_meas, reason)
         try:
-            st, F_dig = self.measured(np.asarray(y_meas, dtype=float), state[1], state_time)
+            st, F_dig, measured_target = self.measured(np.asarray(y_meas, dtype=float),
+                                                       state[1], state_time)
         except SensorError as exc:
             return self._hold(y_meas, f'cylinder state unusable: {exc}')
         # Plain floats from here to the limiter: this runs once a pose (1 kHz).
         device = (*map(float, pose[0]), float(pose[1]))
         dt = 0.0 if self.last_t is None else max(t - self.last_t, 0.0)
         if self.anchor is None:  # leaving a hold: clutch on the measured pose
-            self.anchor = (device, self.measured_target(st.theta))
+            self.anchor = (device, measured_target)
+            self.energy = 0.0
             self.last_reachable = self.anchor[1]
             self.last_y = self._on_stroke(y_meas)
             self.last_v = np.zeros(5)
@@ -326,53 +402,135 @@ class Teleop:
             gain = max(mag - p.rate_dead_band, 0.0) / mag if mag > 0 else 0.0
             rate = p.rate_gain * device_to_machine(p, off[:3] * gain, off[3]) / p.scale
             wanted = self.last_reachable + rate * dt
-        target, y_target = self.reachable(wanted)
+        leashed = self._leash(wanted, measured_target)
+        target, y_target = self.reachable(leashed)
         if y_target is None:  # not even the last reachable target is: hold where we are
             return self._hold(y_meas, 'no reachable target')
         self.last_reachable = target
         y_cmd, v_cmd = self._limit(y_target, dt)
         self.last_y, self.last_v, self.last_t = y_cmd, v_cmd, t
-        # Force: the digging force of the reading, plus walls where the target left the
-        # reachable set.
+        # Force: the soil's, rendered (the compressive map); the gap between what the
+        # stylus asks and what the machine does (its lag behind the target and the leash),
+        # pulling the stylus toward the machine; walls where the target left the
+        # reachable set; then the passivity controller and the device's limit.
+        v_dev = (np.zeros(3) if self.last_device is None or dt == 0
+                 else (np.array(device[:3]) - np.array(self.last_device)) / dt)
         F_dev = F_dig
-        if target is not wanted:
-            wall_dev, _ = machine_to_device(p, target - wanted)
+        if p.tracking_stiffness > 0:  # within what the soil's share leaves of the device's
+            lag_dev, _ = machine_to_device(p, (measured_target - target) + (leashed - wanted))
+            F_lag = p.tracking_stiffness * lag_dev
+            n, room = math.hypot(*F_lag), p.max_force - p.dig_max
+            F_dev = F_dev + (F_lag if n <= room else F_lag * (room / n))
+        if target is not leashed:
+            wall_dev, _ = machine_to_device(p, target - leashed)
             if math.hypot(*wall_dev) > 1e-9:
-                v_dev = (np.zeros(3) if self.last_device is None or dt == 0
-                         else (np.array(device[:3]) - np.array(self.last_device)) / dt)
                 F_dev = F_dev + p.wall_stiffness * wall_dev - p.wall_damping * v_dev
+        F_dev, alpha = self._passive(F_dev, v_dev, dt)
         self.last_device = device[:3]
         n = math.hypot(*F_dev)
         if n > p.max_force:
             F_dev = F_dev * (p.max_force / n)
-        return Output(y_cmd, v_cmd, F_dev.copy(), target, None)
+        self.last_force = F_dev
+        # A leashed target moves with the machine: its whole rate as the valves'
+        # feed-forward would feed the machine's own motion back to it (a relay: a
+        # sustained swing about a still stylus); none leaves it lagging.  So the
+        # feed-forward falls as the machine falls behind: leash / gap, 1 at the leash.
+        v_out = v_cmd * self._feed_forward
+        return Output(y_cmd, v_out, F_dev.copy(), target, None, self.energy, alpha, F_dig)
+
+    def _leash(self, wanted, measured):
+        """
+        Return the wanted target, or the one toward it with its tip at the leash.
+
+        The machine is asked at most the leash ahead of where it is: a machine that
+        cannot follow (a stalled bucket, the pump shared out) is not left behind by its
+        target, and the operator feels the gap instead (the tracking force).
+        """
+        gap = math.dist(target_to_pose(wanted)[0], target_to_pose(measured)[0])
+        if gap <= self.p.leash:
+            self._feed_forward = 1.0
+            return wanted
+        self._feed_forward = math.sqrt(self.p.leash / gap)
+        return measured + (self.p.leash / gap) * (wanted - measured)
+
+    def _passive(self, F, v, dt):
+        """
+        Return (force, damping): F with the passivity controller's damping if needed.
+
+        The observer is the energy that has flowed from the hand into the teleoperator
+        through the stylus, E = -sum F . v dt (F the force on the hand, v the stylus
+        velocity): a passive teleoperator never gives back more than it took, E >= 0.
+        Where a step would make it negative, a damping alpha = -E / (|v|^2 dt) opposing
+        the stylus' motion dissipates the excess in the same step (Hannaford & Ryu 2002,
+        "Time-domain passivity control of haptic interfaces", IEEE T-RA 18(1)), at most
+        max_passivity_damping.
+        """
+        if dt <= 0:
+            return F, 0.0
+        vv = float(v @ v)
+        E = self.energy - float(F @ v) * dt
+        alpha = 0.0
+        if E < 0 and vv > 1e-12:
+            alpha = min(-E / (vv * dt), self.p.max_passivity_damping)
+            F = F - alpha * v
+            E += alpha * vv * dt
+        self.energy = E
+        return F, alpha
 
     def _limit(self, y_target, dt):
         """
         Return (setpoints, their rates) on the way from the last setpoints to y_target in dt.
 
-        Limited to what the cylinders can do -- speed, acceleration, and a speed from
-        which each can still stop before its margin (v^2 <= 2 a d), so that the rod is
-        not driven into its end stop -- and never outside the strokes less the margin
-        (a cylinder that starts in the margin is only let out of it).
+        The rates the step asks are first scaled all together, so that no cylinder
+        passes its speed limit and the cylinders' flows together (extending: head area,
+        retracting: annulus) do not pass the pump's: the tip keeps its direction
+        instead of each cylinder saturating on its own (rate_scaling 'each', kept to
+        compare: each at its speed limit, the pump unheeded).  Then each is limited to what its
+        cylinder can do -- acceleration, and a speed from which it can still stop
+        before its margin (v^2 <= 2 a d), so that the rod is not driven into its end
+        stop -- and never outside the strokes less the margin (a cylinder that starts in
+        the margin is only let out of it).
         """
         if dt <= 0:
             return self.last_y.copy(), np.zeros(5)
+        y0s = self.last_y.tolist()
+        want = [(yt - y0) / dt for yt, y0 in zip(y_target.tolist(), y0s)]
+        if self.p.rate_scaling == 'each':
+            want = [_clip(v, -vmax, vmax) for v, vmax in zip(want, self._v_limit)]
+            k = 1.0
+        else:
+            k, flow = 1.0, 0.0
+            for v, vmax, a_head, a_rod in zip(want, self._v_limit, *self._areas):
+                if abs(v) > vmax:
+                    k = min(k, vmax / abs(v))
+                flow += (a_head if v > 0 else a_rod) * abs(v)
+            if flow * k > self.p.pump_flow:
+                k = self.p.pump_flow / flow
+        bounds = [(max(v0 - a * dt, -math.sqrt(2.0 * a * max(y0 - lo, 0.0))),
+                   min(v0 + a * dt, math.sqrt(2.0 * a * max(hi - y0, 0.0))))
+                  for y0, v0, a, lo, hi in zip(y0s, self.last_v.tolist(), self._a_limit,
+                                               *self._y_range)]
+        v = [_clip(k * vw, *b) for vw, b in zip(want, bounds)]
+        if self.p.rate_scaling == 'together':
+            # The two swing cylinders move one joint: the one held back holds the other
+            # back as much, or they push against each other through the swing.
+            f = min((v[i] / (k * want[i]) for i in (0, 1) if abs(k * want[i]) > 1e-9),
+                    default=1.0)
+            if f < 1.0:
+                for i in (0, 1):
+                    v[i] = _clip(max(f, 0.0) * k * want[i], *bounds[i])
         y_out, v_out = [0.0] * 5, [0.0] * 5
-        for i, (y0, v0, yt, a, vmax, lo, hi) in enumerate(zip(
-                self.last_y.tolist(), self.last_v.tolist(), y_target.tolist(),
-                self._a_limit, self._v_limit, *self._y_range)):
-            v = _clip((yt - y0) / dt, -vmax, vmax)
-            v = _clip(v, v0 - a * dt, v0 + a * dt)
-            v = _clip(v, -math.sqrt(2.0 * a * max(y0 - lo, 0.0)),
-                      math.sqrt(2.0 * a * max(hi - y0, 0.0)))
-            y = _clip(y0 + v * dt, min(lo, y0), max(hi, y0))
+        for i, (y0, vi, lo, hi) in enumerate(zip(y0s, v, *self._y_range)):
+            y = _clip(y0 + vi * dt, min(lo, y0), max(hi, y0))
             y_out[i], v_out[i] = y, (y - y0) / dt
         return np.array(y_out), np.array(v_out)
 
     def measured(self, y, f, state_time):
         """
-        Return (arm state, digging force on the stylus (3,), N, device axes) of a reading.
+        Return (arm state, soil force on the stylus (3,) N, measured target) of a reading.
+
+        The soil force in device axes after the compressive map; the measured target in
+        machine axes (swing, height, reach, phi).
 
         Computed once per reading (the device's poses come faster than the sensors'
         readings); raises SensorError for an unusable one.
@@ -390,11 +548,15 @@ class Teleop:
             radial = c1 * F_tip[0] + s1 * F_tip[1]
             # It pushes back: minus the bucket's push, in device axes (AXIS_SIGN).
             F_machine = np.array([lateral, F_tip[2], radial]) * np.array(AXIS_SIGN[:3])
-            self._measured = (key, (st, -self.p.digging_scale * F_machine))
+            n = math.hypot(*F_machine)
+            scale = rendered_magnitude(self.p, n, self._Fc) / n if n > 0 else 0.0
+            self._measured = (key, (st, -scale * F_machine, self.measured_target(st.theta)))
         return self._measured[1]
 
     def _hold(self, y_meas, reason) -> Output:
         self.anchor = None
+        self.energy = 0.0
+        self.last_force = np.zeros(3)
         self.last_v = np.zeros(5)
         self.last_t = None
         self.last_device = None

@@ -87,6 +87,9 @@ class TeleopNode(Node):
         self.state = self.state_time = None
         self.device_frame = 'haptic_device'
         self.last_hold = 'starting'
+        # The passivity observer (J) and controller (N s/m), for /diagnostics: the last
+        # value, the lowest and the most damping since the start.
+        self.energy, self.energy_min, self.damping_max = 0.0, 0.0, 0.0
         self.pub_cmd = quiet_publisher(self, CylinderCommand, 'backhoe/cylinders/command', 10)
         self.pub_force = quiet_publisher(self, WrenchStamped, 'haptic/force_feedback', 10)
         self.pub_target = quiet_publisher(self, BucketState, 'backhoe/teleop/target', 10)
@@ -197,6 +200,9 @@ class TeleopNode(Node):
             self.get_logger().error(f'teleop step failed: {exc}', throttle_duration_sec=1.0)
             self.core.anchor = None
             return
+        self.energy = out.energy
+        self.energy_min = min(self.energy_min, out.energy)
+        self.damping_max = max(self.damping_max, out.damping)
         if stamp is None:
             stamp = self.get_clock().now().seconds_nanoseconds()
         sec, nanosec = stamp
@@ -225,7 +231,11 @@ class TeleopNode(Node):
         self.pub_diag.publish(diagnostic_array(
             self.get_clock().now().to_msg(), level, 'backhoe_teleop: teleop',
             'driving' if self.last_hold is None else f'holding: {self.last_hold}',
-            f'teleop/{self.geom.name}', {'enable': self.enable, 'estop': self.estop}))
+            f'teleop/{self.geom.name}', {
+                'enable': self.enable, 'estop': self.estop,
+                'passivity_energy': f'{self.energy:.6f}',  # J, since the last anchor
+                'passivity_energy_min': f'{self.energy_min:.6f}',  # J, since the start
+                'passivity_damping_max': f'{self.damping_max:.3f}'}))  # N s/m
 
 
 def main(args=None) -> int:

@@ -25,11 +25,48 @@ setpoints:
   # dead point (the length they pass through mid-swing), so their margin is smaller.
   stroke_margin: [0.003, 0.003, 0.01, 0.01, 0.01]
   speed_limit: [0.20, 0.20, 0.12, 0.15, 0.15]  # m/s per cylinder: below the pump-limited speeds of the simulated machine
-  acceleration_limit: [1.0, 1.0, 1.0, 1.0, 1.0]  # m/s^2: a setpoint ramp a valve with a 50 ms spool follows without overshoot
+  # m/s^2: a setpoint ramp a valve with a 50 ms spool follows without overshoot; the
+  # swing's less: the whole arm's inertia on two 2 in cylinders overshoots a faster ramp
+  # by decimetres at the tip (estimate, from the closed loop in lockstep, test/lockstep.py).
+  acceleration_limit: [0.5, 0.5, 1.0, 1.0, 1.0]
+  # m^3/s: the machine's one pump (30 L/min, the same estimate as backhoe_dynamics'
+  # jd47.yaml for the JD 4200-4410 tractors); the setpoint rates of all cylinders are
+  # scaled together so that their flows do not ask for more.
+  pump_flow: 5.0e-4
+  rate_scaling: together  # or each: every cylinder saturating on its own (to compare)
+  # m: the target's tip leads the measured tip by at most this: a machine that cannot
+  # follow is not left behind by its target; the operator feels the gap (force.
+  # tracking_stiffness) and slows down (estimate: past the stick's lag when it stalls
+  # in the soil, about 6 cm, so that a stalled bucket is still pushed at its relief).
+  leash: 0.07
 force:
-  digging_scale: 2.0e-4  # N at the stylus per N at the bucket tip (3.3 N at 16.5 kN)
+  # The soil's force on the bucket (the statics of the measured cylinder forces less the
+  # arm's own weight) maps onto the stylus by a compressive map: digging_scale at small
+  # forces, dig_max at full_scale, distinct and monotone in between (teleop core,
+  # compression_force), saturated at max_force only beyond.
+  digging_scale: 2.0e-4  # N at the stylus per N at the bucket tip for small forces (3.3 N at 16.5 kN if it were linear)
+  # N at the tip: the largest the JD 47 can push through the digging part of the report's
+  # cycle with boom, stick and bucket at the relief pressure, 19-33 kN (from the geometry
+  # file's bores, rods and relief with the statics of backhoe_kinematics.sensing; the
+  # cycle's drag and curl): the digging force its relief allows (estimate: 30 kN).
+  full_scale: 30000.0
+  # N at the tip: a smaller estimate is not rendered.  In the air the statics of the
+  # measured forces read the arm's own inertia and friction, and the valves' hunting
+  # about still setpoints, as up to about 900 N (0.1-0.2 N at the stylus, enough to
+  # shake a light grip at its resonance); estimate from the closed loop in lockstep.
+  soil_dead_band: 900.0
+  dig_max: 2.4  # N at the stylus for full_scale: leaves 0.9 N of the Touch's 3.3 N for the walls and the machine's lag (estimate)
+  # N/m at the stylus per m of the machine's lag behind the target, in device space: the
+  # operator feels the machine fall behind (a stalled bucket, the pump shared out) as a
+  # pull toward where it is.  Below the hand's stiffness (operator_touch.yaml) so that the
+  # hand leads (estimate).
+  tracking_stiffness: 150.0
   wall_stiffness: 400.0  # N/m in device space (stiff to feel, below the Touch's ~1 N/mm)
   wall_damping: 2.0  # N s/m in device space
+  # N s/m: the most damping the passivity controller adds to keep the observed energy
+  # non-negative (Hannaford & Ryu 2002); a Touch renders about 2-3 N s/m stably at
+  # 1 kHz, more makes it buzz (estimate).
+  max_passivity_damping: 3.0
 safety:
   pose_timeout: 0.05  # s: an older device pose holds the machine
   # s: an older cylinder state holds the machine (50-125 readings missed at 200-500 Hz).
