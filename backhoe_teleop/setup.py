@@ -1,3 +1,5 @@
+from glob import glob
+
 from setuptools import find_packages, setup
 
 package_name = 'backhoe_teleop'
@@ -10,7 +12,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/params', ['backhoe_teleop/params/touch_jd47.yaml']),
+        ('share/' + package_name + '/params', glob('backhoe_teleop/params/*.yaml')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

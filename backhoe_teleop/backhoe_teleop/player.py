@@ -1,10 +1,15 @@
 """
 ``ros2 run backhoe_teleop haptic_player``: an operator stand-in for demos and tests.
 
-Publishes haptic/pose and haptic/enable at ``rate`` (1 kHz) following the report's
-desired digging trajectory (backhoe_kinematics.trajectory: reach out, plunge, drag,
-curl, lift, swing, dump, swing back, return), converted to device space with the
-inverse of the teleop mapping (centred on the cycle's start, where the machine rests).
+Publishes haptic/pose and haptic/enable at ``rate`` (1 kHz) for the report's desired
+digging trajectory (backhoe_kinematics.trajectory: reach out, plunge, drag, curl, lift,
+swing, dump, swing back, return), converted to device space with the inverse of the
+teleop mapping (centred on the cycle's start, where the machine rests).  With an
+``operator`` file (default ``operator_touch``) the loop is closed: the cycle is the
+operator's intent, and the pose published is that of a stylus moved by the hand and by
+the teleop's force (haptic/force_feedback), as backhoe_teleop.hand models them; the
+operator slows down against the force felt.  ``operator`` '' plays the cycle's poses
+as they are (open loop).
 It holds the start pose, deadman pressed, until the loop is closed: the node
 ``wait_for`` (default teleop; '' for nobody) subscribes both topics and the teleop
 sends targets (backhoe/teleop/target: it has the machine's state and has anchored on
@@ -23,12 +28,15 @@ import time
 from backhoe_interfaces.msg import BucketState
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_ros.plumbing import declare, spin_node
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, WrenchStamped
 import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Bool
 
 from .core import cycle_in_device_space, load_teleop_params
+from .hand import load_operator_params, Operator
+
+SUBSTEP = 1e-3  # s: the hand and stylus are integrated at 1 kHz whatever the timer does
 
 
 class HapticPlayer(Node):
@@ -52,6 +60,15 @@ class HapticPlayer(Node):
         self.wait_timeout = fixed('wait_timeout', 300.0, 'longest wait for the teleop to engage, '
                                   'then exit 1', 's', 0.0, 3600.0)
         self.cycle = digging_cycle()
+        operator = fixed('operator', 'operator_touch', 'operator parameter file: the loop is '
+                         "closed through a simulated hand ('' plays the cycle open loop)")
+        self.operator = None
+        if operator:
+            self.operator = Operator(load_operator_params(operator), self.intent,
+                                     self.cycle.duration)
+            self.create_subscription(WrenchStamped, 'haptic/force_feedback', self._on_force, 10)
+        self.last_tick = None
+        self.finished_at = None  # when the cycle's end was reached (closed loop)
         self.pub_pose = self.create_publisher(PoseStamped, 'haptic/pose', 10)
         self.pub_enable = self.create_publisher(Bool, 'haptic/enable', 10)
         self.engaged = False  # a target from the teleop heard: it has anchored
@@ -73,11 +90,42 @@ class HapticPlayer(Node):
     def _on_target(self, _msg) -> None:
         self.engaged = True
 
+    def _on_force(self, msg: WrenchStamped) -> None:
+        f = msg.wrench.force
+        self.operator.receive(time.monotonic(), (f.x, f.y, f.z))
+
+    def intent(self, phase: float) -> tuple:
+        """Return the operator's intended stylus (position (3,), pitch) at a phase (s)."""
+        pos, pitch = cycle_in_device_space(self.params, self.cycle, phase)
+        return pos, float(pitch)
+
     def heard(self) -> bool:
         """Whether the node wait_for subscribes both haptic/pose and haptic/enable."""
         return all(any(i.node_name == self.wait_for
                        for i in self.get_subscriptions_info_by_topic(pub.topic_name))
                    for pub in (self.pub_pose, self.pub_enable))
+
+    def move_stylus(self, now: float, advance: bool) -> tuple:
+        """Integrate the hand and stylus up to now, in steps of at most SUBSTEP."""
+        dt = 0.0 if self.last_tick is None else min(now - self.last_tick, 0.05)
+        self.last_tick = now
+        n = max(1, math.ceil(dt / SUBSTEP - 1e-9))
+        for k in range(n):
+            pos, pitch = self.operator.step(now - (n - 1 - k) * dt / n, dt / n, advance)
+        return pos, pitch
+
+    def end_of_cycle(self, now: float) -> bool:
+        """After the cycle and the linger: again (loop), or release the deadman and stop."""
+        if self.loop:
+            self.t0 = now - self.delay
+            self.finished_at = None
+            if self.operator is not None:
+                self.operator.phase = 0.0
+            return False
+        self.pub_enable.publish(Bool(data=False))
+        self.done = True
+        self.get_logger().info('cycle done; deadman released')
+        return True
 
     def tick(self) -> None:
         if self.done:
@@ -97,19 +145,17 @@ class HapticPlayer(Node):
                 self.t0 = now  # start_delay counts from here
         if not self.listening:
             self.t0 = now  # hold the start pose
-        t = now - self.t0 - self.delay
-        total = self.cycle.duration + self.linger
-        if t > total:
-            if self.loop:
-                self.t0 = time.monotonic() - self.delay
-                t = 0.0
-            else:
-                self.pub_enable.publish(Bool(data=False))
-                self.done = True
-                self.get_logger().info('cycle done; deadman released')
+        if self.operator is None:
+            t = now - self.t0 - self.delay
+            if t > self.cycle.duration + self.linger and self.end_of_cycle(now):
                 return
-        t = min(max(t, 0.0), self.cycle.duration)
-        pos, pitch = cycle_in_device_space(self.params, self.cycle, t)
+            pos, pitch = self.intent(min(max(t, 0.0), self.cycle.duration))
+        else:
+            pos, pitch = self.move_stylus(now, now - self.t0 >= self.delay)
+            if self.operator.done:
+                self.finished_at = self.finished_at or now
+                if now - self.finished_at > self.linger and self.end_of_cycle(now):
+                    return
         msg = PoseStamped()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = self.frame_id

@@ -1,0 +1,109 @@
+"""
+An operator's hand on a haptic stylus: what haptic_player moves when the loop is closed.
+
+ROS-free.  The stylus is a point mass m (the device's apparent mass at the tip plus the
+hand's) in the device frame (m), pushed by the device motor's force F_motor (the teleop's
+wrench, saturated at the device's limit, received ``force_delay`` s late) and by the
+hand, a spring-damper toward the operator's intended point x_i on the digging cycle:
+
+    m dv/dt = F_motor + K (x_i - x) - B v,    dx/dt = v
+
+integrated semi-implicitly (v first, then x) at the caller's step.  The intent advances
+along the cycle at a rate that falls as the felt force rises (the operator slows down
+against resistance): d(phase)/dt = 1 / (1 + |F_motor| / slow_force), phase in seconds
+of the cycle's nominal time.  The stylus pitch follows the intent (a three-axis device
+renders no torque).
+"""
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+import math
+from pathlib import Path
+
+from backhoe_kinematics.parameters import ParameterReader, read_parameter_file
+import numpy as np
+
+
+@dataclass(frozen=True)
+class OperatorParams:
+    mass: float  # kg: device apparent mass at the tip plus the hand's
+    stiffness: float  # N/m: the hand's grip toward its intended point
+    stiffness_range: tuple  # (low, high) N/m measured in people, for stability tests
+    damping: float  # N s/m
+    force_delay: float  # s: teleop wrench -> device motor
+    slow_force: float  # N felt at which the intent advances at half its nominal rate
+    max_force: float  # N: the device's limit, every motor force is saturated to it
+
+
+def load_operator_params(name_or_path: str | Path = 'operator_touch') -> OperatorParams:
+    """Read an operator parameter file; ParameterError naming the file and key if bad."""
+    return operator_params_from_reader(read_parameter_file(name_or_path, 'backhoe_teleop'))
+
+
+def operator_params_from_reader(r: ParameterReader) -> OperatorParams:
+    """Build and check OperatorParams from a parameter file's reader."""
+    pos = {'positive': True}
+    k_range = r.vec('hand.stiffness_range', 2, **pos)
+    if not k_range[0] < k_range[1]:
+        raise r.error('hand.stiffness_range', f'{k_range.tolist()} must be (low, high)')
+    return OperatorParams(
+        mass=r.num('device.mass', **pos) + r.num('hand.mass', nonnegative=True),
+        stiffness=r.num('hand.stiffness', **pos),
+        stiffness_range=(float(k_range[0]), float(k_range[1])),
+        damping=r.num('hand.damping', nonnegative=True),
+        force_delay=r.num('device.force_delay', nonnegative=True),
+        slow_force=r.num('intent.slow_force', **pos),
+        max_force=r.num('device.max_force', **pos),
+    )
+
+
+class Operator:
+    """
+    The hand and the stylus, stepped by the caller.
+
+    ``intent(phase)`` gives the operator's intended (position (3,), pitch) at a phase of
+    the cycle (s of its nominal time); the stylus starts at rest on intent(0).
+    """
+
+    def __init__(self, params: OperatorParams, intent, duration: float):
+        self.p = params
+        self.intent = intent
+        self.duration = duration
+        self.phase = 0.0
+        self.x = np.array(intent(0.0)[0], dtype=float)
+        self.v = np.zeros(3)
+        self.felt = np.zeros(3)  # the motor force acting now, N
+        self._forces = deque()  # (time received, force) not yet acting
+
+    def receive(self, t: float, force) -> None:
+        """Take a wrench from the teleop at time t (s); it acts from t + force_delay."""
+        f = np.asarray(force, dtype=float)
+        if f.shape != (3,) or not np.all(np.isfinite(f)):
+            return  # a broken message moves nothing; the last force keeps acting
+        n = math.sqrt(float(f @ f))
+        if n > self.p.max_force:  # the device's amplifiers saturate
+            f = f * (self.p.max_force / n)
+        self._forces.append((t, f))
+
+    def step(self, t: float, dt: float, advance: bool = True) -> tuple:
+        """
+        Move the stylus by dt (s) at time t; return (position (3,), pitch) of the stylus.
+
+        ``advance`` False keeps the intent where it is (waiting for the loop to close).
+        """
+        while self._forces and self._forces[0][0] + self.p.force_delay <= t:
+            self.felt = self._forces.popleft()[1]
+        if advance:
+            rate = 1.0 / (1.0 + math.sqrt(float(self.felt @ self.felt)) / self.p.slow_force)
+            self.phase = min(self.phase + rate * dt, self.duration)
+        x_i, pitch = self.intent(self.phase)
+        p = self.p
+        a = (self.felt + p.stiffness * (np.asarray(x_i) - self.x) - p.damping * self.v) / p.mass
+        self.v = self.v + a * dt
+        self.x = self.x + self.v * dt
+        return self.x.copy(), float(pitch)
+
+    @property
+    def done(self) -> bool:
+        return self.phase >= self.duration

@@ -1,0 +1,21 @@
+# haptic_player's operator: a hand holding a Geomagic Touch's stylus (backhoe_teleop.operator).
+# SI units.  The stylus is a mass pushed by the device's motor and by the hand, a
+# spring-damper toward the operator's intended point on the digging cycle.
+device:
+  mass: 0.045  # kg: the Touch's apparent mass at the tip, about 45 g as its makers state it (estimate: check your unit's sheet)
+  max_force: 3.3  # N: the Touch's peak force (Geomagic Touch data sheet, README "Sources")
+  force_delay: 0.002  # s: the teleop's wrench to the motor: the driver's 1 kHz servo tick and the DDS hop (estimate)
+hand:
+  mass: 0.10  # kg: the fingers and hand that move with the stylus (estimate)
+  # N/m: hand stiffness in a maintained posture is a few hundred to about a thousand N/m
+  # (Mussa-Ivaldi, Hogan & Bizzi 1985, J. Neurosci. 5:2732-2743; Tsuji, Morasso, Goto &
+  # Ito 1995, Biol. Cybern. 72:475-485); a relaxed grip on a stylus sits low in it
+  # (estimate within that range).
+  stiffness: 300.0
+  stiffness_range: [100.0, 1000.0]  # N/m: the range above, swept by the stability tests
+  damping: 5.0  # N s/m: hand viscosity of the same studies, of order 5-20 N s/m (estimate at the low end, as the stiffness)
+intent:
+  # N: the operator slows down against resistance: the intended point advances along the
+  # cycle at 1 / (1 + |felt force| / slow_force) of its nominal rate (estimate: half speed
+  # near the Touch's peak force, two thirds at the 1.5 N a dig gives).
+  slow_force: 3.0
