@@ -12,6 +12,7 @@
   <exec_depend>backhoe_dynamics</exec_depend>
   <exec_depend>backhoe_kinematics</exec_depend>
   <exec_depend>backhoe_ros</exec_depend>
+  <exec_depend>backhoe_teleop</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

@@ -23,6 +23,7 @@ setup(
             'reindex = backhoe_bag.cli:reindex_main',
             'replay = backhoe_bag.replay:main',
             'plot = backhoe_bag.plot:main',
+            'metrics = backhoe_bag.metrics:main',
         ],
     },
 )

@@ -3,9 +3,11 @@
 Five processes, each started as `ros2 run` starts it: backhoe_dynamics dynamics_sim
 (the simulated machine), backhoe_kinematics cylinder_to_joint, backhoe_teleop teleop,
 backhoe_bag record, and backhoe_teleop haptic_player, the operator stand-in that
-plays the report's digging cycle on the stylus.  At the end it stops them cleanly,
-prints the tracking error, the peak force fed back and how the kinematics node agreed
-with the simulator's ground truth, and writes the plots next to the bag.
+digs the report's cycle through a simulated hand on the stylus (the loop closed: it
+feels the force fed back).  At the end it stops them cleanly, prints the session's
+figures from the bag (``backhoe_bag metrics``: tracking, cycle time, force, passivity)
+and how the kinematics node agreed with the simulator's ground truth, and writes the
+plots next to the bag.
 Everything goes under demo_output/ (the bag in demo_output/bag/, the plots beside it),
 replacing the last run's.  Ctrl-C at any moment stops every process cleanly; the bag
 it leaves reads.  Everything on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).
@@ -28,7 +30,6 @@ sys.path.insert(0, str(ROOT / "tools"))
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from backhoe_interfaces.msg import BucketState  # noqa: E402
-from geometry_msgs.msg import WrenchStamped  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -39,21 +40,16 @@ from ros2run import ros2_run, stop  # noqa: E402
 class Observer(Node):
     def __init__(self):
         super().__init__("demo_observer")
-        self.truth, self.measured, self.sim_bucket, self.target, self.force = {}, {}, [], [], []
+        self.truth, self.measured, self.sim_bucket = {}, {}, 0
         key = lambda m: (m.header.stamp.sec, m.header.stamp.nanosec)  # noqa: E731
-        # The tip, the target and the force are timed by their stamps (the sim's clock, the
-        # stylus pose's), not by when this process got round to them.
-        stamp = lambda m: m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec  # noqa: E731
         self.create_subscription(JointState, "/backhoe/sim/joint_states",
                                  lambda m: self.truth.__setitem__(key(m), np.array(m.position)), 100)
         self.create_subscription(JointState, "/backhoe/joint_states",
                                  lambda m: self.measured.__setitem__(key(m), np.array(m.position)), 100)
-        self.create_subscription(BucketState, "/backhoe/sim/bucket/state", lambda m: self.sim_bucket.append(
-            (stamp(m), m.tip_position.x, m.tip_position.y, m.tip_position.z)), 100)
-        self.create_subscription(BucketState, "/backhoe/teleop/target", lambda m: self.target.append(
-            (stamp(m), m.tip_position.x, m.tip_position.y, m.tip_position.z)), 100)
-        self.create_subscription(WrenchStamped, "/haptic/force_feedback", lambda m: self.force.append(
-            (stamp(m), m.wrench.force.x, m.wrench.force.y, m.wrench.force.z)), 100)
+        self.create_subscription(BucketState, "/backhoe/sim/bucket/state", self.on_bucket, 100)
+
+    def on_bucket(self, _msg) -> None:
+        self.sim_bucket += 1
 
 
 def main() -> int:
@@ -89,7 +85,6 @@ def main() -> int:
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
     codes, interrupted = {}, False
-    t0 = t1 = time.time()
     try:
         # Up when the machine's state and joints flow and the recorder subscribes them
         # (it looks for topics twice a second); generous limits, for a first start that
@@ -100,14 +95,12 @@ def main() -> int:
                 for t in recorded), procs, 120):
             print("demo: the nodes did not come up", file=sys.stderr)
             return 1
-        t0 = time.time()  # the clock the stamps are on
         procs["haptic_player"] = ros2_run("backhoe_teleop", "haptic_player", "--ros-args", "-p",
                                           f"rate:={args.stylus_rate}", **quiet)
         codes["haptic_player"] = procs["haptic_player"].wait(timeout=300)
-        n = len(obs.sim_bucket)  # the machine's last moves, then stop
+        n = obs.sim_bucket  # the machine's last moves, then stop
         nodes = {k: v for k, v in procs.items() if k != "haptic_player"}
-        _wait(lambda: len(obs.sim_bucket) > n + 50, nodes, 30)
-        t1 = time.time()
+        _wait(lambda: obs.sim_bucket > n + 50, nodes, 30)
     except KeyboardInterrupt:
         interrupted = True
     finally:
@@ -119,16 +112,6 @@ def main() -> int:
         obs.destroy_node()
         rclpy.try_shutdown()
 
-    T = np.array([x for x in obs.sim_bucket if t0 <= x[0] <= t1])
-    G = np.array([x for x in obs.target if t0 <= x[0] <= t1])
-    F = np.array([x for x in obs.force if t0 <= x[0] <= t1])
-    if len(T) and len(G):
-        idx = np.clip(np.searchsorted(T[:, 0], G[:, 0]), 0, len(T) - 1)
-        err = np.linalg.norm(T[idx, 1:] - G[:, 1:], axis=1)
-        print(f"demo: bucket tip against the teleop target: RMS {np.sqrt(np.mean(err**2)) * 1000:.0f} mm, "
-              f"max {err.max() * 1000:.0f} mm ({len(G)} targets)")
-    if len(F):
-        print(f"demo: peak force fed back to the stylus {np.linalg.norm(F[:, 1:], axis=1).max():.2f} N")
     common = sorted(set(obs.truth) & set(obs.measured))
     agree = max(float(np.max(np.abs(obs.truth[k] - obs.measured[k]))) for k in common) if common else float("nan")
     print(f"demo: cylinder_to_joint vs simulator ground truth: max |dtheta| {agree:.2e} rad "
@@ -139,10 +122,13 @@ def main() -> int:
     r = subprocess.run([sys.executable, "-m", "backhoe_bag.plot", str(out), "--out", str(args.out)],
                        capture_output=True, text=True)
     print("demo: plots:", " ".join(Path(x).name for x in r.stdout.split()) or r.stderr.strip())
+    m = subprocess.run([sys.executable, "-m", "backhoe_bag.metrics", str(out), "--json",
+                        str(args.out / "metrics.json")], capture_output=True, text=True)
+    print("demo: " + (m.stdout.strip() or m.stderr.strip()).replace("\n", "\ndemo: "))
     if interrupted:
         print("demo: interrupted; every process stopped, the bag is closed")
         return 130
-    ok = all(c == 0 for c in codes.values()) and agree < 1e-6 and r.returncode == 0
+    ok = all(c == 0 for c in codes.values()) and agree < 1e-6 and r.returncode == 0 and m.returncode == 0
     return 0 if ok else 1
 
 

@@ -1,0 +1,117 @@
+"""
+``ros2 run backhoe_bag metrics <bag>``: a teleoperation session's figures from its bag.
+
+Tip vs the teleop's target (RMS, max), cycle time, the force fed back (peak, mean, share
+at the device's limit, in the soil and over all), the passivity observer's minimum
+(the teleop's /diagnostics).  The tip is the simulator's (backhoe/sim/bucket/state),
+else the kinematics node's joints through the forward kinematics (a real machine's
+bag); in the soil: the simulator's soil force is non-zero, else the tip is below
+``--ground``.  Printed, and written as JSON (``--json``, default <bag>/../<bag>.metrics.json).
+The figures are :func:`backhoe_teleop.metrics.session_metrics`'s.
+"""
+from __future__ import annotations
+
+import argparse
+from array import array
+import json
+from pathlib import Path
+import sys
+
+import backhoe_kinematics as bk
+from backhoe_teleop import load_teleop_params
+from backhoe_teleop.metrics import format_metrics, session_metrics
+import numpy as np
+
+from .bagfile import BagError
+from .msgtypes import typestore
+
+TIP, TARGET = '/backhoe/sim/bucket/state', '/backhoe/teleop/target'
+FORCE = '/haptic/force_feedback'
+JOINTS, DIAG = '/backhoe/joint_states', '/diagnostics'
+TELEOP_STATUS = 'backhoe_teleop: teleop'
+
+
+def _stamp(m) -> float:
+    return m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+
+
+def read_series(bag: Path, geometry: str = 'jd47') -> dict:
+    """Stream the bag once: topic -> (times s, values (n, k)) of the figures' inputs."""
+    from rosbags.highlevel import AnyReader
+
+    geom = bk.load_geometry(geometry)
+    cols = {k: array('d') for k in ('tip', 'soil', 'target', 'force', 'joints', 'energy')}
+    try:
+        with AnyReader([Path(bag)], default_typestore=typestore()) as reader:
+            wanted = [c for c in reader.connections
+                      if c.topic in (TIP, TARGET, FORCE, JOINTS, DIAG)]
+            for conn, _, raw in reader.messages(connections=wanted):
+                m = reader.deserialize(raw, conn.msgtype)
+                if conn.topic == TIP:
+                    p, f = m.tip_position, m.tip_force
+                    cols['tip'].extend((_stamp(m), p.x, p.y, p.z))
+                    cols['soil'].extend((_stamp(m), f.x, f.y, f.z))
+                elif conn.topic == TARGET:
+                    p = m.tip_position
+                    cols['target'].extend((_stamp(m), p.x, p.y, p.z))
+                elif conn.topic == FORCE:
+                    f = m.wrench.force
+                    cols['force'].extend((_stamp(m), f.x, f.y, f.z))
+                elif conn.topic == JOINTS and len(m.position) >= 4:
+                    p, _ = bk.forward_kinematics(geom, np.array(m.position[:4]))
+                    cols['joints'].extend((_stamp(m), *map(float, p)))
+                elif conn.topic == DIAG:
+                    for s in m.status:
+                        v = {kv.key: kv.value for kv in s.values}
+                        if s.name == TELEOP_STATUS and 'passivity_energy_min' in v:
+                            cols['energy'].extend((_stamp(m), float(v['passivity_energy_min'])))
+    except Exception as exc:  # rosbags raises its own errors for damaged bags
+        raise BagError(f'{bag}: cannot read: {exc}') from exc
+    out = {}
+    for k, a in cols.items():
+        width = 2 if k == 'energy' else 4
+        x = np.frombuffer(a, dtype=float).reshape(-1, width) if len(a) else np.zeros((0, width))
+        out[k] = (x[:, 0], x[:, 1:])
+    return out
+
+
+def bag_metrics(bag: Path, teleop: str = 'touch_jd47', ground: float | None = None) -> dict:
+    """Return the session's figures (session_metrics) of a bag."""
+    params = load_teleop_params(teleop)
+    s = read_series(bag, params.geometry)
+    tip = s['tip'] if len(s['tip'][0]) else s['joints']
+    if len(s['soil'][0]):
+        in_soil = (s['soil'][0], np.linalg.norm(s['soil'][1], axis=1) > 1.0)
+    elif ground is not None and len(tip[0]):
+        in_soil = (tip[0], tip[1][:, 2] < ground)
+    else:
+        in_soil = None
+    energy = (s['energy'][0], s['energy'][1][:, 0]) if len(s['energy'][0]) else None
+    return session_metrics(tip if len(tip[0]) else None, s['target'], s['force'],
+                           params.max_force, in_soil=in_soil, energy=energy)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog='metrics', description=__doc__.strip().splitlines()[0])
+    ap.add_argument('bag', type=Path)
+    ap.add_argument('--teleop', default='touch_jd47',
+                    help="the teleop parameter file of the session (its device's force limit)")
+    ap.add_argument('--ground', type=float, default=None, metavar='Z',
+                    help='ground height (m, base frame) for a bag without the simulator')
+    ap.add_argument('--json', type=Path, default=None, help='where to write the figures')
+    args = ap.parse_args(argv)
+    try:
+        m = bag_metrics(args.bag, args.teleop, args.ground)
+    except (BagError, ValueError) as exc:
+        print(f'metrics: {exc}', file=sys.stderr)
+        return 1
+    print(f'metrics of {args.bag}:')
+    print(format_metrics(m))
+    path = args.json or args.bag.parent / f'{args.bag.name}.metrics.json'
+    path.write_text(json.dumps(m, indent=1))
+    print(f'metrics: written to {path}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,91 @@
+"""
+A teleoperation session's figures, from time series.
+
+What ``backhoe_bag metrics``, ``make demo`` and the closed-loop tests report.  ROS-free.
+
+Each series is (times (n,) s, values (n, 3)) on one clock.  Units SI: m, s, N, J.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def _at(times, t_series, values):
+    """Values of a series at the given times: the latest sample at or before each."""
+    idx = np.clip(np.searchsorted(t_series, times, side='right') - 1, 0, len(t_series) - 1)
+    return np.asarray(values)[idx]
+
+
+def session_metrics(tip, target, force, max_force: float, in_soil=None, intent=None,
+                    energy=None) -> dict:
+    """
+    Return the session's figures (a JSON-ready dict; None where a series is missing).
+
+    tip: the machine's bucket tip; target: the teleop's target tip; force: the wrench
+    fed back to the stylus (N); in_soil: (times, bools), the bucket in the soil;
+    intent: the operator's intended tip, when known; energy: (times, J) of the
+    passivity observer.  The tip is compared with the target at each target's time
+    (the latest tip at or before it).  The cycle time is the span of the targets (the
+    deadman held and the teleop driving).  The share at the device limit counts the
+    force samples within 0.1 % of max_force, over all and over those in the soil.
+    """
+    out = {'tip_target_rms_m': None, 'tip_target_max_m': None, 'tip_intent_rms_m': None,
+           'cycle_time_s': None, 'force_peak_n': None, 'force_mean_n': None,
+           'force_at_limit_share': None, 'force_at_limit_share_in_soil': None,
+           'in_soil_share': None, 'passivity_energy_min_j': None, 'targets': 0}
+    if tip is not None and target is not None and len(tip[0]) and len(target[0]):
+        t_g, g = target
+        err = np.linalg.norm(_at(t_g, *tip) - np.asarray(g), axis=1)
+        out.update(tip_target_rms_m=float(np.sqrt(np.mean(err ** 2))),
+                   tip_target_max_m=float(err.max()), targets=int(len(t_g)),
+                   cycle_time_s=float(t_g[-1] - t_g[0]))
+        if intent is not None and len(intent[0]):
+            e_i = np.linalg.norm(_at(t_g, *tip) - _at(t_g, *intent), axis=1)
+            out['tip_intent_rms_m'] = float(np.sqrt(np.mean(e_i ** 2)))
+    if force is not None and len(force[0]):
+        t_f, f = force
+        mag = np.linalg.norm(np.asarray(f), axis=1)
+        at_limit = mag >= max_force * (1.0 - 1e-3)
+        out.update(force_peak_n=float(mag.max()), force_mean_n=float(mag.mean()),
+                   force_at_limit_share=float(at_limit.mean()))
+        if in_soil is not None and len(in_soil[0]):
+            soil = _at(t_f, in_soil[0], np.asarray(in_soil[1], dtype=bool))
+            out['in_soil_share'] = float(soil.mean())
+            if soil.any():
+                out['force_at_limit_share_in_soil'] = float(at_limit[soil].mean())
+    if energy is not None and len(energy[0]):
+        out['passivity_energy_min_j'] = float(np.min(energy[1]))
+    return out
+
+
+def r_squared(observed, predicted) -> float:
+    """Coefficient of determination of observed against predicted (1: a perfect fit)."""
+    o, p = np.asarray(observed, dtype=float), np.asarray(predicted, dtype=float)
+    spread = float(np.sum((p - p.mean()) ** 2))
+    return 1.0 - float(np.sum((o - p) ** 2)) / spread if spread > 0 else math.nan
+
+
+def format_metrics(m: dict) -> str:
+    """Return the figures as text, one per line, in mm, s, N and J."""
+    def mm(v):
+        return 'n/a' if v is None else f'{v * 1e3:.0f} mm'
+
+    def num(v, unit, fmt='.2f'):
+        return 'n/a' if v is None else f'{v:{fmt}} {unit}'
+
+    def pct(v):
+        return 'n/a' if v is None else f'{v * 100:.1f} %'
+
+    return '\n'.join([
+        f"tip vs target: RMS {mm(m['tip_target_rms_m'])}, max {mm(m['tip_target_max_m'])} "
+        f"({m['targets']} targets)",
+        f"tip vs the operator's intent: RMS {mm(m['tip_intent_rms_m'])}",
+        f"cycle time: {num(m['cycle_time_s'], 's', '.1f')}",
+        f"force fed back: peak {num(m['force_peak_n'], 'N')}, mean {num(m['force_mean_n'], 'N')}",
+        f"at the device limit: {pct(m['force_at_limit_share'])} of all samples, "
+        f"{pct(m['force_at_limit_share_in_soil'])} of those in the soil "
+        f"(in the soil {pct(m['in_soil_share'])})",
+        f"passivity observer minimum: {num(m['passivity_energy_min_j'], 'J', '.4f')}",
+    ])

@@ -1,0 +1,59 @@
+"""Session figures: session_metrics on series with known answers, and
+``ros2 run backhoe_bag metrics`` on the session bag in bags/."""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from backhoe_teleop.metrics import r_squared, session_metrics
+from conftest import run_tool
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_session_metrics_on_series_with_known_answers():
+    t = np.arange(0.0, 10.0, 0.01)
+    tip = np.column_stack([np.sin(t), np.zeros_like(t), np.zeros_like(t)])
+    # The target leads by a constant 3 cm in y: RMS and max 3 cm.
+    target = tip + np.array([0.0, 0.03, 0.0])
+    force = np.column_stack([np.full_like(t, 3.3 * (t > 8.0) + 1.0 * (t <= 8.0)),
+                             np.zeros_like(t), np.zeros_like(t)])
+    soil = t > 6.0  # in the soil for the last 4 s, at the limit for the last 2 of them
+    energy = (t, -0.01 * np.sin(t))
+    m = session_metrics((t, tip), (t, target), (t, force), 3.3, in_soil=(t, soil), energy=energy)
+    assert m['tip_target_rms_m'] == pytest.approx(0.03) and m['tip_target_max_m'] == pytest.approx(0.03)
+    assert m['cycle_time_s'] == pytest.approx(t[-1])
+    assert m['force_peak_n'] == pytest.approx(3.3)
+    assert m['force_at_limit_share'] == pytest.approx(0.2, abs=0.002)
+    assert m['force_at_limit_share_in_soil'] == pytest.approx(0.5, abs=0.005)
+    assert m['in_soil_share'] == pytest.approx(0.4, abs=0.002)
+    assert m['passivity_energy_min_j'] == pytest.approx(-0.01, abs=1e-5)
+    empty = session_metrics(None, None, None, 3.3)
+    assert empty['tip_target_rms_m'] is None and empty['targets'] == 0
+
+
+def test_r_squared():
+    x = np.linspace(0.0, 1.0, 50)
+    assert r_squared(x, x) == 1.0
+    assert r_squared(np.full(50, x.mean()), x) == pytest.approx(0.0)
+    assert math.isnan(r_squared(x, np.ones(50)))
+
+
+def test_metrics_of_the_session_bag_print_and_write_json(ros, tmp_path):
+    bag = ROOT / "bags" / "dig_cycle_teleop_jd47"
+    out = tmp_path / "m.json"
+    code, text = run_tool(ros, "backhoe_bag", "metrics", str(bag), "--json", str(out), timeout=300)
+    assert code == 0, text
+    assert "tip vs target: RMS" in text and "cycle time" in text, text
+    m = json.loads(out.read_text())
+    assert m["targets"] > 100 and 0 < m["tip_target_rms_m"] < 1.0
+    assert 0 < m["force_peak_n"] <= 3.3 + 1e-9 and m["cycle_time_s"] > 10
+
+
+def test_metrics_of_a_missing_bag_is_one_line_and_status_1(ros, tmp_path):
+    code, text = run_tool(ros, "backhoe_bag", "metrics", str(tmp_path / "nothing"), timeout=120)
+    assert code == 1 and "metrics:" in text and "Traceback" not in text, text
