@@ -1,0 +1,150 @@
+"""The closed haptic loop in lockstep (test/lockstep.py: operator, teleop core and
+simulator at 1 kHz, no ROS, the machine's speed plays no part): the digging cycle's
+goals, the force map carrying the dig, the rates scaled together, and stability with
+delay on the force path over the hand's stiffness range."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from backhoe_kinematics.trajectory import digging_cycle
+from backhoe_teleop import load_teleop_params
+from backhoe_teleop.core import compression_force, cycle_in_device_space, rendered_magnitude
+from backhoe_teleop.metrics import r_squared, session_metrics
+from backhoe_teleop.hand import load_operator_params
+from lockstep import closed_loop, DT
+
+TELEOP = load_teleop_params('touch_jd47')
+CYCLE = digging_cycle()
+
+
+def waypoint_misses(run) -> np.ndarray:
+    """Closest approach (m) of the tip to each waypoint of the cycle (base frame)."""
+    tips = []
+    for w in CYCLE.waypoints:
+        p = np.array([w.r * np.cos(w.swing), w.r * np.sin(w.swing), w.z])
+        tips.append(np.min(np.linalg.norm(run.tip - p, axis=1)))
+    return np.array(tips)
+
+
+@pytest.fixture(scope='module', params=[0.002, 0.020], ids=['2ms', '20ms'])
+def dig(request):
+    return request.param, closed_loop(force_delay=request.param)
+
+
+def test_the_closed_loop_digs_the_cycle_on_its_targets(dig):
+    delay, run = dig
+    driving = ~np.isnan(run.target[:, 0])
+    m = session_metrics((run.t, run.tip), (run.t[driving], run.target[driving]),
+                        (run.t, run.force), TELEOP.max_force,
+                        in_soil=(run.t, np.linalg.norm(run.soil, axis=1) > 1.0))
+    done = run.t[np.argmax(run.phase >= CYCLE.duration)]
+    misses = waypoint_misses(run)
+    print(f'delay {delay * 1e3:.0f} ms: tip vs target RMS {m["tip_target_rms_m"] * 1e3:.0f} mm, '
+          f'max {m["tip_target_max_m"] * 1e3:.0f} mm; cycle {done:.1f} s '
+          f'({done / CYCLE.duration:.2f}x); waypoints missed by at most {misses.max() * 1e3:.0f} mm; '
+          f'at the limit in the soil {m["force_at_limit_share_in_soil"] * 100:.1f} %')
+    assert run.phase[-1] >= CYCLE.duration and done <= 1.5 * CYCLE.duration
+    assert m['tip_target_rms_m'] <= 0.05 and m['tip_target_max_m'] <= 0.15
+    # The waypoints in the air within 5 cm; those in the soil (plunge, drag, curl) as
+    # near as the soil lets the bucket go.
+    air = np.array([w.name not in ('plunge', 'drag', 'curl') for w in CYCLE.waypoints])
+    assert np.all(misses[air] <= 0.05), np.round(misses * 1e3)
+    assert np.all(misses <= 0.15), np.round(misses * 1e3)  # today 11 cm short of the drag's end
+    assert m['in_soil_share'] > 0.2  # it dug
+    assert m['force_at_limit_share_in_soil'] <= 0.05
+    assert np.all(np.linalg.norm(run.force, axis=1) <= TELEOP.max_force + 1e-9)
+
+
+def test_the_rendered_force_follows_the_soil_through_the_map(dig):
+    _, run = dig
+    soil = np.linalg.norm(run.soil, axis=1)
+    inside = soil > 1.0
+    Fc = compression_force(TELEOP)
+    predicted = np.array([rendered_magnitude(TELEOP, f, Fc) for f in soil[inside]])
+    rendered = np.linalg.norm(run.rendered_soil[inside], axis=1)
+    r2 = r_squared(rendered, predicted)
+    print(f'rendered soil force against the map of the simulator\'s: R^2 {r2:.3f} over '
+          f'{inside.sum()} samples, soil peak {soil.max() / 1e3:.1f} kN')
+    assert r2 >= 0.9
+    # Distinct forces through the dig: the map is not saturated where the soil is.
+    assert rendered.max() < TELEOP.max_force - 0.5
+
+
+def _stroke(tp):
+    """A fast straight stroke in the air: the stylus from the cycle's start 3 cm out and
+    2 cm down in 0.3 s (the tip about 0.6 m out and 0.2 m down: more than the pump gives)."""
+    p0, pitch0 = cycle_in_device_space(tp, CYCLE, 0.0)
+    d = np.array([0.0, -0.02, -0.03])
+
+    def intent(phase):
+        s = min(max((phase - 0.5) / 0.3, 0.0), 1.0)
+        return p0 + s * d, float(pitch0)
+    return intent
+
+
+def _stroke_deviation(scaling):
+    """The tip's largest distance (m) from the straight line of a fast stroke, and its length."""
+    # No leash and no tracking force: the setpoints' rates alone shape the path.
+    tp = dataclasses.replace(TELEOP, rate_scaling=scaling, tracking_stiffness=0.0, leash=10.0)
+    op = dataclasses.replace(load_operator_params('operator_touch'), stiffness=1000.0)
+    run = closed_loop(duration=4.0, teleop=tp, operator=op, intent=_stroke(tp))
+    a, b = run.tip[int(0.4 / DT)], run.tip[-1]
+    u = (b - a) / np.linalg.norm(b - a)
+    rel = run.tip - a
+    return float(np.linalg.norm(rel - np.outer(rel @ u, u), axis=1).max()), np.linalg.norm(b - a)
+
+
+def test_a_fast_stroke_keeps_its_direction_when_the_rates_are_scaled_together():
+    together, length = _stroke_deviation('together')
+    each, _ = _stroke_deviation('each')
+    print(f'a {length * 1e3:.0f} mm stroke leaves its straight line by at most '
+          f'{together * 1e3:.1f} mm with the rates scaled together, {each * 1e3:.1f} mm '
+          'with each cylinder saturating on its own')
+    assert length > 0.3
+    assert together < 0.8 * each  # today 50 mm against 72 mm
+
+
+def _step_intent():
+    p0, pitch0 = cycle_in_device_space(TELEOP, CYCLE, 0.0)
+    step = np.array([0.0, 0.01, -0.005])  # 1 cm up, 5 mm out at the stylus
+
+    def intent(phase):
+        return p0 + (step if phase > 0.5 else 0.0), float(pitch0)
+    return intent
+
+
+OPERATOR = load_operator_params('operator_touch')
+STIFFNESS = (OPERATOR.stiffness_range[0], OPERATOR.stiffness, OPERATOR.stiffness_range[1])
+
+
+def _wobble(run, t0, t1):
+    """RMS (m) of the stylus' motion about its 0.2 s running mean, over [t0, t1) s."""
+    w = int(0.2 / DT)
+    x = run.stylus
+    kernel = np.ones(w) / w
+    mean = np.column_stack([np.convolve(x[:, i], kernel, mode='same') for i in range(3)])
+    sel = (run.t >= t0) & (run.t < t1)
+    return float(np.sqrt(np.mean(np.sum((x[sel] - mean[sel]) ** 2, axis=1))))
+
+
+@pytest.mark.parametrize('delay', [0.0, 0.005, 0.010, 0.020], ids=lambda d: f'{d * 1e3:.0f}ms')
+@pytest.mark.parametrize('stiffness', STIFFNESS, ids=lambda k: f'K{k:.0f}')
+def test_a_step_settles_with_delay_over_the_hands_stiffness_range(delay, stiffness):
+    run = closed_loop(duration=8.0, force_delay=delay, stiffness=stiffness, intent=_step_intent())
+    settling, middle, late = _wobble(run, 0.5, 2.0), _wobble(run, 2.0, 5.0), _wobble(run, 5.0, 7.8)
+    drift = float(np.max(np.ptp(run.stylus[(run.t > 5.0) & (run.t < 7.8)], axis=0)))
+    print(f'delay {delay * 1e3:.0f} ms, hand {stiffness:.0f} N/m: stylus wobble (RMS about its '
+          f'running mean) {settling * 1e3:.3f} mm while settling, {middle * 1e3:.3f} then '
+          f'{late * 1e3:.3f} mm; range after 5 s {drift * 1e3:.2f} mm; observer min '
+          f'{run.energy.min():.4f} J; controller on {np.mean(run.damping > 0) * 100:.0f} %')
+    # No sustained oscillation: what is left after the step is below a millimetre at
+    # the stylus and does not grow (the Touch resolves 0.055 mm).
+    assert late < 1e-3 and drift < 3e-3
+    assert late <= 1.1 * middle + 0.02e-3
+    # The passivity controller keeps the observed energy from going negative, short of
+    # what its damping limit allows.
+    assert run.energy.min() > -0.01
+    assert np.all(np.linalg.norm(run.force, axis=1) <= TELEOP.max_force + 1e-9)
