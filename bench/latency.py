@@ -188,6 +188,7 @@ class PoseDriver(Node):
         if not self.running:
             return
         msg = self.PoseStamped()
+        msg.header.frame_id = "haptic_device"  # the teleop's device_frame
         msg.pose.orientation.w = 1.0
         msg.pose.position.x = 0.01 * np.sin(self.sent * 1e-3)  # a slow sway
         now = time.time_ns()

@@ -31,20 +31,24 @@ class Stylus(Node):
                                  lambda m: self.forces.append(np.array([m.wrench.force.x, m.wrench.force.y,
                                                                         m.wrench.force.z])), 100)
 
-    def send_pose(self, x, y, z, pitch=0.0):
+    def send_pose(self, x, y, z, pitch=0.0, frame="haptic_device"):
         m = PoseStamped()
-        m.header.frame_id = "touch"
+        m.header.frame_id = frame
         m.pose.position.x, m.pose.position.y, m.pose.position.z = x, y, z
         m.pose.orientation.x, m.pose.orientation.w = math.sin(pitch / 2), math.cos(pitch / 2)
         self.pose.publish(m)
 
 
-def _rig(ros):
+def _rig(ros, **params):
+    from rclpy.parameter import Parameter
+
     geom = bk.load_geometry("jd47")
-    node = ros.add(TeleopNode(context=ros.context))
+    node = ros.add(TeleopNode(context=ros.context, parameter_overrides=[
+        Parameter(k, value=v) for k, v in params.items()]))
     st = ros.add(Stylus(ros.context))
     ros.start()
-    for pub in (st.pose, st.enable, st.estop, st.state):
+    deadman = () if "deadman_topic" in params else (st.enable,)
+    for pub in (st.pose, st.estop, st.state, *deadman):
         assert wait_for(lambda pub=pub: pub.get_subscription_count() > 0)
     assert wait_for(lambda: node.pub_cmd.get_subscription_count() > 0)
     y = bk.joints_to_cylinders(geom, load_dynamics_params("jd47").rest_pose)
@@ -116,6 +120,52 @@ def test_clutch_and_no_state(ros):
     steps = np.abs(np.diff(np.array(after), axis=0))
     assert np.all(steps <= node.params.speed_limit * 0.02 + 1e-9)  # no jump, only the ramp
     assert all(np.linalg.norm(f) <= node.params.max_force + 1e-9 for f in st.forces)
+
+
+def test_a_pose_in_another_frame_is_refused_and_the_diagnostics_say_which(ros):
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    node, st, y, msg = _rig(ros)
+    said = []
+    st.create_subscription(DiagnosticArray, "/diagnostics", lambda m: said.extend(
+        s.message for s in m.status if s.name == "backhoe_teleop: teleop"), 10)
+    _drive(st, msg, 0.4)
+    assert node.last_hold is None and np.max(np.abs(st.cmds[-1][1] - y)) > 1e-3
+    n = len(st.cmds)
+    for k in range(50):  # the same hand, in another driver's frame
+        st.state.publish(msg)
+        st.enable.publish(Bool(data=True))
+        st.send_pose(0.0, 0.03, 0.0, frame="phantom")
+        time.sleep(0.004)
+    assert wait_for(lambda: any("frame 'phantom'" in m for m in said), timeout=60), said
+    assert wait_for(lambda: len(st.cmds) > n + 10, timeout=60)
+    np.testing.assert_allclose(st.cmds[-1][1], y, atol=1e-12)  # held where the machine is
+    assert np.all(st.forces[-1] == 0)
+    assert "not 'haptic_device'" in node.last_hold
+
+
+def test_the_deadman_as_a_joy_button(ros):
+    from sensor_msgs.msg import Joy
+
+    node, st, y, msg = _rig(ros, deadman_topic="phantom/button", deadman_button=1)
+    joy = st.create_publisher(Joy, "/phantom/button", 10)
+    assert wait_for(lambda: joy.get_subscription_count() > 0, timeout=60)
+
+    def drive(buttons, seconds):
+        end, k = time.monotonic() + seconds, 0
+        while time.monotonic() < end:
+            st.state.publish(msg)
+            joy.publish(Joy(buttons=buttons))
+            st.send_pose(0.0, 0.0002 * k, 0.0)
+            k += 1
+            time.sleep(0.004)
+    drive([0, 1], 0.5)  # button 1 pressed: driving
+    assert wait_for(lambda: node.last_hold is None, timeout=60)
+    assert np.max(np.abs(st.cmds[-1][1] - y)) > 1e-4
+    drive([1, 0], 0.2)  # button 0 is not the deadman: released
+    assert node.last_hold == "deadman released"
+    drive([1], 0.2)  # a Joy without button 1: released too
+    assert node.last_hold == "deadman released"
 
 
 class _Ear(Node):

@@ -1,8 +1,12 @@
 """
 ``ros2 run backhoe_teleop teleop``: the operator's stylus drives the backhoe.
 
-Subscribes haptic/pose (PoseStamped, m), haptic/enable (Bool, the deadman),
-backhoe/estop (Bool), backhoe/cylinders/state (CylinderState).  For every device pose
+Subscribes haptic/pose (PoseStamped, m, in the frame ``device_frame``: a pose in another
+is refused, the machine holds and /diagnostics names the frame), the deadman
+(``deadman_topic``, default haptic/enable: a Bool, or with ``deadman_button`` >= 0 that
+button of a sensor_msgs/Joy), backhoe/estop (Bool), backhoe/cylinders/state
+(CylinderState).  A real device's driver plugs in by remapping (haptic/pose:=phantom/pose,
+haptic/force_feedback:=...) and these two parameters.  For every device pose
 publishes backhoe/cylinders/command (CylinderCommand) and haptic/force_feedback
 (WrenchStamped, the device's frame), and at most target_rate times a second (default
 100 Hz, for plots) backhoe/teleop/target (BucketState: the target sent); a 100 Hz
@@ -30,6 +34,7 @@ import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
+from sensor_msgs.msg import Joy
 from std_msgs.msg import Bool
 
 from .core import AXES, load_teleop_params, MODES, target_to_pose, Teleop
@@ -85,7 +90,15 @@ class TeleopNode(Node):
         self.enable = False
         self.estop = False
         self.state = self.state_time = None
-        self.device_frame = 'haptic_device'
+        self.device_frame = declare(
+            self, 'device_frame', 'haptic_device', 'frame of the stylus poses; a pose in '
+            'another is refused (the machine holds)', read_only=True)
+        self.refused_frame = None  # the frame of the last pose, if it was refused
+        deadman = declare(self, 'deadman_topic', 'haptic/enable', 'the deadman: a '
+                          'std_msgs/Bool, or a sensor_msgs/Joy with deadman_button >= 0',
+                          read_only=True)
+        self.deadman_button = declare(self, 'deadman_button', -1, 'button of the Joy deadman '
+                                      '(-1: the deadman is a Bool)', '', -1, 127, read_only=True)
         self.last_hold = 'starting'
         # The passivity observer (J) and controller (N s/m), for /diagnostics: the last
         # value, the lowest and the most damping since the start.
@@ -99,7 +112,10 @@ class TeleopNode(Node):
         sub = lambda kind, topic, cb, depth, raw=False: self.create_subscription(  # noqa: E731
             kind, topic, cb, depth, event_callbacks=sub_quiet, raw=raw)
         self.sub_pose = sub(PoseStamped, 'haptic/pose', self.on_pose, 100, raw=True)
-        sub(Bool, 'haptic/enable', self.on_enable, 10)
+        if self.deadman_button < 0:
+            sub(Bool, deadman, self.on_enable, 10)
+        else:
+            sub(Joy, deadman, self.on_joy, 10)
         sub(Bool, 'backhoe/estop', self.on_estop, 10)
         sub(CylinderState, 'backhoe/cylinders/state', self.on_state, 10)
         # The two 1 kHz outputs go out as bytes; the 100 Hz target as a message.
@@ -148,6 +164,14 @@ class TeleopNode(Node):
         if was and not self.enable:
             self.control()  # released: hold now, not at the next pose
 
+    def on_joy(self, msg: Joy) -> None:
+        """Take the deadman from a Joy button: 1 is pressed; a Joy without it releases."""
+        b = self.deadman_button
+        if b >= len(msg.buttons):
+            self.get_logger().error(f'deadman: the Joy has {len(msg.buttons)} buttons, no '
+                                    f'button {b}: released', throttle_duration_sec=1.0)
+        self.on_enable(Bool(data=b < len(msg.buttons) and msg.buttons[b] == 1))
+
     def on_estop(self, msg: Bool) -> None:
         self.estop = bool(msg.data)
         if self.estop:
@@ -175,9 +199,16 @@ class TeleopNode(Node):
         except ValueError as exc:  # never die on a message: the pose goes stale and holds
             self.get_logger().error(f'unreadable /haptic/pose: {exc}', throttle_duration_sec=1.0)
             return
-        self.pose = ((px, py, pz), stylus_pitch(qx, qy, qz, qw))
-        self.pose_time = time.monotonic()
-        self.device_frame = frame or self.device_frame
+        if frame != self.device_frame:  # another driver's axes: never drive by them
+            if self.refused_frame != frame:
+                self.get_logger().error(f'refusing /haptic/pose in frame {frame!r}: the '
+                                        f'device frame is {self.device_frame!r}')
+            self.refused_frame = frame
+            self.pose = None
+        else:
+            self.refused_frame = None
+            self.pose = ((px, py, pz), stylus_pitch(qx, qy, qz, qw))
+            self.pose_time = time.monotonic()
         self.control((sec, nanosec))
 
     def on_timer(self) -> None:
@@ -220,10 +251,13 @@ class TeleopNode(Node):
             t.tip_position.x, t.tip_position.y, t.tip_position.z = p.tolist()
             t.bucket_angle = phi
             self.pub_target.publish(t)
-        if out.hold != self.last_hold:
-            self.last_hold = out.hold
-            if out.hold:
-                self.get_logger().info(f'holding: {out.hold}', throttle_duration_sec=1.0)
+        hold = out.hold
+        if self.refused_frame is not None and hold == 'no device pose':
+            hold = f'device pose in frame {self.refused_frame!r}, not {self.device_frame!r}'
+        if hold != self.last_hold:
+            self.last_hold = hold
+            if hold:
+                self.get_logger().info(f'holding: {hold}', throttle_duration_sec=1.0)
             self.publish_diagnostics()
 
     def publish_diagnostics(self) -> None:
