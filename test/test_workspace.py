@@ -18,7 +18,7 @@ from conftest import wait_for  # noqa: E402
 from ros2run import executable, ros2_run, stop  # noqa: E402
 
 # The README's tools, which finish by themselves; everything else is a node.
-TOOLS = {"info", "plot", "reindex"}
+TOOLS = {"info", "plot", "reindex", "metrics"}
 
 
 def readme_commands():
