@@ -262,8 +262,6 @@ class Teleop:
         self.last_device = None
         self._measured = (None, None)  # (key, (arm state, soil force, tip)) of the last reading
         self.energy = 0.0  # J: the passivity observer (Hannaford & Ryu 2002)
-        self._feed_forward = 1.0  # share of the setpoints' rate sent (the leash)
-        self.last_force = np.zeros(3)
 
     def set_params(self, params: TeleopParams) -> None:
         """
@@ -402,7 +400,7 @@ class Teleop:
             gain = max(mag - p.rate_dead_band, 0.0) / mag if mag > 0 else 0.0
             rate = p.rate_gain * device_to_machine(p, off[:3] * gain, off[3]) / p.scale
             wanted = self.last_reachable + rate * dt
-        leashed = self._leash(wanted, measured_target)
+        leashed, feed_forward = self._leash(wanted, measured_target)
         target, y_target = self.reachable(leashed)
         if y_target is None:  # not even the last reachable target is: hold where we are
             return self._hold(y_meas, 'no reachable target')
@@ -430,28 +428,26 @@ class Teleop:
         n = math.hypot(*F_dev)
         if n > p.max_force:
             F_dev = F_dev * (p.max_force / n)
-        self.last_force = F_dev
-        # A leashed target moves with the machine: its whole rate as the valves'
-        # feed-forward would feed the machine's own motion back to it (a relay: a
-        # sustained swing about a still stylus); none leaves it lagging.  So the
-        # feed-forward falls as the machine falls behind: leash / gap, 1 at the leash.
-        v_out = v_cmd * self._feed_forward
-        return Output(y_cmd, v_out, F_dev.copy(), target, None, self.energy, alpha, F_dig)
+        return Output(y_cmd, v_cmd * feed_forward, F_dev.copy(), target, None, self.energy,
+                      alpha, F_dig)
 
     def _leash(self, wanted, measured):
         """
-        Return the wanted target, or the one toward it with its tip at the leash.
+        Return (target, share of the setpoints' rate to send as feed-forward).
 
-        The machine is asked at most the leash ahead of where it is: a machine that
+        The target is the wanted one, or the one toward it with its tip at the leash:
+        the machine is asked at most the leash ahead of where it is, so a machine that
         cannot follow (a stalled bucket, the pump shared out) is not left behind by its
-        target, and the operator feels the gap instead (the tracking force).
+        target, and the operator feels the gap instead (the tracking force).  A leashed
+        target moves with the machine: its whole rate as the valves' feed-forward would
+        feed the machine's own motion back to it (a relay: a sustained swing about a
+        still stylus), none leaves it lagging; so the share falls as the machine falls
+        behind, sqrt(leash / gap) (from the closed loop in lockstep, test_haptic_loop).
         """
         gap = math.dist(target_to_pose(wanted)[0], target_to_pose(measured)[0])
         if gap <= self.p.leash:
-            self._feed_forward = 1.0
-            return wanted
-        self._feed_forward = math.sqrt(self.p.leash / gap)
-        return measured + (self.p.leash / gap) * (wanted - measured)
+            return wanted, 1.0
+        return measured + (self.p.leash / gap) * (wanted - measured), math.sqrt(self.p.leash / gap)
 
     def _passive(self, F, v, dt):
         """
@@ -485,11 +481,11 @@ class Teleop:
         passes its speed limit and the cylinders' flows together (extending: head area,
         retracting: annulus) do not pass the pump's: the tip keeps its direction
         instead of each cylinder saturating on its own (rate_scaling 'each', kept to
-        compare: each at its speed limit, the pump unheeded).  Then each is limited to what its
-        cylinder can do -- acceleration, and a speed from which it can still stop
-        before its margin (v^2 <= 2 a d), so that the rod is not driven into its end
-        stop -- and never outside the strokes less the margin (a cylinder that starts in
-        the margin is only let out of it).
+        compare: each at its speed limit, the pump unheeded).  Then each is limited to
+        what its cylinder can do -- acceleration, and a speed from which it can still
+        stop before its margin (v^2 <= 2 a d), so that the rod is not driven into its
+        end stop -- and never outside the strokes less the margin (a cylinder that
+        starts in the margin is only let out of it).
         """
         if dt <= 0:
             return self.last_y.copy(), np.zeros(5)
@@ -556,7 +552,6 @@ class Teleop:
     def _hold(self, y_meas, reason) -> Output:
         self.anchor = None
         self.energy = 0.0
-        self.last_force = np.zeros(3)
         self.last_v = np.zeros(5)
         self.last_t = None
         self.last_device = None
