@@ -12,7 +12,7 @@ import pytest
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params
 from backhoe_teleop.core import compression_force, cycle_in_device_space, rendered_magnitude
-from backhoe_teleop.metrics import r_squared, session_metrics
+from backhoe_teleop.metrics import r_squared, session_metrics, soil_contact
 from backhoe_teleop.hand import load_operator_params
 from lockstep import closed_loop, DT
 
@@ -39,7 +39,7 @@ def test_the_closed_loop_digs_the_cycle_on_its_targets(dig):
     driving = ~np.isnan(run.target[:, 0])
     m = session_metrics((run.t, run.tip), (run.t[driving], run.target[driving]),
                         (run.t, run.force), TELEOP.max_force,
-                        in_soil=(run.t, np.linalg.norm(run.soil, axis=1) > 1.0))
+                        in_soil=(run.t, soil_contact(run.soil)))
     done = run.t[np.argmax(run.phase >= CYCLE.duration)]
     misses = waypoint_misses(run)
     print(f'delay {delay * 1e3:.0f} ms: tip vs target RMS {m["tip_target_rms_m"] * 1e3:.0f} mm, '
@@ -61,7 +61,7 @@ def test_the_closed_loop_digs_the_cycle_on_its_targets(dig):
 def test_the_rendered_force_follows_the_soil_through_the_map(dig):
     _, run = dig
     soil = np.linalg.norm(run.soil, axis=1)
-    inside = soil > 1.0
+    inside = soil_contact(run.soil)
     Fc = compression_force(TELEOP)
     predicted = np.array([rendered_magnitude(TELEOP, f, Fc) for f in soil[inside]])
     rendered = np.linalg.norm(run.rendered_soil[inside], axis=1)

@@ -11,6 +11,13 @@ import math
 
 import numpy as np
 
+IN_SOIL = 1.0  # N: a soil force on the bucket above this and the bucket is in the soil
+
+
+def soil_contact(soil_forces) -> np.ndarray:
+    """Whether the bucket is in the soil, from the soil's force on it ((n, 3), N)."""
+    return np.linalg.norm(np.asarray(soil_forces, dtype=float), axis=1) > IN_SOIL
+
 
 def _at(times, t_series, values):
     """Values of a series at the given times: the latest sample at or before each."""
@@ -18,32 +25,29 @@ def _at(times, t_series, values):
     return np.asarray(values)[idx]
 
 
-def session_metrics(tip, target, force, max_force: float, in_soil=None, intent=None,
+def session_metrics(tip, target, force, max_force: float, in_soil=None,
                     energy=None) -> dict:
     """
     Return the session's figures (a JSON-ready dict; None where a series is missing).
 
     tip: the machine's bucket tip; target: the teleop's target tip; force: the wrench
-    fed back to the stylus (N); in_soil: (times, bools), the bucket in the soil;
-    intent: the operator's intended tip, when known; energy: (times, J) of the
-    passivity observer.  The tip is compared with the target at each target's time
-    (the latest tip at or before it).  The cycle time is the span of the targets (the
-    deadman held and the teleop driving).  The share at the device limit counts the
-    force samples within 0.1 % of max_force, over all and over those in the soil.
+    fed back to the stylus (N); in_soil: (times, bools), the bucket in the soil
+    (soil_contact); energy: (times, J) of the passivity observer.  The tip is compared
+    with the target at each target's time (the latest tip at or before it).  The cycle
+    time is the span of the targets (the deadman held and the teleop driving).  The
+    share at the device limit counts the force samples within 0.1 % of max_force, over
+    all and over those in the soil.
     """
-    out = {'tip_target_rms_m': None, 'tip_target_max_m': None, 'tip_intent_rms_m': None,
-           'cycle_time_s': None, 'force_peak_n': None, 'force_mean_n': None,
-           'force_at_limit_share': None, 'force_at_limit_share_in_soil': None,
-           'in_soil_share': None, 'passivity_energy_min_j': None, 'targets': 0}
+    out = {'tip_target_rms_m': None, 'tip_target_max_m': None, 'cycle_time_s': None,
+           'force_peak_n': None, 'force_mean_n': None, 'force_at_limit_share': None,
+           'force_at_limit_share_in_soil': None, 'in_soil_share': None,
+           'passivity_energy_min_j': None, 'targets': 0}
     if tip is not None and target is not None and len(tip[0]) and len(target[0]):
         t_g, g = target
         err = np.linalg.norm(_at(t_g, *tip) - np.asarray(g), axis=1)
         out.update(tip_target_rms_m=float(np.sqrt(np.mean(err ** 2))),
                    tip_target_max_m=float(err.max()), targets=int(len(t_g)),
                    cycle_time_s=float(t_g[-1] - t_g[0]))
-        if intent is not None and len(intent[0]):
-            e_i = np.linalg.norm(_at(t_g, *tip) - _at(t_g, *intent), axis=1)
-            out['tip_intent_rms_m'] = float(np.sqrt(np.mean(e_i ** 2)))
     if force is not None and len(force[0]):
         t_f, f = force
         mag = np.linalg.norm(np.asarray(f), axis=1)
@@ -81,7 +85,6 @@ def format_metrics(m: dict) -> str:
     return '\n'.join([
         f"tip vs target: RMS {mm(m['tip_target_rms_m'])}, max {mm(m['tip_target_max_m'])} "
         f"({m['targets']} targets)",
-        f"tip vs the operator's intent: RMS {mm(m['tip_intent_rms_m'])}",
         f"cycle time: {num(m['cycle_time_s'], 's', '.1f')}",
         f"force fed back: peak {num(m['force_peak_n'], 'N')}, mean {num(m['force_mean_n'], 'N')}",
         f"at the device limit: {pct(m['force_at_limit_share'])} of all samples, "
