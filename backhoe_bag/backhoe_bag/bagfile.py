@@ -10,6 +10,7 @@ so a SIGKILL loses at most that much; metadata.yaml is written on close, or rebu
 """
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass
 import os
 from pathlib import Path
@@ -18,7 +19,7 @@ import time
 from mcap.writer import CompressionType, Writer
 import yaml
 
-from .msgtypes import schema_for
+from .msgtypes import schema_for, typestore
 
 
 class BagError(RuntimeError):
@@ -250,6 +251,20 @@ def bag_messages(bag: Path):
     """(topic, type, log_time_ns, data, qos_yaml) of every file of a bag, file by file."""
     for f in mcap_files(bag):
         yield from read_messages(f)
+
+
+@contextmanager
+def typed_reader(bag: Path):
+    """Open a bag with rosbags' AnyReader and the suite's types; its errors as BagError."""
+    from rosbags.highlevel import AnyReader
+
+    try:
+        with AnyReader([Path(bag)], default_typestore=typestore()) as reader:
+            yield reader
+    except BagError:
+        raise
+    except Exception as exc:  # rosbags raises its own errors for damaged bags
+        raise BagError(f'{bag}: cannot read: {exc}') from exc
 
 
 def bag_topics(bag: Path) -> dict:

@@ -19,11 +19,10 @@ import sys
 
 import backhoe_kinematics as bk
 from backhoe_teleop import load_teleop_params
-from backhoe_teleop.metrics import format_metrics, session_metrics
+from backhoe_teleop.metrics import format_metrics, session_metrics, soil_contact
 import numpy as np
 
-from .bagfile import BagError
-from .msgtypes import typestore
+from .bagfile import BagError, typed_reader
 
 TIP, TARGET = '/backhoe/sim/bucket/state', '/backhoe/teleop/target'
 FORCE = '/haptic/force_feedback'
@@ -35,42 +34,40 @@ def _stamp(m) -> float:
     return m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
 
 
-def read_series(bag: Path, geometry: str = 'jd47') -> dict:
-    """Stream the bag once: topic -> (times s, values (n, k)) of the figures' inputs."""
-    from rosbags.highlevel import AnyReader
+def read_series(bag: Path) -> dict:
+    """
+    Stream the bag once: name -> (times s, values (n, k)) of the figures' inputs.
 
-    geom = bk.load_geometry(geometry)
-    cols = {k: array('d') for k in ('tip', 'soil', 'target', 'force', 'joints', 'energy')}
-    try:
-        with AnyReader([Path(bag)], default_typestore=typestore()) as reader:
-            wanted = [c for c in reader.connections
-                      if c.topic in (TIP, TARGET, FORCE, JOINTS, DIAG)]
-            for conn, _, raw in reader.messages(connections=wanted):
-                m = reader.deserialize(raw, conn.msgtype)
-                if conn.topic == TIP:
-                    p, f = m.tip_position, m.tip_force
-                    cols['tip'].extend((_stamp(m), p.x, p.y, p.z))
-                    cols['soil'].extend((_stamp(m), f.x, f.y, f.z))
-                elif conn.topic == TARGET:
-                    p = m.tip_position
-                    cols['target'].extend((_stamp(m), p.x, p.y, p.z))
-                elif conn.topic == FORCE:
-                    f = m.wrench.force
-                    cols['force'].extend((_stamp(m), f.x, f.y, f.z))
-                elif conn.topic == JOINTS and len(m.position) >= 4:
-                    p, _ = bk.forward_kinematics(geom, np.array(m.position[:4]))
-                    cols['joints'].extend((_stamp(m), *map(float, p)))
-                elif conn.topic == DIAG:
-                    for s in m.status:
-                        v = {kv.key: kv.value for kv in s.values}
-                        if s.name == TELEOP_STATUS and 'passivity_energy_min' in v:
-                            cols['energy'].extend((_stamp(m), float(v['passivity_energy_min'])))
-    except Exception as exc:  # rosbags raises its own errors for damaged bags
-        raise BagError(f'{bag}: cannot read: {exc}') from exc
+    tip, soil (force on the bucket) and target (n, 3); force (n, 3); joints (n, 4, rad);
+    energy (n, 1, J).
+    """
+    widths = {'tip': 3, 'soil': 3, 'target': 3, 'force': 3, 'joints': 4, 'energy': 1}
+    cols = {k: array('d') for k in widths}
+    with typed_reader(bag) as reader:
+        wanted = [c for c in reader.connections if c.topic in (TIP, TARGET, FORCE, JOINTS, DIAG)]
+        for conn, _, raw in reader.messages(connections=wanted):
+            m = reader.deserialize(raw, conn.msgtype)
+            if conn.topic == TIP:
+                p, f = m.tip_position, m.tip_force
+                cols['tip'].extend((_stamp(m), p.x, p.y, p.z))
+                cols['soil'].extend((_stamp(m), f.x, f.y, f.z))
+            elif conn.topic == TARGET:
+                p = m.tip_position
+                cols['target'].extend((_stamp(m), p.x, p.y, p.z))
+            elif conn.topic == FORCE:
+                f = m.wrench.force
+                cols['force'].extend((_stamp(m), f.x, f.y, f.z))
+            elif conn.topic == JOINTS and len(m.position) >= 4:
+                cols['joints'].extend((_stamp(m), *m.position[:4]))
+            elif conn.topic == DIAG:
+                for st in m.status:
+                    v = {kv.key: kv.value for kv in st.values}
+                    if st.name == TELEOP_STATUS and 'passivity_energy_min' in v:
+                        cols['energy'].extend((_stamp(m), float(v['passivity_energy_min'])))
     out = {}
     for k, a in cols.items():
-        width = 2 if k == 'energy' else 4
-        x = np.frombuffer(a, dtype=float).reshape(-1, width) if len(a) else np.zeros((0, width))
+        x = (np.frombuffer(a, dtype=float).reshape(-1, widths[k] + 1) if len(a)
+             else np.zeros((0, widths[k] + 1)))
         out[k] = (x[:, 0], x[:, 1:])
     return out
 
@@ -78,10 +75,13 @@ def read_series(bag: Path, geometry: str = 'jd47') -> dict:
 def bag_metrics(bag: Path, teleop: str = 'touch_jd47', ground: float | None = None) -> dict:
     """Return the session's figures (session_metrics) of a bag."""
     params = load_teleop_params(teleop)
-    s = read_series(bag, params.geometry)
-    tip = s['tip'] if len(s['tip'][0]) else s['joints']
+    s = read_series(bag)
+    tip = s['tip']
+    if not len(tip[0]) and len(s['joints'][0]):  # no simulator: the kinematics' joints
+        t, theta = s['joints']
+        tip = (t, bk.forward_kinematics(bk.load_geometry(params.geometry), theta)[0])
     if len(s['soil'][0]):
-        in_soil = (s['soil'][0], np.linalg.norm(s['soil'][1], axis=1) > 1.0)
+        in_soil = (s['soil'][0], soil_contact(s['soil'][1]))
     elif ground is not None and len(tip[0]):
         in_soil = (tip[0], tip[1][:, 2] < ground)
     else:

@@ -15,8 +15,7 @@ import backhoe_kinematics as bk
 from backhoe_kinematics.figure import stick_figure
 import numpy as np
 
-from .bagfile import bag_topics, BagError
-from .msgtypes import typestore
+from .bagfile import bag_topics, BagError, typed_reader
 
 # Points a plot line holds at most: a long session is thinned to this (every n-th
 # message), so plotting an hour's bag takes the memory of a minute's.
@@ -30,23 +29,18 @@ PLOTTED = ('/backhoe/cylinders/state', '/backhoe/cylinders/command', '/haptic/fo
 
 def series(bag: Path, topics=None, max_points: int = MAX_POINTS) -> dict:
     """Map topic -> (times s from the bag's start, [decoded messages]), thinned."""
-    from rosbags.highlevel import AnyReader
-
     stride = {t: max(1, -(-n // max_points)) for t, (_, _, n) in bag_topics(bag).items()}
     out, seen = {}, {}
-    try:
-        with AnyReader([Path(bag)], default_typestore=typestore()) as reader:
-            t0 = reader.start_time
-            wanted = [c for c in reader.connections if topics is None or c.topic in topics]
-            for conn, t, raw in reader.messages(connections=wanted):
-                k = seen[conn.topic] = seen.get(conn.topic, -1) + 1
-                if k % stride.get(conn.topic, 1):
-                    continue
-                ts, ms = out.setdefault(conn.topic, ([], []))
-                ts.append((t - t0) * 1e-9)
-                ms.append(reader.deserialize(raw, conn.msgtype))
-    except Exception as exc:  # rosbags raises its own errors for damaged bags
-        raise BagError(f'{bag}: cannot read: {exc}') from exc
+    with typed_reader(bag) as reader:
+        t0 = reader.start_time
+        wanted = [c for c in reader.connections if topics is None or c.topic in topics]
+        for conn, t, raw in reader.messages(connections=wanted):
+            k = seen[conn.topic] = seen.get(conn.topic, -1) + 1
+            if k % stride.get(conn.topic, 1):
+                continue
+            ts, ms = out.setdefault(conn.topic, ([], []))
+            ts.append((t - t0) * 1e-9)
+            ms.append(reader.deserialize(raw, conn.msgtype))
     return {k: (np.array(v[0]), v[1]) for k, v in out.items()}
 
 
