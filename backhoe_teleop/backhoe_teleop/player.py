@@ -147,8 +147,10 @@ class HapticPlayer(Node):
             self.t0 = now  # hold the start pose
         if self.operator is None:
             t = now - self.t0 - self.delay
-            if t > self.cycle.duration + self.linger and self.end_of_cycle(now):
-                return
+            if t > self.cycle.duration + self.linger:
+                if self.end_of_cycle(now):
+                    return
+                t = 0.0  # on repeat: the cycle's start again, at once
             pos, pitch = self.intent(min(max(t, 0.0), self.cycle.duration))
         else:
             pos, pitch = self.move_stylus(now, now - self.t0 >= self.delay)
