@@ -205,3 +205,35 @@ def test_player_holds_the_start_pose_until_the_teleop_engages(ros):
     assert wait_for(lambda: len(teleop.poses) > n + 400, timeout=60)  # 2 s of poses
     assert np.ptp(np.array(teleop.poses[n:]), axis=0).max() > 1e-3  # the cycle has started
     assert not player.done and player.exit_code == 0
+
+
+def test_another_drivers_axes_from_the_parameter_file(ros, tmp_path):
+    """A driver with z up and y away from the operator: its poses are turned into the
+    device frame, and the force goes back in its axes."""
+    import yaml
+
+    from backhoe_kinematics.parameters import params_path
+    from backhoe_teleop.core import to_driver
+
+    R = [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]]
+    raw = yaml.safe_load(params_path("touch_jd47", "backhoe_teleop").read_text())
+    raw["device"]["axes"] = dict(zip("xyz", R))
+    path = tmp_path / "z_up.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    node, st, y, msg = _rig(ros, teleop=str(path))
+    end = time.monotonic() + 0.6
+    k = 0
+    while time.monotonic() < end:  # the stylus raised 0.2 mm a pose, in the driver's axes
+        st.state.publish(msg)
+        st.enable.publish(Bool(data=True))
+        st.send_pose(*to_driver(R, [0.0, 0.0002 * k, 0.0]))
+        k += 1
+        time.sleep(0.004)
+    assert wait_for(lambda: node.last_hold is None and node.pose is not None, timeout=60)
+    np.testing.assert_allclose(node.pose[0], [0.0, 0.0002 * (k - 1), 0.0], atol=1e-3)
+    assert abs(node.pose[0][1]) > 0.005  # up in the device frame: driver z
+    # The machine stands still (the state does not move): the tracking force pulls the
+    # stylus back down, device -y, which is the driver's -z.
+    f = st.forces[-1]
+    assert np.linalg.norm(f) > 0.1, f
+    assert f[2] < -0.9 * np.linalg.norm(f), f

@@ -317,3 +317,39 @@ def test_rate_mode_moves_the_target_at_the_offset(setup):
         tel.step(t, (np.array([0.0, 0.005, 0.0]), 0.0), t, True, state=(y, f), state_time=t)
     assert tel.last_reachable[1] == pytest.approx(h1)
     assert math.isfinite(h1)
+
+
+def test_another_drivers_axes_round_trip_through_the_rotation():
+    from backhoe_teleop.core import stylus_orientation, stylus_pitch, to_device, to_driver
+
+    rng = np.random.default_rng(3)
+    identity = np.eye(3).tolist()
+    for _ in range(50):
+        q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        R = (q * np.sign(np.linalg.det(q))).tolist()  # a rotation
+        p, pitch = rng.uniform(-0.1, 0.1, 3), rng.uniform(-1.5, 1.5)
+        np.testing.assert_allclose(to_device(R, to_driver(R, p)), p, atol=1e-12)
+        assert stylus_pitch(R, stylus_orientation(R, pitch)) == pytest.approx(pitch, abs=1e-12)
+    # The identity keeps the Touch's axes: the roll of the stylus' own quaternion.
+    x, y, z, w = 0.3, 0.2, -0.1, math.sqrt(1 - 0.14)
+    assert stylus_pitch(identity, (x, y, z, w)) == pytest.approx(
+        math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)), abs=1e-12)
+
+
+@pytest.mark.parametrize("axes, why", [
+    ({"x": [1, 0, 0], "y": [0, 1, 0], "z": [0, 0, -1]}, "right-handed"),  # a mirror
+    ({"x": [1, 0, 0], "y": [0, 1, 0.1], "z": [0, 0, 1]}, "orthonormal"),
+    ({"x": [1, 0, 0], "y": [0, 1, 0]}, "missing"),
+])
+def test_device_axes_that_are_no_rotation_are_refused_naming_the_key(tmp_path, axes, why):
+    import yaml
+
+    from backhoe_kinematics.parameters import ParameterError, params_path
+
+    raw = yaml.safe_load(params_path("touch_jd47", "backhoe_teleop").read_text())
+    raw["device"]["axes"] = axes
+    path = tmp_path / "rotated.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    with pytest.raises(ParameterError, match=why) as err:
+        load_teleop_params(path)
+    assert "device.axes" in str(err.value) and str(path) in str(err.value)

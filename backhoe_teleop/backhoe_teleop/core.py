@@ -32,6 +32,7 @@ class TeleopParams:
     geometry: str
     workspace: np.ndarray  # m
     max_force: float  # N
+    device_axes: np.ndarray  # (3, 3): rows, the device frame's x, y, z in the driver's axes
     centre: np.ndarray  # machine target at the device origin (swing, height, reach, phi)
     scale: np.ndarray  # machine units per device unit, same order
     mode: str  # position | rate
@@ -70,6 +71,7 @@ def teleop_params_from_reader(r: ParameterReader) -> TeleopParams:
         geometry=r.text('geometry'),
         workspace=r.vec('device.workspace', 3, **pos),
         max_force=r.num('device.max_force', **pos),
+        device_axes=np.array([r.vec(f'device.axes.{a}', 3) for a in 'xyz']),
         centre=np.array([r.num(f'mapping.centre.{a}') for a in AXES]),
         scale=np.array([r.num(f'mapping.scale.{a}') for a in AXES]),
         mode=r.text('mapping.mode', MODES),
@@ -111,6 +113,10 @@ def check_teleop_params(p: TeleopParams):
         return 'mapping.mode', f'{p.mode!r} must be one of {list(MODES)}'
     if p.rate_scaling not in RATE_SCALING:
         return 'setpoints.rate_scaling', f'{p.rate_scaling!r} must be one of {list(RATE_SCALING)}'
+    R = np.asarray(p.device_axes, dtype=float)
+    if (R.shape != (3, 3) or not np.all(np.isfinite(R))
+            or not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0):
+        return 'device.axes', f'{R.tolist()} must be a rotation (orthonormal, right-handed)'
     if not np.all(np.isfinite(p.scale)) or np.any(p.scale == 0):
         return 'mapping.scale', f'{p.scale.tolist()} must be finite and non-zero'
     checks = (('device.max_force', [p.max_force], 0.0, False),
@@ -142,6 +148,42 @@ def check_teleop_params(p: TeleopParams):
         return 'safety.state_lost_timeout', (f'{p.state_lost_timeout} must exceed '
                                              f'safety.state_timeout ({p.state_timeout})')
     return None
+
+
+def to_device(R, v) -> list:
+    """
+    Return a vector (3,) of the driver's axes in the device frame: R v.
+
+    R: TeleopParams.device_axes as nested lists (its rows, the device's axes in the
+    driver's).  Plain floats: this runs once a pose (1 kHz).
+    """
+    return [row[0] * v[0] + row[1] * v[1] + row[2] * v[2] for row in R]
+
+
+def to_driver(R, v) -> list:
+    """Return a vector (3,) of the device frame in the driver's axes: R^T v."""
+    return [R[0][j] * v[0] + R[1][j] * v[1] + R[2][j] * v[2] for j in range(3)]
+
+
+def stylus_pitch(R, quaternion) -> float:
+    """
+    Return the stylus' rotation about the device x axis (rad).
+
+    From its orientation (quaternion x, y, z, w) in the driver's axes: the roll of
+    R R_q R^T, the orientation in the device frame.
+    """
+    x, y, z, w = quaternion
+    Rq = ((1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
+          (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
+          (2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)))
+    r2 = to_driver(Rq, R[2])  # row 2 of R R_q
+    return math.atan2(sum(a * b for a, b in zip(r2, R[1])), sum(a * b for a, b in zip(r2, R[2])))
+
+
+def stylus_orientation(R, pitch: float) -> tuple:
+    """Return the quaternion (x, y, z, w), driver's axes, of a stylus pitched about device x."""
+    s = math.sin(pitch / 2.0)
+    return R[0][0] * s, R[0][1] * s, R[0][2] * s, math.cos(pitch / 2.0)
 
 
 def device_to_machine(params: TeleopParams, pos, pitch) -> np.ndarray:

@@ -6,9 +6,10 @@ is refused, the machine holds and /diagnostics names the frame), the deadman
 (``deadman_topic``, default haptic/enable: a Bool, or with ``deadman_button`` >= 0 that
 button of a sensor_msgs/Joy), backhoe/estop (Bool), backhoe/cylinders/state
 (CylinderState).  A real device's driver plugs in by remapping (haptic/pose:=phantom/pose,
-haptic/force_feedback:=...) and these two parameters.  For every device pose
+haptic/force_feedback:=...) and these two parameters; a driver whose axes are not the
+Touch's, by a rotation in the teleop file (device.axes).  For every device pose
 publishes backhoe/cylinders/command (CylinderCommand) and haptic/force_feedback
-(WrenchStamped, the device's frame), and at most target_rate times a second (default
+(WrenchStamped, the driver's frame and axes), and at most target_rate times a second (default
 100 Hz, for plots) backhoe/teleop/target (BucketState: the target sent); a 100 Hz
 timer keeps holding when the poses stop.  /diagnostics says why it holds.  All of the
 control is :class:`backhoe_teleop.core.Teleop`.  The tunables (mode, scale,
@@ -37,7 +38,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import Joy
 from std_msgs.msg import Bool
 
-from .core import AXES, load_teleop_params, MODES, target_to_pose, Teleop
+from .core import (AXES, load_teleop_params, MODES, stylus_pitch, target_to_pose, Teleop,
+                   to_device, to_driver)
 
 # The tunables: ROS parameter -> (TeleopParams field, description, unit, range).
 TUNABLES = {
@@ -52,11 +54,6 @@ TUNABLES = {
                      (0.0, 100.0)),
     'speed_limit': ('speed_limit', 'setpoint speed limit per cylinder', 'm/s', None),
 }
-
-
-def stylus_pitch(x: float, y: float, z: float, w: float) -> float:
-    """Rotation of the stylus about the device x axis (rad), from its quaternion."""
-    return math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
 
 
 class TeleopNode(Node):
@@ -85,6 +82,7 @@ class TeleopNode(Node):
         self.target_period = 1.0 / rate if rate > 0 else 0.0
         self.last_target_time = -math.inf
         self.core = Teleop(self.geom, self.params)
+        self.axes = self.params.device_axes.tolist()  # the driver's axes -> the device frame
         self.add_on_set_parameters_callback(self.on_parameters)
         self.pose = self.pose_time = None
         self.enable = False
@@ -207,7 +205,8 @@ class TeleopNode(Node):
             self.pose = None
         else:
             self.refused_frame = None
-            self.pose = ((px, py, pz), stylus_pitch(qx, qy, qz, qw))
+            self.pose = (to_device(self.axes, (px, py, pz)),
+                         stylus_pitch(self.axes, (qx, qy, qz, qw)))
             self.pose_time = time.monotonic()
         self.control((sec, nanosec))
 
@@ -241,7 +240,8 @@ class TeleopNode(Node):
         if setpoints is not None and all(map(math.isfinite, setpoints)):
             self.pub_cmd.publish(self._cmd_bytes(sec, nanosec, '', setpoints))
         self.pub_force.publish(self._force_bytes(sec, nanosec, self.device_frame,
-                                                 out.wrench.tolist() + [0.0, 0.0, 0.0]))
+                                                 to_driver(self.axes, out.wrench.tolist())
+                                                 + [0.0, 0.0, 0.0]))
         now = time.monotonic()
         if out.target is not None and now - self.last_target_time >= self.target_period:
             self.last_target_time = now

@@ -33,7 +33,8 @@ import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Bool
 
-from .core import cycle_in_device_space, load_teleop_params
+from .core import (cycle_in_device_space, load_teleop_params, stylus_orientation, to_device,
+                   to_driver)
 from .hand import load_operator_params, Operator
 
 SUBSTEP = 1e-3  # s: the hand and stylus are integrated at 1 kHz whatever the timer does
@@ -59,6 +60,7 @@ class HapticPlayer(Node):
                               "('' for nobody)")
         self.wait_timeout = fixed('wait_timeout', 300.0, 'longest wait for the teleop to engage, '
                                   'then exit 1', 's', 0.0, 3600.0)
+        self.axes = self.params.device_axes.tolist()  # published in the driver's axes
         self.cycle = digging_cycle()
         operator = fixed('operator', 'operator_touch', 'operator parameter file: the loop is '
                          "closed through a simulated hand ('' plays the cycle open loop)")
@@ -92,7 +94,7 @@ class HapticPlayer(Node):
 
     def _on_force(self, msg: WrenchStamped) -> None:
         f = msg.wrench.force
-        self.operator.receive(time.monotonic(), (f.x, f.y, f.z))
+        self.operator.receive(time.monotonic(), to_device(self.axes, (f.x, f.y, f.z)))
 
     def intent(self, phase: float) -> tuple:
         """Return the operator's intended stylus (position (3,), pitch) at a phase (s)."""
@@ -161,9 +163,9 @@ class HapticPlayer(Node):
         msg = PoseStamped()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = self.frame_id
-        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in pos)
-        msg.pose.orientation.x = math.sin(float(pitch) / 2.0)  # rotation about device x
-        msg.pose.orientation.w = math.cos(float(pitch) / 2.0)
+        p, q = msg.pose.position, msg.pose.orientation
+        p.x, p.y, p.z = to_driver(self.axes, [float(v) for v in pos])
+        q.x, q.y, q.z, q.w = stylus_orientation(self.axes, float(pitch))
         self.pub_enable.publish(Bool(data=True))
         self.pub_pose.publish(msg)
 

@@ -6,6 +6,11 @@ geometry: jd47
 device:
   workspace: [0.160, 0.120, 0.070]  # m, x y z extents (Touch data sheet)
   max_force: 3.3  # N: the Touch's peak force; every wrench is saturated to it
+  # The device frame above in the driver's axes: each row is one device axis as the
+  # driver sees it, p_device = R p_driver (a rotation; the force goes back by R^T).
+  # Identity for the Touch's drivers.  A driver with z up and y away from the
+  # operator, say, has x: [1, 0, 0], y: [0, 0, 1], z: [0, -1, 0].
+  axes: {x: [1.0, 0.0, 0.0], y: [0.0, 1.0, 0.0], z: [0.0, 0.0, 1.0]}
 # Position mode: machine target = centre + scale * device coordinate, per machine axis:
 # swing (rad) from device x, tip height z0 (m) from device y, reach (m, from the swing
 # axis) from -device z (pushing the stylus away reaches out), bucket angle from the
