@@ -10,6 +10,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/CylinderState.msg"
   "msg/CylinderCommand.msg"
   "msg/BucketState.msg"
+  "msg/BucketLoad.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )
 
