@@ -69,6 +69,19 @@ class BackhoeModel:
         model.gravity = pin.Motion(np.array([0.0, 0.0, -geom.gravity]), np.zeros(3))
         self.model = model
         self.data = model.createData()
+        self._bucket = model.inertias[4].copy()  # the bucket link's own, without a payload
+        self._bucket_placement = dh_placement(pin, geom.dh.a[3], geom.dh.alpha[3], geom.dh.d[3])
+        self.payload = 0.0  # kg
+
+    def set_payload(self, mass: float, com) -> None:
+        """
+        Carry a point mass (kg) at com (m, DH frame 4) on the bucket link, or none (0).
+
+        What the bucket holds: M, V, G and the forward dynamics all feel it.
+        """
+        load = self.pin.Inertia(float(mass), np.asarray(com, dtype=float), np.zeros((3, 3)))
+        self.model.inertias[4] = self._bucket + self._bucket_placement.act(load)
+        self.payload = float(mass)
 
     def mass_matrix(self, q) -> np.ndarray:
         """M(q) of eq. 100, 4x4 kg m^2 (CRBA; Pinocchio fills the upper triangle)."""
