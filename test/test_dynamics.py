@@ -11,7 +11,7 @@ import pytest
 import backhoe_kinematics as bk
 from backhoe_dynamics.params import load_dynamics_params
 from backhoe_dynamics.sim import Command, integrate_free, Simulator
-from backhoe_dynamics.soil import soil_force
+from backhoe_dynamics.soil import soil_constants, soil_force
 from backhoe_kinematics.rigid_body import BackhoeModel
 from backhoe_kinematics.arm import frames
 
@@ -222,35 +222,46 @@ def test_holding_a_loaded_pose_sags_no_more_than_the_oil_compresses(jd47):
         assert sag <= 1.2 * df / k + leak
 
 
-def test_soil_resists_more_with_depth_and_speed(jd47):
+def test_soil_resists_more_with_depth_and_not_in_the_air(jd47):
     _, params = jd47
-    soil = params.soil
-    g = soil.ground_height
-    above = soil_force(soil, np.array([2.0, 0.0, g + 0.01]), np.array([-0.2, 0.0, -0.1]))
+    c = soil_constants(params.soil.material, params.bucket.width, params.soil)
+    g = params.soil.ground_height
+    psi = math.radians(60.0) - math.pi  # phi 60 deg: a rake of 60 deg
+    v = np.array([-0.2, 0.0, 0.0])
+    cutting = (-params.soil.failure_travel, 0.0)  # failed: dragging inward
+    above = soil_force(c, g, [2.0, 0.0, g + 0.01], v, psi, cutting)
     assert np.all(above == 0)  # air
-    shallow = soil_force(soil, np.array([2.0, 0.0, g - 0.1]), np.array([-0.2, 0.0, 0.0]))
-    deep = soil_force(soil, np.array([2.0, 0.0, g - 0.3]), np.array([-0.2, 0.0, 0.0]))
-    fast = soil_force(soil, np.array([2.0, 0.0, g - 0.3]), np.array([-0.6, 0.0, 0.0]))
-    assert deep[2] > shallow[2] > 0  # pushes the tip up
+    shallow = soil_force(c, g, [2.0, 0.0, g - 0.1], v, psi, cutting)
+    deep = soil_force(c, g, [2.0, 0.0, g - 0.3], v, psi, cutting)
     assert deep[0] > shallow[0] > 0  # against the drag toward the machine
-    assert fast[0] > deep[0]
+    assert abs(deep[1]) < 1e-9  # no sideways force in a cut along the arm's plane
+    still = soil_force(c, g, [2.0, 0.0, g - 0.3], np.zeros(3), psi)
+    assert still[0] == 0 and still[2] > 0  # not pushed: the bearing alone
+    held = soil_force(c, g, [2.0, 0.0, g - 0.3], np.zeros(3), psi, deflection=(-0.005, 0.0))
+    assert 0 < held[0] < deep[0]  # a stalled blade is held: half the travel, part of the force
 
 
 def test_bucket_driven_into_the_soil_feels_it(jd47):
-    """Plunge the tip below the ground with the stick: the soil force at the tip rises with
-    depth; lifted out again, it is zero."""
+    """Plunge the tip below the ground with the boom: the soil's force on the tip grows
+    with its depth below the terrain on the way down; lifted out again, it is zero."""
+    from backhoe_dynamics.terrain import surface_at
+
     geom, params = jd47
     sim = Simulator(geom, params)
     y0 = sim.readout()[0]
     down = y0.copy()
     down[2] = geom.cylinders.max_length[2] - 0.01  # extending the boom lowers it
     sim.set_command(Command(down, np.zeros(5)))
-    rec = _run(sim, 4.0, lambda s: (bk.forward_kinematics(geom, s.theta)[0][2], s.readout()[3][2]))
-    z, Fz = rec[:, 0], rec[:, 1]
-    below = z < params.soil.ground_height
-    assert below.any() and np.all(Fz[~below] == 0)
-    depth = params.soil.ground_height - z[below]
-    assert np.corrcoef(depth, Fz[below])[0, 1] > 0.9
+
+    def depth_and_force(s):
+        tip = bk.forward_kinematics(geom, s.theta)[0]
+        surface = surface_at(s.terrain.heights, s.terrain.grid, tip[0], tip[1])
+        return surface - tip[2], np.linalg.norm(s.readout()[3])
+    rec = _run(sim, 2.2, depth_and_force)  # the way down (then it stalls, a metre deep)
+    depth, F = rec[:, 0], rec[:, 1]
+    below = depth > 0
+    assert below.any() and np.all(F[~below] == 0) and np.all(F[below] > 0)
+    assert np.corrcoef(depth[below], F[below])[0, 1] > 0.9
     sim.set_command(Command(y0, np.zeros(5)))
     _run(sim, 4.0)
     assert bk.forward_kinematics(geom, sim.theta)[0][2] > params.soil.ground_height
@@ -261,7 +272,8 @@ def _random_states(geom, n, rng):
     """Simulator states spread over the stroke box: poses, speeds, pressures, spools."""
     for _ in range(n):
         q = bk.cylinders_to_joints(geom, bk.random_cylinder_lengths(geom, 1, rng)[0])
-        x = np.concatenate([q, rng.normal(0, 0.3, 4), rng.uniform(0.2e6, 25e6, 10), rng.uniform(-1, 1, 5)])
+        x = np.concatenate([q, rng.normal(0, 0.3, 4), rng.uniform(0.2e6, 25e6, 10), rng.uniform(-1, 1, 5),
+                            rng.uniform(-0.01, 0.01, 2)])
         yield x
 
 
@@ -318,12 +330,12 @@ def test_compiled_kernels_equal_the_plain_python_ones(jd47):
     """numba compiles the simulator's inner loops (make setup installs it); the compiled
     and the plain-Python versions of each agree."""
     from backhoe_dynamics.hydraulics import cylinder_constants, cylinder_rates
-    from backhoe_dynamics.soil import soil_constants, soil_force_into
+    from backhoe_dynamics.soil import C_SIZE, soil_constants, soil_force_into, step_coefficients
 
     assert hasattr(cylinder_rates, "py_func"), "numba is not compiling cylinder_rates"
     geom, params = jd47
     per, s = cylinder_constants(geom, params.hydraulics)
-    sc = soil_constants(params.soil)
+    sc = soil_constants(params.soil.material, params.bucket.width, params.soil)
     rng = np.random.default_rng(4)
     for x in _random_states(geom, 100, rng):
         y = bk.joints_to_cylinders(geom, x[:4])
@@ -334,8 +346,15 @@ def test_compiled_kernels_equal_the_plain_python_ones(jd47):
             cylinder_rates.py_func(x[8:13], x[13:18], x[18:23], y, yd, active, y_set, v_ff, per, s, b)
             assert np.allclose(a, b, rtol=1e-12, atol=1e-9)
         tip, v = rng.normal(0, 1, 3), rng.normal(0, 1, 3)
-        Fa, Fb = np.zeros(3), np.zeros(3)
-        assert soil_force_into(sc, tip, v, Fa) == soil_force_into.py_func(sc, tip, v, Fb)
+        psi, Q = rng.uniform(-4, 1), rng.uniform(0, 2e3)
+        sa, sb = np.zeros(C_SIZE), np.zeros(C_SIZE)
+        step_coefficients(sc, 0.0, tip, psi, Q, sa)
+        step_coefficients.py_func(sc, 0.0, tip, psi, Q, sb)
+        assert np.allclose(sa, sb, rtol=1e-9, atol=1e-9)
+        Fa, Fb, za, zb = np.zeros(3), np.zeros(3), np.zeros(2), np.zeros(2)
+        z = rng.uniform(-0.01, 0.01, 2)
+        assert soil_force_into(sa, tip, v, z, Fa, za) == soil_force_into.py_func(sa, tip, v, z, Fb, zb)
+        assert np.allclose(za, zb, rtol=1e-12)
         assert np.allclose(Fa, Fb, rtol=1e-12)
 
 

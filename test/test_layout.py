@@ -110,5 +110,5 @@ def test_the_teleop_node_runs_without_the_simulator_or_numba():
     assert {'backhoe_teleop.core', 'backhoe_ros.plumbing', 'rclpy.node', 'pinocchio',
             'backhoe_kinematics.rigid_body'} <= imported
     for heavy in ('backhoe_dynamics', 'backhoe_dynamics.sim', 'backhoe_dynamics.soil',
-                  'backhoe_dynamics.hydraulics', 'numba'):
+                  'backhoe_dynamics.terrain', 'backhoe_dynamics.hydraulics', 'numba'):
         assert heavy not in imported, f'the teleop node loaded {heavy}'

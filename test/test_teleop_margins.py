@@ -1,15 +1,17 @@
 """The teleop keeps the rods off their end stops while digging, in lockstep with the
-simulator (1 kHz, the machine's speed plays no part): the report's cycle dug with the
-stiffest soil of the machine's parameter files, with and without commands that stall."""
+simulator (1 kHz, the machine's speed plays no part): the report's cycle dug in the
+strongest of the named soils, with and without commands that stall."""
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
 
 import backhoe_kinematics as bk
-from backhoe_dynamics.params import load_dynamics_params
+from backhoe_dynamics.params import load_dynamics_params, load_soil_material, soil_names
 from backhoe_dynamics.sim import Command, Simulator
-from backhoe_kinematics.parameters import shipped_names
+from backhoe_dynamics.soil import cutting_force, soil_constants
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params, Teleop
 from backhoe_teleop.core import cycle_in_device_space
@@ -18,16 +20,14 @@ DT = 1e-3
 COMMAND_TIMEOUT = 0.1  # s, dynamics_sim's default: then its valves close
 
 
-def stiffest_soil(geometry):
-    """The soil that pushes back hardest of the shipped dynamics files for a machine.
+def strongest_soil() -> str:
+    """The named soil (soils.yaml) that resists a 0.4 m cut at 60 deg of rake the most."""
+    p = load_dynamics_params('jd47')
 
-    (A soil made for a bigger machine overpowers this one: the Bobcat 435's, four times as
-    stiff, pulls the JD 47's bucket cylinder open at its relief pressure and into its
-    end stop whatever the valve does -- the steel stop holds it, the sensor reads it.)
-    """
-    files = [load_dynamics_params(n) for n in shipped_names('backhoe_dynamics')]
-    soils = [f.soil for f in files if f.geometry == geometry]
-    return max(soils, key=lambda s: (s.stiffness, s.cutting_coefficient))
+    def force(name):
+        c = soil_constants(load_soil_material(name), p.bucket.width, p.soil)
+        return cutting_force(c, math.radians(60.0), 0.4)[0]
+    return max(soil_names(), key=force)
 
 
 def dig(stall_every=None):
@@ -37,10 +37,8 @@ def dig(stall_every=None):
     stall_every: every so many s, no command reaches the machine for 0.11 s (past the
     command timeout: the valves close), as when the teleop's process is starved.
     """
-    import dataclasses
-
     geom = bk.load_geometry('jd47')
-    params = dataclasses.replace(load_dynamics_params('jd47'), soil=stiffest_soil('jd47'))
+    params = load_dynamics_params('jd47', strongest_soil())
     sim, cycle = Simulator(geom, params), digging_cycle()
     tp = load_teleop_params('touch_jd47')
     teleop = Teleop(geom, tp)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 from pathlib import Path
 
 from backhoe_kinematics.parameters import read_parameter_file
@@ -30,13 +31,43 @@ class Hydraulics:
 
 
 @dataclass(frozen=True)
+class SoilMaterial:
+    """A named soil of soils.yaml: what the fundamental earthmoving equation needs."""
+
+    name: str
+    density: float  # kg/m^3, in place (also the bucket's load, loosened: an estimate)
+    cohesion: float  # Pa
+    friction_angle: float  # rad, internal (phi)
+    tool_friction_angle: float  # rad, soil on steel (delta)
+    adhesion: float  # Pa, soil on steel (c_a)
+
+
+@dataclass(frozen=True)
 class Soil:
-    ground_height: float  # m, z0 of the ground surface
-    stiffness: float  # N/m, vertical penetration
-    damping: float  # N s/m, vertical, only while pushing in
-    cutting_coefficient: float  # N/m: horizontal resistance per metre of depth
-    cutting_speed_ref: float  # m/s: resistance doubles at this speed along the ground
-    speed_epsilon: float  # m/s: the resistance builds up over this speed (tanh)
+    """The ground under the machine: the material, the bearing and the terrain grid."""
+
+    material: SoilMaterial
+    ground_height: float  # m, z0 of the flat ground at the start
+    stiffness: float  # N/m: bearing, vertical, per metre below the terrain
+    damping: float  # N s/m: bearing, only while pushing in
+    failure_travel: float  # m: the blade's travel over which the soil's resistance builds up
+    release_time: float  # s: out of the soil, the soil's deflection relaxes over this
+    rake_range: tuple  # (low, high) rad: the rake angles the wedge is taken over
+    x_range: tuple  # (low, high) m, base frame: the terrain grid
+    y_range: tuple  # (low, high) m
+    resolution: float  # m: the grid's cell size
+
+
+@dataclass(frozen=True)
+class Bucket:
+    """What the bucket carries (the terrain's side of it)."""
+
+    width: float  # m, of the cutting edge
+    capacity: float  # m^3, heaped
+    load_com: np.ndarray  # m, DH frame 4: the load's centre of mass
+    dump_angle: float  # rad: phi (eq. 16) past which the bucket, above the ground, pours
+    dump_rate: float  # m^3/s it pours at
+    spoil_radius: float  # m: it pours over the cells this near the tip (a square's half side)
 
 
 @dataclass(frozen=True)
@@ -45,11 +76,43 @@ class DynamicsParams:
     source: str
     hydraulics: Hydraulics
     soil: Soil
+    bucket: Bucket
     rest_pose: np.ndarray  # rad, the default initial joint angles
 
 
-def load_dynamics_params(name_or_path: str | Path = 'jd47') -> DynamicsParams:
-    """Read the hydraulic and soil parameters of a machine; ParameterError if malformed."""
+SOILS = 'soils'  # the file of named soils, shipped beside the machines' files
+
+
+def soil_names() -> list:
+    """Names of the soils in soils.yaml."""
+    return sorted(read_parameter_file(SOILS, 'backhoe_dynamics').raw)
+
+
+def load_soil_material(name: str) -> SoilMaterial:
+    """Read one named soil of soils.yaml; ParameterError naming the file and key if bad."""
+    r = read_parameter_file(SOILS, 'backhoe_dynamics')
+    if name not in r.raw:
+        raise r.error(name, f'unknown soil: one of {sorted(r.raw)}')
+    m = SoilMaterial(
+        name=name,
+        density=r.num(f'{name}.density', positive=True),
+        cohesion=r.num(f'{name}.cohesion', nonnegative=True),
+        friction_angle=r.num(f'{name}.friction_angle', nonnegative=True),
+        tool_friction_angle=r.num(f'{name}.tool_friction_angle', nonnegative=True),
+        adhesion=r.num(f'{name}.adhesion', nonnegative=True),
+    )
+    for key in ('friction_angle', 'tool_friction_angle'):
+        if not getattr(m, key) < 0.5 * math.pi:
+            raise r.error(f'{name}.{key}', 'must be below pi/2 rad')
+    return m
+
+
+def load_dynamics_params(name_or_path: str | Path = 'jd47', material: str = '') -> DynamicsParams:
+    """
+    Read the hydraulic and soil parameters of a machine; ParameterError if malformed.
+
+    material: a named soil of soils.yaml instead of the file's soil.material.
+    """
     r = read_parameter_file(name_or_path, 'backhoe_dynamics')
     h = lambda key, **kw: r.num(f'hydraulics.{key}', **kw)  # noqa: E731
     h5 = lambda key: r.vec(f'hydraulics.{key}', 5, nonnegative=True)  # noqa: E731
@@ -73,13 +136,32 @@ def load_dynamics_params(name_or_path: str | Path = 'jd47') -> DynamicsParams:
     for key in ('line_volume_head', 'line_volume_rod'):
         if np.any(getattr(hyd, key) <= 0):
             raise r.error(f'hydraulics.{key}', 'line volumes must be positive')
+    lo_hi = lambda key: tuple(r.vec(key, 2).tolist())  # noqa: E731
     soil = Soil(
+        material=load_soil_material(material or r.text('soil.material')),
         ground_height=r.num('soil.ground_height'),
-        stiffness=r.num('soil.stiffness', nonnegative=True),
-        damping=r.num('soil.damping', nonnegative=True),
-        cutting_coefficient=r.num('soil.cutting_coefficient', nonnegative=True),
-        cutting_speed_ref=r.num('soil.cutting_speed_ref', positive=True),
-        speed_epsilon=r.num('soil.speed_epsilon', positive=True),
+        stiffness=r.num('soil.bearing_stiffness', nonnegative=True),
+        damping=r.num('soil.bearing_damping', nonnegative=True),
+        failure_travel=r.num('soil.failure_travel', positive=True),
+        release_time=r.num('soil.release_time', positive=True),
+        rake_range=lo_hi('soil.rake_range'),
+        x_range=lo_hi('soil.terrain.x_range'),
+        y_range=lo_hi('soil.terrain.y_range'),
+        resolution=r.num('soil.terrain.resolution', positive=True),
+    )
+    for key in ('soil.rake_range', 'soil.terrain.x_range', 'soil.terrain.y_range'):
+        lo, hi = lo_hi(key)
+        if not lo < hi:
+            raise r.error(key, f'{[lo, hi]} must be (low, high)')
+    if not 0.0 < soil.rake_range[0] and soil.rake_range[1] < math.pi:
+        raise r.error('soil.rake_range', 'must lie inside (0, pi)')
+    bucket = Bucket(
+        width=r.num('bucket.width', positive=True),
+        capacity=r.num('bucket.capacity', positive=True),
+        load_com=r.vec('bucket.load_com', 3),
+        dump_angle=r.num('bucket.dump_angle'),
+        dump_rate=r.num('bucket.dump_rate', positive=True),
+        spoil_radius=r.num('bucket.spoil_radius', positive=True),
     )
     return DynamicsParams(geometry=r.text('geometry'), source=r.source, hydraulics=hyd, soil=soil,
-                          rest_pose=r.vec('rest_pose', 4))
+                          bucket=bucket, rest_pose=r.vec('rest_pose', 4))

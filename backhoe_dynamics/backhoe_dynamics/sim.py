@@ -1,7 +1,8 @@
 """
 The simulated machine: rigid arm (eq. 109) + valve-controlled cylinders + soil.
 
-State x = [q (4, rad), q_dot (4, rad/s), p_head (5, Pa), p_rod (5, Pa), spool (5)], integrated by
+State x = [q (4, rad), q_dot (4, rad/s), p_head (5, Pa), p_rod (5, Pa), spool (5), the soil's
+horizontal deflection at the tip (2, m, :func:`.soil.soil_force_into`)], integrated by
 classical RK4 at a fixed step (1 ms by default): semi-implicit Euler drifts badly in
 energy on this arm, whose M varies strongly with the pose.
 
@@ -31,13 +32,16 @@ from dataclasses import dataclass
 import math
 
 import backhoe_kinematics as bk
+from backhoe_kinematics.arm import bucket_angle
+from backhoe_kinematics.backend import MATH
 from backhoe_kinematics.linkage import CYLINDER_JOINT, pose_lengths_and_arms, torque_sum
 from backhoe_kinematics.rigid_body import BackhoeModel
 import numpy as np
 
 from .hydraulics import cylinder_constants, cylinder_rates, njit
 from .params import DynamicsParams
-from .soil import soil_constants, soil_force_into
+from .soil import C_SIZE, S_GAMMA, soil_constants, soil_force_into, step_coefficients
+from .terrain import L_SURCHARGE, L_VOLUME, surface_at, Terrain, terrain_step
 
 # The kinematics' rules, compiled for the stages (plain Python without numba).
 _torque_sum = njit(torque_sum)
@@ -48,6 +52,8 @@ RK4_WEIGHTS = (1.0, 2.0, 2.0, 1.0)
 # The step's linearisation, packed in one array (see Simulator.linearise): the pose q_m
 # it is taken at, the lengths y, moment arms dy/dq, tip and J_v (3 x 4, row-major) there.
 LIN_Q, LIN_Y, LIN_ARM, LIN_TIP, LIN_J, LIN_SIZE = 0, 4, 9, 14, 17, 29
+# The state: q (4), q_dot (4), p_head (5), p_rod (5), spool (5), the soil's deflection (2).
+X_SOIL, X_SIZE = 23, 25
 # A command packed in one array: active (1.0 or 0.0), length setpoints, feed-forwards.
 CMD_ACTIVE, CMD_Y, CMD_V, CMD_SIZE = 0, 1, 6, 11
 
@@ -96,6 +102,7 @@ def _stage(i, x, k, qdd, dt, lin, cmd, soil_on, per, s, soil_c, rates, F, xs, ta
                    cmd[CMD_Y:CMD_Y + 5], cmd[CMD_V:CMD_V + 5], per, s, rates)
     tau[0], tau[1], tau[2], tau[3] = _torque_sum(lin[LIN_ARM:LIN_ARM + 5], rates[0])
     F[0] = F[1] = F[2] = 0.0
+    dz = np.zeros(2)
     if soil_on:
         tip = np.empty(3)
         v = np.empty(3)
@@ -105,7 +112,7 @@ def _stage(i, x, k, qdd, dt, lin, cmd, soil_on, per, s, soil_c, rates, F, xs, ta
                 Jrj = lin[LIN_J + 4 * r + j]
                 tip[r] += Jrj * (xs[j] - lin[LIN_Q + j])
                 v[r] += Jrj * xs[4 + j]
-        if soil_force_into(soil_c, tip, v, F):
+        if soil_force_into(soil_c, tip, v, xs[X_SOIL:X_SOIL + 2], F, dz):
             for j in range(4):
                 for r in range(3):
                     tau[j] += lin[LIN_J + 4 * r + j] * F[r]
@@ -113,6 +120,7 @@ def _stage(i, x, k, qdd, dt, lin, cmd, soil_on, per, s, soil_c, rates, F, xs, ta
         k[i, j] = xs[4 + j]
     for c in range(5):
         k[i, 8 + c], k[i, 13 + c], k[i, 18 + c] = rates[1, c], rates[2, c], rates[3, c]
+    k[i, X_SOIL], k[i, X_SOIL + 1] = dz[0], dz[1]
 
 
 @njit(cache=True)
@@ -143,16 +151,18 @@ class Simulator:
         c = geom.cylinders
         self.A_h, self.A_r = c.area_head, c.area_rod
         self._per, self._s = cylinder_constants(geom, self.hyd)
-        self._soil_c = soil_constants(self.soil)
+        self._soil_c = soil_constants(self.soil.material, params.bucket.width, self.soil)
+        self._sc = np.zeros(C_SIZE)  # the step's soil coefficients (soil.step_coefficients)
+        self.terrain = Terrain(self.soil, params.bucket)
         # Work arrays, reused every step: the linearisation, cylinder rates, soil force,
         # RK4 stages, the stage state (and views of its q and q_dot for Pinocchio), torques.
         self._lin, self._rates, self._F = np.zeros(LIN_SIZE), np.zeros((4, 5)), np.zeros(3)
-        self._k, self._xs, self._tau = np.zeros((4, 23)), np.zeros(23), np.zeros(4)
+        self._k, self._xs, self._tau = np.zeros((4, X_SIZE)), np.zeros(X_SIZE), np.zeros(4)
         self._qs, self._vs = self._xs[0:4], self._xs[4:8]
         theta0 = params.rest_pose if theta0 is None else np.asarray(theta0, dtype=float)
         bk.joints_to_cylinders(geom, theta0)  # raises if the pose is outside the strokes
         self.t = 0.0
-        self.x = np.concatenate([theta0, np.zeros(4), self.holding_pressures(theta0), np.zeros(5)])
+        self.x = np.concatenate([theta0, np.zeros(4), self.holding_pressures(theta0), np.zeros(7)])
         self.set_command(Command(bk.joints_to_cylinders(geom, theta0), np.zeros(5), active=False))
 
     # -- set-up --------------------------------------------------------------------
@@ -210,7 +220,7 @@ class Simulator:
     def _stage(self, i, x, qdd, dt, lin, cmd):
         """Stage i of :func:`_stage`, then Pinocchio's aba (eq. 109) on it: its q_dd."""
         _stage(i, x, self._k, qdd, dt, lin, cmd, self.soil_enabled, self._per, self._s,
-               self._soil_c, self._rates, self._F, self._xs, self._tau)
+               self._sc, self._rates, self._F, self._xs, self._tau)
         m = self.model
         return m.pin.aba(m.model, m.data, self._qs, self._vs, self._tau)
 
@@ -221,6 +231,10 @@ class Simulator:
         The maps are evaluated at x itself.
         """
         lin = self.linearise(np.array(x[0:4]))
+        if self.soil_enabled:  # the soil at x, the terrain as it is
+            t = self.terrain
+            tip = lin[LIN_TIP:LIN_TIP + 3]
+            self._soil_at(surface_at(t.heights, t.grid, tip[0], tip[1]), tip, x)
         qdd = self._stage(0, x, self._tau, 0.0, lin, command.packed())
         dx = self._k[0].copy()
         dx[4:8] = qdd
@@ -232,16 +246,39 @@ class Simulator:
         """One RK4 step of dt seconds under the current command."""
         x, cmd = self.x, self._cmd
         lin = self.linearise(x[0:4] + 0.5 * dt * x[4:8])  # about the step's predicted midpoint
+        if self.soil_enabled:
+            self._dig(lin, x, dt)
         qdd = self._stage(0, x, self._tau, dt, lin, cmd)  # (stage 0 reads no q_dd)
         qdd = self._stage(1, x, qdd, dt, lin, cmd)
         qdd = self._stage(2, x, qdd, dt, lin, cmd)
         qdd = self._stage(3, x, qdd, dt, lin, cmd)
         self._k[3, 4:8] = qdd
-        x_new = np.empty(23)
+        x_new = np.empty(X_SIZE)
         if not _rk4_combine(x, self._k, dt, x_new):
             raise FloatingPointError(f'simulation diverged at t = {self.t:.4f} s')
         self.x = x_new
         self.t += dt
+
+    def _dig(self, lin, x, dt) -> None:
+        """Advance the terrain and the bucket's load by this step; put the load on the bucket."""
+        t = self.terrain
+        tip = lin[LIN_TIP:LIN_TIP + 3]
+        surface = terrain_step(t.heights, t.grid, t.pending, t.npending, t.load, tip,
+                               bucket_angle(MATH, x[1] + x[2] + x[3]), x[0], dt)
+        self._soil_at(surface, tip, x)
+        mass = t.load[L_VOLUME] * self.soil.material.density
+        if abs(mass - self.model.payload) > 0.5 or (mass == 0.0 < self.model.payload):
+            self.model.set_payload(mass, self.params.bucket.load_com)
+
+    def _soil_at(self, surface, tip, x) -> None:
+        """Set the soil's coefficients for the stages: the tip (m) under surface (m) at x."""
+        Q = self.terrain.load[L_SURCHARGE] * self._soil_c[S_GAMMA]  # the surcharge's weight
+        step_coefficients(self._soil_c, surface, tip, x[1] + x[2] + x[3], Q, self._sc)
+
+    def reset_terrain(self) -> None:
+        """Flatten the terrain, empty the bucket."""
+        self.terrain.reset()
+        self.model.set_payload(0.0, self.params.bucket.load_com)
 
     # -- read-out ------------------------------------------------------------------
     def readout(self):

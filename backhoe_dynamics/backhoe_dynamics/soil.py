@@ -1,9 +1,29 @@
 """
-The soil's push on the bucket tip.
+The soil: the cutting resistance on the bucket from soil mechanics, and what the bucket holds.
 
-Below the ground at depth d: a vertical penetration resistance k d (plus damping while
-pushing in), and a cutting resistance against the horizontal motion that grows with depth
-and with speed, c d (1 + |v_h| / v_ref), smoothed by tanh below speed_epsilon.
+Cutting (:func:`cutting_force`): the fundamental earthmoving equation (Reece 1964) in the
+wedge form of McKyes (1985, "Soil Cutting and Tillage", ch. 4) as Luengo, Singh & Cannon
+(1998) use it for an excavator bucket.  A blade of width w at rake angle rho (from the
+horizontal, on the side it moves away from) at depth of cut d pushes a wedge of soil
+that fails along a plane at beta from the horizontal.  On the wedge: its weight and a
+surcharge Q on it, the blade's push (at the soil-tool friction angle delta to the
+blade's normal, plus the adhesion c_a along it) and the soil below the failure plane
+(at the internal friction angle phi to the plane's normal, plus the cohesion c along
+it).  Their balance gives the blade force, linear in each term:
+
+    F(beta) = w (gamma d^2 N_gamma + c d N_c + c_a d N_a) + Q N_q,   gamma = rho_s g,
+
+and the soil fails on the beta that needs the least horizontal force.  For a smooth
+vertical blade in cohesionless soil that is Rankine's passive pressure, with wall
+friction Coulomb's passive wedge (test_soil).
+
+On the simulated tip (:func:`soil_force_into`, in the RK4 stages): below the terrain by
+d, the horizontal force against the tip's horizontal motion and the vertical one the
+wedge puts on the blade (rake from the bucket's pose), with the step's coefficients
+(F = C_2 d^2 + C_1 d, from the wedge at the step's start, :func:`step_coefficients`),
+taken up by the soil's elastic deflection before it fails (a state of the simulator);
+and a bearing resistance k d (+ damping while pushing in) that holds a bucket pressed
+into the ground, which the wedge (a cutting model) does not.
 """
 from __future__ import annotations
 
@@ -13,40 +33,196 @@ import numpy as np
 
 from .hydraulics import njit
 
-# Entries of the constants array (see soil_constants).
-GROUND, K_SOIL, B_SOIL, C_CUT, V_REF, V_EPS = range(6)
+G = 9.80665  # m/s^2 (standard gravity)
+# Entries of the soil's constants array (see soil_constants).
+(S_GAMMA, S_COHESION, S_PHI, S_DELTA, S_ADHESION, S_WIDTH, S_RHO_MIN, S_RHO_MAX, S_K, S_B,
+ S_TRAVEL, S_RELEASE, S_SIZE) = range(13)
+# Entries of a step's coefficients (see step_coefficients), read by soil_force_into.
+C_ON, C_SURFACE, C_H2, C_H1, C_V2, C_V1, C_K, C_B, C_TRAVEL, C_RELEASE, C_SIZE = range(11)
+_GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
 
 
-def soil_constants(soil) -> np.ndarray:
-    """Return the Soil parameters as the array :func:`soil_force_into` takes."""
-    return np.array([soil.ground_height, soil.stiffness, soil.damping, soil.cutting_coefficient,
-                     soil.cutting_speed_ref, soil.speed_epsilon], dtype=float)
+def soil_constants(soil, bucket_width: float, bearing) -> np.ndarray:
+    """Pack a SoilMaterial, the bucket's width (m) and the bearing terms for the kernels."""
+    c = np.zeros(S_SIZE)
+    c[S_GAMMA] = soil.density * G
+    c[S_COHESION], c[S_PHI] = soil.cohesion, soil.friction_angle
+    c[S_DELTA], c[S_ADHESION] = soil.tool_friction_angle, soil.adhesion
+    c[S_WIDTH] = bucket_width
+    c[S_RHO_MIN], c[S_RHO_MAX] = bearing.rake_range
+    c[S_K], c[S_B] = bearing.stiffness, bearing.damping
+    c[S_TRAVEL], c[S_RELEASE] = bearing.failure_travel, bearing.release_time
+    return c
 
 
 @njit(cache=True)
-def soil_force_into(c, tip, v, out):
+def _wedge(beta, rho, phi, delta, out):
     """
-    Put the soil's force on the tip (N, base frame) into out (3,).
+    Blade force per unit of each term at failure angle beta: out = (H, V) x 4 terms.
 
-    For a tip at tip (m) moving at v (m/s); c from :func:`soil_constants`.  Returns
-    whether it is in the soil.
+    Terms: weight (per gamma w d^2), cohesion (per c w d), adhesion (per c_a w d),
+    surcharge (per Q).  H: the horizontal push the blade needs (+: into the soil), V:
+    the vertical force the blade puts on the soil (+: up).  False if the wedge has no
+    solution at this beta.
     """
-    out[0] = out[1] = out[2] = 0.0
-    depth = c[GROUND] - tip[2]
-    if depth <= 0.0:
+    t_delta, t_phi = math.tan(delta), math.tan(phi)
+    sr, cr, sb, cb = math.sin(rho), math.cos(rho), math.sin(beta), math.cos(beta)
+    # Blade on the wedge: N_b u + C_a (cr, -sr), u = (sr, cr) + tan(delta) (cr, -sr): its
+    # normal into the soil, and friction and adhesion against the soil sliding up it.
+    # Soil below on the wedge: N_f s - C (cb, sb), s = (-sb, cb) - tan(phi) (cb, sb).
+    # Weight and surcharge (0, -(W + Q)).  Balance: N_b u + N_f s = R, per term.
+    ux, uz = sr + t_delta * cr, cr - t_delta * sr
+    sx, sz = -sb - t_phi * cb, cb - t_phi * sb
+    det = ux * sz - uz * sx
+    if not det > 1e-9:
         return False
-    out[2] = c[K_SOIL] * depth + (c[B_SOIL] * -v[2] if v[2] < 0.0 else 0.0)
-    speed = math.hypot(v[0], v[1])
-    if speed > 0.0:
-        mag = c[C_CUT] * depth * (1.0 + speed / c[V_REF]) * math.tanh(speed / c[V_EPS])
-        out[0] = -mag * v[0] / speed
-        out[1] = -mag * v[1] / speed
+    for k in range(4):
+        if k == 0:  # W = 1/2 gamma w d^2 (cot rho + cot beta)
+            rx, rz = 0.0, 0.5 * (cr / sr + cb / sb)
+        elif k == 1:  # C = c w d / sin(beta) along (cb, sb)
+            rx, rz = cb / sb, 1.0
+        elif k == 2:  # C_a = c_a w d / sin(rho) along (cr, -sr), moved over
+            rx, rz = -cr / sr, 1.0
+        else:  # Q
+            rx, rz = 0.0, 1.0
+        n_b = (rx * sz - rz * sx) / det
+        out[2 * k], out[2 * k + 1] = n_b * ux, n_b * uz
+    out[4] += cr / sr  # the adhesion is part of the blade's force too
+    out[5] -= 1.0
     return True
 
 
-def soil_force(soil, tip, tip_velocity) -> np.ndarray:
-    """Force of the soil on the bucket tip (N, base frame), for a Soil."""
-    out = np.zeros(3)
-    soil_force_into(soil_constants(soil), np.asarray(tip, dtype=float),
-                    np.asarray(tip_velocity, dtype=float), out)
+@njit(cache=True)
+def _horizontal(beta, rho, c, d, Q, work):
+    if not _wedge(beta, rho, c[S_PHI], c[S_DELTA], work):
+        return math.inf
+    w = c[S_WIDTH]
+    return (w * (c[S_GAMMA] * d * d * work[0] + c[S_COHESION] * d * work[2]
+                 + c[S_ADHESION] * d * work[4]) + Q * work[6])
+
+
+@njit(cache=True)
+def failure_angle(c, rho, d, Q):
+    """Return the failure plane's angle beta (rad) that needs the least horizontal force."""
+    work = np.empty(8)
+    lo, hi = 1e-3, 0.5 * math.pi - 1e-3
+    a = hi - _GOLDEN * (hi - lo)
+    b = lo + _GOLDEN * (hi - lo)
+    fa, fb = _horizontal(a, rho, c, d, Q, work), _horizontal(b, rho, c, d, Q, work)
+    for _ in range(60):  # golden section to 1e-12 rad
+        if fa <= fb:
+            hi, b, fb = b, a, fa
+            a = hi - _GOLDEN * (hi - lo)
+            fa = _horizontal(a, rho, c, d, Q, work)
+        else:
+            lo, a, fa = a, b, fb
+            b = lo + _GOLDEN * (hi - lo)
+            fb = _horizontal(b, rho, c, d, Q, work)
+    return 0.5 * (lo + hi)
+
+
+@njit(cache=True)
+def _cutting_terms(c, rho, d, Q, out):
+    """Fill out = (H2, H1, V2, V1, H_Q, V_Q), the force at the least-force beta by power of d."""
+    work = np.empty(8)
+    beta = failure_angle(c, rho, d, Q)
+    _wedge(beta, rho, c[S_PHI], c[S_DELTA], work)
+    w = c[S_WIDTH]
+    out[0] = w * c[S_GAMMA] * work[0]
+    out[1] = w * (c[S_COHESION] * work[2] + c[S_ADHESION] * work[4])
+    out[2] = w * c[S_GAMMA] * work[1]
+    out[3] = w * (c[S_COHESION] * work[3] + c[S_ADHESION] * work[5])
+    out[4], out[5] = work[6], work[7]
+    return beta
+
+
+def cutting_force(constants, rake: float, depth: float, surcharge: float = 0.0) -> tuple:
+    """
+    Return (H, V, beta): the fundamental earthmoving equation for one cut.
+
+    H (N): the horizontal force the blade needs; V (N): the vertical force it puts on
+    the soil (+ up, so the soil pushes the blade down by V); beta (rad): the failure
+    plane.  constants from :func:`soil_constants`; rake (rad), depth of cut (m),
+    surcharge: the weight Q (N) of soil pushed ahead on the wedge.
+    """
+    t = np.empty(6)
+    beta = _cutting_terms(np.asarray(constants, dtype=float), float(rake), float(depth),
+                          float(surcharge), t)
+    d = float(depth)
+    return (t[0] * d * d + t[1] * d + t[4] * surcharge,
+            t[2] * d * d + t[3] * d + t[5] * surcharge, beta)
+
+
+@njit(cache=True)
+def step_coefficients(c, surface, tip, psi, Q, out):
+    """
+    Fill a step's coefficients out (C_*) for a tip (3, m) and the surface above it (m).
+
+    psi = theta_2 + theta_3 + theta_4: the bucket's x4, pivot to teeth, is (cos psi, sin
+    psi) in the arm's plane (eq. 16).  The teeth cut along x4's horizontal part, and the
+    blade runs back from them to the pivot: its rake is atan2(-sin psi, |cos psi|),
+    clipped to the range the wedge is valid over (a bucket whose teeth point up cuts as
+    at the lowest).  Taken from the bucket's pose alone, not from the way the tip moves,
+    so that a tip jittering back and forth meets the same resistance both ways.  Q: the
+    surcharge's weight (N).
+    """
+    out[C_K], out[C_B], out[C_TRAVEL], out[C_RELEASE] = c[S_K], c[S_B], c[S_TRAVEL], c[S_RELEASE]
+    out[C_SURFACE] = surface
+    d = surface - tip[2]
+    out[C_ON] = 1.0 if d > 0.0 else 0.0
+    if d <= 0.0:
+        return
+    rho = math.atan2(-math.sin(psi), abs(math.cos(psi)))
+    rho = min(max(rho, c[S_RHO_MIN]), c[S_RHO_MAX])
+    t = np.empty(6)
+    _cutting_terms(c, rho, d, Q, t)
+    out[C_H2], out[C_H1], out[C_V2], out[C_V1] = t[0], t[1], t[2], t[3]
+    # The surcharge's share, folded into the linear term at this depth (it does not grow
+    # with d): exact at the step's start, where it is taken.
+    out[C_H1] += t[4] * Q / d
+    out[C_V1] += t[5] * Q / d
+
+
+@njit(cache=True)
+def soil_force_into(sc, tip, v, z, out, dz):
+    """
+    Put the soil's force on the tip (N, base frame) into out (3,); return whether in the soil.
+
+    sc: the step's coefficients (:func:`step_coefficients`); tip (m), v (m/s) at this
+    stage; z (2,) the soil's horizontal deflection (m), a state of the simulator, whose
+    rate goes into dz (2,).  The soil takes the blade's push elastically until it fails:
+
+        dz/dt = v_h - |v_h| z / travel,    F_h = -H(d) z / travel,
+
+    (Dahl's friction model in two dimensions): |z| never passes the failure travel, the
+    force grows over that travel to the wedge's H and holds there while the blade cuts,
+    and a stalled blade is held by the soil instead of being let go (a resistance that
+    needs motion would let the arm chatter against it).  The wedge's vertical force
+    is mobilised as the horizontal one, |z| / travel of it.  Out of the soil z relaxes to
+    0 over release_time.
+    """
+    out[0] = out[1] = out[2] = 0.0
+    d = sc[C_SURFACE] - tip[2] if sc[C_ON] != 0.0 else 0.0
+    if d <= 0.0:
+        dz[0], dz[1] = -z[0] / sc[C_RELEASE], -z[1] / sc[C_RELEASE]
+        return False
+    travel = sc[C_TRAVEL]
+    speed = math.hypot(v[0], v[1])
+    dz[0] = v[0] - speed * z[0] / travel
+    dz[1] = v[1] - speed * z[1] / travel
+    H = (sc[C_H2] * d + sc[C_H1]) * d / travel
+    V = (sc[C_V2] * d + sc[C_V1]) * d * math.hypot(z[0], z[1]) / travel
+    out[0], out[1] = -H * z[0], -H * z[1]
+    out[2] = -V + sc[C_K] * d + (sc[C_B] * -v[2] if v[2] < 0.0 else 0.0)
+    return True
+
+
+def soil_force(constants, surface, tip, tip_velocity, psi, deflection=(0.0, 0.0),
+               surcharge=0.0):
+    """Force of the soil on the bucket tip (N, base frame) under a flat surface (m)."""
+    tip, v = np.asarray(tip, dtype=float), np.asarray(tip_velocity, dtype=float)
+    sc, out, dz = np.zeros(C_SIZE), np.zeros(3), np.zeros(2)
+    step_coefficients(np.asarray(constants, dtype=float), float(surface), tip, float(psi),
+                      float(surcharge), sc)
+    soil_force_into(sc, tip, v, np.asarray(deflection, dtype=float), out, dz)
     return out

@@ -27,11 +27,31 @@ hydraulics:
   spool_time_constant: 0.05  # s: proportional valve spool lag (typical 30-80 ms; estimate)
   friction_speed: 0.002  # m/s: as jd47.yaml
 soil:
+  material: loam  # one of soils.yaml (loose_sand, loam, clay); the node's soil parameter picks another
   ground_height: -0.6756  # m: the JD 47's 14 in scaled by 1.9, the machines' size ratio (estimate)
-  stiffness: 4.0e+4  # N/m: estimate (4x the JD 47, a machine 1.9x its size)
-  damping: 8.0e+3  # N s/m: estimate
-  cutting_coefficient: 4.0e+4  # N/m: estimate
-  cutting_speed_ref: 0.3  # m/s
-  speed_epsilon: 0.01  # m/s
+  # The bearing: what holds a bucket pressed into the ground (the cutting wedge resists
+  # motion, not a still push), per metre below the terrain, and its damping while
+  # pushing in (estimates: the JD 47 pushes about 7 kN down at full reach).
+  bearing_stiffness: 4.0e+4  # N/m (estimate)
+  bearing_damping: 8.0e+3  # N s/m (estimate)
+  # m: the blade's travel over which the soil's resistance builds up to the wedge's
+  # failure force (elastic before it): passive resistance is mobilised over displacements
+  # of 1-5 % of the wall's height (the JD 47's 2 cm scaled by 1.9, rounded; estimate).
+  failure_travel: 0.04
+  release_time: 0.01  # s: out of the soil, its deflection relaxes over this (numerical choice)
+  # rad: the rake angles the wedge is taken over (10-100 deg); a bucket tilted past them
+  # cuts as at the nearest (the wedge has no solution for a blade leaning far forward).
+  rake_range: [0.1745, 1.7453]
+  terrain:  # a height field over the reachable area, cut by the bucket's edge
+    x_range: [-2.0, 6.4]  # m, base frame
+    y_range: [-6.4, 6.4]  # m
+    resolution: 0.05  # m: a cell is 5 cm square (a parameter: finer costs memory, not the step)
+bucket:
+  width: 0.61  # m: 24 in (estimate: a general-purpose bucket of a 3.5 t excavator)
+  capacity: 0.14  # m^3 heaped (estimate, the size of a 24 in bucket on a 3.5 t machine)
+  load_com: [-0.38, 0.19, 0.0]  # m, DH frame 4: the JD 47's estimate scaled by 1.9 (estimate)
+  dump_angle: 1.3963  # rad: 80 deg of phi (eq. 16); the cycle's dump waypoint is at 100 deg, its curl at -20 deg
+  dump_rate: 0.28  # m^3/s: a full bucket pours out in half a second (estimate)
+  spoil_radius: 0.95  # m: the load spreads over a square of twice this side around the tip (estimate: a bucket's load at an even 10-30 cm)
 # Rest pose (rad): tip 3.42 m out at boom-pivot height, bucket angle 30 deg.
 rest_pose: [0.0, 0.521291, 5.108976, 4.31811]

@@ -36,12 +36,33 @@ hydraulics:
   spool_time_constant: 0.05  # s: proportional valve spool lag (typical 30-80 ms; estimate)
   friction_speed: 0.002  # m/s: Coulomb friction smoothed over 2 mm/s (numerical choice)
 soil:
+  material: loam  # one of soils.yaml (loose_sand, loam, clay); the node's soil parameter picks another
   ground_height: -0.3556  # m: 14 in below the boom pivot (dealer spec: boom pivot 14 in above ground)
-  stiffness: 1.0e+4  # N/m: vertical resistance per metre of penetration (estimate, loose loam; the JD 47 pushes about 7 kN down at full reach)
-  damping: 2.0e+3  # N s/m: vertical, only while pushing in (estimate)
-  cutting_coefficient: 1.0e+4  # N/m: horizontal cutting resistance per metre of depth at rest (estimate)
-  cutting_speed_ref: 0.3  # m/s: the cutting resistance doubles at this speed along the ground (estimate)
-  speed_epsilon: 0.01  # m/s: resistance builds up over 1 cm/s (smoothing, numerical choice)
+  # The bearing: what holds a bucket pressed into the ground (the cutting wedge resists
+  # motion, not a still push), per metre below the terrain, and its damping while
+  # pushing in (estimates: the JD 47 pushes about 7 kN down at full reach).
+  bearing_stiffness: 1.0e+4  # N/m (estimate)
+  bearing_damping: 2.0e+3  # N s/m (estimate)
+  # m: the blade's travel over which the soil's resistance builds up to the wedge's
+  # failure force (elastic before it): passive resistance is mobilised over displacements
+  # of 1-5 % of the wall's height (2 % of a 1 m cut, 2 cm; estimate: 1 cm let the
+  # closed loop at 20 ms of force delay chatter in the soil, test_haptic_loop).
+  failure_travel: 0.02
+  release_time: 0.01  # s: out of the soil, its deflection relaxes over this (numerical choice)
+  # rad: the rake angles the wedge is taken over (10-100 deg); a bucket tilted past them
+  # cuts as at the nearest (the wedge has no solution for a blade leaning far forward).
+  rake_range: [0.1745, 1.7453]
+  terrain:  # a height field over the reachable area, cut by the bucket's edge
+    x_range: [-1.0, 3.4]  # m, base frame
+    y_range: [-3.4, 3.4]  # m
+    resolution: 0.05  # m: a cell is 5 cm square (a parameter: finer costs memory, not the step)
+bucket:
+  width: 0.4064  # m: 16 in, of the 9-36 in buckets the dealer sheet lists (estimate: a mid-size one)
+  capacity: 0.06  # m^3 heaped, about 2 ft^3: a 16 in bucket 0.40 m from pivot to teeth (estimate, no published figure)
+  load_com: [-0.20, 0.10, 0.0]  # m, DH frame 4 (at the teeth): near the empty bucket's own COM (-0.200, 0.085, 0), a little deeper in the bucket (estimate)
+  dump_angle: 1.3963  # rad: 80 deg of phi (eq. 16); the cycle's dump waypoint is at 100 deg, its curl at -20 deg
+  dump_rate: 0.12  # m^3/s: a full bucket pours out in half a second (estimate)
+  spoil_radius: 0.5  # m: the load spreads over a square of twice this side around the tip (estimate: a bucket's load at an even 10-30 cm)
 # Rest pose (rad, report convention): the digging cycle's 'ready' waypoint, tip 1.8 m out
 # at boom-pivot height, bucket angle 30 deg (reverse kinematics, eqs. 17-25).
 rest_pose: [0.0, 0.63223, 4.958062, 4.358085]
