@@ -141,3 +141,44 @@ def test_sensor_noise_and_quantisation(ros):
     assert 20.0 < np.std(F[:, 3]) < 80.0
     np.testing.assert_allclose(L / 0.0005, np.round(L / 0.0005), atol=1e-6)
     assert sim.noise == (0.001, 0.0, 50.0)
+
+
+def test_the_terrain_and_the_load_are_published_and_a_reset_starts_over(rig):
+    """Push the bucket into the ground with the boom: the published load fills and the
+    terrain cloud shows the cut; backhoe/sim/reset_terrain (a real service call) flattens
+    it and empties the bucket."""
+    from backhoe_interfaces.msg import BucketLoad
+    from sensor_msgs.msg import PointCloud2
+    from std_srvs.srv import Trigger
+
+    sim, _, op = rig
+    loads, clouds = [], []
+    op.create_subscription(BucketLoad, "/backhoe/sim/bucket_load", loads.append, 10)
+    op.create_subscription(PointCloud2, "/backhoe/sim/terrain", clouds.append, 2)
+    ground = sim.params.soil.ground_height
+
+    def heights(cloud):
+        return np.frombuffer(bytes(cloud.data), dtype="<f4").reshape(-1, 3)[:, 2]
+
+    assert wait_for(lambda: clouds and loads, timeout=60)
+    n_cells = int(sim.sim.terrain.grid[3] * sim.sim.terrain.grid[4])
+    assert clouds[-1].width == n_cells and clouds[-1].header.frame_id == "backhoe_base"
+    assert np.allclose(heights(clouds[-1]), ground, atol=1e-6)
+    y = np.array(op.states[-1].length)
+    y[2] = sim.geom.cylinders.max_length[2] - 0.01  # extending the boom lowers the bucket
+    assert op.hold_for(60.0, y, until=lambda: loads[-1].volume > 0.005)
+    load = loads[-1]
+    assert load.mass == pytest.approx(load.volume * sim.params.soil.material.density, abs=5.0)
+    n = len(clouds)
+    assert wait_for(lambda: len(clouds) > n, timeout=60)
+    assert heights(clouds[-1]).min() < ground - 0.01  # the cut shows
+    client = op.create_client(Trigger, "/backhoe/sim/reset_terrain")
+    assert client.wait_for_service(timeout_sec=60)
+    op.command(op.states[-1].length)  # hold where it is
+    future = client.call_async(Trigger.Request())
+    assert wait_for(future.done, timeout=60) and future.result().success
+    k = len(loads)
+    assert wait_for(lambda: len(loads) > k, timeout=60)
+    # Flat and empty (the bucket, still below the ground, starts a new cut at once).
+    assert loads[-1].dumped == 0 and loads[-1].dumps == 0
+    assert wait_for(lambda: np.all(heights(clouds[-1]) >= ground - 0.05), timeout=60)

@@ -5,7 +5,10 @@ Subscribes backhoe/cylinders/command (CylinderCommand).  Runs the Simulator at
 ``physics_rate`` (1 kHz), paced to wall time times ``time_scale``; publishes what the
 sensors would read, backhoe/cylinders/state (CylinderState) at ``publish_rate``, with
 optional noise and quantisation, and the ground truth backhoe/sim/joint_states and
-backhoe/sim/bucket/state.  At a ``time_scale`` other than 1 it publishes /clock and
+backhoe/sim/bucket/state; the soil: backhoe/sim/bucket_load (BucketLoad) at
+``load_rate`` and the terrain, backhoe/sim/terrain (PointCloud2, a point per cell) at
+``terrain_rate``; the service backhoe/sim/reset_terrain (std_srvs/Trigger) flattens the
+terrain and empties the bucket.  At a ``time_scale`` other than 1 it publishes /clock and
 stamps everything with the simulated time (from 0 at start), so that nodes started
 with ``use_sim_time:=true`` follow it.  Without a command for ``command_timeout`` s the
 valves close and the arm holds.  A command outside the strokes, NaN or of the wrong
@@ -17,7 +20,7 @@ import math
 import sys
 import time
 
-from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
+from backhoe_interfaces.msg import BucketLoad, BucketState, CylinderCommand, CylinderState
 import backhoe_kinematics as bk
 from backhoe_ros.plumbing import declare, diagnostic_array, quiet_publisher, spin_node
 from builtin_interfaces.msg import Time
@@ -25,10 +28,12 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, PointCloud2, PointField
+from std_srvs.srv import Trigger
 
-from .params import load_dynamics_params
+from .params import load_dynamics_params, soil_names
 from .sim import Command, Simulator
+from .terrain import L_DUMPED, L_DUMPS, L_SURCHARGE, L_VOLUME
 
 MAX_CATCH_UP_S = 0.05  # wall time the physics may fall behind before it skips ahead
 
@@ -44,7 +49,9 @@ class DynamicsSim(Node):
                                            'machine: a shipped geometry name or a .yaml path'))
         dynamics = fixed('dynamics', '', 'hydraulics and soil file; empty: the one named '
                          'like the geometry')
-        self.params = load_dynamics_params(dynamics or self.geom.name)
+        material = fixed('soil_material', '', f'the soil, one of {soil_names()}; empty: the '
+                         "dynamics file's")
+        self.params = load_dynamics_params(dynamics or self.geom.name, material)
         if self.params.geometry != self.geom.name:
             raise bk.ParameterError(self.params.source, f'is for {self.params.geometry}, not '
                                     f'{self.geom.name}', 'geometry')
@@ -69,6 +76,8 @@ class DynamicsSim(Node):
         self.quantum = declare(self, 'quantisation_length', 0.0,
                                "the length sensors' resolution (0: none)", 'm', 0.0, 0.1)
         self.frame_id = fixed('frame_id', 'backhoe_base', 'frame of the ground truth')
+        load_rate = fixed('load_rate', 10.0, "rate of the bucket's load", 'Hz', 0.1, 1000.0)
+        terrain_rate = fixed('terrain_rate', 0.5, 'rate of the terrain cloud', 'Hz', 0.01, 10.0)
         self.add_post_set_parameters_callback(self.on_parameters)
         self.rng = np.random.default_rng()
         self.sim_clock = self.time_scale != 1.0
@@ -78,7 +87,10 @@ class DynamicsSim(Node):
         self.pub_bucket = quiet_publisher(self, BucketState, 'backhoe/sim/bucket/state', 100)
         self.pub_diag = quiet_publisher(self, DiagnosticArray, '/diagnostics', 10)
         self.pub_clock = quiet_publisher(self, Clock, '/clock', 10) if self.sim_clock else None
+        self.pub_load = quiet_publisher(self, BucketLoad, 'backhoe/sim/bucket_load', 10)
+        self.pub_terrain = quiet_publisher(self, PointCloud2, 'backhoe/sim/terrain', 2)
         self.create_subscription(CylinderCommand, 'backhoe/cylinders/command', self.on_command, 10)
+        self.create_service(Trigger, 'backhoe/sim/reset_terrain', self.on_reset_terrain)
 
         self.sim_time = 0.0
         self.last_command_wall = None
@@ -89,6 +101,8 @@ class DynamicsSim(Node):
         self.wall0 = time.monotonic()
         self.create_timer(1.0 / publish_rate, self.tick)
         self.create_timer(1.0, self.publish_diagnostics)
+        self.create_timer(1.0 / load_rate, self.publish_load)
+        self.create_timer(1.0 / terrain_rate, self.publish_terrain)
         self.get_logger().info(
             f'simulating {self.geom.name} ({self.params.source}) at {1 / self.dt:g} Hz, '
             f'time scale {self.time_scale:g}')
@@ -185,6 +199,35 @@ class DynamicsSim(Node):
         # Ground truth of what the bucket pushes on: minus the soil's force on it.
         bs.tip_force.x, bs.tip_force.y, bs.tip_force.z = (float(-x) for x in F_soil)
         self.pub_bucket.publish(bs)
+
+    def on_reset_terrain(self, _request, response):
+        self.sim.reset_terrain()
+        response.success, response.message = True, 'terrain flattened, bucket emptied'
+        self.get_logger().info(response.message)
+        self.publish_terrain()
+        return response
+
+    def publish_load(self) -> None:
+        load = self.sim.terrain.load
+        msg = BucketLoad()
+        msg.header.stamp, msg.header.frame_id = self.now(), self.frame_id
+        msg.volume, msg.surcharge = float(load[L_VOLUME]), float(load[L_SURCHARGE])
+        msg.mass = float(self.sim.model.payload)
+        msg.dumped, msg.dumps = float(load[L_DUMPED]), int(load[L_DUMPS])
+        self.pub_load.publish(msg)
+
+    def publish_terrain(self) -> None:
+        """Publish the terrain: the cells' centres at their heights (float32 x, y, z)."""
+        points = self.sim.terrain.points()
+        msg = PointCloud2()
+        msg.header.stamp, msg.header.frame_id = self.now(), self.frame_id
+        msg.height, msg.width = 1, len(points)
+        msg.fields = [PointField(name=n, offset=4 * i, datatype=PointField.FLOAT32, count=1)
+                      for i, n in enumerate('xyz')]
+        msg.is_bigendian, msg.is_dense = sys.byteorder == 'big', True
+        msg.point_step, msg.row_step = 12, 12 * len(points)
+        msg.data = points.tobytes()
+        self.pub_terrain.publish(msg)
 
     def publish_diagnostics(self) -> None:
         active = self.sim.command.active
