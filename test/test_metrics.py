@@ -34,6 +34,18 @@ def test_session_metrics_on_series_with_known_answers():
     assert m['passivity_energy_min_j'] == pytest.approx(-0.01, abs=1e-5)
     empty = session_metrics(None, None, None, 3.3)
     assert empty['tip_target_rms_m'] is None and empty['targets'] == 0
+    assert empty['soil_moved_m3'] is None and empty['dumps'] == 0
+
+
+def test_soil_moved_per_cycle_and_per_hour():
+    # Half an hour (the load's span), 30 L poured in each of 3 dumps after 10 L before.
+    t = np.linspace(0.0, 1800.0, 100)
+    dumps = np.minimum(np.floor(t / 500.0), 3.0)
+    dumped = 0.010 + 0.030 * dumps
+    m = session_metrics(None, None, None, 3.3, load=(t, np.column_stack([dumped, dumps])))
+    assert m['dumps'] == 3 and m['soil_moved_m3'] == pytest.approx(0.090)
+    assert m['soil_moved_per_cycle_m3'] == pytest.approx(0.030)
+    assert m['soil_moved_per_hour_m3'] == pytest.approx(0.180)
 
 
 def test_r_squared():

@@ -3,7 +3,8 @@
 
 Tip vs the teleop's target (RMS, max), cycle time, the force fed back (peak, mean, share
 at the device's limit, in the soil and over all), the passivity observer's minimum
-(the teleop's /diagnostics).  The tip is the simulator's (backhoe/sim/bucket/state),
+(the teleop's /diagnostics), the soil moved (the simulator's
+backhoe/sim/bucket_load).  The tip is the simulator's (backhoe/sim/bucket/state),
 else the kinematics node's joints through the forward kinematics (a real machine's
 bag); in the soil: the simulator's soil force is non-zero, else the tip is below
 ``--ground``.  Printed, and written as JSON (``--json``, default <bag>/../<bag>.metrics.json).
@@ -27,6 +28,7 @@ from .bagfile import BagError, typed_reader
 TIP, TARGET = '/backhoe/sim/bucket/state', '/backhoe/teleop/target'
 FORCE = '/haptic/force_feedback'
 JOINTS, DIAG = '/backhoe/joint_states', '/diagnostics'
+LOAD = '/backhoe/sim/bucket_load'
 TELEOP_STATUS = 'backhoe_teleop: teleop'
 
 
@@ -39,12 +41,14 @@ def read_series(bag: Path) -> dict:
     Stream the bag once: name -> (times s, values (n, k)) of the figures' inputs.
 
     tip, soil (force on the bucket) and target (n, 3); force (n, 3); joints (n, 4, rad);
-    energy (n, 1, J).
+    energy (n, 1, J); load (n, 2: m^3 dumped, dumps).
     """
-    widths = {'tip': 3, 'soil': 3, 'target': 3, 'force': 3, 'joints': 4, 'energy': 1}
+    widths = {'tip': 3, 'soil': 3, 'target': 3, 'force': 3, 'joints': 4, 'energy': 1,
+              'load': 2}
     cols = {k: array('d') for k in widths}
     with typed_reader(bag) as reader:
-        wanted = [c for c in reader.connections if c.topic in (TIP, TARGET, FORCE, JOINTS, DIAG)]
+        topics = (TIP, TARGET, FORCE, JOINTS, DIAG, LOAD)
+        wanted = [c for c in reader.connections if c.topic in topics]
         for conn, _, raw in reader.messages(connections=wanted):
             m = reader.deserialize(raw, conn.msgtype)
             if conn.topic == TIP:
@@ -57,6 +61,8 @@ def read_series(bag: Path) -> dict:
             elif conn.topic == FORCE:
                 f = m.wrench.force
                 cols['force'].extend((_stamp(m), f.x, f.y, f.z))
+            elif conn.topic == LOAD:
+                cols['load'].extend((_stamp(m), m.dumped, m.dumps))
             elif conn.topic == JOINTS and len(m.position) >= 4:
                 cols['joints'].extend((_stamp(m), *m.position[:4]))
             elif conn.topic == DIAG:
@@ -88,7 +94,7 @@ def bag_metrics(bag: Path, teleop: str = 'touch_jd47', ground: float | None = No
         in_soil = None
     energy = (s['energy'][0], s['energy'][1][:, 0]) if len(s['energy'][0]) else None
     return session_metrics(tip if len(tip[0]) else None, s['target'], s['force'],
-                           params.max_force, in_soil=in_soil, energy=energy)
+                           params.max_force, in_soil=in_soil, energy=energy, load=s['load'])
 
 
 def main(argv=None) -> int:

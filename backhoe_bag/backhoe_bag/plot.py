@@ -3,7 +3,8 @@
 
 The report's plots, as PNG: cylinder lengths with their strokes, joint angles, the
 bucket tip path in the side view with the arm at several instants, the ground and the
-target path, and the cylinder forces with the force fed back to the operator.
+target path, the cylinder forces with the force fed back to the operator, and the
+simulator's terrain at the session's start and end (backhoe/sim/terrain).
 """
 from __future__ import annotations
 
@@ -128,7 +129,56 @@ def plot(bag: Path, out: Path, geometry: str = 'jd47', ground: float | None = No
         ax.legend()
         ax.set_title('bucket tip path, side view')
         written.append(_save(fig, out / 'tip_path.png'))
+    clouds = terrain_clouds(bag)
+    if clouds:
+        written.append(plot_terrain(clouds, out / 'terrain.png'))
     return written
+
+
+TERRAIN = '/backhoe/sim/terrain'
+
+
+def terrain_clouds(bag: Path) -> list:
+    """Return the first and the last terrain clouds of a bag, each (n, 3) m; [] if none."""
+    with typed_reader(bag) as reader:
+        wanted = [c for c in reader.connections if c.topic == TERRAIN]
+        if not wanted:  # (no connections would read them all)
+            return []
+        first = last = None
+        for conn, _, raw in reader.messages(connections=wanted):
+            last = (conn, raw)
+            first = first or last
+        if first is None:
+            return []
+        return [_cloud(reader.deserialize(raw, conn.msgtype)) for conn, raw in (first, last)]
+
+
+def _cloud(msg) -> np.ndarray:
+    """x, y, z of a PointCloud2 of float32 x, y, z (what dynamics_sim publishes)."""
+    off = {f.name: f.offset for f in msg.fields}
+    raw = np.frombuffer(bytes(msg.data), dtype='>f4' if msg.is_bigendian else '<f4')
+    rows = raw.reshape(-1, msg.point_step // 4)
+    return np.column_stack([rows[:, off[k] // 4] for k in 'xyz']).astype(float)
+
+
+def plot_terrain(clouds, path: Path) -> Path:
+    """Draw the terrain before and after, seen from above, heights in colour (one scale)."""
+    import matplotlib.pyplot as plt
+
+    lo = min(c[:, 2].min() for c in clouds)
+    hi = max(max(c[:, 2].max() for c in clouds), lo + 1e-3)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5), sharey=True)
+    for ax, c, title in zip(axes, clouds, ('terrain at the start', 'terrain at the end')):
+        im = ax.scatter(c[:, 0], c[:, 1], c=c[:, 2], s=4, marker='s', vmin=lo, vmax=hi,
+                        cmap='terrain')
+        ax.set_aspect('equal')
+        ax.set_xlabel('x (m, base frame)')
+        ax.set_title(title)
+    axes[0].set_ylabel('y (m)')
+    fig.colorbar(im, ax=axes, label='height (m, above the boom pivot)')
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
 
 
 def _save(fig, path):

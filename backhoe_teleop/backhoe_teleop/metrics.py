@@ -26,22 +26,25 @@ def _at(times, t_series, values):
 
 
 def session_metrics(tip, target, force, max_force: float, in_soil=None,
-                    energy=None) -> dict:
+                    energy=None, load=None) -> dict:
     """
     Return the session's figures (a JSON-ready dict; None where a series is missing).
 
     tip: the machine's bucket tip; target: the teleop's target tip; force: the wrench
     fed back to the stylus (N); in_soil: (times, bools), the bucket in the soil
-    (soil_contact); energy: (times, J) of the passivity observer.  The tip is compared
+    (soil_contact); energy: (times, J) of the passivity observer; load: (times, (n, 2)) of
+    the simulator's bucket, the volume dumped (m^3) and the dumps so far.  The tip is compared
     with the target at each target's time (the latest tip at or before it).  The cycle
     time is the span of the targets (the deadman held and the teleop driving).  The
     share at the device limit counts the force samples within 0.1 % of max_force, over
-    all and over those in the soil.
+    all and over those in the soil.  Soil moved: what the bucket poured out over the
+    session, per dump (a cycle) and per hour of the load's time span.
     """
     out = {'tip_target_rms_m': None, 'tip_target_max_m': None, 'cycle_time_s': None,
            'force_peak_n': None, 'force_mean_n': None, 'force_at_limit_share': None,
            'force_at_limit_share_in_soil': None, 'in_soil_share': None,
-           'passivity_energy_min_j': None, 'targets': 0}
+           'passivity_energy_min_j': None, 'targets': 0, 'soil_moved_m3': None,
+           'soil_moved_per_cycle_m3': None, 'soil_moved_per_hour_m3': None, 'dumps': 0}
     if tip is not None and target is not None and len(tip[0]) and len(target[0]):
         t_g, g = target
         err = np.linalg.norm(_at(t_g, *tip) - np.asarray(g), axis=1)
@@ -61,6 +64,13 @@ def session_metrics(tip, target, force, max_force: float, in_soil=None,
                 out['force_at_limit_share_in_soil'] = float(at_limit[soil].mean())
     if energy is not None and len(energy[0]):
         out['passivity_energy_min_j'] = float(np.min(energy[1]))
+    if load is not None and len(load[0]) > 1:
+        t_l, (dumped, dumps) = load[0], np.asarray(load[1], dtype=float).T
+        moved, n = float(dumped[-1] - dumped[0]), int(round(dumps[-1] - dumps[0]))
+        span = float(t_l[-1] - t_l[0])
+        out.update(soil_moved_m3=moved, dumps=n,
+                   soil_moved_per_cycle_m3=moved / n if n else None,
+                   soil_moved_per_hour_m3=moved / span * 3600.0 if span > 0 else None)
     return out
 
 
@@ -79,6 +89,9 @@ def format_metrics(m: dict) -> str:
     def num(v, unit, fmt='.2f'):
         return 'n/a' if v is None else f'{v:{fmt}} {unit}'
 
+    def litres(v):
+        return 'n/a' if v is None else f'{v * 1e3:.1f} L'
+
     def pct(v):
         return 'n/a' if v is None else f'{v * 100:.1f} %'
 
@@ -91,4 +104,7 @@ def format_metrics(m: dict) -> str:
         f"{pct(m['force_at_limit_share_in_soil'])} of those in the soil "
         f"(in the soil {pct(m['in_soil_share'])})",
         f"passivity observer minimum: {num(m['passivity_energy_min_j'], 'J', '.4f')}",
+        f"soil moved: {litres(m['soil_moved_m3'])} in {m['dumps']} dump(s), "
+        f"{litres(m['soil_moved_per_cycle_m3'])} per cycle, "
+        f"{num(m['soil_moved_per_hour_m3'], 'm^3/h')}",
     ])
