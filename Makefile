@@ -6,7 +6,7 @@ SOURCES := $(shell find backhoe_interfaces backhoe_ros backhoe_kinematics backho
 export BACKHOE_PROFILE ?= default
 STAMP := install/.backhoe-built-$(BACKHOE_PROFILE)
 
-.PHONY: setup test demo bench soak clean
+.PHONY: setup test demo bench soak dig clean
 
 setup: $(STAMP)
 
@@ -26,6 +26,10 @@ bench: $(STAMP)
 # An hour of the closed loop, recorded, replayed and plotted (not in CI; MINUTES=60).
 soak: $(STAMP)
 	source ./env.sh && python3 bench/soak.py --minutes $(or $(MINUTES),60)
+
+# The digging cycle three times in each named soil: soil moved, cycle times, terrain pictures.
+dig: $(STAMP)
+	source ./env.sh && python3 bench/dig.py
 
 clean:
 	rm -rf build install log

@@ -11,6 +11,9 @@ import numpy as np
 import backhoe_kinematics as bk
 from backhoe_dynamics.params import load_dynamics_params
 from backhoe_dynamics.sim import Command, Simulator
+from backhoe_dynamics.terrain import L_DUMPED
+from backhoe_kinematics.rigid_body import BackhoeModel
+from backhoe_kinematics.sensing import tip_velocity_and_force
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params, Teleop
 from backhoe_teleop.core import cycle_in_device_space, target_to_pose
@@ -31,24 +34,46 @@ class Run:
     energy: np.ndarray  # (n,) J, the passivity observer
     damping: np.ndarray  # (n,) N s/m, the passivity controller's
     phase: np.ndarray  # (n,) s of the cycle's nominal time
+    load: np.ndarray  # (n,) kg in the bucket
+    load_force: np.ndarray  # (n, 3) N: the load's weight on the bucket, as the statics see it at the tip
+    dumped: np.ndarray  # (n,) m^3 poured out of the bucket so far
+    sim: object = None  # the simulator at the end
+
+
+def _load_force(geom, sim, empty) -> np.ndarray:
+    """The tip force whose statics (tau = Jv^T F) hold the bucket's load: minus its weight's."""
+    if sim.model.payload == 0.0:
+        return np.zeros(3)
+    q = sim.theta
+    dG = sim.model.gravity(q) - empty.gravity(q)
+    return -tip_velocity_and_force(geom, q, np.zeros(4), dG)[1]
 
 
 def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, operator=None,
-                intent=None) -> Run:
-    """Run the loop; intent(phase) -> (device position, pitch), default the report's cycle."""
+                intent=None, material='', cycles=1, until_done=False) -> Run:
+    """
+    Run the loop; intent(phase) -> (device position, pitch), default the report's cycle.
+
+    material: a named soil (soils.yaml) instead of the machine file's; cycles: the
+    operator starts the cycle again when done, this many times in all; until_done: stop
+    when the last cycle is done (duration is then the limit).  Run.sim is the simulator
+    at the end (its terrain).
+    """
     geom = bk.load_geometry('jd47')
     tp = teleop or load_teleop_params('touch_jd47')
     op_params = operator or load_operator_params('operator_touch')
     op_params = dataclasses.replace(op_params, force_delay=force_delay,
                                     **({} if stiffness is None else {'stiffness': stiffness}))
     cycle = digging_cycle()
-    sim = Simulator(geom, load_dynamics_params('jd47'))
+    sim = Simulator(geom, load_dynamics_params('jd47', material))
+    empty = BackhoeModel(geom)
     core = Teleop(geom, tp)
     hand = Operator(op_params, intent or partial(cycle_in_device_space, tp, cycle),
                     cycle.duration)
-    n = int(round((duration or 1.5 * cycle.duration + 1.0) / DT))
+    n = int(round((duration or cycles * 1.5 * cycle.duration + 1.0) / DT))
+    left = cycles
     rec = {k: [] for k in ('tip', 'target', 'stylus', 'force', 'soil', 'rendered_soil',
-                           'energy', 'damping', 'phase')}
+                           'energy', 'damping', 'phase', 'load', 'load_force', 'dumped')}
     for k in range(n):
         t = k * DT
         y, _, f, F_soil = sim.readout()
@@ -68,4 +93,14 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
         rec['energy'].append(out.energy)
         rec['damping'].append(out.damping)
         rec['phase'].append(hand.phase)
-    return Run(np.arange(n) * DT, **{k: np.array(v) for k, v in rec.items()})
+        rec['load'].append(sim.model.payload)
+        rec['dumped'].append(sim.terrain.load[L_DUMPED])
+        rec['load_force'].append(_load_force(geom, sim, empty))
+        if hand.done and left > 0:
+            left -= 1
+            if left:
+                hand.phase = 0.0  # again, from where the machine is: the cycle's start
+            elif until_done:
+                break
+    return Run(np.arange(len(rec['tip'])) * DT, sim=sim,
+               **{k: np.array(v) for k, v in rec.items()})

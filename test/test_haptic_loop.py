@@ -52,7 +52,7 @@ def test_the_closed_loop_digs_the_cycle_on_its_targets(dig):
     # near as the soil lets the bucket go.
     air = np.array([w.name not in ('plunge', 'drag', 'curl') for w in CYCLE.waypoints])
     assert np.all(misses[air] <= 0.05), np.round(misses * 1e3)
-    assert np.all(misses <= 0.15), np.round(misses * 1e3)  # today 11 cm short of the drag's end
+    assert np.all(misses <= 0.15), np.round(misses * 1e3)  # in loam: 6 cm short of the plunge, 9 of the drag
     assert m['in_soil_share'] > 0.2  # it dug
     assert m['force_at_limit_share_in_soil'] <= 0.05
     assert np.all(np.linalg.norm(run.force, axis=1) <= TELEOP.max_force + 1e-9)

@@ -1,0 +1,67 @@
+#!/usr/bin/env python3
+"""make dig: the report's digging cycle, three times, in each named soil.
+
+The closed loop of test/lockstep.py (operator on a Touch, teleop core, simulator at
+1 kHz, no ROS; the machine's speed plays no part): per soil, the soil moved per cycle
+(what the bucket poured out), each cycle's time, the peak soil force on the bucket, and
+a picture of the terrain after the three cycles.  Figures to build/dig/dig.json, the
+pictures to build/dig/terrain_<soil>.png.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+import sys
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / 'test'))
+
+from backhoe_bag.plot import plot_terrain  # noqa: E402
+from backhoe_dynamics.params import soil_names  # noqa: E402
+from backhoe_kinematics.trajectory import digging_cycle  # noqa: E402
+from lockstep import closed_loop  # noqa: E402
+
+CYCLES = 3
+
+
+def dig(material: str) -> dict:
+    nominal = digging_cycle().duration
+    run = closed_loop(force_delay=0.002, material=material, cycles=CYCLES, until_done=True)
+    # A cycle ends when the operator's intent has run through it (its phase wraps).
+    ends = list(np.flatnonzero(np.diff(run.phase) < 0) + 1) + [len(run.t)]
+    starts = [0] + ends[:-1]
+    cycles = []
+    for a, b in zip(starts, ends):
+        F = np.linalg.norm(run.soil[a:b], axis=1)
+        cycles.append({'time_s': float(run.t[b - 1] - run.t[a]),
+                       'moved_m3': float(run.dumped[b - 1] - (run.dumped[a - 1] if a else 0.0)),
+                       'peak_soil_force_n': float(F.max())})
+    return {'soil': material, 'nominal_cycle_s': nominal, 'cycles': cycles,
+            'bucket_peak_kg': float(run.load.max()), 'sim': run.sim}
+
+
+def main() -> int:
+    out = ROOT / 'build' / 'dig'
+    out.mkdir(parents=True, exist_ok=True)
+    results = []
+    for material in soil_names():
+        r = dig(material)
+        sim = r.pop('sim')
+        flat = sim.terrain.points().astype(float)
+        flat[:, 2] = sim.params.soil.ground_height
+        plot_terrain([flat, sim.terrain.points().astype(float)],
+                     out / f'terrain_{material}.png')
+        results.append(r)
+        for k, c in enumerate(r['cycles'], 1):
+            print(f"{material:10s} cycle {k}: {c['moved_m3'] * 1e3:5.1f} L moved in "
+                  f"{c['time_s']:4.1f} s ({c['time_s'] / r['nominal_cycle_s']:.2f}x nominal), "
+                  f"peak soil force {c['peak_soil_force_n'] / 1e3:4.1f} kN", flush=True)
+    (out / 'dig.json').write_text(json.dumps(results, indent=1))
+    print(f'dig: figures in {out}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
