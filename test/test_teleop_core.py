@@ -319,6 +319,36 @@ def test_rate_mode_moves_the_target_at_the_offset(setup):
     assert math.isfinite(h1)
 
 
+def test_rate_mode_stops_at_the_leash_and_is_not_dragged_by_the_machine(setup):
+    from dataclasses import replace
+
+    geom, params, model = setup
+    tel = Teleop(geom, replace(params, mode="rate", max_pose_step=1.0))
+    theta = _rest(geom)
+    y, f = _state(geom, model, theta)
+    t = 0.0
+    tel.step(t, (np.zeros(3), 0.0), t, True, state=(y, f), state_time=t)
+    start = tel.rate_target.copy()
+    for _ in range(1000):  # 3 cm up for 1 s asks 0.4 m of height; the machine stays still
+        t += 1e-3
+        tel.step(t, (np.array([0.0, 0.03, 0.0]), 0.0), t, True, state=(y, f), state_time=t)
+    lead = target_to_pose(tel.rate_target)[0] - target_to_pose(start)[0]
+    assert np.linalg.norm(lead) == pytest.approx(params.leash, abs=2e-3)  # no windup
+    assert lead[2] > 0.9 * params.leash  # the way it was asked: up
+    # The machine swings 0.2 rad by itself while the stylus rests (inside the dead
+    # band): the target stays where it was, so the machine is brought back.
+    held = tel.rate_target.copy()
+    moved = theta.copy()
+    moved[0] += 0.2
+    y2, f2 = _state(geom, model, moved)
+    for _ in range(200):
+        t += 1e-3
+        tel.step(t, (np.zeros(3), 0.0), t, True, state=(y2, f2), state_time=t)
+    np.testing.assert_allclose(tel.rate_target, held, atol=1e-12)
+    # The target sent: back toward it, by the leash (0.07 m at 1.8 m of reach: 0.04 rad).
+    assert tel.last_reachable[0] < moved[0] - 0.03
+
+
 def test_another_drivers_axes_round_trip_through_the_rotation():
     from backhoe_teleop.core import stylus_orientation, stylus_pitch, to_device, to_driver
 

@@ -260,6 +260,11 @@ def target_to_pose(target) -> tuple:
     return np.array([r * math.cos(sw), r * math.sin(sw), h]), float(phi)
 
 
+def _tip_gap(a, b) -> float:
+    """Distance (m) between the tips of two machine targets."""
+    return math.dist(target_to_pose(a)[0], target_to_pose(b)[0])
+
+
 @dataclass
 class Output:
     length: np.ndarray | None  # setpoints, m; None: nothing to send (no cylinder state ever)
@@ -300,6 +305,7 @@ class Teleop:
         self.state_lost = False  # until the deadman's next press, after losing the state
         self.last_v = np.zeros(5)
         self.last_reachable = None
+        self.rate_target = None  # rate mode: the target the stylus' rate integrates
         self.last_t = None
         self.last_device = None
         self._measured = (None, None)  # (key, (arm state, soil force, tip)) of the last reading
@@ -428,7 +434,7 @@ class Teleop:
         if self.anchor is None:  # leaving a hold: clutch on the measured pose
             self.anchor = (device, measured_target)
             self.energy = 0.0
-            self.last_reachable = self.anchor[1]
+            self.last_reachable = self.rate_target = self.anchor[1]
             self.last_y = self._on_stroke(y_meas)
             self.last_v = np.zeros(5)
             dt = 0.0
@@ -441,7 +447,7 @@ class Teleop:
             mag = math.hypot(*off[:3])
             gain = max(mag - p.rate_dead_band, 0.0) / mag if mag > 0 else 0.0
             rate = p.rate_gain * device_to_machine(p, off[:3] * gain, off[3]) / p.scale
-            wanted = self.last_reachable + rate * dt
+            wanted = self._integrate(rate * dt, measured_target)
         leashed, feed_forward = self._leash(wanted, measured_target)
         target, y_target = self.reachable(leashed)
         if y_target is None:  # not even the last reachable target is: hold where we are
@@ -473,6 +479,36 @@ class Teleop:
         return Output(y_cmd, v_cmd * feed_forward, F_dev.copy(), target, None, self.energy,
                       alpha, F_dig)
 
+    def _integrate(self, step, measured):
+        """
+        Return the rate mode's target moved by step, and keep it.
+
+        It moves as far as it stays within the leash of the machine (or comes nearer to
+        it: no windup while the machine cannot follow) and inside the reachable set, axis
+        by axis where the whole step does not, so that one axis held (the bucket
+        stalled in the soil, curled to its end) does not hold the others.  A step out of
+        the reachable set is returned (the wall pushes back).  It is never dragged along
+        by the machine, so a machine that runs past it (the swing's inertia) is brought
+        back.
+        """
+        base = self.rate_target
+        near = max(self.p.leash, _tip_gap(base, measured))
+        cand = base + step
+        if _tip_gap(cand, measured) <= near and self.setpoints_for(cand) is not None:
+            self.rate_target = cand
+            return cand
+        wall = False
+        for i in range(4):
+            trial = self.rate_target.copy()
+            trial[i] = cand[i]
+            if _tip_gap(trial, measured) > near:
+                continue
+            if self.setpoints_for(trial) is None:
+                wall = True
+            else:
+                self.rate_target = trial
+        return cand if wall else self.rate_target
+
     def _leash(self, wanted, measured):
         """
         Return (target, share of the setpoints' rate to send as feed-forward).
@@ -486,7 +522,7 @@ class Teleop:
         still stylus), none leaves it lagging; so the share falls as the machine falls
         behind, sqrt(leash / gap) (from the closed loop in lockstep, test_haptic_loop).
         """
-        gap = math.dist(target_to_pose(wanted)[0], target_to_pose(measured)[0])
+        gap = _tip_gap(wanted, measured)
         if gap <= self.p.leash:
             return wanted, 1.0
         return measured + (self.p.leash / gap) * (wanted - measured), math.sqrt(self.p.leash / gap)
