@@ -17,7 +17,7 @@ from backhoe_kinematics.sensing import tip_velocity_and_force
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params, Teleop
 from backhoe_teleop.core import cycle_in_device_space, target_to_pose
-from backhoe_teleop.hand import load_operator_params, Operator
+from backhoe_teleop.hand import load_operator_params, Operator, RateIntent
 
 DT = 1e-3
 
@@ -50,14 +50,15 @@ def _load_force(geom, sim, empty) -> np.ndarray:
 
 
 def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, operator=None,
-                intent=None, material='', cycles=1, until_done=False) -> Run:
+                intent=None, material='', cycles=1, until_done=False, mode='position') -> Run:
     """
     Run the loop; intent(phase) -> (device position, pitch), default the report's cycle.
 
     material: a named soil (soils.yaml) instead of the machine file's; cycles: the
     operator starts the cycle again when done, this many times in all; until_done: stop
     when the last cycle is done (duration is then the limit).  Run.sim is the simulator
-    at the end (its terrain).
+    at the end (its terrain).  mode 'rate': the teleop in rate mode and the operator a
+    RateIntent that sees the bucket every step.
     """
     geom = bk.load_geometry('jd47')
     tp = teleop or load_teleop_params('touch_jd47')
@@ -67,6 +68,10 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
     cycle = digging_cycle()
     sim = Simulator(geom, load_dynamics_params('jd47', material))
     empty = BackhoeModel(geom)
+    watching = None
+    if mode == 'rate':
+        tp = dataclasses.replace(tp, mode='rate')
+        watching = intent = RateIntent(tp, cycle, op_params.rate_correction)
     core = Teleop(geom, tp)
     hand = Operator(op_params, intent or partial(cycle_in_device_space, tp, cycle),
                     cycle.duration)
@@ -77,6 +82,8 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
     for k in range(n):
         t = k * DT
         y, _, f, F_soil = sim.readout()
+        if watching is not None:
+            watching.see(core.measured_target(sim.theta))
         pos, pitch = hand.step(t, DT)
         out = core.step(t, (pos, pitch), t, True, False, (y, f), t)
         if out.length is not None:

@@ -29,20 +29,23 @@ def waypoint_misses(run) -> np.ndarray:
     return np.array(tips)
 
 
-@pytest.fixture(scope='module', params=[0.002, 0.020], ids=['2ms', '20ms'])
+@pytest.fixture(scope='module', params=[('position', 0.002), ('position', 0.020),
+                                        ('rate', 0.002), ('rate', 0.020)],
+                ids=['position-2ms', 'position-20ms', 'rate-2ms', 'rate-20ms'])
 def dig(request):
-    return request.param, closed_loop(force_delay=request.param)
+    mode, delay = request.param
+    return mode, delay, closed_loop(force_delay=delay, mode=mode)
 
 
 def test_the_closed_loop_digs_the_cycle_on_its_targets(dig):
-    delay, run = dig
+    mode, delay, run = dig
     driving = ~np.isnan(run.target[:, 0])
     m = session_metrics((run.t, run.tip), (run.t[driving], run.target[driving]),
                         (run.t, run.force), TELEOP.max_force,
                         in_soil=(run.t, soil_contact(run.soil)))
     done = run.t[np.argmax(run.phase >= CYCLE.duration)]
     misses = waypoint_misses(run)
-    print(f'delay {delay * 1e3:.0f} ms: tip vs target RMS {m["tip_target_rms_m"] * 1e3:.0f} mm, '
+    print(f'{mode} mode, delay {delay * 1e3:.0f} ms: tip vs target RMS {m["tip_target_rms_m"] * 1e3:.0f} mm, '
           f'max {m["tip_target_max_m"] * 1e3:.0f} mm; cycle {done:.1f} s '
           f'({done / CYCLE.duration:.2f}x); waypoints missed by at most {misses.max() * 1e3:.0f} mm; '
           f'at the limit in the soil {m["force_at_limit_share_in_soil"] * 100:.1f} %')
@@ -52,14 +55,16 @@ def test_the_closed_loop_digs_the_cycle_on_its_targets(dig):
     # near as the soil lets the bucket go.
     air = np.array([w.name not in ('plunge', 'drag', 'curl') for w in CYCLE.waypoints])
     assert np.all(misses[air] <= 0.05), np.round(misses * 1e3)
-    assert np.all(misses <= 0.15), np.round(misses * 1e3)  # in loam: 6 cm short of the plunge, 9 of the drag
+    # In loam, position mode: 6 cm short of the plunge, 9 of the drag; rate mode, whose
+    # operator corrects what they see and not what they feel: 5 and 22-26 cm.
+    assert np.all(misses <= (0.15 if mode == 'position' else 0.30)), np.round(misses * 1e3)
     assert m['in_soil_share'] > 0.2  # it dug
     assert m['force_at_limit_share_in_soil'] <= 0.05
     assert np.all(np.linalg.norm(run.force, axis=1) <= TELEOP.max_force + 1e-9)
 
 
 def test_the_rendered_force_follows_the_soil_through_the_map(dig):
-    _, run = dig
+    _, _, run = dig
     soil = np.linalg.norm(run.soil, axis=1)
     inside = soil_contact(run.soil)
     Fc = compression_force(TELEOP)

@@ -68,7 +68,13 @@ class Trajectory:
         k = int(np.searchsorted(self.times, t, side='right'))
         return self.waypoints[min(k, len(self.waypoints) - 1)].name
 
-    def _rzps(self, t):
+    def rzps(self, t):
+        """
+        Return (q, q_dot) at times t: q (…, 4) = (r m, z m, phi rad, swing rad), and rates.
+
+        The cycle in the machine's own coordinates (reach from the swing axis, height,
+        bucket angle of eq. 16, swing theta_1), per s.
+        """
         t = np.clip(np.asarray(t, dtype=float), 0.0, self.duration)
         k = np.clip(np.searchsorted(self.times, t, side='right'), 1, len(self.times) - 1)
         t0, t1 = self.times[k - 1], self.times[k]
@@ -81,7 +87,7 @@ class Trajectory:
 
     def sample(self, t):
         """(tip position (…, 3) m, phi (…) rad, tip velocity (…, 3) m/s) at times t."""
-        q, qd = self._rzps(t)
+        q, qd = self.rzps(t)
         r, z, phi, sw = (q[..., i] for i in range(4))
         rd, zd, _, swd = (qd[..., i] for i in range(4))
         c, s = np.cos(sw), np.sin(sw)

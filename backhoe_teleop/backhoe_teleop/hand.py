@@ -13,6 +13,10 @@ along the cycle at a rate that falls as the felt force rises (the operator slows
 against resistance): d(phase)/dt = 1 / (1 + |F_motor| / slow_force), phase in seconds
 of the cycle's nominal time.  The stylus pitch follows the intent (a three-axis device
 renders no torque).
+
+In rate mode the intent is :class:`RateIntent`: the operator watches the bucket and holds
+the stylus off its rest point by what asks the cycle's velocity plus a correction toward
+where the bucket should be.
 """
 from __future__ import annotations
 
@@ -34,6 +38,7 @@ class OperatorParams:
     force_delay: float  # s: teleop wrench -> device motor
     slow_force: float  # N felt at which the intent advances at half its nominal rate
     max_force: float  # N: the device's limit, every motor force is saturated to it
+    rate_correction: float  # 1/s: in rate mode, the rate asked per unit of the bucket's lag
 
 
 def load_operator_params(name_or_path: str | Path = 'operator_touch') -> OperatorParams:
@@ -55,6 +60,7 @@ def operator_params_from_reader(r: ParameterReader) -> OperatorParams:
         force_delay=r.num('device.force_delay', nonnegative=True),
         slow_force=r.num('intent.slow_force', **pos),
         max_force=r.num('device.max_force', **pos),
+        rate_correction=r.num('intent.rate_correction', nonnegative=True),
     )
 
 
@@ -107,3 +113,44 @@ class Operator:
     @property
     def done(self) -> bool:
         return self.phase >= self.duration
+
+
+class RateIntent:
+    """
+    The operator's intended stylus point in rate mode, watching the bucket.
+
+    The teleop (core, rate mode) moves its target at rate_gain per metre of the stylus'
+    offset from its anchor beyond the dead band.  The operator asks the cycle's rate in
+    the machine's axes plus rate_correction times the bucket's lag behind the cycle's
+    point (what they see, :meth:`see`), and holds the stylus off its rest point (the
+    cycle's start in device space, where the teleop anchors) by what asks that: the
+    offset in device axes, pushed out past the dead band (ramped in over the first 2 mm
+    of it, so that a rate near zero does not make the hand jump across the band).
+    """
+
+    RAMP = 0.002  # m
+
+    def __init__(self, teleop_params, cycle, correction: float):
+        from .core import AXIS_SIGN, cycle_in_device_space
+
+        self.p, self.cycle, self.k = teleop_params, cycle, correction
+        self.sign = np.array(AXIS_SIGN)
+        pos, pitch = cycle_in_device_space(teleop_params, cycle, 0.0)
+        self.rest = (np.asarray(pos, dtype=float), float(pitch))
+        self.seen = None  # the bucket, machine axes (swing, height, reach, phi)
+
+    def see(self, target) -> None:
+        """Take what the operator sees of the bucket: (swing rad, height m, reach m, phi rad)."""
+        t = np.asarray(target, dtype=float)
+        self.seen = t if t.shape == (4,) and np.all(np.isfinite(t)) else self.seen
+
+    def __call__(self, phase: float) -> tuple:
+        (r, z, phi, sw), (rd, zd, phid, swd) = (np.asarray(v) for v in self.cycle.rzps(phase))
+        rate = np.array([swd, zd, rd, phid])
+        if self.seen is not None:
+            rate = rate + self.k * (np.array([sw, z, r, phi]) - self.seen)
+        off = self.sign * rate / self.p.rate_gain  # beyond the dead band, device axes
+        n = math.sqrt(float(off[:3] @ off[:3]))
+        band = self.p.rate_dead_band * min(n / self.RAMP, 1.0)
+        pos = off[:3] * ((n + band) / n) if n > 0 else off[:3]
+        return self.rest[0] + pos, self.rest[1] + float(off[3])

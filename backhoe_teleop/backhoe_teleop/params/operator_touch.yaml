@@ -19,3 +19,8 @@ intent:
   # cycle at 1 / (1 + |felt force| / slow_force) of its nominal rate (estimate: half speed
   # near the Touch's peak force, two thirds at the 1.5 N a dig gives).
   slow_force: 3.0
+  # 1/s: in rate mode the operator watches the bucket and asks, beyond the cycle's own
+  # rate, this much rate per unit of the bucket's lag behind where it should be (a
+  # correction over about half a second: visual tracking by hand follows below about
+  # 1 Hz; estimate).
+  rate_correction: 1.25
