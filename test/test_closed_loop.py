@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
@@ -45,7 +46,8 @@ class Watcher(Node):
                                  lambda m: self.joints.append(now()), 100)
 
 
-def test_player_teleop_sim_kinematics_dig_a_cycle(ros):
+@pytest.mark.parametrize("mode", ["position", "rate"])
+def test_player_teleop_sim_kinematics_dig_a_cycle(ros, mode):
     geom = bk.load_geometry("jd47")
     soil = load_dynamics_params("jd47").soil
     params = load_teleop_params("touch_jd47")
@@ -55,14 +57,15 @@ def test_player_teleop_sim_kinematics_dig_a_cycle(ros):
     # that five Python processes leave the 1 kHz physics its real time on two cores.
     procs = [ros2_run("backhoe_dynamics", "dynamics_sim", "--ros-args", "-p", "publish_rate:=200.0", **quiet),
              ros2_run("backhoe_kinematics", "cylinder_to_joint", **quiet),
-             ros2_run("backhoe_teleop", "teleop", **quiet)]
+             ros2_run("backhoe_teleop", "teleop", "--ros-args", "-p", f"mode:={mode}", **quiet)]
     w = ros.add(Watcher(ros.context))
     ros.start()
     try:
         assert wait_for(lambda: len(w.state) > 20 and len(w.joints) > 20, timeout=60)
         t_start = time.time()
-        player = ros2_run("backhoe_teleop", "haptic_player", "--ros-args", "-p", "rate:=250.0", **quiet)
-        player.wait(timeout=60)
+        player = ros2_run("backhoe_teleop", "haptic_player", "--ros-args", "-p", "rate:=250.0",
+                          "-p", f"mode:={mode}", **quiet)
+        player.wait(timeout=180)
         assert player.returncode == 0
         n = len(w.truth)  # the machine's last moves after the deadman's release
         assert wait_for(lambda: len(w.truth) > n + 50, timeout=60)
@@ -83,8 +86,8 @@ def test_player_teleop_sim_kinematics_dig_a_cycle(ros):
           f"{len(T)} ground truths in {t_end - t_start:.1f} s")
     for k in (1, 3):  # x and z of the tip go where the target goes
         assert np.corrcoef(T[idx, k], G[:, k])[0, 1] > 0.8
-    # Seen here: RMS 0.12-0.14 m, max 0.34-0.55 m in nine runs out of ten, once RMS
-    # 0.29 m, max 1.66 m (five Python processes on two cores; the machine fell behind).
+    # Seen here: RMS 0.04-0.05 m, max 0.11-0.12 m, in both modes; the bound is for five
+    # Python processes on two busy cores, where the machine can fall behind.
     assert rms < 0.35
     # The force fed back never exceeds the device limit, and rises while in the soil.
     fm = np.linalg.norm(F[:, 1:4], axis=1)

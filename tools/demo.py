@@ -62,18 +62,22 @@ def main() -> int:
                          "machine enough for the 1 kHz physics)")
     ap.add_argument("--sensor-rate", type=float, default=200.0,
                     help="dynamics_sim publish rate, Hz (its default is 500)")
+    ap.add_argument("--mode", choices=("position", "rate"),
+                    default=os.environ.get("MODE", "position"),
+                    help="the teleop's mapping mode, and the operator's (env MODE)")
     args = ap.parse_args()
     shutil.rmtree(args.out, ignore_errors=True)
     args.out.mkdir(parents=True)
     out = args.out / "bag"
-    print(f"demo: one digging cycle on the simulated JD 47 through the haptic teleop, bag {out}, "
-          f"ROS_DOMAIN_ID {args.domain}")
+    print(f"demo: one digging cycle on the simulated JD 47 through the haptic teleop "
+          f"({args.mode} mode), bag {out}, ROS_DOMAIN_ID {args.domain}")
     quiet = dict(domain_id=args.domain, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     procs = {
         "dynamics_sim": ros2_run("backhoe_dynamics", "dynamics_sim", "--ros-args", "-p",
                                  f"publish_rate:={args.sensor_rate}", **quiet),
         "cylinder_to_joint": ros2_run("backhoe_kinematics", "cylinder_to_joint", **quiet),
-        "teleop": ros2_run("backhoe_teleop", "teleop", **quiet),
+        "teleop": ros2_run("backhoe_teleop", "teleop", "--ros-args", "-p", f"mode:={args.mode}",
+                           **quiet),
         "record": ros2_run("backhoe_bag", "record", "--ros-args", "-p", f"output:={out}",
                            "-p", "compression:=zstd", domain_id=args.domain,
                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True),
@@ -96,7 +100,8 @@ def main() -> int:
             print("demo: the nodes did not come up", file=sys.stderr)
             return 1
         procs["haptic_player"] = ros2_run("backhoe_teleop", "haptic_player", "--ros-args", "-p",
-                                          f"rate:={args.stylus_rate}", **quiet)
+                                          f"rate:={args.stylus_rate}", "-p",
+                                          f"mode:={args.mode}", **quiet)
         codes["haptic_player"] = procs["haptic_player"].wait(timeout=300)
         n = obs.sim_bucket  # the machine's last moves, then stop
         nodes = {k: v for k, v in procs.items() if k != "haptic_player"}

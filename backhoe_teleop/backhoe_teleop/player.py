@@ -9,7 +9,10 @@ teleop mapping (centred on the cycle's start, where the machine rests).  With an
 operator's intent, and the pose published is that of a stylus moved by the hand and by
 the teleop's force (haptic/force_feedback), as backhoe_teleop.hand models them; the
 operator slows down against the force felt.  ``operator`` '' plays the cycle's poses
-as they are (open loop).
+as they are (open loop).  ``mode`` rate (the teleop in rate mode too): the operator
+watches the bucket (backhoe/bucket/state, the kinematics node's) and holds the stylus
+off its rest point by the rate the cycle asks plus a correction toward it
+(backhoe_teleop.hand.RateIntent); it needs the operator.
 It holds the start pose, deadman pressed, until the loop is closed: the node
 ``wait_for`` (default teleop; '' for nobody) subscribes both topics and the teleop
 sends targets (backhoe/teleop/target: it has the machine's state and has anchored on
@@ -21,6 +24,7 @@ and, with ``loop`` false, stops publishing.
 """
 from __future__ import annotations
 
+from dataclasses import replace
 import math
 import sys
 import time
@@ -33,9 +37,9 @@ import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Bool
 
-from .core import (cycle_in_device_space, load_teleop_params, stylus_orientation, to_device,
-                   to_driver)
-from .hand import load_operator_params, Operator
+from .core import (cycle_in_device_space, load_teleop_params, MODES, stylus_orientation,
+                   to_device, to_driver)
+from .hand import load_operator_params, Operator, RateIntent
 
 SUBSTEP = 1e-3  # s: the hand and stylus are integrated at 1 kHz whatever the timer does
 
@@ -64,10 +68,21 @@ class HapticPlayer(Node):
         self.cycle = digging_cycle()
         operator = fixed('operator', 'operator_touch', 'operator parameter file: the loop is '
                          "closed through a simulated hand ('' plays the cycle open loop)")
-        self.operator = None
+        mode = fixed('mode', '', "the teleop's mapping mode the operator plays in, position or "
+                     "rate ('' for the teleop file's)") or self.params.mode
+        if mode not in MODES:
+            raise ValueError(f'mode {mode!r}: one of {list(MODES)}')
+        if mode == 'rate' and not operator:
+            raise ValueError('mode rate needs an operator: open loop plays positions')
+        self.operator = self.watching = None
         if operator:
-            self.operator = Operator(load_operator_params(operator), self.intent,
-                                     self.cycle.duration)
+            op = load_operator_params(operator)
+            intent = self.intent
+            if mode == 'rate':
+                self.params = replace(self.params, mode='rate')
+                intent = self.watching = RateIntent(self.params, self.cycle, op.rate_correction)
+                self.create_subscription(BucketState, 'backhoe/bucket/state', self._on_bucket, 10)
+            self.operator = Operator(op, intent, self.cycle.duration)
             self.create_subscription(WrenchStamped, 'haptic/force_feedback', self._on_force, 10)
         self.last_tick = None
         self.finished_at = None  # when the cycle's end was reached (closed loop)
@@ -91,6 +106,11 @@ class HapticPlayer(Node):
 
     def _on_target(self, _msg) -> None:
         self.engaged = True
+
+    def _on_bucket(self, msg: BucketState) -> None:
+        """What the operator sees: the bucket in the machine's axes (swing, height, reach, phi)."""
+        p = msg.tip_position
+        self.watching.see((math.atan2(p.y, p.x), p.z, math.hypot(p.x, p.y), msg.bucket_angle))
 
     def _on_force(self, msg: WrenchStamped) -> None:
         f = msg.wrench.force
