@@ -615,6 +615,8 @@ class Teleop:
                            sensor_overrange=self.geom.cylinders.sensor_overrange)
             # The soil's push on the bucket: the statics of the measured forces, less the
             # arm's own weight (G of eq. 111), so the operator feels the soil, not the steel.
+            # The bucket's load is not taken off (the teleop does not know it): a full
+            # bucket is felt.
             tau_load = st.tau - self.model.gravity(st.theta)
             _, F_tip = tip_velocity_and_force(self.geom, st.theta, np.zeros(4), tau_load)
             c1, s1 = math.cos(st.theta[0]), math.sin(st.theta[0])
