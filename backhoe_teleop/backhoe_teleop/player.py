@@ -108,7 +108,7 @@ class HapticPlayer(Node):
         self.engaged = True
 
     def _on_bucket(self, msg: BucketState) -> None:
-        """What the operator sees: the bucket in the machine's axes (swing, height, reach, phi)."""
+        """Let the operator see the bucket, in the machine's axes (swing, height, reach, phi)."""
         p = msg.tip_position
         self.watching.see((math.atan2(p.y, p.x), p.z, math.hypot(p.x, p.y), msg.bucket_angle))
 
