@@ -27,6 +27,7 @@ class Watcher(Node):
     def __init__(self, context):
         super().__init__("watcher", context=context)
         self.truth, self.target, self.force, self.cmd, self.state, self.joints = [], [], [], [], [], []
+        self.intent = []
         now = time.time
         # The tip, the target and the force are timed by their stamps (the sim's clock when
         # it published, the stylus pose's for the teleop's outputs), not by when this busy
@@ -35,6 +36,8 @@ class Watcher(Node):
         self.create_subscription(BucketState, "/backhoe/sim/bucket/state", lambda m: self.truth.append(
             (stamp(m), m.tip_position.x, m.tip_position.y, m.tip_position.z, m.tip_force.z)), 100)
         self.create_subscription(BucketState, "/backhoe/teleop/target", lambda m: self.target.append(
+            (stamp(m), m.tip_position.x, m.tip_position.y, m.tip_position.z)), 100)
+        self.create_subscription(BucketState, "/backhoe/operator/intent", lambda m: self.intent.append(
             (stamp(m), m.tip_position.x, m.tip_position.y, m.tip_position.z)), 100)
         self.create_subscription(WrenchStamped, "/haptic/force_feedback", lambda m: self.force.append(
             (stamp(m), m.wrench.force.x, m.wrench.force.y, m.wrench.force.z)), 100)
@@ -86,6 +89,9 @@ def test_player_teleop_sim_kinematics_dig_a_cycle(ros, mode):
           f"{len(T)} ground truths in {t_end - t_start:.1f} s")
     for k in (1, 3):  # x and z of the tip go where the target goes
         assert np.corrcoef(T[idx, k], G[:, k])[0, 1] > 0.8
+    # The operator's intent (100 Hz while playing) ran through the cycle.
+    intent = np.array(w.intent)
+    assert len(intent) > 1000 and np.ptp(intent[:, 1]) > 1.0 and np.ptp(intent[:, 3]) > 0.8
     # Seen here: RMS 0.04-0.05 m, max 0.11-0.12 m, in both modes; the bound is for five
     # Python processes on two busy cores, where the machine can fall behind.
     assert rms < 0.35

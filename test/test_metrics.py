@@ -32,9 +32,14 @@ def test_session_metrics_on_series_with_known_answers():
     assert m['force_at_limit_share_in_soil'] == pytest.approx(0.5, abs=0.005)
     assert m['in_soil_share'] == pytest.approx(0.4, abs=0.002)
     assert m['passivity_energy_min_j'] == pytest.approx(-0.01, abs=1e-5)
+    # The operator meant the tip 4 cm higher all along.
+    intent = (t, tip + np.array([0.0, 0.0, 0.04]))
+    m = session_metrics((t, tip), (t, target), (t, force), 3.3, intent=intent)
+    assert m['tip_intent_rms_m'] == pytest.approx(0.04) and m['tip_intent_max_m'] == pytest.approx(0.04)
     empty = session_metrics(None, None, None, 3.3)
     assert empty['tip_target_rms_m'] is None and empty['targets'] == 0
     assert empty['soil_moved_m3'] is None and empty['dumps'] == 0
+    assert empty['tip_intent_rms_m'] is None
 
 
 def test_soil_moved_per_cycle_and_per_hour():

@@ -1,7 +1,8 @@
 """
 ``ros2 run backhoe_bag metrics <bag>``: a teleoperation session's figures from its bag.
 
-Tip vs the teleop's target (RMS, max), cycle time, the force fed back (peak, mean, share
+Tip vs the teleop's target and vs the operator's intent (haptic_player's
+backhoe/operator/intent; RMS, max), cycle time, the force fed back (peak, mean, share
 at the device's limit, in the soil and over all), the passivity observer's minimum
 (the teleop's /diagnostics), the soil moved (the simulator's
 backhoe/sim/bucket_load).  The tip is the simulator's (backhoe/sim/bucket/state),
@@ -29,6 +30,7 @@ TIP, TARGET = '/backhoe/sim/bucket/state', '/backhoe/teleop/target'
 FORCE = '/haptic/force_feedback'
 JOINTS, DIAG = '/backhoe/joint_states', '/diagnostics'
 LOAD = '/backhoe/sim/bucket_load'
+INTENT = '/backhoe/operator/intent'
 TELEOP_STATUS = 'backhoe_teleop: teleop'
 
 
@@ -41,13 +43,13 @@ def read_series(bag: Path) -> dict:
     Stream the bag once: name -> (times s, values (n, k)) of the figures' inputs.
 
     tip, soil (force on the bucket) and target (n, 3); force (n, 3); joints (n, 4, rad);
-    energy (n, 1, J); load (n, 2: m^3 dumped, dumps).
+    energy (n, 1, J); load (n, 2: m^3 dumped, dumps); intent (n, 3).
     """
     widths = {'tip': 3, 'soil': 3, 'target': 3, 'force': 3, 'joints': 4, 'energy': 1,
-              'load': 2}
+              'load': 2, 'intent': 3}
     cols = {k: array('d') for k in widths}
     with typed_reader(bag) as reader:
-        topics = (TIP, TARGET, FORCE, JOINTS, DIAG, LOAD)
+        topics = (TIP, TARGET, FORCE, JOINTS, DIAG, LOAD, INTENT)
         wanted = [c for c in reader.connections if c.topic in topics]
         for conn, _, raw in reader.messages(connections=wanted):
             m = reader.deserialize(raw, conn.msgtype)
@@ -55,9 +57,10 @@ def read_series(bag: Path) -> dict:
                 p, f = m.tip_position, m.tip_force
                 cols['tip'].extend((_stamp(m), p.x, p.y, p.z))
                 cols['soil'].extend((_stamp(m), f.x, f.y, f.z))
-            elif conn.topic == TARGET:
+            elif conn.topic in (TARGET, INTENT):
                 p = m.tip_position
-                cols['target'].extend((_stamp(m), p.x, p.y, p.z))
+                cols['target' if conn.topic == TARGET else 'intent'].extend(
+                    (_stamp(m), p.x, p.y, p.z))
             elif conn.topic == FORCE:
                 f = m.wrench.force
                 cols['force'].extend((_stamp(m), f.x, f.y, f.z))
@@ -94,7 +97,8 @@ def bag_metrics(bag: Path, teleop: str = 'touch_jd47', ground: float | None = No
         in_soil = None
     energy = (s['energy'][0], s['energy'][1][:, 0]) if len(s['energy'][0]) else None
     return session_metrics(tip if len(tip[0]) else None, s['target'], s['force'],
-                           params.max_force, in_soil=in_soil, energy=energy, load=s['load'])
+                           params.max_force, in_soil=in_soil, energy=energy, load=s['load'],
+                           intent=s['intent'])
 
 
 def main(argv=None) -> int:

@@ -26,14 +26,16 @@ def _at(times, t_series, values):
 
 
 def session_metrics(tip, target, force, max_force: float, in_soil=None,
-                    energy=None, load=None) -> dict:
+                    energy=None, load=None, intent=None) -> dict:
     """
     Return the session's figures (a JSON-ready dict; None where a series is missing).
 
     tip: the machine's bucket tip; target: the teleop's target tip; force: the wrench
     fed back to the stylus (N); in_soil: (times, bools), the bucket in the soil
     (soil_contact); energy: (times, J) of the passivity observer; load: (times, (n, 2)) of
-    the simulator's bucket, the volume dumped (m^3) and the dumps so far.  The tip is compared
+    the simulator's bucket, the volume dumped (m^3) and the dumps so far; intent: the
+    operator's intended tip (haptic_player's), against which the tip is put as against
+    the target.  The tip is compared
     with the target at each target's time (the latest tip at or before it).  The cycle
     time is the span of the targets (the deadman held and the teleop driving).  The
     share at the device limit counts the force samples within 0.1 % of max_force, over
@@ -44,13 +46,19 @@ def session_metrics(tip, target, force, max_force: float, in_soil=None,
            'force_peak_n': None, 'force_mean_n': None, 'force_at_limit_share': None,
            'force_at_limit_share_in_soil': None, 'in_soil_share': None,
            'passivity_energy_min_j': None, 'targets': 0, 'soil_moved_m3': None,
-           'soil_moved_per_cycle_m3': None, 'soil_moved_per_hour_m3': None, 'dumps': 0}
+           'soil_moved_per_cycle_m3': None, 'soil_moved_per_hour_m3': None, 'dumps': 0,
+           'tip_intent_rms_m': None, 'tip_intent_max_m': None}
     if tip is not None and target is not None and len(tip[0]) and len(target[0]):
         t_g, g = target
         err = np.linalg.norm(_at(t_g, *tip) - np.asarray(g), axis=1)
         out.update(tip_target_rms_m=float(np.sqrt(np.mean(err ** 2))),
                    tip_target_max_m=float(err.max()), targets=int(len(t_g)),
                    cycle_time_s=float(t_g[-1] - t_g[0]))
+    if tip is not None and intent is not None and len(tip[0]) and len(intent[0]):
+        t_i, g = intent
+        err = np.linalg.norm(_at(t_i, *tip) - np.asarray(g), axis=1)
+        out.update(tip_intent_rms_m=float(np.sqrt(np.mean(err ** 2))),
+                   tip_intent_max_m=float(err.max()))
     if force is not None and len(force[0]):
         t_f, f = force
         mag = np.linalg.norm(np.asarray(f), axis=1)
@@ -98,6 +106,8 @@ def format_metrics(m: dict) -> str:
     return '\n'.join([
         f"tip vs target: RMS {mm(m['tip_target_rms_m'])}, max {mm(m['tip_target_max_m'])} "
         f"({m['targets']} targets)",
+        f"tip vs the operator's intent: RMS {mm(m['tip_intent_rms_m'])}, "
+        f"max {mm(m['tip_intent_max_m'])}",
         f"cycle time: {num(m['cycle_time_s'], 's', '.1f')}",
         f"force fed back: peak {num(m['force_peak_n'], 'N')}, mean {num(m['force_mean_n'], 'N')}",
         f"at the device limit: {pct(m['force_at_limit_share'])} of all samples, "

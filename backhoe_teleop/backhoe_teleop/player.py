@@ -20,7 +20,9 @@ this pose).  Discovery can take seconds on a busy machine and the simulator long
 first start; a teleop that anchored mid-cycle would follow it offset.  Then it waits
 ``start_delay`` s more and plays.  Not closed within ``wait_timeout`` s: it gives up,
 exit 1.  After the cycle it keeps the last pose for ``linger`` s, releases the deadman
-and, with ``loop`` false, stops publishing.
+and, with ``loop`` false, stops publishing.  While playing it publishes, at 100 Hz, the
+operator's intent: the cycle's tip at the phase they are at (backhoe/operator/intent,
+BucketState), so that ``metrics`` can put the tip against it.
 """
 from __future__ import annotations
 
@@ -88,6 +90,11 @@ class HapticPlayer(Node):
         self.finished_at = None  # when the cycle's end was reached (closed loop)
         self.pub_pose = self.create_publisher(PoseStamped, 'haptic/pose', 10)
         self.pub_enable = self.create_publisher(Bool, 'haptic/enable', 10)
+        # What the operator means the bucket to do, at 100 Hz, for metrics' tip vs intent.
+        self.pub_intent = self.create_publisher(BucketState, 'backhoe/operator/intent', 10)
+        self._intent = BucketState()
+        self._intent.header.frame_id = 'backhoe_base'
+        self.next_intent = 0.0
         self.engaged = False  # a target from the teleop heard: it has anchored
         self.create_subscription(BucketState, 'backhoe/teleop/target', self._on_target, 10)
         self.wait_until = time.monotonic() + self.wait_timeout
@@ -120,6 +127,15 @@ class HapticPlayer(Node):
         """Return the operator's intended stylus (position (3,), pitch) at a phase (s)."""
         pos, pitch = cycle_in_device_space(self.params, self.cycle, phase)
         return pos, float(pitch)
+
+    def publish_intent(self, stamp, phase: float) -> None:
+        """Publish the operator's intended bucket tip: the cycle's at their phase."""
+        tip, phi, _ = self.cycle.sample(phase)
+        m = self._intent
+        m.header.stamp = stamp
+        m.tip_position.x, m.tip_position.y, m.tip_position.z = (float(v) for v in tip)
+        m.bucket_angle = float(phi)
+        self.pub_intent.publish(m)
 
     def heard(self) -> bool:
         """Whether the node wait_for subscribes both haptic/pose and haptic/enable."""
@@ -173,15 +189,21 @@ class HapticPlayer(Node):
                 if self.end_of_cycle(now):
                     return
                 t = 0.0  # on repeat: the cycle's start again, at once
-            pos, pitch = self.intent(min(max(t, 0.0), self.cycle.duration))
+            phase = min(max(t, 0.0), self.cycle.duration)
+            pos, pitch = self.intent(phase)
         else:
             pos, pitch = self.move_stylus(now, now - self.t0 >= self.delay)
+            phase = self.operator.phase
             if self.operator.done:
                 self.finished_at = self.finished_at or now
                 if now - self.finished_at > self.linger and self.end_of_cycle(now):
                     return
+        stamp = self.get_clock().now().to_msg()
+        if self.listening and now >= self.next_intent:
+            self.next_intent = now + 0.01
+            self.publish_intent(stamp, phase)
         msg = PoseStamped()
-        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.stamp = stamp
         msg.header.frame_id = self.frame_id
         p, q = msg.pose.position, msg.pose.orientation
         p.x, p.y, p.z = to_driver(self.axes, [float(v) for v in pos])
