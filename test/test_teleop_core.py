@@ -383,3 +383,34 @@ def test_device_axes_that_are_no_rotation_are_refused_naming_the_key(tmp_path, a
     with pytest.raises(ParameterError, match=why) as err:
         load_teleop_params(path)
     assert "device.axes" in str(err.value) and str(path) in str(err.value)
+
+
+def test_a_stalled_pose_stream_that_resumes_keeps_its_mapping(setup):
+    """A loaded machine's pose stream can stall past pose_timeout: the machine holds, and
+    when the poses resume where they stopped the mapping is the one it had (not a clutch
+    on wherever the lagging machine was); after a deadman release it is a clutch."""
+    geom, params, model = setup
+    tel = Teleop(geom, params)
+    y, f = _state(geom, model, _rest(geom))
+    t = 0.0
+    pose = np.array([0.0, 0.0, 0.0])
+    tel.step(t, (pose, 0.0), t, True, state=(y, f), state_time=t)
+    anchor = tel.anchor
+    for k in range(1, 200):  # move the stylus 6 mm up: the machine (still) lags it
+        t += 1e-3
+        pose = np.array([0.0, 0.00003 * k, 0.0])
+        tel.step(t, (pose, 0.0), t, True, state=(y, f), state_time=t)
+    stopped = t
+    t += 0.2  # no pose for 0.2 s
+    out = tel.step(t, (pose, 0.0), stopped, True, state=(y, f), state_time=t)
+    assert out.hold == "device pose too old"
+    np.testing.assert_allclose(out.length, y, atol=1e-12)  # held where the machine is
+    t += 1e-3
+    out = tel.step(t, (pose, 0.0), t, True, state=(y, f), state_time=t)  # resumes
+    assert out.hold is None and tel.anchor is anchor
+    # Released and pressed again: a clutch on the machine's pose.
+    t += 1e-3
+    tel.step(t, (pose, 0.0), t, False, state=(y, f), state_time=t)
+    t += 1e-3
+    tel.step(t, (pose, 0.0), t, True, state=(y, f), state_time=t)
+    assert tel.anchor is not anchor and tel.anchor[0][:3] == tuple(pose)

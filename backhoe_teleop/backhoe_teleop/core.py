@@ -288,7 +288,9 @@ class Teleop:
     cylinder state keeps the last setpoints; none for state_lost_timeout (or none ever)
     sends none at all.  Leaving a hold re-anchors the mapping on the measured pose (a
     clutch: no jump), and the setpoints ramp from the measured lengths at the
-    cylinders' speed limits.
+    cylinders' speed limits.  Only a pose stream that stalled (an old pose) and resumes
+    within max_pose_step of where it stopped keeps the mapping it had: a loaded machine's
+    short stalls do not each shift it by the machine's lag at that moment.
     """
 
     def __init__(self, geom, params: TeleopParams):
@@ -306,6 +308,7 @@ class Teleop:
         self.last_v = np.zeros(5)
         self.last_reachable = None
         self.rate_target = None  # rate mode: the target the stylus' rate integrates
+        self._stalled = None  # (anchor, last stylus position) when the pose stream stalled
         self.last_t = None
         self.last_device = None
         self._measured = (None, None)  # (key, (arm state, soil force, tip)) of the last reading
@@ -336,7 +339,7 @@ class Teleop:
         if old is not None and (old.mode != params.mode or np.any(old.scale != params.scale)
                                 or np.any(old.centre != params.centre)
                                 or np.any(old.stroke_margin != params.stroke_margin)):
-            self.anchor = None
+            self.anchor = self._stalled = None
 
     # -- kinematics of targets ----------------------------------------------------
     def measured_target(self, theta) -> np.ndarray:
@@ -422,6 +425,10 @@ class Teleop:
               and math.dist(self.last_device, pose[0]) > p.max_pose_step):
             reason = 'device pose jumped'
         if reason is not None:
+            if reason != 'device pose too old':
+                self._stalled = None
+            elif self.anchor is not None:  # the stream stalled while driving
+                self._stalled = (self.anchor, self.last_device)
             return self._hold(y_meas, reason)
         try:
             st, F_dig, measured_target = self.measured(np.asarray(y_meas, dtype=float),
@@ -433,6 +440,10 @@ class Teleop:
         dt = 0.0 if self.last_t is None else max(t - self.last_t, 0.0)
         if self.anchor is None:  # leaving a hold: clutch on the measured pose
             self.anchor = (device, measured_target)
+            stalled, self._stalled = self._stalled, None
+            if (stalled is not None and stalled[1] is not None
+                    and math.dist(stalled[1], device[:3]) <= p.max_pose_step):
+                self.anchor = stalled[0]  # a stalled stream resumed where it stopped
             self.energy = 0.0
             self.last_reachable = self.rate_target = self.anchor[1]
             self.last_y = self._on_stroke(y_meas)
