@@ -12,8 +12,6 @@ import backhoe_kinematics as bk
 from backhoe_dynamics.params import load_dynamics_params
 from backhoe_dynamics.sim import Command, Simulator
 from backhoe_dynamics.terrain import L_DUMPED
-from backhoe_kinematics.rigid_body import BackhoeModel
-from backhoe_kinematics.sensing import tip_velocity_and_force
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params, Teleop
 from backhoe_teleop.core import cycle_in_device_space, target_to_pose
@@ -35,18 +33,8 @@ class Run:
     damping: np.ndarray  # (n,) N s/m, the passivity controller's
     phase: np.ndarray  # (n,) s of the cycle's nominal time
     load: np.ndarray  # (n,) kg in the bucket
-    load_force: np.ndarray  # (n, 3) N: the load's weight on the bucket, as the statics see it at the tip
     dumped: np.ndarray  # (n,) m^3 poured out of the bucket so far
     sim: object = None  # the simulator at the end
-
-
-def _load_force(geom, sim, empty) -> np.ndarray:
-    """The tip force whose statics (tau = Jv^T F) hold the bucket's load: minus its weight's."""
-    if sim.model.payload == 0.0:
-        return np.zeros(3)
-    q = sim.theta
-    dG = sim.model.gravity(q) - empty.gravity(q)
-    return -tip_velocity_and_force(geom, q, np.zeros(4), dG)[1]
 
 
 def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, operator=None,
@@ -67,7 +55,6 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
                                     **({} if stiffness is None else {'stiffness': stiffness}))
     cycle = digging_cycle()
     sim = Simulator(geom, load_dynamics_params('jd47', material))
-    empty = BackhoeModel(geom)
     watching = None
     if mode == 'rate':
         tp = dataclasses.replace(tp, mode='rate')
@@ -78,7 +65,7 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
     n = int(round((duration or cycles * 1.5 * cycle.duration + 1.0) / DT))
     left = cycles
     rec = {k: [] for k in ('tip', 'target', 'stylus', 'force', 'soil', 'rendered_soil',
-                           'energy', 'damping', 'phase', 'load', 'load_force', 'dumped')}
+                           'energy', 'damping', 'phase', 'load', 'dumped')}
     for k in range(n):
         t = k * DT
         y, _, f, F_soil = sim.readout()
@@ -102,7 +89,6 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
         rec['phase'].append(hand.phase)
         rec['load'].append(sim.model.payload)
         rec['dumped'].append(sim.terrain.load[L_DUMPED])
-        rec['load_force'].append(_load_force(geom, sim, empty))
         if hand.done and left > 0:
             left -= 1
             if left:
