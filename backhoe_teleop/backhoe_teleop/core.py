@@ -204,12 +204,8 @@ def cycle_in_device_space(params, cycle, t):
 
     When it anchors on the cycle's first waypoint.
     """
-    p, phi, _ = cycle.sample(t)
-    swing = np.arctan2(p[..., 1], p[..., 0])
-    reach = np.hypot(p[..., 0], p[..., 1])
-    target = np.stack([swing, p[..., 2], reach, phi], axis=-1)
-    p0, phi0, _ = cycle.sample(0.0)
-    start = np.array([0.0, p0[2], math.hypot(p0[0], p0[1]), phi0])
+    target = pose_to_target(*cycle.sample(t)[:2])
+    start = pose_to_target(*cycle.sample(0.0)[:2])
     start_dev, start_pitch = machine_to_device(params, start - params.centre)
     pos, pitch = machine_to_device(params, target - start)
     return pos + start_dev, pitch + start_pitch
@@ -258,6 +254,13 @@ def target_to_pose(target) -> tuple:
     """(tip position (3,) m, phi) of a machine target."""
     sw, h, r, phi = target
     return np.array([r * math.cos(sw), r * math.sin(sw), h]), float(phi)
+
+
+def pose_to_target(tip, phi) -> np.ndarray:
+    """Return the machine targets (…, 4) of tips (…, 3) m and phis: target_to_pose's inverse."""
+    p = np.asarray(tip, dtype=float)
+    return np.stack([np.arctan2(p[..., 1], p[..., 0]), p[..., 2],
+                     np.hypot(p[..., 0], p[..., 1]), np.asarray(phi, dtype=float)], axis=-1)
 
 
 def _tip_gap(a, b) -> float:

@@ -39,8 +39,8 @@ import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Bool
 
-from .core import (cycle_in_device_space, load_teleop_params, MODES, stylus_orientation,
-                   to_device, to_driver)
+from .core import (cycle_in_device_space, load_teleop_params, MODES, pose_to_target,
+                   stylus_orientation, to_device, to_driver)
 from .hand import load_operator_params, Operator, RateIntent
 
 SUBSTEP = 1e-3  # s: the hand and stylus are integrated at 1 kHz whatever the timer does
@@ -117,7 +117,7 @@ class HapticPlayer(Node):
     def _on_bucket(self, msg: BucketState) -> None:
         """Let the operator see the bucket, in the machine's axes (swing, height, reach, phi)."""
         p = msg.tip_position
-        self.watching.see((math.atan2(p.y, p.x), p.z, math.hypot(p.x, p.y), msg.bucket_angle))
+        self.watching.see(pose_to_target((p.x, p.y, p.z), msg.bucket_angle))
 
     def _on_force(self, msg: WrenchStamped) -> None:
         f = msg.wrench.force
