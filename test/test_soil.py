@@ -172,3 +172,18 @@ def test_the_compiled_terrain_step_equals_the_plain_python_one():
     np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(ha, hb, rtol=0, atol=1e-12)
     np.testing.assert_allclose(la, lb, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("rake", [[0.1, 4.0], [-0.1, 1.0], [1.0, 0.5]])
+def test_a_rake_range_outside_0_pi_or_reversed_is_refused_naming_the_key(tmp_path, rake):
+    import yaml
+
+    from backhoe_kinematics.parameters import ParameterError, params_path
+
+    raw = yaml.safe_load(params_path("jd47", "backhoe_dynamics").read_text())
+    raw["soil"]["rake_range"] = rake
+    path = tmp_path / "bad_rake.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    with pytest.raises(ParameterError, match="soil.rake_range") as err:
+        load_dynamics_params(path)
+    assert str(path) in str(err.value)

@@ -153,7 +153,7 @@ def load_dynamics_params(name_or_path: str | Path = 'jd47', material: str = '') 
         lo, hi = lo_hi(key)
         if not lo < hi:
             raise r.error(key, f'{[lo, hi]} must be (low, high)')
-    if not 0.0 < soil.rake_range[0] and soil.rake_range[1] < math.pi:
+    if not (0.0 < soil.rake_range[0] and soil.rake_range[1] < math.pi):
         raise r.error('soil.rake_range', 'must lie inside (0, pi)')
     bucket = Bucket(
         width=r.num('bucket.width', positive=True),
