@@ -79,7 +79,6 @@ def _under_edge(g, i, j, tip, cs, ss, half_width):
 def _spread(h, g, x, y, half, volume):
     """Raise the cells within half (m) of (x, y) evenly by volume (m^3); False if none."""
     res = g[G_RES]
-    n = 0
     i0, j0 = _cell(g, x - half, y - half)
     i1, j1 = _cell(g, x + half, y + half)
     if i0 < 0 or i1 < 0:
