@@ -28,6 +28,8 @@ from pathlib import Path
 from backhoe_kinematics.parameters import ParameterReader, read_parameter_file
 import numpy as np
 
+from .core import AXIS_SIGN, cycle_in_device_space
+
 
 @dataclass(frozen=True)
 class OperatorParams:
@@ -131,8 +133,6 @@ class RateIntent:
     RAMP = 0.002  # m
 
     def __init__(self, teleop_params, cycle, correction: float):
-        from .core import AXIS_SIGN, cycle_in_device_space
-
         self.p, self.cycle, self.k = teleop_params, cycle, correction
         self.sign = np.array(AXIS_SIGN)
         pos, pitch = cycle_in_device_space(teleop_params, cycle, 0.0)
