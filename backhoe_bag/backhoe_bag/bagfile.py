@@ -267,6 +267,18 @@ def typed_reader(bag: Path):
         raise BagError(f'{bag}: cannot read: {exc}') from exc
 
 
+def topic_messages(reader, topics=None):
+    """
+    Yield (connection, time ns, raw) of a typed_reader's messages on topics (None: all).
+
+    rosbags reads every connection when given none, so a bag without any of the topics
+    yields nothing here rather than all of it.
+    """
+    wanted = [c for c in reader.connections if topics is None or c.topic in topics]
+    if wanted:
+        yield from reader.messages(connections=wanted)
+
+
 def bag_topics(bag: Path) -> dict:
     """
     Map each topic of a bag to (type, offered QoS YAML, message count).

@@ -24,7 +24,7 @@ from backhoe_teleop import load_teleop_params
 from backhoe_teleop.metrics import format_metrics, session_metrics, soil_contact
 import numpy as np
 
-from .bagfile import BagError, typed_reader
+from .bagfile import BagError, topic_messages, typed_reader
 
 TIP, TARGET = '/backhoe/sim/bucket/state', '/backhoe/teleop/target'
 FORCE = '/haptic/force_feedback'
@@ -50,8 +50,7 @@ def read_series(bag: Path) -> dict:
     cols = {k: array('d') for k in widths}
     with typed_reader(bag) as reader:
         topics = (TIP, TARGET, FORCE, JOINTS, DIAG, LOAD, INTENT)
-        wanted = [c for c in reader.connections if c.topic in topics]
-        for conn, _, raw in reader.messages(connections=wanted):
+        for conn, _, raw in topic_messages(reader, topics):
             m = reader.deserialize(raw, conn.msgtype)
             if conn.topic == TIP:
                 p, f = m.tip_position, m.tip_force

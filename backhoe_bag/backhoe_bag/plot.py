@@ -16,7 +16,7 @@ import backhoe_kinematics as bk
 from backhoe_kinematics.figure import stick_figure
 import numpy as np
 
-from .bagfile import bag_topics, BagError, typed_reader
+from .bagfile import bag_topics, BagError, topic_messages, typed_reader
 
 # Points a plot line holds at most: a long session is thinned to this (every n-th
 # message), so plotting an hour's bag takes the memory of a minute's.
@@ -34,8 +34,7 @@ def series(bag: Path, topics=None, max_points: int = MAX_POINTS) -> dict:
     out, seen = {}, {}
     with typed_reader(bag) as reader:
         t0 = reader.start_time
-        wanted = [c for c in reader.connections if topics is None or c.topic in topics]
-        for conn, t, raw in reader.messages(connections=wanted):
+        for conn, t, raw in topic_messages(reader, topics):
             k = seen[conn.topic] = seen.get(conn.topic, -1) + 1
             if k % stride.get(conn.topic, 1):
                 continue
@@ -141,11 +140,8 @@ TERRAIN = '/backhoe/sim/terrain'
 def terrain_clouds(bag: Path) -> list:
     """Return the first and the last terrain clouds of a bag, each (n, 3) m; [] if none."""
     with typed_reader(bag) as reader:
-        wanted = [c for c in reader.connections if c.topic == TERRAIN]
-        if not wanted:  # (no connections would read them all)
-            return []
         first = last = None
-        for conn, _, raw in reader.messages(connections=wanted):
+        for conn, _, raw in topic_messages(reader, (TERRAIN,)):
             last = (conn, raw)
             first = first or last
         if first is None:
