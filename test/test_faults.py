@@ -41,10 +41,9 @@ class Bench(Node):
         self.lock = threading.Lock()
         self.cmd, self.state, self.force, self.diag = [], [], [], []
         self.cmd_stamp = []  # each command's stamp: the stylus pose's it answers (s)
-        self.state_at_cmd = []  # the last reading heard when each command came
         self.create_subscription(CylinderCommand, "/backhoe/cylinders/command", self.on_cmd, 100)
-        self.create_subscription(CylinderState, "/backhoe/cylinders/state",
-                                 lambda m: self.state.append(np.array(m.length)), 100)
+        self.state_stamp = []  # each reading's stamp (s)
+        self.create_subscription(CylinderState, "/backhoe/cylinders/state", self.on_state, 100)
         self.create_subscription(WrenchStamped, "/haptic/force_feedback", lambda m: self.force.append(
             np.array([m.wrench.force.x, m.wrench.force.y, m.wrench.force.z])), 100)
         self.create_subscription(DiagnosticArray, "/diagnostics", lambda m: self.diag.extend(
@@ -57,8 +56,11 @@ class Bench(Node):
 
     def on_cmd(self, m):
         self.cmd_stamp.append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)
-        self.state_at_cmd.append(self.state[-1] if self.state else None)
         self.cmd.append(np.array(m.length))
+
+    def on_state(self, m):
+        self.state.append(np.array(m.length))
+        self.state_stamp.append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)
 
     def tick(self):
         if self.hand is None:
@@ -103,6 +105,15 @@ def _kill(proc):
     proc.wait()
 
 
+def _driving_since(log: Path):
+    """The time (s) at which a teleop's console said "driving", None before."""
+    for line in log.read_text().splitlines():
+        time_, _, message = line.partition(" ")
+        if message == "driving":
+            return float(time_)
+    return None
+
+
 def _inside_the_strokes(cmds):
     c = GEOM.cylinders
     L = np.array(cmds)
@@ -136,23 +147,31 @@ def test_teleop_killed_mid_dig_the_arm_holds_and_a_new_teleop_ramps_from_it(ros,
         # A new teleop, the player still playing: it anchors where the arm is and ramps.
         t_restart = time.time()
         log = open(tmp_path / "teleop.log", "w")
-        procs.update(_start(ros, "teleop", stdout=log, stderr=subprocess.STDOUT))
+        procs.update(_start(ros, "teleop", stdout=log, stderr=subprocess.STDOUT,
+                            env_extra={"RCUTILS_CONSOLE_OUTPUT_FORMAT": "{time} {message}"}))
 
-        def new_commands():  # (command, the reading heard then) of the new teleop
-            return [(c, y) for c, y, s in zip(list(b.cmd), list(b.state_at_cmd), list(b.cmd_stamp))
-                    if s >= t_restart]
+        def new_commands():  # (stamp, command) of the new teleop
+            return [(s, c) for c, s in zip(list(b.cmd), list(b.cmd_stamp)) if s >= t_restart]
         assert wait_for(lambda: len(new_commands()) > 50, timeout=180), (
             f"{len(new_commands())} commands from the new teleop; it said:\n"
             f"{(tmp_path / 'teleop.log').read_text()}\ndiagnostics since: {b.diag[d:][-5:]}")
+        assert wait_for(lambda: _driving_since(tmp_path / "teleop.log") is not None, timeout=60)
+        t_drive = _driving_since(tmp_path / "teleop.log")
+        assert wait_for(lambda: b.state_stamp[-1] >= t_drive, timeout=60)
         pairs = new_commands()
-        new = np.array([c for c, _ in pairs])
+        s0, new = pairs[0][0], np.array([c for _, c in pairs])
         # Its first command is the lengths the arm has then (held, sagging only with the
-        # pistons' leakage while no teleop ran), to the few readings this process may
-        # be behind the teleop; a jump to the player's mid-cycle target is decimetres.
-        assert np.max(np.abs(new[0] - pairs[0][1])) < 0.02
+        # pistons' leakage while no teleop ran), to the few readings the teleop may be
+        # behind the simulator; a jump to the player's mid-cycle target is decimetres.
+        # This process may hear the new publisher late (discovery on a busy machine):
+        # the commands it missed may have ramped by the speed limits since "driving".
+        ramped = TELEOP.speed_limit * max(0.0, s0 - t_drive)
+        then = b.state[np.searchsorted(b.state_stamp, t_drive)]  # the arm when it drove
+        assert np.all(np.abs(new[0] - then) < 0.02 + ramped), (new[0] - then, s0 - t_drive)
         assert np.max(np.abs(np.diff(new, axis=0))) < 0.01  # no jump, a ramp
         print(f"after the kill: moved {np.round(moved * 1e3, 1)} mm, then {np.max(np.abs(held - y_rest)) * 1e3:.2f} mm; "
-              f"new teleop's first command {np.max(np.abs(new[0] - pairs[0][1])) * 1e3:.1f} mm from the reading, "
+              f"new teleop's first command heard {s0 - t_drive:.3f} s after it drove, "
+              f"{np.max(np.abs(new[0] - then)) * 1e3:.1f} mm from the lengths then, "
               f"largest step {np.max(np.abs(np.diff(new, axis=0))) * 1e3:.2f} mm")
         assert _inside_the_strokes(b.cmd)
 

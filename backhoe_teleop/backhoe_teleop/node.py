@@ -258,6 +258,8 @@ class TeleopNode(Node):
             self.last_hold = hold
             if hold:
                 self.get_logger().info(f'holding: {hold}', throttle_duration_sec=1.0)
+            else:  # the console says when the machine moves by the stylus
+                self.get_logger().info('driving')
             self.publish_diagnostics()
 
     def publish_diagnostics(self) -> None:
