@@ -156,3 +156,23 @@ def test_simulated_time_is_published_and_followed(ros):
     assert all(0.0 <= t <= clock[-1] + 1.0 for n, t in diags if n == kin)
     # Half speed: the clock advances about half as fast as the wall.
     assert np.all(np.diff(clock) >= 0.0)
+
+
+def test_every_parameter_of_every_node_is_described(ros, tmp_path):
+    """`ros2 param describe` tells what each parameter is, on every node the suite runs."""
+    from rclpy.parameter import Parameter as RclpyParameter
+
+    from backhoe_bag.record import Recorder
+    from backhoe_dynamics.node import DynamicsSim
+    from backhoe_kinematics.node import CylinderToJoint
+    from backhoe_teleop.node import TeleopNode
+    from backhoe_teleop.player import HapticPlayer
+
+    bag = RclpyParameter('output', value=str(tmp_path / 'bag'))
+    for kind, extra in ((DynamicsSim, []), (CylinderToJoint, []), (TeleopNode, []),
+                        (HapticPlayer, []), (Recorder, [bag])):
+        node = ros.add(kind(context=ros.context, parameter_overrides=extra))
+        names = [n for n in node.list_parameters([], 0).names if n != 'use_sim_time']
+        assert len(names) >= 5, (kind.__name__, names)
+        bare = [d.name for d in node.describe_parameters(names) if not d.description]
+        assert bare == [], (kind.__name__, bare)

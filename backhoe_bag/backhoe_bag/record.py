@@ -17,7 +17,7 @@ import re
 import sys
 import time
 
-from backhoe_ros.plumbing import spin_node
+from backhoe_ros.plumbing import declare, spin_node
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -39,25 +39,32 @@ def message_class(type_name: str):
 class Recorder(Node):
     def __init__(self, **kwargs):
         super().__init__('backhoe_record', **kwargs)
-        self.declare_parameter('output', '')
-        self.declare_parameter('topics', [''])
-        self.declare_parameter('regex', DEFAULT_REGEX)
-        self.declare_parameter('compression', 'none')  # or zstd
-        self.declare_parameter('flush_period', 0.5)  # s
-        self.declare_parameter('split_size', 0)  # bytes per MCAP file, 0: no split
-        self.declare_parameter('split_duration', 0.0)  # s per MCAP file, 0: no split
-        p = lambda n: self.get_parameter(n).value  # noqa: E731
-        out = p('output') or str(Path('bags') / datetime.now().strftime('session_%Y%m%d_%H%M%S'))
-        self.topics = [t for t in p('topics') if t]
+        # All read-only: they shape the bag, which is opened once, at start.
+        out = declare(self, 'output', '', 'the bag directory; empty: bags/session_<time>',
+                      read_only=True)
+        topics = declare(self, 'topics', [''], 'the topics to record; empty: by regex',
+                         read_only=True)
+        regex = declare(self, 'regex', DEFAULT_REGEX, 'the topics to record when no topics '
+                        'are named (Python regular expression)', read_only=True)
+        compression = declare(self, 'compression', 'none', 'MCAP chunk compression: none '
+                              'or zstd', read_only=True)
+        flush_period = declare(self, 'flush_period', 0.5, 'how often the bag is written out',
+                               's', 0.01, 3600.0, read_only=True)
+        split_size = declare(self, 'split_size', 0, 'size of one MCAP file; 0: no split',
+                             'bytes', 0, 2**62, read_only=True)
+        split_duration = declare(self, 'split_duration', 0.0, 'time of one MCAP file; 0: no '
+                                 'split', 's', 0.0, 1e9, read_only=True)
+        out = out or str(Path('bags') / datetime.now().strftime('session_%Y%m%d_%H%M%S'))
+        self.topics = [t for t in topics if t]
         try:
-            self.regex = re.compile(p('regex'))
+            self.regex = re.compile(regex)
         except re.error as exc:
-            raise ValueError(f'regex {p("regex")!r}: {exc}') from exc
+            raise ValueError(f'regex {regex!r}: {exc}') from exc
         try:
-            self.bag = BagWriter(Path(out), compression=p('compression'),
-                                 flush_period=float(p('flush_period')),
-                                 split_size=int(p('split_size')),
-                                 split_duration=float(p('split_duration')))
+            self.bag = BagWriter(Path(out), compression=compression,
+                                 flush_period=float(flush_period),
+                                 split_size=int(split_size),
+                                 split_duration=float(split_duration))
         except BagError as exc:  # a bag that cannot be opened is a bad parameter
             raise ValueError(str(exc)) from exc
         self.received = {}
@@ -66,7 +73,7 @@ class Recorder(Node):
         self.subs = {}
         self.discover()
         self.create_timer(0.5, self.discover)
-        self.create_timer(float(p('flush_period')), self.flush)
+        self.create_timer(float(flush_period), self.flush)
         self.get_logger().info(f'recording to {self.bag.path}')
 
     def wanted(self, topic: str) -> bool:
