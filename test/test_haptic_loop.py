@@ -109,7 +109,7 @@ def test_a_fast_stroke_keeps_its_direction_when_the_rates_are_scaled_together():
           f'{together * 1e3:.1f} mm with the rates scaled together, {each * 1e3:.1f} mm '
           'with each cylinder saturating on its own')
     assert length > 0.3
-    assert together < 0.8 * each  # today 50 mm against 72 mm
+    assert together < 0.8 * each
 
 
 def _step_intent():

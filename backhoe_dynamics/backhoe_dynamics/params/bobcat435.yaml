@@ -9,12 +9,10 @@ hydraulics:
   valve_pressure_drop: 2.0e+6  # Pa: as jd47.yaml
   # 1/m: boom, stick, bucket as jd47.yaml.  The Bobcat swings with a motor; this file
   # borrows the JD 47's swing cylinders (geometry), which here carry 43 times the JD 47's
-  # inertia about z0 (M[0,0] 8200 vs 190 kg m^2).  With the GT file's 1.5 L of line per
-  # chamber (its swing motor's) that swing hunted +-5 mm or more at every gain tried
-  # (2-15/m); with the JD 47's lines (the borrowed cylinders' own, below) it still hunts
-  # at 3/m (4 mm peak to peak), and at 2/m it settles: within 0.7 mm, 0.14 mm peak to
-  # peak, 12-15 s after a 0.3 rad swing (simulated; test_swing_step_settles_without_hunting).
-  # A slow swing: the stand-in of a stand-in.
+  # inertia about z0 (M[0,0] 8200 vs 190 kg m^2).  So low a swing gain because that
+  # inertia on the oil's spring hunts at higher ones, and on the GT file's 1.5 L of line
+  # per chamber (its swing motor's) at any; with the JD 47's lines (below) 2/m settles
+  # (test_swing_step_settles_without_hunting).  A slow swing: the stand-in of a stand-in.
   position_gain: [2.0, 2.0, 15.0, 15.0, 15.0]
   line_volume_head: [6.75e-4, 6.75e-4, 2.0e-3, 1.5e-3, 3.0e-3]  # m^3: GT file; swing as jd47.yaml
   line_volume_rod: [6.75e-4, 6.75e-4, 3.0e-3, 2.0e-3, 3.5e-3]  # m^3: GT file; swing as jd47.yaml
