@@ -112,3 +112,52 @@ def test_the_teleop_node_runs_without_the_simulator_or_numba():
     for heavy in ('backhoe_dynamics', 'backhoe_dynamics.sim', 'backhoe_dynamics.soil',
                   'backhoe_dynamics.terrain', 'backhoe_dynamics.hydraulics', 'numba'):
         assert heavy not in imported, f'the teleop node loaded {heavy}'
+
+
+def _suite_modules() -> dict:
+    """Dotted name -> (the suite's modules it imports anywhere in it, private names it imports)."""
+    paths = {}
+    for package in PYTHON_PACKAGES:
+        for path in (ROOT / package / package).rglob('*.py'):
+            parts = path.relative_to(ROOT / package).with_suffix('').parts
+            paths['.'.join(parts[:-1] if parts[-1] == '__init__' else parts)] = path
+    modules = {}
+    for name, path in paths.items():
+        base = name if path.name == '__init__.py' else name.rpartition('.')[0]
+        used, private = set(), []
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                used.update(a.name for a in node.names if a.name in paths)
+            elif isinstance(node, ast.ImportFrom):
+                parent = node.module or ''
+                if node.level:
+                    up = base.split('.')[:len(base.split('.')) - node.level + 1]
+                    parent = '.'.join(up + ([node.module] if node.module else []))
+                for a in node.names:
+                    full = f'{parent}.{a.name}'
+                    used.add(full if full in paths else parent)
+                    if a.name.startswith('_') and not a.name.startswith('__'):
+                        private.append(f'{a.name} of {parent}')
+        modules[name] = (used & set(paths), private)
+    return modules
+
+
+def test_no_import_cycles_and_no_private_names_across_modules():
+    modules = _suite_modules()
+    assert len(modules) > 20
+    assert {n: p for n, (_, p) in modules.items() if p} == {}
+    for path in [*(ROOT / 'test').glob('*.py'), *(ROOT / 'bench').glob('*.py'),
+                 *(ROOT / 'tools').glob('*.py')]:  # nor the tests and tools of the suite
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.ImportFrom) and (node.module or '').startswith('backhoe_'):
+                assert not [a.name for a in node.names if a.name.startswith('_')], path
+
+    done = set()
+
+    def visit(name, chain):
+        for dep in sorted(modules[name][0] - {name} - done):
+            assert dep not in chain, 'import cycle: ' + ' -> '.join(chain + [dep])
+            visit(dep, chain + [dep])
+        done.add(name)
+    for name in modules:
+        visit(name, [name])
