@@ -66,9 +66,12 @@ def test_kinematics_node_reproduces_the_sim_ground_truth(rig):
     y0 = np.array(op.states[-1].length)
     target = y0.copy()
     target[3] += 0.08  # move the stick, so that the comparison is not of a still arm
-    op.hold_for(1.0, target)
+
+    def enough():  # readings of both, some of them while the stick moves
+        common = set(op.truth) & set(op.measured)
+        return len(common) > 60 and any(abs(op.truth[k].velocity[2]) > 0.05 for k in common)
+    assert op.hold_for(120.0, target, until=enough)
     common = sorted(set(op.truth) & set(op.measured))
-    assert len(common) > 60
     err = max(np.max(np.abs(np.array(op.truth[k].position) - np.array(op.measured[k].position)))
               for k in common)
     assert err < 1e-6
@@ -86,11 +89,11 @@ def test_step_command_is_followed_and_a_bad_one_refused(rig):
     y0 = np.array(op.states[-1].length)
     target = y0.copy()
     target[4] = y0[4] - 0.1  # bucket
-    t0 = time.monotonic()
-    assert op.hold_for(8.0, target, until=lambda: abs(op.states[-1].length[4] - target[4]) < 1e-3)
-    # 0.1 m at the pump-limited 0.21 m/s, then the servo law's approach (about 2 s; the
-    # margin is for a loaded 2-core machine running three nodes in one process).
-    assert time.monotonic() - t0 < 5.0
+    t0 = sim.sim.t
+    assert op.hold_for(120.0, target, until=lambda: abs(op.states[-1].length[4] - target[4]) < 1e-3)
+    # 0.1 m at the pump-limited 0.21 m/s, then the servo law's approach: about 2 s of the
+    # simulator's time (its own clock: a loaded machine slows the wall's, not this).
+    assert sim.sim.t - t0 < 5.0
     op.hold_for(0.3, target)
     lengths = np.array([s.length for s in op.states])
     assert np.all(lengths >= c.min_length - 1e-12) and np.all(lengths <= c.max_length + 1e-12)
