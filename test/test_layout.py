@@ -114,8 +114,15 @@ def test_the_teleop_node_runs_without_the_simulator_or_numba():
         assert heavy not in imported, f'the teleop node loaded {heavy}'
 
 
+def _private_imports(tree) -> list:
+    """The private names (``_x``) a module imports from the suite's modules."""
+    return [a.name for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)
+            and (node.level or (node.module or '').startswith('backhoe_'))
+            for a in node.names if a.name.startswith('_') and not a.name.startswith('__')]
+
+
 def _suite_modules() -> dict:
-    """Dotted name -> (the suite's modules it imports anywhere in it, private names it imports)."""
+    """Dotted name -> (path, the suite's modules it imports anywhere in it)."""
     paths = {}
     for package in PYTHON_PACKAGES:
         for path in (ROOT / package / package).rglob('*.py'):
@@ -124,7 +131,7 @@ def _suite_modules() -> dict:
     modules = {}
     for name, path in paths.items():
         base = name if path.name == '__init__.py' else name.rpartition('.')[0]
-        used, private = set(), []
+        used = set()
         for node in ast.walk(ast.parse(path.read_text(), str(path))):
             if isinstance(node, ast.Import):
                 used.update(a.name for a in node.names if a.name in paths)
@@ -136,26 +143,25 @@ def _suite_modules() -> dict:
                 for a in node.names:
                     full = f'{parent}.{a.name}'
                     used.add(full if full in paths else parent)
-                    if a.name.startswith('_') and not a.name.startswith('__'):
-                        private.append(f'{a.name} of {parent}')
-        modules[name] = (used & set(paths), private)
+        modules[name] = (path, used & set(paths))
     return modules
 
 
 def test_no_import_cycles_and_no_private_names_across_modules():
     modules = _suite_modules()
     assert len(modules) > 20
-    assert {n: p for n, (_, p) in modules.items() if p} == {}
-    for path in [*(ROOT / 'test').glob('*.py'), *(ROOT / 'bench').glob('*.py'),
-                 *(ROOT / 'tools').glob('*.py')]:  # nor the tests and tools of the suite
-        for node in ast.walk(ast.parse(path.read_text(), str(path))):
-            if isinstance(node, ast.ImportFrom) and (node.module or '').startswith('backhoe_'):
-                assert not [a.name for a in node.names if a.name.startswith('_')], path
+    # Nor by the suite's tests and tools.
+    files = [p for p, _ in modules.values()] + [
+        *(ROOT / 'test').glob('*.py'), *(ROOT / 'bench').glob('*.py'),
+        *(ROOT / 'tools').glob('*.py')]
+    private = {str(p): names for p in files
+               if (names := _private_imports(ast.parse(p.read_text(), str(p))))}
+    assert private == {}
 
     done = set()
 
     def visit(name, chain):
-        for dep in sorted(modules[name][0] - {name} - done):
+        for dep in sorted(modules[name][1] - {name} - done):
             assert dep not in chain, 'import cycle: ' + ' -> '.join(chain + [dep])
             visit(dep, chain + [dep])
         done.add(name)
