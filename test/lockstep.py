@@ -68,11 +68,11 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
                            'energy', 'damping', 'phase', 'load', 'dumped')}
     for k in range(n):
         t = k * DT
-        y, _, f, F_soil = sim.readout()
+        y, yd, f, F_soil = sim.readout()
         if watching is not None:
             watching.see(core.measured_target(sim.theta))
         pos, pitch = hand.step(t, DT)
-        out = core.step(t, (pos, pitch), t, True, False, (y, f), t)
+        out = core.step(t, (pos, pitch), t, True, False, (y, f, yd), t)
         if out.length is not None:
             sim.set_command(Command(out.length, out.velocity))
         hand.receive(t, out.wrench)

@@ -48,6 +48,7 @@ class TeleopParams:
     soil_dead_band: float  # N at the tip: less is not rendered (the statics' error in the air)
     full_scale: float  # N at the tip rendered as dig_max (the compressive map)
     dig_max: float  # N at the stylus for a soil force of full_scale
+    observer_gain: float  # 1/s: the momentum observer's bandwidth (0: the statics alone)
     tracking_stiffness: float  # N/m at the stylus per m of tip lag, in device space
     max_passivity_damping: float  # N s/m: the passivity controller's largest damping
     wall_stiffness: float  # N/m
@@ -87,6 +88,7 @@ def teleop_params_from_reader(r: ParameterReader) -> TeleopParams:
         soil_dead_band=r.num('force.soil_dead_band', nonnegative=True),
         full_scale=r.num('force.full_scale', **pos),
         dig_max=r.num('force.dig_max', **pos),
+        observer_gain=r.num('force.observer_gain', nonnegative=True),
         tracking_stiffness=r.num('force.tracking_stiffness', nonnegative=True),
         max_passivity_damping=r.num('force.max_passivity_damping', nonnegative=True),
         wall_stiffness=r.num('force.wall_stiffness', nonnegative=True),
@@ -131,6 +133,7 @@ def check_teleop_params(p: TeleopParams):
               ('force.soil_dead_band', [p.soil_dead_band], 0.0, True),
               ('force.full_scale', [p.full_scale], 0.0, False),
               ('force.dig_max', [p.dig_max], 0.0, False),
+              ('force.observer_gain', [p.observer_gain], 0.0, True),
               ('force.tracking_stiffness', [p.tracking_stiffness], 0.0, True),
               ('force.max_passivity_damping', [p.max_passivity_damping], 0.0, True),
               ('force.wall_stiffness', [p.wall_stiffness], 0.0, True),
@@ -315,6 +318,7 @@ class Teleop:
         self.last_t = None
         self.last_device = None
         self._measured = (None, None)  # (key, (arm state, soil force, tip)) of the last reading
+        self._observer = None  # (reading time, momentum estimate p_hat, its rate) or None
         self.energy = 0.0  # J: the passivity observer (Hannaford & Ryu 2002)
 
     def set_params(self, params: TeleopParams) -> None:
@@ -339,6 +343,7 @@ class Teleop:
         self._v_limit = params.speed_limit.tolist()
         self._Fc = compression_force(params)
         self._measured = (None, None)  # the rendered force depends on the map
+        self._observer = None
         if old is not None and (old.mode != params.mode or np.any(old.scale != params.scale)
                                 or np.any(old.centre != params.centre)
                                 or np.any(old.stroke_margin != params.stroke_margin)):
@@ -398,7 +403,12 @@ class Teleop:
     # -- the loop -------------------------------------------------------------------
     def step(self, t, pose=None, pose_time=None, enable=False, estop=False,
              state=None, state_time=None) -> Output:
-        """pose: (position (3,), pitch) or None; state: (lengths (5,), forces (5,)) or None."""
+        """
+        Return the Output of one step at t (s).
+
+        pose: (position (3,), pitch) or None; state: (lengths (5,) m, forces (5,) N[,
+        velocities (5,) m/s]) or None, a reading without velocities taken as still.
+        """
         p = self.p
         age = math.inf if state is None or state_time is None else t - state_time
         if age > p.state_lost_timeout:  # the machine is gone: command nothing
@@ -435,7 +445,8 @@ class Teleop:
             return self._hold(y_meas, reason)
         try:
             st, F_dig, measured_target = self.measured(np.asarray(y_meas, dtype=float),
-                                                       state[1], state_time)
+                                                       state[1], state_time,
+                                                       state[2] if len(state) > 2 else None)
         except SensorError as exc:
             return self._hold(y_meas, f'cylinder state unusable: {exc}')
         # Plain floats from here to the limiter: this runs once a pose (1 kHz).
@@ -613,25 +624,26 @@ class Teleop:
             y_out[i], v_out[i] = y, (y - y0) / dt
         return np.array(y_out), np.array(v_out)
 
-    def measured(self, y, f, state_time):
+    def measured(self, y, f, state_time, yd=None):
         """
         Return (arm state, soil force on the stylus (3,) N, measured target) of a reading.
 
-        The soil force in device axes after the compressive map; the measured target in
-        machine axes (swing, height, reach, phi).
+        y lengths (m), f forces (N), yd velocities (m/s, None: still).  The soil force in
+        device axes after the compressive map; the measured target in machine axes
+        (swing, height, reach, phi).
 
         Computed once per reading (the device's poses come faster than the sensors'
         readings); raises SensorError for an unusable one.
         """
-        key = (state_time, y.tobytes(), np.asarray(f, dtype=float).tobytes())
+        yd = np.zeros(5) if yd is None else np.asarray(yd, dtype=float)
+        key = (state_time, y.tobytes(), np.asarray(f, dtype=float).tobytes(), yd.tobytes())
         if key != self._measured[0]:
-            st = arm_state(self.geom, y, np.zeros(5), f,
+            st = arm_state(self.geom, y, yd, f,
                            sensor_overrange=self.geom.cylinders.sensor_overrange)
-            # The soil's push on the bucket: the statics of the measured forces, less the
-            # arm's own weight (G of eq. 111), so the operator feels the soil, not the steel.
+            # The soil's push on the bucket, so the operator feels the soil, not the steel.
             # The bucket's load is not taken off (the teleop does not know it): a full
             # bucket is felt.
-            tau_load = st.tau - self.model.gravity(st.theta)
+            tau_load = self._external_torque(st, state_time)
             _, F_tip = tip_velocity_and_force(self.geom, st.theta, np.zeros(4), tau_load)
             c1, s1 = math.cos(st.theta[0]), math.sin(st.theta[0])
             lateral = -s1 * F_tip[0] + c1 * F_tip[1]
@@ -647,6 +659,46 @@ class Teleop:
         self.anchor = None
         self.energy = 0.0
         self.last_v = np.zeros(5)
+    def _external_torque(self, st, t):
+        """
+        Return the joint torques (4, N m) the arm puts on its surroundings at a reading.
+
+        The statics of the measured forces less the arm's own weight, tau - G (eq. 111),
+        would also read the arm's own inertia as soil: a loaded bucket curling at a few
+        hertz puts kilonewtons at the tip.  So the generalised-momentum observer (De Luca
+        & Mattone 2005, "Sensorless robot collision detection and hybrid force/motion
+        control", ICRA; De Luca et al. 2006, IROS) takes it off: with p = M q_dot
+        (eq. 100), M_dot = C + C^T and tau_ext the surroundings' torques on the arm,
+
+            r = K (p - p_hat),    dp_hat/dt = tau + C^T q_dot - G + r,
+
+        so that dr/dt = K (tau_ext - r): tau_ext low-passed at K (1/s), with no
+        acceleration taken; the arm pushes back with -r.  It starts (and after a gap in
+        the readings longer than 1 / K, past which its Euler step would not be stable)
+        at the statics' estimate; gain 0 keeps the statics alone.  The rigid body's M,
+        C and G carry no payload.
+        """
+        G = self.model.gravity(st.theta)
+        static = st.tau - G
+        K = self.p.observer_gain
+        if K <= 0:
+            return static
+        q, qd = st.theta, st.theta_dot
+        p = self.model.mass_matrix(q) @ qd
+        drive = st.tau + self.model.coriolis_matrix(q, qd).T @ qd - G
+        last = self._observer
+        dt = math.inf if last is None else t - last[0]
+        if dt == 0.0:  # the same reading's time again: the same estimate
+            return -K * (p - last[1])
+        if dt <= 1.0 / K:
+            p_hat = last[1] + dt * last[2]
+            r = K * (p - p_hat)
+        else:
+            r = -static
+            p_hat = p - r / K
+        self._observer = (t, p_hat, drive + r)
+        return -r
+
         self.last_t = None
         self.last_device = None
         if y_meas is None:

@@ -176,7 +176,7 @@ class TeleopNode(Node):
             self.control()  # hold now, not at the next pose
 
     def on_state(self, msg: CylinderState) -> None:
-        self.state = (np.array(msg.length), np.array(msg.force))
+        self.state = (np.array(msg.length), np.array(msg.force), np.array(msg.velocity))
         self.state_time = time.monotonic()
 
     def on_pose(self, raw: bytes) -> None:

@@ -46,7 +46,7 @@ setpoints:
   leash: 0.07
 force:
   # The soil's force on the bucket (the statics of the measured cylinder forces less the
-  # arm's own weight) maps onto the stylus by a compressive map: digging_scale at small
+  # arm's own weight and inertia) maps onto the stylus by a compressive map: digging_scale at small
   # forces, dig_max at full_scale, distinct and monotone in between (teleop core,
   # compression_force), saturated at max_force only beyond.
   digging_scale: 2.0e-4  # N at the stylus per N at the bucket tip for small forces (3.3 N at 16.5 kN if it were linear)
@@ -61,6 +61,11 @@ force:
   # shake a light grip at its resonance); estimate from the closed loop in lockstep.
   soil_dead_band: 900.0
   dig_max: 2.4  # N at the stylus for full_scale: leaves 0.9 N of the Touch's 3.3 N for the walls and the machine's lag (estimate)
+  # 1/s: the bandwidth of the momentum observer that takes the arm's own inertia off
+  # the soil's force (teleop core, _external_torque; 0: the statics alone).  Its lag,
+  # 1/K, is short against a cut's seconds and long against the 5-7 Hz a loaded bucket
+  # shakes at in the curl (estimate: from the closed loop in lockstep, test_haptic_loop).
+  observer_gain: 30.0
   # N/m at the stylus per m of the machine's lag behind the target, in device space: the
   # operator feels the machine fall behind (a stalled bucket, the pump shared out) as a
   # pull toward where it is.  Below the hand's stiffness (operator_touch.yaml) so that the
