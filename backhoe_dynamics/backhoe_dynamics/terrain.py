@@ -66,13 +66,13 @@ def surface_at(h, g, x, y):
 
 
 @njit(cache=True)
-def _under_edge(g, i, j, tip, cs, ss, half_width):
-    """Whether cell (i, j)'s centre is on the edge's strip: the width across, a cell along."""
+def _under_edge(g, i, j, tip, cs, ss, half_width, half_length):
+    """Whether cell (i, j)'s centre is on the edge's strip: its width, half_length each way."""
     cx = g[G_X0] + (i + 0.5) * g[G_RES] - tip[0]
     cy = g[G_Y0] + (j + 0.5) * g[G_RES] - tip[1]
     across = -ss * cx + cs * cy
     along = cs * cx + ss * cy
-    return abs(across) <= half_width and abs(along) <= 0.5 * g[G_RES]
+    return abs(across) <= half_width and abs(along) <= half_length
 
 
 @njit(cache=True)
@@ -107,11 +107,14 @@ def terrain_step(h, g, pend, npend, load, tip, phi, swing, dt):
     res, half = g[G_RES], 0.5 * g[G_WIDTH]
     cs, ss = math.cos(swing), math.sin(swing)
     reach = half + 2.0 * res
-    # The open cuts the edge has left (or risen out of) are made.
+    # The open cuts the edge has left (or risen out of) are made.  Left by a cell's length:
+    # a cut is opened on the cell the edge is in, and made once the edge is half a cell
+    # past it, so that teeth jittering across a cell's border do not cut away the soil
+    # ahead of them.
     k = 0
     while k < npend[0]:
         i, j, z = int(pend[k, 0]), int(pend[k, 1]), pend[k, 2]
-        if _under_edge(g, i, j, tip, cs, ss, half) and tip[2] < h[i, j]:
+        if _under_edge(g, i, j, tip, cs, ss, half, res) and tip[2] < h[i, j]:
             k += 1
             continue
         cut = (h[i, j] - z) * res * res
@@ -130,7 +133,8 @@ def terrain_step(h, g, pend, npend, load, tip, phi, swing, dt):
     if i0 >= 0 and i1 >= 0:
         for i in range(i0, i1 + 1):
             for j in range(j0, j1 + 1):
-                if not (_under_edge(g, i, j, tip, cs, ss, half) and tip[2] < h[i, j]):
+                if not (_under_edge(g, i, j, tip, cs, ss, half, 0.5 * res)
+                        and tip[2] < h[i, j]):
                     continue
                 found = False
                 for m in range(npend[0]):
