@@ -235,9 +235,11 @@ def test_soil_resists_more_with_depth_and_not_in_the_air(jd47):
     deep = soil_force(c, g, [2.0, 0.0, g - 0.3], v, psi, cutting)
     assert deep[0] > shallow[0] > 0  # against the drag toward the machine
     assert abs(deep[1]) < 1e-9  # no sideways force in a cut along the arm's plane
-    still = soil_force(c, g, [2.0, 0.0, g - 0.3], np.zeros(3), psi)
-    assert still[0] == 0 and still[2] > 0  # not pushed: the bearing alone
-    held = soil_force(c, g, [2.0, 0.0, g - 0.3], np.zeros(3), psi, deflection=(-0.005, 0.0))
+    travel = params.soil.failure_travel
+    pressed = soil_force(c, g, [2.0, 0.0, g - 0.3], np.zeros(3), psi, (0.0, 0.0, travel))
+    assert pressed[0] == 0 and pressed[2] > 0  # pushed in, now still: the bearing alone
+    assert soil_force(c, g, [2.0, 0.0, g - 0.3], np.zeros(3), psi)[2] == 0  # never pushed in
+    held = soil_force(c, g, [2.0, 0.0, g - 0.3], np.zeros(3), psi, (-0.005, 0.0, 0.0))
     assert 0 < held[0] < deep[0]  # a stalled blade is held: half the travel, part of the force
 
 
@@ -273,7 +275,7 @@ def _random_states(geom, n, rng):
     for _ in range(n):
         q = bk.cylinders_to_joints(geom, bk.random_cylinder_lengths(geom, 1, rng)[0])
         x = np.concatenate([q, rng.normal(0, 0.3, 4), rng.uniform(0.2e6, 25e6, 10), rng.uniform(-1, 1, 5),
-                            rng.uniform(-0.01, 0.01, 2)])
+                            rng.uniform(-0.01, 0.01, 2), rng.uniform(0.0, 0.02, 1)])
         yield x
 
 
@@ -351,8 +353,8 @@ def test_compiled_kernels_equal_the_plain_python_ones(jd47):
         step_coefficients(sc, 0.0, tip, psi, Q, sa)
         step_coefficients.py_func(sc, 0.0, tip, psi, Q, sb)
         assert np.allclose(sa, sb, rtol=1e-9, atol=1e-9)
-        Fa, Fb, za, zb = np.zeros(3), np.zeros(3), np.zeros(2), np.zeros(2)
-        z = rng.uniform(-0.01, 0.01, 2)
+        Fa, Fb, za, zb = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
+        z = np.append(rng.uniform(-0.01, 0.01, 2), rng.uniform(0.0, 0.02))
         assert soil_force_into(sa, tip, v, z, Fa, za) == soil_force_into.py_func(sa, tip, v, z, Fb, zb)
         assert np.allclose(za, zb, rtol=1e-12)
         assert np.allclose(Fa, Fb, rtol=1e-12)

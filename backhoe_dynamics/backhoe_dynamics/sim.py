@@ -2,9 +2,9 @@
 The simulated machine: rigid arm (eq. 109) + valve-controlled cylinders + soil.
 
 State x = [q (4, rad), q_dot (4, rad/s), p_head (5, Pa), p_rod (5, Pa), spool (5), the soil's
-horizontal deflection at the tip (2, m, :func:`.soil.soil_force_into`)], integrated by
-classical RK4 at a fixed step (1 ms by default): semi-implicit Euler drifts badly in
-energy on this arm, whose M varies strongly with the pose.
+deflection at the tip (3, m: horizontal and the bearing's, :func:`.soil.soil_force_into`)],
+integrated by classical RK4 at a fixed step (1 ms by default): semi-implicit Euler drifts
+badly in energy on this arm, whose M varies strongly with the pose.
 
 The cylinders (valves, pump, chambers, end stops) are :mod:`.hydraulics`; their rod
 forces become joint torques through the kinematics' force-to-torque map (eqs. 44-89),
@@ -52,8 +52,8 @@ RK4_WEIGHTS = (1.0, 2.0, 2.0, 1.0)
 # The step's linearisation, packed in one array (see Simulator.linearise): the pose q_m
 # it is taken at, the lengths y, moment arms dy/dq, tip and J_v (3 x 4, row-major) there.
 LIN_Q, LIN_Y, LIN_ARM, LIN_TIP, LIN_J, LIN_SIZE = 0, 4, 9, 14, 17, 29
-# The state: q (4), q_dot (4), p_head (5), p_rod (5), spool (5), the soil's deflection (2).
-X_SOIL, X_SIZE = 23, 25
+# The state: q (4), q_dot (4), p_head (5), p_rod (5), spool (5), the soil's deflection (3).
+X_SOIL, X_SIZE = 23, 26
 # A command packed in one array: active (1.0 or 0.0), length setpoints, feed-forwards.
 CMD_ACTIVE, CMD_Y, CMD_V, CMD_SIZE = 0, 1, 6, 11
 
@@ -102,7 +102,7 @@ def _stage(i, x, k, qdd, dt, lin, cmd, soil_on, per, s, soil_c, rates, F, xs, ta
                    cmd[CMD_Y:CMD_Y + 5], cmd[CMD_V:CMD_V + 5], per, s, rates)
     tau[0], tau[1], tau[2], tau[3] = _torque_sum(lin[LIN_ARM:LIN_ARM + 5], rates[0])
     F[0] = F[1] = F[2] = 0.0
-    dz = np.zeros(2)
+    dz = np.zeros(3)
     if soil_on:
         tip = np.empty(3)
         v = np.empty(3)
@@ -112,7 +112,7 @@ def _stage(i, x, k, qdd, dt, lin, cmd, soil_on, per, s, soil_c, rates, F, xs, ta
                 Jrj = lin[LIN_J + 4 * r + j]
                 tip[r] += Jrj * (xs[j] - lin[LIN_Q + j])
                 v[r] += Jrj * xs[4 + j]
-        if soil_force_into(soil_c, tip, v, xs[X_SOIL:X_SOIL + 2], F, dz):
+        if soil_force_into(soil_c, tip, v, xs[X_SOIL:X_SOIL + 3], F, dz):
             for j in range(4):
                 for r in range(3):
                     tau[j] += lin[LIN_J + 4 * r + j] * F[r]
@@ -120,7 +120,7 @@ def _stage(i, x, k, qdd, dt, lin, cmd, soil_on, per, s, soil_c, rates, F, xs, ta
         k[i, j] = xs[4 + j]
     for c in range(5):
         k[i, 8 + c], k[i, 13 + c], k[i, 18 + c] = rates[1, c], rates[2, c], rates[3, c]
-    k[i, X_SOIL], k[i, X_SOIL + 1] = dz[0], dz[1]
+    k[i, X_SOIL], k[i, X_SOIL + 1], k[i, X_SOIL + 2] = dz[0], dz[1], dz[2]
 
 
 @njit(cache=True)
@@ -162,7 +162,7 @@ class Simulator:
         theta0 = params.rest_pose if theta0 is None else np.asarray(theta0, dtype=float)
         bk.joints_to_cylinders(geom, theta0)  # raises if the pose is outside the strokes
         self.t = 0.0
-        self.x = np.concatenate([theta0, np.zeros(4), self.holding_pressures(theta0), np.zeros(7)])
+        self.x = np.concatenate([theta0, np.zeros(4), self.holding_pressures(theta0), np.zeros(8)])
         self.set_command(Command(bk.joints_to_cylinders(geom, theta0), np.zeros(5), active=False))
 
     # -- set-up --------------------------------------------------------------------

@@ -22,8 +22,9 @@ d, the horizontal force against the tip's horizontal motion and the vertical one
 wedge puts on the blade (rake from the bucket's pose), with the step's coefficients
 (F = C_2 d^2 + C_1 d, from the wedge at the step's start, :func:`step_coefficients`),
 taken up by the soil's elastic deflection before it fails (a state of the simulator);
-and a bearing resistance k d (+ damping while pushing in) that holds a bucket pressed
-into the ground, which the wedge (a cutting model) does not.
+and a bearing resistance, up to k d (+ damping while pushing in), taken up by pushing in
+and given back as the blade moves on, that holds a bucket pressed into the ground, which
+the wedge (a cutting model) does not.
 """
 from __future__ import annotations
 
@@ -189,39 +190,52 @@ def soil_force_into(sc, tip, v, z, out, dz):
     Put the soil's force on the tip (N, base frame) into out (3,); return whether in the soil.
 
     sc: the step's coefficients (:func:`step_coefficients`); tip (m), v (m/s) at this
-    stage; z (2,) the soil's horizontal deflection (m), a state of the simulator, whose
-    rate goes into dz (2,).  The soil takes the blade's push elastically until it fails:
+    stage; z (3,) the soil's deflection (m), a state of the simulator, whose rate goes
+    into dz (3,).  The soil takes the blade's push elastically until it fails:
 
-        dz/dt = v_h - |v_h| z / travel,    F_h = -H(d) z / travel,
+        dz_h/dt = v_h - (|v_h| + v_up) z_h / travel,    F_h = -H(d) z_h / travel,
 
-    (Dahl's friction model in two dimensions): |z| never passes the failure travel, the
+    (Dahl's friction model in two dimensions): |z_h| never passes the failure travel, the
     force grows over that travel to the wedge's H and holds there while the blade cuts,
     and a stalled blade is held by the soil instead of being let go (a resistance that
-    needs motion would let the arm chatter against it).  The wedge's vertical force
-    is mobilised as the horizontal one, |z| / travel of it.  Out of the soil z relaxes to
-    0 over release_time.
+    needs motion would let the arm chatter against it); a blade lifted out of its cut
+    leaves the wedge over the same travel.  The wedge's vertical force is mobilised as
+    the horizontal one, |z_h| / travel of it.
+
+    The bearing, k d at most (what holds a bucket pressed into the ground), is taken up
+    by pushing in and given back as the blade moves on or up:
+
+        dz_3/dt = v_down - (v_down + v_up + |v_h|) z_3 / travel,    F_z = k d z_3 / travel,
+
+    so a bucket pressed down is held, and one dragging level at depth is not pushed up
+    the whole way (a spring on the depth would have the boom spend its relief pressure
+    holding the bucket down through the drag).  Out of the soil z relaxes to 0 over
+    release_time.
     """
     out[0] = out[1] = out[2] = 0.0
     d = sc[C_SURFACE] - tip[2] if sc[C_ON] != 0.0 else 0.0
     if d <= 0.0:
-        dz[0], dz[1] = -z[0] / sc[C_RELEASE], -z[1] / sc[C_RELEASE]
+        for i in range(3):
+            dz[i] = -z[i] / sc[C_RELEASE]
         return False
     travel = sc[C_TRAVEL]
     speed = math.hypot(v[0], v[1])
-    dz[0] = v[0] - speed * z[0] / travel
-    dz[1] = v[1] - speed * z[1] / travel
+    down, up = max(-v[2], 0.0), max(v[2], 0.0)
+    dz[0] = v[0] - (speed + up) * z[0] / travel
+    dz[1] = v[1] - (speed + up) * z[1] / travel
+    dz[2] = down - (down + up + speed) * z[2] / travel
     H = (sc[C_H2] * d + sc[C_H1]) * d / travel
     V = (sc[C_V2] * d + sc[C_V1]) * d * math.hypot(z[0], z[1]) / travel
     out[0], out[1] = -H * z[0], -H * z[1]
-    out[2] = -V + sc[C_K] * d + (sc[C_B] * -v[2] if v[2] < 0.0 else 0.0)
+    out[2] = -V + sc[C_K] * d * z[2] / travel + sc[C_B] * down
     return True
 
 
-def soil_force(constants, surface, tip, tip_velocity, psi, deflection=(0.0, 0.0),
+def soil_force(constants, surface, tip, tip_velocity, psi, deflection=(0.0, 0.0, 0.0),
                surcharge=0.0):
     """Force of the soil on the bucket tip (N, base frame) under a flat surface (m)."""
     tip, v = np.asarray(tip, dtype=float), np.asarray(tip_velocity, dtype=float)
-    sc, out, dz = np.zeros(C_SIZE), np.zeros(3), np.zeros(2)
+    sc, out, dz = np.zeros(C_SIZE), np.zeros(3), np.zeros(3)
     step_coefficients(np.asarray(constants, dtype=float), float(surface), tip, float(psi),
                       float(surcharge), sc)
     soil_force_into(sc, tip, v, np.asarray(deflection, dtype=float), out, dz)

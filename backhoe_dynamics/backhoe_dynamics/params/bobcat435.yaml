@@ -28,8 +28,10 @@ soil:
   material: loam  # one of soils.yaml (loose_sand, loam, clay); the node's soil parameter picks another
   ground_height: -0.6756  # m: the JD 47's 14 in scaled by 1.9, the machines' size ratio (estimate)
   # The bearing: what holds a bucket pressed into the ground (the cutting wedge resists
-  # motion, not a still push), per metre below the terrain, and its damping while
-  # pushing in (estimates: the JD 47 pushes about 7 kN down at full reach).
+  # motion, not a still push), at most this per metre below the terrain, taken up over
+  # failure_travel of pushing in and given back over as much moving on or up (soil.py),
+  # and its damping while pushing in (estimates: the JD 47 pushes about 7 kN down at
+  # full reach).
   bearing_stiffness: 4.0e+4  # N/m (estimate)
   bearing_damping: 8.0e+3  # N s/m (estimate)
   # m: the blade's travel over which the soil's resistance builds up to the wedge's
