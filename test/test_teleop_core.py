@@ -349,6 +349,33 @@ def test_rate_mode_stops_at_the_leash_and_is_not_dragged_by_the_machine(setup):
     assert tel.last_reachable[0] < moved[0] - 0.03
 
 
+def test_rate_mode_keeps_its_target_when_a_stalled_pose_stream_resumes(setup):
+    """In rate mode a stall of the pose stream and its resumption where it stopped leave
+    the target where it was: not back at where the stylus was first pressed."""
+    from dataclasses import replace
+
+    geom, params, model = setup
+    tel = Teleop(geom, replace(params, mode="rate"))
+    y, f = _state(geom, model, _rest(geom))
+    t = 0.0
+    tel.step(t, (np.zeros(3), 0.0), t, True, state=(y, f), state_time=t)
+    start = tel.rate_target.copy()
+    up = (np.array([0.0, 0.015, 0.0]), 0.0)
+    for _ in range(1000):  # 1.5 cm up: the target rises to the leash above the still machine
+        t += 1e-3
+        tel.step(t, up, t, True, state=(y, f), state_time=t)
+    before = tel.rate_target.copy()
+    assert before[1] - start[1] > 0.5 * params.leash
+    stopped = t
+    t += 0.2
+    assert tel.step(t, up, stopped, True, state=(y, f), state_time=t).hold == "device pose too old"
+    t += 1e-3
+    out = tel.step(t, up, t, True, state=(y, f), state_time=t)
+    assert out.hold is None
+    assert np.linalg.norm(target_to_pose(tel.rate_target)[0]
+                          - target_to_pose(before)[0]) < 2e-3
+
+
 def test_another_drivers_axes_round_trip_through_the_rotation():
     from backhoe_teleop.core import stylus_orientation, stylus_pitch, to_device, to_driver
 

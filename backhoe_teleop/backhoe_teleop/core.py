@@ -457,9 +457,13 @@ class Teleop:
             stalled, self._stalled = self._stalled, None
             if (stalled is not None and stalled[1] is not None
                     and math.dist(stalled[1], device[:3]) <= p.max_pose_step):
-                self.anchor = stalled[0]  # a stalled stream resumed where it stopped
+                # A stalled stream resumed where it stopped: the mapping it had, and in
+                # rate mode the target it had (the anchor's would pull the machine back
+                # toward where the stylus was first pressed).
+                self.anchor = stalled[0]
+            else:
+                self.last_reachable = self.rate_target = measured_target
             self.energy = 0.0
-            self.last_reachable = self.rate_target = self.anchor[1]
             self.last_y = self._on_stroke(y_meas)
             self.last_v = np.zeros(5)
             dt = 0.0
@@ -655,10 +659,6 @@ class Teleop:
             self._measured = (key, (st, -scale * F_machine, self.measured_target(st.theta)))
         return self._measured[1]
 
-    def _hold(self, y_meas, reason) -> Output:
-        self.anchor = None
-        self.energy = 0.0
-        self.last_v = np.zeros(5)
     def _external_torque(self, st, t):
         """
         Return the joint torques (4, N m) the arm puts on its surroundings at a reading.
@@ -699,6 +699,10 @@ class Teleop:
         self._observer = (t, p_hat, drive + r)
         return -r
 
+    def _hold(self, y_meas, reason) -> Output:
+        self.anchor = None
+        self.energy = 0.0
+        self.last_v = np.zeros(5)
         self.last_t = None
         self.last_device = None
         if y_meas is None:
