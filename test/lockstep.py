@@ -58,10 +58,10 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
     watching = None
     if mode == 'rate':
         tp = dataclasses.replace(tp, mode='rate')
-        watching = intent = RateIntent(tp, cycle, op_params.rate_correction)
+        watching = intent = RateIntent(tp, cycle, op_params)
     core = Teleop(geom, tp)
     hand = Operator(op_params, intent or partial(cycle_in_device_space, tp, cycle),
-                    cycle.duration)
+                    cycle.duration, None if watching is None else watching.pace)
     n = int(round((duration or cycles * 1.5 * cycle.duration + 1.0) / DT))
     left = cycles
     rec = {k: [] for k in ('tip', 'target', 'stylus', 'force', 'soil', 'rendered_soil',

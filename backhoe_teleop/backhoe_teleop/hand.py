@@ -16,7 +16,7 @@ renders no torque).
 
 In rate mode the intent is :class:`RateIntent`: the operator watches the bucket and holds
 the stylus off its rest point by what asks the cycle's velocity plus a correction toward
-where the bucket should be.
+where the bucket should be, and waits for a bucket that falls behind (its ``pace``).
 """
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ from pathlib import Path
 from backhoe_kinematics.parameters import ParameterReader, read_parameter_file
 import numpy as np
 
-from .core import AXIS_SIGN, cycle_in_device_space
+from .core import AXIS_SIGN, cycle_in_device_space, target_to_pose
 
 
 @dataclass(frozen=True)
@@ -41,6 +41,8 @@ class OperatorParams:
     slow_force: float  # N felt at which the intent advances at half its nominal rate
     max_force: float  # N: the device's limit, every motor force is saturated to it
     rate_correction: float  # 1/s: in rate mode, the rate asked per unit of the bucket's lag
+    wait_lag: float  # m: in rate mode, a bucket less behind does not slow the operator
+    wait_scale: float  # m: past wait_lag, the lag at which the operator keeps half the pace
 
 
 def load_operator_params(name_or_path: str | Path = 'operator_touch') -> OperatorParams:
@@ -63,6 +65,8 @@ def operator_params_from_reader(r: ParameterReader) -> OperatorParams:
         slow_force=r.num('intent.slow_force', **pos),
         max_force=r.num('device.max_force', **pos),
         rate_correction=r.num('intent.rate_correction', nonnegative=True),
+        wait_lag=r.num('intent.wait_lag', nonnegative=True),
+        wait_scale=r.num('intent.wait_scale', positive=True),
     )
 
 
@@ -72,11 +76,14 @@ class Operator:
 
     ``intent(phase)`` gives the operator's intended (position (3,), pitch) at a phase of
     the cycle (s of its nominal time); the stylus starts at rest on intent(0).
+    ``pace(phase)``, if given, is a further share (0..1] of the rate the intent advances
+    at (what the operator sees: :meth:`RateIntent.pace`).
     """
 
-    def __init__(self, params: OperatorParams, intent, duration: float):
+    def __init__(self, params: OperatorParams, intent, duration: float, pace=None):
         self.p = params
         self.intent = intent
+        self.pace = pace
         self.duration = duration
         self.phase = 0.0
         self.x = np.array(intent(0.0)[0], dtype=float)
@@ -104,6 +111,8 @@ class Operator:
             self.felt = self._forces.popleft()[1]
         if advance:
             rate = 1.0 / (1.0 + math.sqrt(float(self.felt @ self.felt)) / self.p.slow_force)
+            if self.pace is not None:
+                rate *= self.pace(self.phase)
             self.phase = min(self.phase + rate * dt, self.duration)
         x_i, pitch = self.intent(self.phase)
         p = self.p
@@ -128,12 +137,14 @@ class RateIntent:
     cycle's start in device space, where the teleop anchors) by what asks that: the
     offset in device axes, pushed out past the dead band (ramped in over the first 2 mm
     of it, so that a rate near zero does not make the hand jump across the band).
+    An operator who steers by sight also waits for the bucket (:meth:`pace`).
     """
 
     RAMP = 0.002  # m
 
-    def __init__(self, teleop_params, cycle, correction: float):
-        self.p, self.cycle, self.k = teleop_params, cycle, correction
+    def __init__(self, teleop_params, cycle, operator: OperatorParams):
+        self.p, self.cycle, self.k = teleop_params, cycle, operator.rate_correction
+        self.wait = (operator.wait_lag, operator.wait_scale)
         self.sign = np.array(AXIS_SIGN)
         pos, pitch = cycle_in_device_space(teleop_params, cycle, 0.0)
         self.rest = (np.asarray(pos, dtype=float), float(pitch))
@@ -143,6 +154,22 @@ class RateIntent:
         """Take what the operator sees of the bucket: (swing rad, height m, reach m, phi rad)."""
         t = np.asarray(target, dtype=float)
         self.seen = t if t.shape == (4,) and np.all(np.isfinite(t)) else self.seen
+
+    def pace(self, phase: float) -> float:
+        """
+        Return the share of the cycle's pace the operator keeps at phase (s).
+
+        1 while the bucket seen is within wait_lag (m) of the cycle's point at phase,
+        1 / (1 + (lag - wait_lag) / wait_scale) when it lags more: the operator moves on
+        at the cycle's pace while the bucket keeps up, and waits for one held back (the
+        soil, the pump shared out) instead of steering past it.
+        """
+        if self.seen is None:
+            return 1.0
+        r, z, phi, sw = (float(v) for v in self.cycle.rzps(phase)[0])
+        lag = math.dist(target_to_pose(self.seen)[0], target_to_pose((sw, z, r, phi))[0])
+        lo, scale = self.wait
+        return 1.0 / (1.0 + max(lag - lo, 0.0) / scale)
 
     def __call__(self, phase: float) -> tuple:
         (r, z, phi, sw), (rd, zd, phid, swd) = (np.asarray(v) for v in self.cycle.rzps(phase))

@@ -12,7 +12,8 @@ operator slows down against the force felt.  ``operator`` '' plays the cycle's p
 as they are (open loop).  ``mode`` rate (the teleop in rate mode too): the operator
 watches the bucket (backhoe/bucket/state, the kinematics node's) and holds the stylus
 off its rest point by the rate the cycle asks plus a correction toward it
-(backhoe_teleop.hand.RateIntent); it needs the operator.
+(backhoe_teleop.hand.RateIntent), and waits for a bucket that falls behind; it needs
+the operator.
 It holds the start pose, deadman pressed, until the loop is closed: the node
 ``wait_for`` (default teleop; '' for nobody) subscribes both topics and the teleop
 sends targets (backhoe/teleop/target: it has the machine's state and has anchored on
@@ -82,9 +83,10 @@ class HapticPlayer(Node):
             intent = self.intent
             if mode == 'rate':
                 self.params = replace(self.params, mode='rate')
-                intent = self.watching = RateIntent(self.params, self.cycle, op.rate_correction)
+                intent = self.watching = RateIntent(self.params, self.cycle, op)
                 self.create_subscription(BucketState, 'backhoe/bucket/state', self._on_bucket, 10)
-            self.operator = Operator(op, intent, self.cycle.duration)
+            self.operator = Operator(op, intent, self.cycle.duration,
+                                     None if self.watching is None else self.watching.pace)
             self.create_subscription(WrenchStamped, 'haptic/force_feedback', self._on_force, 10)
         self.last_tick = None
         self.finished_at = None  # when the cycle's end was reached (closed loop)
