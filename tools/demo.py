@@ -62,6 +62,10 @@ def main() -> int:
                          "machine enough for the 1 kHz physics)")
     ap.add_argument("--sensor-rate", type=float, default=200.0,
                     help="dynamics_sim publish rate, Hz (its default is 500)")
+    ap.add_argument("--force-delay", type=float,
+                    default=float(os.environ.get("DELAY", "-1")),
+                    help="s from the teleop's force to the simulated device's motor, added "
+                         "to DDS's (env DELAY; default the operator file's)")
     ap.add_argument("--mode", choices=("position", "rate"),
                     default=os.environ.get("MODE", "position"),
                     help="the teleop's mapping mode, and the operator's (env MODE)")
@@ -101,7 +105,8 @@ def main() -> int:
             return 1
         procs["haptic_player"] = ros2_run("backhoe_teleop", "haptic_player", "--ros-args", "-p",
                                           f"rate:={args.stylus_rate}", "-p",
-                                          f"mode:={args.mode}", **quiet)
+                                          f"mode:={args.mode}", "-p",
+                                          f"force_delay:={args.force_delay}", **quiet)
         codes["haptic_player"] = procs["haptic_player"].wait(timeout=300)
         n = obs.sim_bucket  # the machine's last moves, then stop
         nodes = {k: v for k, v in procs.items() if k != "haptic_player"}

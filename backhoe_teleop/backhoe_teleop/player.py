@@ -13,7 +13,8 @@ as they are (open loop).  ``mode`` rate (the teleop in rate mode too): the opera
 watches the bucket (backhoe/bucket/state, the kinematics node's) and holds the stylus
 off its rest point by the rate the cycle asks plus a correction toward it
 (backhoe_teleop.hand.RateIntent), and waits for a bucket that falls behind; it needs
-the operator.
+the operator.  ``force_delay`` (s, >= 0) replaces the operator file's delay from the
+teleop's force to the device's motor (the DDS hop comes on top).
 It holds the start pose, deadman pressed, until the loop is closed: the node
 ``wait_for`` (default teleop; '' for nobody) subscribes both topics and the teleop
 sends targets (backhoe/teleop/target: it has the machine's state and has anchored on
@@ -78,8 +79,12 @@ class HapticPlayer(Node):
         if mode == 'rate' and not operator:
             raise ValueError('mode rate needs an operator: open loop plays positions')
         self.operator = self.watching = None
+        delay = fixed('force_delay', -1.0, "the teleop's force to the device's motor (< 0: the "
+                      "operator file's device.force_delay)", 's', -1.0, 1.0)
         if operator:
             op = load_operator_params(operator)
+            if delay >= 0:
+                op = replace(op, force_delay=delay)
             intent = self.intent
             if mode == 'rate':
                 self.params = replace(self.params, mode='rate')
