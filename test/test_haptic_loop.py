@@ -20,15 +20,6 @@ TELEOP = load_teleop_params('touch_jd47')
 CYCLE = digging_cycle()
 
 
-def waypoint_misses(run) -> np.ndarray:
-    """Closest approach (m) of the tip to each waypoint of the cycle (base frame)."""
-    tips = []
-    for w in CYCLE.waypoints:
-        p = np.array([w.r * np.cos(w.swing), w.r * np.sin(w.swing), w.z])
-        tips.append(np.min(np.linalg.norm(run.tip - p, axis=1)))
-    return np.array(tips)
-
-
 @pytest.fixture(scope='module', params=[('position', 0.002), ('position', 0.020),
                                         ('rate', 0.002), ('rate', 0.020)],
                 ids=['position-2ms', 'position-20ms', 'rate-2ms', 'rate-20ms'])
@@ -42,9 +33,10 @@ def test_the_closed_loop_digs_the_cycle_on_its_targets(dig):
     driving = ~np.isnan(run.target[:, 0])
     m = session_metrics((run.t, run.tip), (run.t[driving], run.target[driving]),
                         (run.t, run.force), TELEOP.max_force,
-                        in_soil=(run.t, soil_contact(run.soil)))
+                        in_soil=(run.t, soil_contact(run.soil)),
+                        waypoints=[(w.name, w.tip) for w in CYCLE.waypoints])
     done = run.t[np.argmax(run.phase >= CYCLE.duration)]
-    misses = waypoint_misses(run)
+    misses = np.array(list(m['waypoint_miss_m'].values()))
     print(f'{mode} mode, delay {delay * 1e3:.0f} ms: tip vs target RMS {m["tip_target_rms_m"] * 1e3:.0f} mm, '
           f'max {m["tip_target_max_m"] * 1e3:.0f} mm; cycle {done:.1f} s '
           f'({done / CYCLE.duration:.2f}x); waypoints missed by at most {misses.max() * 1e3:.0f} mm; '

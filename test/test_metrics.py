@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from backhoe_teleop.metrics import r_squared, session_metrics
+from backhoe_teleop.metrics import format_metrics, r_squared, session_metrics
 from conftest import run_tool
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,10 +36,19 @@ def test_session_metrics_on_series_with_known_answers():
     intent = (t, tip + np.array([0.0, 0.0, 0.04]))
     m = session_metrics((t, tip), (t, target), (t, force), 3.3, intent=intent)
     assert m['tip_intent_rms_m'] == pytest.approx(0.04) and m['tip_intent_max_m'] == pytest.approx(0.04)
+    # The tip swings through x = -1..1 on y = z = 0: it passes through the first
+    # waypoint, comes within 5 cm of the second, and 2 m off the third's x = 3.
+    waypoints = [('on', (0.5, 0.0, 0.0)), ('near', (0.0, 0.05, 0.0)), ('off', (3.0, 0.0, 0.0))]
+    m = session_metrics((t, tip), (t, target), (t, force), 3.3, waypoints=waypoints)
+    assert m['waypoint_miss_m']['on'] == pytest.approx(0.0, abs=5e-3)
+    assert m['waypoint_miss_m']['near'] == pytest.approx(0.05, abs=1e-6)
+    assert m['waypoint_miss_m']['off'] == pytest.approx(2.0, abs=1e-6)
+    assert m['waypoint_miss_max_m'] == m['waypoint_miss_m']['off']
+    assert 'off 2000 mm' in format_metrics(m)
     empty = session_metrics(None, None, None, 3.3)
     assert empty['tip_target_rms_m'] is None and empty['targets'] == 0
     assert empty['soil_moved_m3'] is None and empty['dumps'] == 0
-    assert empty['tip_intent_rms_m'] is None
+    assert empty['tip_intent_rms_m'] is None and empty['waypoint_miss_m'] is None
 
 
 def test_soil_moved_per_cycle_and_per_hour():

@@ -2,9 +2,10 @@
 ``ros2 run backhoe_bag metrics <bag>``: a teleoperation session's figures from its bag.
 
 Tip vs the teleop's target and vs the operator's intent (haptic_player's
-backhoe/operator/intent; RMS, max), cycle time, the force fed back (peak, mean, share
-at the device's limit, in the soil and over all), the passivity observer's minimum
-(the teleop's /diagnostics), the soil moved (the simulator's
+backhoe/operator/intent; RMS, max), cycle time, how near the tip came to each of the
+report's digging cycle's waypoints (when the bag has the intent), the force fed back
+(peak, mean, share at the device's limit, in the soil and over all), the passivity
+observer's minimum (the teleop's /diagnostics), the soil moved (the simulator's
 backhoe/sim/bucket_load).  The tip is the simulator's (backhoe/sim/bucket/state),
 else the kinematics node's joints through the forward kinematics (a real machine's
 bag); in the soil: the simulator's soil force is non-zero, else the tip is below
@@ -20,6 +21,7 @@ from pathlib import Path
 import sys
 
 import backhoe_kinematics as bk
+from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params
 from backhoe_teleop.metrics import format_metrics, session_metrics, soil_contact
 import numpy as np
@@ -95,9 +97,12 @@ def bag_metrics(bag: Path, teleop: str = 'touch_jd47', ground: float | None = No
     else:
         in_soil = None
     energy = (s['energy'][0], s['energy'][1][:, 0]) if len(s['energy'][0]) else None
+    # An operator's intent is haptic_player's: it plays the report's digging cycle.
+    waypoints = ([(w.name, w.tip) for w in digging_cycle().waypoints]
+                 if len(s['intent'][0]) else None)
     return session_metrics(tip if len(tip[0]) else None, s['target'], s['force'],
                            params.max_force, in_soil=in_soil, energy=energy, load=s['load'],
-                           intent=s['intent'])
+                           intent=s['intent'], waypoints=waypoints)
 
 
 def main(argv=None) -> int:

@@ -24,6 +24,11 @@ class Waypoint:
     swing: float  # rad
     duration: float  # s, from the previous waypoint
 
+    @property
+    def tip(self) -> np.ndarray:
+        """Return the waypoint's bucket tip position (3,) in m, base frame."""
+        return np.array([self.r * math.cos(self.swing), self.r * math.sin(self.swing), self.z])
+
 
 _D = math.radians
 # Laid out so that the JD 47 can follow it under teleop (test_trajectory): every pose is

@@ -25,8 +25,15 @@ def _at(times, t_series, values):
     return np.asarray(values)[idx]
 
 
+def waypoint_misses(tips, waypoints) -> dict:
+    """Return {name: the closest (m) the tips ((n, 3) m) came to it} of waypoints (name, tip)."""
+    tips = np.asarray(tips, dtype=float).reshape(-1, 3)
+    return {name: float(np.min(np.linalg.norm(tips - np.asarray(p, dtype=float), axis=1)))
+            for name, p in waypoints}
+
+
 def session_metrics(tip, target, force, max_force: float, in_soil=None,
-                    energy=None, load=None, intent=None) -> dict:
+                    energy=None, load=None, intent=None, waypoints=None) -> dict:
     """
     Return the session's figures (a JSON-ready dict; None where a series is missing).
 
@@ -35,7 +42,8 @@ def session_metrics(tip, target, force, max_force: float, in_soil=None,
     (soil_contact); energy: (times, J) of the passivity observer; load: (times, (n, 2)) of
     the simulator's bucket, the volume dumped (m^3) and the dumps so far; intent: the
     operator's intended tip (haptic_player's), against which the tip is put as against
-    the target.  The tip is compared
+    the target; waypoints: (name, tip (3,) m) of the cycle played, each the closest the
+    tip came to it (waypoint_misses) and the largest of those.  The tip is compared
     with the target at each target's time (the latest tip at or before it).  The cycle
     time is the span of the targets (the deadman held and the teleop driving).  The
     share at the device limit counts the force samples within 0.1 % of max_force, over
@@ -47,7 +55,8 @@ def session_metrics(tip, target, force, max_force: float, in_soil=None,
            'force_at_limit_share_in_soil': None, 'in_soil_share': None,
            'passivity_energy_min_j': None, 'targets': 0, 'soil_moved_m3': None,
            'soil_moved_per_cycle_m3': None, 'soil_moved_per_hour_m3': None, 'dumps': 0,
-           'tip_intent_rms_m': None, 'tip_intent_max_m': None}
+           'tip_intent_rms_m': None, 'tip_intent_max_m': None, 'waypoint_miss_m': None,
+           'waypoint_miss_max_m': None}
     if tip is not None and target is not None and len(tip[0]) and len(target[0]):
         t_g, g = target
         err = np.linalg.norm(_at(t_g, *tip) - np.asarray(g), axis=1)
@@ -59,6 +68,9 @@ def session_metrics(tip, target, force, max_force: float, in_soil=None,
         err = np.linalg.norm(_at(t_i, *tip) - np.asarray(g), axis=1)
         out.update(tip_intent_rms_m=float(np.sqrt(np.mean(err ** 2))),
                    tip_intent_max_m=float(err.max()))
+    if tip is not None and waypoints and len(tip[0]):
+        misses = waypoint_misses(tip[1], waypoints)
+        out.update(waypoint_miss_m=misses, waypoint_miss_max_m=max(misses.values()))
     if force is not None and len(force[0]):
         t_f, f = force
         mag = np.linalg.norm(np.asarray(f), axis=1)
@@ -109,6 +121,9 @@ def format_metrics(m: dict) -> str:
         f"tip vs the operator's intent: RMS {mm(m['tip_intent_rms_m'])}, "
         f"max {mm(m['tip_intent_max_m'])}",
         f"cycle time: {num(m['cycle_time_s'], 's', '.1f')}",
+        f"waypoints: the tip came within {mm(m['waypoint_miss_max_m'])} of each"
+        + ('' if not m['waypoint_miss_m'] else ' (' + ', '.join(
+            f'{k} {v * 1e3:.0f}' for k, v in m['waypoint_miss_m'].items()) + ' mm)'),
         f"force fed back: peak {num(m['force_peak_n'], 'N')}, mean {num(m['force_mean_n'], 'N')}",
         f"at the device limit: {pct(m['force_at_limit_share'])} of all samples, "
         f"{pct(m['force_at_limit_share_in_soil'])} of those in the soil "
