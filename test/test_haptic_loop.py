@@ -43,13 +43,8 @@ def test_the_closed_loop_digs_the_cycle_on_its_targets(dig):
           f'at the limit in the soil {m["force_at_limit_share_in_soil"] * 100:.1f} %')
     assert run.phase[-1] >= CYCLE.duration and done <= 1.5 * CYCLE.duration
     assert m['tip_target_rms_m'] <= 0.05 and m['tip_target_max_m'] <= 0.15
-    # The waypoints in the air within 5 cm; those in the soil (plunge, drag, curl) as
-    # near as the soil lets the bucket go.
-    air = np.array([w.name not in ('plunge', 'drag', 'curl') for w in CYCLE.waypoints])
-    assert np.all(misses[air] <= 0.05), np.round(misses * 1e3)
-    # In loam, position mode: 6 cm short of the plunge, 9 of the drag; rate mode, whose
-    # operator corrects what they see and not what they feel: 5 and 22-26 cm.
-    assert np.all(misses <= (0.15 if mode == 'position' else 0.30)), np.round(misses * 1e3)
+    # Every waypoint within 5 cm, those in the soil (plunge, drag, curl) too.
+    assert np.all(misses <= 0.05), np.round(misses * 1e3)
     assert m['in_soil_share'] > 0.2  # it dug
     assert m['force_at_limit_share_in_soil'] <= 0.05
     assert np.all(np.linalg.norm(run.force, axis=1) <= TELEOP.max_force + 1e-9)
