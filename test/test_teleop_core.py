@@ -349,9 +349,12 @@ def test_rate_mode_stops_at_the_leash_and_is_not_dragged_by_the_machine(setup):
     assert tel.last_reachable[0] < moved[0] - 0.03
 
 
-def test_rate_mode_keeps_its_target_when_a_stalled_pose_stream_resumes(setup):
-    """In rate mode a stall of the pose stream and its resumption where it stopped leave
-    the target where it was: not back at where the stylus was first pressed."""
+@pytest.mark.parametrize("stall", ["pose", "state"])
+def test_rate_mode_keeps_its_mapping_and_target_when_a_stall_ends(setup, stall):
+    """In rate mode a stall of the pose stream or of the machine's readings, and its end
+    with the stylus where it stopped, leave the anchor and the target where they were:
+    not re-anchored on the displaced stylus (its offset would no longer ask a rate), nor
+    back at where the stylus was first pressed."""
     from dataclasses import replace
 
     geom, params, model = setup
@@ -364,14 +367,16 @@ def test_rate_mode_keeps_its_target_when_a_stalled_pose_stream_resumes(setup):
     for _ in range(1000):  # 1.5 cm up: the target rises to the leash above the still machine
         t += 1e-3
         tel.step(t, up, t, True, state=(y, f), state_time=t)
-    before = tel.rate_target.copy()
+    before, anchor = tel.rate_target.copy(), tel.anchor
     assert before[1] - start[1] > 0.5 * params.leash
     stopped = t
-    t += 0.2
-    assert tel.step(t, up, stopped, True, state=(y, f), state_time=t).hold == "device pose too old"
+    t += 0.3
+    held = (tel.step(t, up, stopped, True, state=(y, f), state_time=t) if stall == "pose"
+            else tel.step(t, up, t, True, state=(y, f), state_time=stopped))
+    assert held.hold == ("device pose too old" if stall == "pose" else "cylinder state too old")
     t += 1e-3
     out = tel.step(t, up, t, True, state=(y, f), state_time=t)
-    assert out.hold is None
+    assert out.hold is None and tel.anchor is anchor
     assert np.linalg.norm(target_to_pose(tel.rate_target)[0]
                           - target_to_pose(before)[0]) < 2e-3
 

@@ -294,9 +294,10 @@ class Teleop:
     cylinder state keeps the last setpoints; none for state_lost_timeout (or none ever)
     sends none at all.  Leaving a hold re-anchors the mapping on the measured pose (a
     clutch: no jump), and the setpoints ramp from the measured lengths at the
-    cylinders' speed limits.  Only a pose stream that stalled (an old pose) and resumes
-    within max_pose_step of where it stopped keeps the mapping it had: a loaded machine's
-    short stalls do not each shift it by the machine's lag at that moment.
+    cylinders' speed limits.  Only a stall (an old pose, or an old cylinder state) that
+    resumes with the stylus within max_pose_step of where it stopped keeps the mapping it
+    had: a loaded machine's short stalls do not each shift it by the machine's lag at
+    that moment, nor in rate mode the stylus' rest point by its offset.
     """
 
     def __init__(self, geom, params: TeleopParams):
@@ -415,8 +416,11 @@ class Teleop:
             self.state_lost = self.state_lost or self.last_y is not None
             self.last_y = None
             why = 'no cylinder state' if state is None else 'cylinder state lost'
+            self._stalled = None
             return self._hold(None, why)
         if age > p.state_timeout:
+            if self.anchor is not None:  # the machine's readings stalled while driving
+                self._stalled = (self.anchor, self.last_device)
             return self._hold(None, 'cylinder state too old')
         y_meas = state[0]
         if self.state_lost and not enable:

@@ -81,7 +81,7 @@ safety:
   pose_timeout: 0.05  # s: an older device pose holds the machine
   # s: an older cylinder state holds the machine (50-125 readings missed at 200-500 Hz).
   # Not 0.1 s: on a loaded machine the simulator's readings can pause for over 0.1 s,
-  # and a hold re-anchors the mapping mid-cycle.  Between holds the setpoints do not
+  # and a hold stops the machine mid-cycle.  Between holds the setpoints do not
   # depend on the state (only the force fed back and the anchor do).
   state_timeout: 0.25
   # s: no cylinder state this long and the machine is gone (simulator or driver down):
