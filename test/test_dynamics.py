@@ -228,7 +228,7 @@ def test_soil_resists_more_with_depth_and_not_in_the_air(jd47):
     g = params.soil.ground_height
     psi = math.radians(60.0) - math.pi  # phi 60 deg: a rake of 60 deg
     v = np.array([-0.2, 0.0, 0.0])
-    cutting = (-params.soil.failure_travel, 0.0)  # failed: dragging inward
+    cutting = (-params.soil.failure_travel, 0.0, 0.0)  # failed: dragging inward
     above = soil_force(c, g, [2.0, 0.0, g + 0.01], v, psi, cutting)
     assert np.all(above == 0)  # air
     shallow = soil_force(c, g, [2.0, 0.0, g - 0.1], v, psi, cutting)
@@ -241,6 +241,8 @@ def test_soil_resists_more_with_depth_and_not_in_the_air(jd47):
     assert soil_force(c, g, [2.0, 0.0, g - 0.3], np.zeros(3), psi)[2] == 0  # never pushed in
     held = soil_force(c, g, [2.0, 0.0, g - 0.3], np.zeros(3), psi, (-0.005, 0.0, 0.0))
     assert 0 < held[0] < deep[0]  # a stalled blade is held: half the travel, part of the force
+    with pytest.raises(ValueError, match="3 values"):  # the compiled kernel does not check
+        soil_force(c, g, [2.0, 0.0, g - 0.3], v, psi, (-0.005, 0.0))
 
 
 def test_bucket_driven_into_the_soil_feels_it(jd47):

@@ -233,10 +233,17 @@ def soil_force_into(sc, tip, v, z, out, dz):
 
 def soil_force(constants, surface, tip, tip_velocity, psi, deflection=(0.0, 0.0, 0.0),
                surcharge=0.0):
-    """Force of the soil on the bucket tip (N, base frame) under a flat surface (m)."""
+    """
+    Force of the soil on the bucket tip (N, base frame) under a flat surface (m).
+
+    deflection: the soil's (3,) m of :func:`soil_force_into`; ValueError if not 3 values.
+    """
     tip, v = np.asarray(tip, dtype=float), np.asarray(tip_velocity, dtype=float)
+    z = np.asarray(deflection, dtype=float)
+    if z.shape != (3,):  # the compiled kernel would read past a shorter one
+        raise ValueError(f'deflection {z.tolist()}: (horizontal x, y, bearing), 3 values')
     sc, out, dz = np.zeros(C_SIZE), np.zeros(3), np.zeros(3)
     step_coefficients(np.asarray(constants, dtype=float), float(surface), tip, float(psi),
                       float(surcharge), sc)
-    soil_force_into(sc, tip, v, np.asarray(deflection, dtype=float), out, dz)
+    soil_force_into(sc, tip, v, z, out, dz)
     return out
