@@ -34,7 +34,7 @@ def test_the_closed_loop_digs_the_cycle_on_its_targets(dig):
     m = session_metrics((run.t, run.tip), (run.t[driving], run.target[driving]),
                         (run.t, run.force), TELEOP.max_force,
                         in_soil=(run.t, soil_contact(run.soil)),
-                        waypoints=[(w.name, w.tip) for w in CYCLE.waypoints])
+                        waypoints=CYCLE.waypoint_tips())
     done = run.t[np.argmax(run.phase >= CYCLE.duration)]
     misses = np.array(list(m['waypoint_miss_m'].values()))
     print(f'{mode} mode, delay {delay * 1e3:.0f} ms: tip vs target RMS {m["tip_target_rms_m"] * 1e3:.0f} mm, '

@@ -33,6 +33,16 @@ def test_waypoints_are_hit_at_their_times():
     assert cycle.phase(0.5) == "reach out"
 
 
+def test_waypoint_tips_are_the_waypoints_scaled():
+    for scale in (1.0, 1.7):
+        tips = digging_cycle(scale).waypoint_tips()
+        assert [name for name, _ in tips] == [w.name for w in DIGGING_CYCLE]
+        for w, (_, p) in zip(DIGGING_CYCLE, tips):
+            np.testing.assert_allclose(p, [scale * w.r * np.cos(w.swing),
+                                           scale * w.r * np.sin(w.swing), scale * w.z],
+                                       atol=1e-12)
+
+
 def test_the_jd47_can_follow_the_cycle():
     """Every pose is a target the teleop reaches (inside the strokes less its margins),
     and no segment asks a cylinder for more than 0.85 of its teleop speed limit: the

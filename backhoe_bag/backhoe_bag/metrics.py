@@ -98,8 +98,7 @@ def bag_metrics(bag: Path, teleop: str = 'touch_jd47', ground: float | None = No
         in_soil = None
     energy = (s['energy'][0], s['energy'][1][:, 0]) if len(s['energy'][0]) else None
     # An operator's intent is haptic_player's: it plays the report's digging cycle.
-    waypoints = ([(w.name, w.tip) for w in digging_cycle().waypoints]
-                 if len(s['intent'][0]) else None)
+    waypoints = digging_cycle().waypoint_tips() if len(s['intent'][0]) else None
     return session_metrics(tip if len(tip[0]) else None, s['target'], s['force'],
                            params.max_force, in_soil=in_soil, energy=energy, load=s['load'],
                            intent=s['intent'], waypoints=waypoints)

@@ -24,11 +24,6 @@ class Waypoint:
     swing: float  # rad
     duration: float  # s, from the previous waypoint
 
-    @property
-    def tip(self) -> np.ndarray:
-        """Return the waypoint's bucket tip position (3,) in m, base frame."""
-        return np.array([self.r * math.cos(self.swing), self.r * math.sin(self.swing), self.z])
-
 
 _D = math.radians
 # Laid out so that the JD 47 can follow it under teleop (test_trajectory): every pose is
@@ -99,6 +94,10 @@ class Trajectory:
         p = np.stack([r * c, r * s, z], axis=-1)
         v = np.stack([rd * c - r * s * swd, rd * s + r * c * swd, zd], axis=-1)
         return p, phi, v
+
+    def waypoint_tips(self) -> list:
+        """Return (name, bucket tip position (3,) m) of each waypoint, scaled as sampled."""
+        return list(zip((w.name for w in self.waypoints), self.sample(self.times)[0]))
 
 
 def digging_cycle(scale: float = 1.0) -> Trajectory:
