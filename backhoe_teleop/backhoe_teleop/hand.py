@@ -166,8 +166,7 @@ class RateIntent:
         """
         if self.seen is None:
             return 1.0
-        r, z, phi, sw = (float(v) for v in self.cycle.rzps(phase)[0])
-        lag = math.dist(target_to_pose(self.seen)[0], target_to_pose((sw, z, r, phi))[0])
+        lag = math.dist(target_to_pose(self.seen)[0], self.cycle.sample(phase)[0])
         lo, scale = self.wait
         return 1.0 / (1.0 + max(lag - lo, 0.0) / scale)
 
