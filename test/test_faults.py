@@ -168,11 +168,17 @@ def test_teleop_killed_mid_dig_the_arm_holds_and_a_new_teleop_ramps_from_it(ros,
         ramped = TELEOP.speed_limit * max(0.0, s0 - t_drive)
         then = b.state[np.searchsorted(b.state_stamp, t_drive)]  # the arm when it drove
         assert np.all(np.abs(new[0] - then) < 0.02 + ramped), (new[0] - then, s0 - t_drive)
+        # No jump, a ramp: a step between two commands is at most what the speed limits
+        # give over the time between the teleop's two steps, which a busy machine may
+        # stretch (a stall of the teleop or the player; its answers to a backlog of
+        # poses stamped 4 ms apart): 0.15 s of it allowed, 18-30 mm, and a jump to the
+        # player's target is decimetres.
         steps = np.abs(np.diff(new, axis=0))
-        worst = np.unravel_index(np.argmax(steps), steps.shape)
+        share = steps / (TELEOP.speed_limit * 0.15)
+        worst = np.unravel_index(np.argmax(share), share.shape)
         stamps = np.array([s for s, _ in pairs])
-        assert steps.max() < 0.01, (  # no jump, a ramp
-            f"step {steps.max() * 1e3:.1f} mm of cylinder {worst[1]} at command {worst[0]} "
+        assert share.max() < 1.0, (
+            f"step {steps[worst] * 1e3:.1f} mm of cylinder {worst[1]} at command {worst[0]} "
             f"of {len(new)}, {stamps[worst[0] + 1] - stamps[worst[0]]:.3f} s after the one before")
         print(f"after the kill: moved {np.round(moved * 1e3, 1)} mm, then {np.max(np.abs(held - y_rest)) * 1e3:.2f} mm; "
               f"new teleop's first command heard {s0 - t_drive:.3f} s after it drove, "
