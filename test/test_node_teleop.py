@@ -122,6 +122,27 @@ def test_clutch_and_no_state(ros):
     assert all(np.linalg.norm(f) <= node.params.max_force + 1e-9 for f in st.forces)
 
 
+def test_the_console_says_a_hold_reason_that_came_within_the_second(ros, capfd):
+    """The console says a hold's reason at most once a second; one that came sooner
+    after another is said late, not dropped (it would show a reason the teleop left)."""
+    node, st, y, msg = _rig(ros)
+    _drive(st, msg, 0.3)
+    said = []
+
+    def holding_lines():
+        st.state.publish(msg)  # the state kept fresh: the reason stays the deadman's
+        st.enable.publish(Bool(data=False))
+        said.extend(line for line in capfd.readouterr().err.splitlines() if "holding: " in line)
+        return said
+
+    st.estop.publish(Bool(data=True))
+    assert wait_for(lambda: holding_lines() is not None and node.last_hold == "estop")
+    st.estop.publish(Bool(data=False))
+    assert wait_for(lambda: holding_lines() and node.last_hold == "deadman released"
+                    and said[-1].endswith("holding: deadman released"), timeout=30), (
+        node.last_hold, said)
+
+
 def test_a_pose_in_another_frame_is_refused_and_the_diagnostics_say_which(ros):
     from diagnostic_msgs.msg import DiagnosticArray
 

@@ -98,6 +98,7 @@ class TeleopNode(Node):
         self.deadman_button = declare(self, 'deadman_button', -1, 'button of the Joy deadman '
                                       '(-1: the deadman is a Bool)', '', -1, 127, read_only=True)
         self.last_hold = 'starting'
+        self.said_hold, self.said_time = 'starting', -math.inf  # on the console, when (s)
         # The passivity observer (J) and controller (N s/m), for /diagnostics: the last
         # value, the lowest and the most damping since the start.
         self.energy, self.energy_min, self.damping_max = 0.0, 0.0, 0.0
@@ -256,13 +257,31 @@ class TeleopNode(Node):
             hold = f'device pose in frame {self.refused_frame!r}, not {self.device_frame!r}'
         if hold != self.last_hold:
             self.last_hold = hold
-            if hold:
-                self.get_logger().info(f'holding: {hold}', throttle_duration_sec=1.0)
-            else:  # the console says when the machine moves by the stylus
-                self.get_logger().info('driving')
             self.publish_diagnostics()
 
+    def say_hold(self) -> None:
+        """
+        Say on the console what the teleop does, when that changed.
+
+        'driving' at once (the machine moves by the stylus); a hold's reason at most once
+        a second, so that reasons flapping at 1 kHz do not flood the console, and the
+        latest reason is said by the next call (the 1 Hz diagnostics at the latest)
+        instead of dropped: the console never shows a reason the teleop has left.
+        """
+        if self.last_hold == self.said_hold:
+            return
+        now = time.monotonic()
+        if self.last_hold is None:
+            self.get_logger().info('driving')
+        elif now - self.said_time >= 1.0:
+            self.get_logger().info(f'holding: {self.last_hold}')
+            self.said_time = now
+        else:
+            return
+        self.said_hold = self.last_hold
+
     def publish_diagnostics(self) -> None:
+        self.say_hold()
         level = DiagnosticStatus.OK if self.last_hold is None else DiagnosticStatus.WARN
         self.pub_diag.publish(diagnostic_array(
             self.get_clock().now().to_msg(), level, 'backhoe_teleop: teleop',
