@@ -108,6 +108,11 @@ def wait_for(predicate, timeout=60.0, period=0.005):
         time.sleep(period)
 
 
+# replay's wait for its subscribers (it stops waiting once every topic has one): its
+# default 2 s is shorter than discovery can take on a busy machine.
+REPLAY_WAIT = ("--wait", "20")
+
+
 def run_tool(ros, pkg, exe, *args, timeout=30):
     """Run a command-line tool (`ros2 run pkg exe args`) on the test's domain to its end:
     (exit status, everything it printed)."""

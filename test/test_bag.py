@@ -21,7 +21,7 @@ from backhoe_bag.bagfile import BagError, BagWriter, read_messages, reindex
 from backhoe_bag.cli import info_text
 from backhoe_bag.record import Recorder
 from backhoe_bag.msgtypes import typestore
-from conftest import run_tool, wait_for
+from conftest import REPLAY_WAIT, run_tool, wait_for
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
 from ros2run import ros2_run, stop  # noqa: E402
@@ -261,10 +261,10 @@ def test_replay_skips_unknown_types_with_a_warning(ros, tmp_path):
     probe = ros.add(Node("replay_probe", context=ros.context))
     probe.create_subscription(Bool, "/haptic/enable", got.append, 100)
     ros.start()
-    code, out = run_tool(ros, "backhoe_bag", "replay", str(bag))
+    code, out = run_tool(ros, "backhoe_bag", "replay", str(bag), *REPLAY_WAIT)
     assert code == 0, out
     assert "/haptic/bar" in out and "unknown" in out
-    assert wait_for(lambda: len(got) == 20, timeout=60)
+    assert wait_for(lambda: len(got) == 20, timeout=60), (len(got), out)
 
 
 def test_plot_writes_the_report_figures(tmp_path):

@@ -14,7 +14,7 @@ from sensor_msgs.msg import JointState
 
 from backhoe_bag.bagfile import BagWriter
 from backhoe_kinematics.node import CylinderToJoint
-from conftest import run_tool, wait_for
+from conftest import REPLAY_WAIT, run_tool, wait_for
 
 ROOT = Path(__file__).resolve().parents[1]
 BAGS = sorted(p.parent for p in (ROOT / "bags").glob("*/metadata.yaml"))
@@ -95,7 +95,7 @@ def test_replay_keeps_the_recorded_timing(ros, tmp_path):
                               lambda m: got.__setitem__(m.header.stamp.sec, time.perf_counter()), 200)
     ros.start()
 
-    code, out = run_tool(ros, "backhoe_bag", "replay", str(tmp_path / "timing"))
+    code, out = run_tool(ros, "backhoe_bag", "replay", str(tmp_path / "timing"), *REPLAY_WAIT)
     assert code == 0, out
     assert wait_for(lambda: len(got) >= n - 1, timeout=60), (len(got), out)
     ks = sorted(got)
@@ -134,7 +134,7 @@ def test_replay_options_rate_filter_remap_offset_and_clock(ros, tmp_path):
     probe.create_subscription(Bool, "/haptic/enable", other.append, 200)
     ros.start()
 
-    code, out = run_tool(ros, "backhoe_bag", "replay", str(tmp_path / "opts"), "--rate", "2",
+    code, out = run_tool(ros, "backhoe_bag", "replay", str(tmp_path / "opts"), "--rate", "2", *REPLAY_WAIT,
                     "--topics", "/backhoe/cylinders/state", "--remap", "/backhoe/cylinders/state:=/replayed/state",
                     "--start-offset", "0.5", "--clock", "100")
     assert code == 0, out
