@@ -157,11 +157,12 @@ def main(argv=None) -> int:
         time.sleep(0.1)
         n = node.play(args.rate, args.loop, progress=sys.stderr.isatty())
         # The last messages reach the subscribers before the node goes: a reliable
-        # one's copy may still be on its way when play returns (seen: the last of 20
-        # lost).  Wait for acknowledgements, at most 2 s: Fast DDS acknowledges at its
+        # one's copy may still be on its way when play returns.  Wait for the
+        # acknowledgements, 2 s in all over the topics: Fast DDS acknowledges at its
         # heartbeats, seconds apart, so this mostly ends at the 2 s, the messages there.
+        end = time.monotonic() + 2.0
         for p in node.pubs.values():
-            p.wait_for_all_acked(Duration(seconds=2.0))
+            p.wait_for_all_acked(Duration(seconds=max(end - time.monotonic(), 0.0)))
         print(f'replay: {n} messages played')
     except BagError as exc:  # damaged further on: what was readable has been played
         print(f'replay: {exc}', file=sys.stderr)
