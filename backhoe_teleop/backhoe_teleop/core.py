@@ -448,9 +448,9 @@ class Teleop:
                 self._stalled = (self.anchor, self.last_device)
             return self._hold(y_meas, reason)
         try:
-            st, F_dig, measured_target = self.measured(np.asarray(y_meas, dtype=float),
-                                                       state[1], state_time,
-                                                       state[2] if len(state) > 2 else None)
+            st, F_dig, measured_target, v_tip = self.measured(
+                np.asarray(y_meas, dtype=float), state[1], state_time,
+                state[2] if len(state) > 2 else None)
         except SensorError as exc:
             return self._hold(y_meas, f'cylinder state unusable: {exc}')
         # Plain floats from here to the limiter: this runs once a pose (1 kHz).
@@ -481,7 +481,7 @@ class Teleop:
             gain = max(mag - p.rate_dead_band, 0.0) / mag if mag > 0 else 0.0
             rate = p.rate_gain * device_to_machine(p, off[:3] * gain, off[3]) / p.scale
             wanted = self._integrate(rate * dt, measured_target)
-        leashed, feed_forward = self._leash(wanted, measured_target)
+        leashed, feed_forward = self._leash(wanted, measured_target, v_tip)
         target, y_target = self.reachable(leashed)
         if y_target is None:  # not even the last reachable target is: hold where we are
             return self._hold(y_meas, 'no reachable target')
@@ -542,23 +542,32 @@ class Teleop:
                 self.rate_target = trial
         return cand if wall else self.rate_target
 
-    def _leash(self, wanted, measured):
+    def _leash(self, wanted, measured, v_tip):
         """
         Return (target, share of the setpoints' rate to send as feed-forward).
 
+        wanted, measured: machine targets; v_tip: the measured tip's velocity (3,) m/s.
         The target is the wanted one, or the one toward it with its tip at the leash:
         the machine is asked at most the leash ahead of where it is, so a machine that
         cannot follow (a stalled bucket, the pump shared out) is not left behind by its
         target, and the operator feels the gap instead (the tracking force).  A leashed
-        target moves with the machine: its whole rate as the valves' feed-forward would
-        feed the machine's own motion back to it (a relay: a sustained swing about a
-        still stylus), none leaves it lagging; so the share falls as the machine falls
+        target moves with the machine, so the feed-forward feeds the machine's own motion
+        back to it.  Away from the wanted target (a swing run past it) that is a relay,
+        a sustained swing about a still stylus, so the share falls as the machine falls
         behind, sqrt(leash / gap) (from the closed loop in lockstep, test_haptic_loop).
+        Toward it, the share rises to 1 with the cosine between the tip's velocity and
+        the way to the wanted tip: with less, a machine left far behind (after a stall)
+        would crawl after it, its lead only the leash (a busy machine's timing in lockstep).
         """
         gap = _tip_gap(wanted, measured)
         if gap <= self.p.leash:
             return wanted, 1.0
-        return measured + (self.p.leash / gap) * (wanted - measured), math.sqrt(self.p.leash / gap)
+        share = math.sqrt(self.p.leash / gap)
+        speed = math.hypot(*v_tip)
+        if speed > 0.0:
+            way = target_to_pose(wanted)[0] - target_to_pose(measured)[0]
+            share += (1.0 - share) * max(float(np.dot(v_tip, way)) / (gap * speed), 0.0)
+        return measured + (self.p.leash / gap) * (wanted - measured), share
 
     def _passive(self, F, v, dt):
         """
@@ -634,11 +643,11 @@ class Teleop:
 
     def measured(self, y, f, state_time, yd=None):
         """
-        Return (arm state, soil force on the stylus (3,) N, measured target) of a reading.
+        Return (arm state, soil force on the stylus (3,) N, measured target, tip velocity).
 
         y lengths (m), f forces (N), yd velocities (m/s, None: still).  The soil force in
         device axes after the compressive map; the measured target in machine axes
-        (swing, height, reach, phi).
+        (swing, height, reach, phi); the tip's velocity (3,) m/s in the base frame.
 
         Computed once per reading (the device's poses come faster than the sensors'
         readings); raises SensorError for an unusable one.
@@ -652,7 +661,7 @@ class Teleop:
             # The bucket's load is not taken off (the teleop does not know it): a full
             # bucket is felt.
             tau_load = self._external_torque(st, state_time)
-            _, F_tip = tip_velocity_and_force(self.geom, st.theta, np.zeros(4), tau_load)
+            v_tip, F_tip = tip_velocity_and_force(self.geom, st.theta, st.theta_dot, tau_load)
             c1, s1 = math.cos(st.theta[0]), math.sin(st.theta[0])
             lateral = -s1 * F_tip[0] + c1 * F_tip[1]
             radial = c1 * F_tip[0] + s1 * F_tip[1]
@@ -660,7 +669,8 @@ class Teleop:
             F_machine = np.array([lateral, F_tip[2], radial]) * np.array(AXIS_SIGN[:3])
             n = math.hypot(*F_machine)
             scale = rendered_magnitude(self.p, n, self._Fc) / n if n > 0 else 0.0
-            self._measured = (key, (st, -scale * F_machine, self.measured_target(st.theta)))
+            self._measured = (key, (st, -scale * F_machine, self.measured_target(st.theta),
+                                    v_tip))
         return self._measured[1]
 
     def _external_torque(self, st, t):
