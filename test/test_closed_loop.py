@@ -15,6 +15,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 import backhoe_kinematics as bk
+from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_dynamics.params import load_dynamics_params
 from backhoe_teleop import load_teleop_params
 from conftest import wait_for
@@ -80,7 +81,9 @@ def test_player_teleop_sim_kinematics_dig_a_cycle(ros, mode):
     G = np.array([x for x in w.target if t_start <= x[0] <= t_end])
     F = np.array([x for x in w.force if t_start <= x[0] <= t_end])
     print(f"window {t_end - t_start:.1f} s: {len(G)} targets, {len(T)} truths, {len(F)} forces, {len(w.cmd)} commands")
-    assert len(G) > 1000 and len(T) > 500
+    # Targets through the whole cycle (how many a second is the machine's speed: the
+    # teleop sends one a pose, at most 100 a second).
+    assert len(G) > 100 and len(T) > 500 and G[-1, 0] - G[0, 0] > digging_cycle().duration
     # The bucket follows the target (the machine lags it: pump-limited cylinders, soil).
     idx = np.clip(np.searchsorted(T[:, 0], G[:, 0]), 0, len(T) - 1)
     err = np.linalg.norm(T[idx, 1:4] - G[:, 1:4], axis=1)
