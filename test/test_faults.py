@@ -74,7 +74,14 @@ class Bench(Node):
         self.pub_pose.publish(m)
 
     def said(self, who, text, since=0):
-        return any(who in n and text in msg for n, _, msg in self.diag[since:])
+        return self.said_at(who, text, since) is not None
+
+    def said_at(self, who, text, since=0):
+        """The index just after the first status of who saying text from since on, or None."""
+        for i, (n, _, msg) in enumerate(self.diag[since:], start=since):
+            if who in n and text in msg:
+                return i + 1
+        return None
 
 
 def _start(ros, *names, **extra):
@@ -225,11 +232,14 @@ def test_a_stylus_that_stops_sends_nan_or_jumps_holds_the_machine(ros):
                               (None, "too old")]:  # the stream stops
             d = len(b.diag)
             b.hand = fault
-            assert wait_for(lambda r=reason: b.said("teleop", r, d), timeout=60), reason
+            d = wait_for(lambda r=reason: b.said_at("teleop", r, d), timeout=60)
+            assert d, reason
             n = len(b.force)
             if fault is not None:
                 assert wait_for(lambda: len(b.force) > n + 20, timeout=60)
             b.hand = (0.0, 0.0, 0.0)  # back to normal: driving again
+            # Said after the hold was (a "driving" said before it, on a busy machine,
+            # would start the next fault in this hold, whose clutch takes any jump).
             assert wait_for(lambda: b.said("teleop", "driving", d), timeout=60)
         assert _inside_the_strokes(b.cmd)
         assert max(np.linalg.norm(x) for x in b.force) <= TELEOP.max_force + 1e-9
