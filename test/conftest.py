@@ -72,11 +72,15 @@ class RosEnv:
     def start(self):
         self._thread.start()
 
-    def close(self):
-        # Stop and join the executor before shutting rclpy down (README, "ROS 2 from PyPI").
+    def stop(self):
+        """Stop and join the executor: no callback of the nodes runs after this."""
         self._stop.set()
         if self._thread.is_alive():
             self._thread.join(timeout=5)
+
+    def close(self):
+        # Stop and join the executor before shutting rclpy down (README, "ROS 2 from PyPI").
+        self.stop()
         for n in self.nodes:
             self.executor.remove_node(n)
             n.destroy_node()

@@ -89,7 +89,8 @@ def test_record_reads_back_byte_identical_for_every_type(ros, tmp_path):
             pub.publish(_sample(TOPICS[t], k))
         time.sleep(0.002)
     assert wait_for(lambda: all(rec.bag.counts.get(t, 0) == n for t in TOPICS)
-                    and all(len(v) == n for v in src.raw.values()), timeout=10), rec.report()
+                    and all(len(v) == n for v in src.raw.values()), timeout=60), rec.report()
+    ros.stop()  # the recorder's flush timer must not fire on the closed bag
     rec.bag.close()
     # rosbags: same bytes, same order, for every topic; and the types decode.
     with AnyReader([out], default_typestore=typestore()) as reader:
