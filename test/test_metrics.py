@@ -37,14 +37,23 @@ def test_session_metrics_on_series_with_known_answers():
     m = session_metrics((t, tip), (t, target), (t, force), 3.3, intent=intent)
     assert m['tip_intent_rms_m'] == pytest.approx(0.04) and m['tip_intent_max_m'] == pytest.approx(0.04)
     # The tip swings through x = -1..1 on y = z = 0: it passes through the first
-    # waypoint, comes within 5 cm of the second, and 2 m off the third's x = 3.
+    # waypoint, comes within 5 cm of the second after it, and 2 m off the third's x = 3.
     waypoints = [('on', (0.5, 0.0, 0.0)), ('near', (0.0, 0.05, 0.0)), ('off', (3.0, 0.0, 0.0))]
     m = session_metrics((t, tip), (t, target), (t, force), 3.3, waypoints=waypoints)
     assert m['waypoint_miss_m']['on'] == pytest.approx(0.0, abs=5e-3)
-    assert m['waypoint_miss_m']['near'] == pytest.approx(0.05, abs=1e-6)
-    assert m['waypoint_miss_m']['off'] == pytest.approx(2.0, abs=1e-6)
+    assert m['waypoint_miss_m']['near'] == pytest.approx(0.05, abs=1e-4)  # at t = 3.14
+    assert m['waypoint_miss_m']['off'] == pytest.approx(2.0, abs=1e-4)
     assert m['waypoint_miss_max_m'] == m['waypoint_miss_m']['off']
     assert 'off 2000 mm' in format_metrics(m)
+    # In their order: a tip that ran from the first waypoint to the second never went
+    # back toward the third, though it passed 0.3 m from it before the second.
+    line = np.column_stack([t / 10.0, np.zeros_like(t), np.zeros_like(t)])
+    m = session_metrics((t, line), (t, line), (t, force), 3.3,
+                        waypoints=[('start', (0.0, 0.0, 0.0)), ('end', (1.0, 0.0, 0.0)),
+                                   ('back', (0.0, 0.0, 0.3))])
+    assert m['waypoint_miss_m']['start'] == pytest.approx(0.0)
+    assert m['waypoint_miss_m']['end'] == pytest.approx(0.001, abs=1e-6)
+    assert m['waypoint_miss_m']['back'] == pytest.approx(math.hypot(0.999, 0.3), abs=1e-6)
     empty = session_metrics(None, None, None, 3.3)
     assert empty['tip_target_rms_m'] is None and empty['targets'] == 0
     assert empty['soil_moved_m3'] is None and empty['dumps'] == 0

@@ -26,10 +26,29 @@ def _at(times, t_series, values):
 
 
 def waypoint_misses(tips, waypoints) -> dict:
-    """Return {name: the closest (m) the tips ((n, 3) m) came to it} of waypoints (name, tip)."""
+    """
+    Return {name: how close (m) the tips came to it} of waypoints (name, tip), in order.
+
+    tips: (n, 3) m in time order.  The waypoints are visited in their order: each miss
+    is the distance at its own time, the times in order and chosen to make the misses'
+    sum least, so that a bucket that never swung back is not credited with the swing
+    back's point for having passed it on the way out.
+    """
     tips = np.asarray(tips, dtype=float).reshape(-1, 3)
-    return {name: float(np.min(np.linalg.norm(tips - np.asarray(p, dtype=float), axis=1)))
-            for name, p in waypoints}
+    if not waypoints or not len(tips):
+        return {}
+    D = np.stack([np.linalg.norm(tips - np.asarray(p, dtype=float), axis=1)
+                  for _, p in waypoints])
+    index = np.arange(len(tips))
+    cost, back = D[0], []
+    for d in D[1:]:  # cost[i]: the least sum with this waypoint at time i
+        best = np.minimum.accumulate(cost)
+        back.append(np.maximum.accumulate(np.where(cost == best, index, 0)))
+        cost = d + best
+    i = [int(np.argmin(cost))]
+    for b in reversed(back):
+        i.append(int(b[i[-1]]))
+    return {name: float(D[k, j]) for k, ((name, _), j) in enumerate(zip(waypoints, i[::-1]))}
 
 
 def session_metrics(tip, target, force, max_force: float, in_soil=None,
@@ -42,8 +61,8 @@ def session_metrics(tip, target, force, max_force: float, in_soil=None,
     (soil_contact); energy: (times, J) of the passivity observer; load: (times, (n, 2)) of
     the simulator's bucket, the volume dumped (m^3) and the dumps so far; intent: the
     operator's intended tip (haptic_player's), against which the tip is put as against
-    the target; waypoints: (name, tip (3,) m) of the cycle played, each the closest the
-    tip came to it (waypoint_misses) and the largest of those.  The tip is compared
+    the target; waypoints: (name, tip (3,) m) of the cycle played, how close the tip came
+    to each in their order (waypoint_misses) and the largest of those.  The tip is compared
     with the target at each target's time (the latest tip at or before it).  The cycle
     time is the span of the targets (the deadman held and the teleop driving).  The
     share at the device limit counts the force samples within 0.1 % of max_force, over
