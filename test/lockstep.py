@@ -4,7 +4,6 @@ speed plays no part, so tests can put numbers on tracking, rendering and stabili
 from __future__ import annotations
 
 import dataclasses
-from functools import partial
 
 import numpy as np
 
@@ -14,8 +13,8 @@ from backhoe_dynamics.sim import Command, Simulator
 from backhoe_dynamics.terrain import L_DUMPED
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params, Teleop
-from backhoe_teleop.core import cycle_in_device_space, target_to_pose
-from backhoe_teleop.hand import load_operator_params, Operator, RateIntent
+from backhoe_teleop.core import target_to_pose
+from backhoe_teleop.hand import load_operator_params, Operator, PositionIntent, RateIntent
 
 DT = 1e-3
 
@@ -60,7 +59,7 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
         tp = dataclasses.replace(tp, mode='rate')
         watching = intent = RateIntent(tp, cycle, op_params)
     core = Teleop(geom, tp)
-    hand = Operator(op_params, intent or partial(cycle_in_device_space, tp, cycle),
+    hand = Operator(op_params, intent or PositionIntent(tp, cycle),
                     cycle.duration, None if watching is None else watching.pace)
     n = int(round((duration or cycles * 1.5 * cycle.duration + 1.0) / DT))
     left = cycles

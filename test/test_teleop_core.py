@@ -90,6 +90,21 @@ def test_the_player_stays_inside_the_device_workspace(setup):
     assert np.ptp(pos, axis=0).min() > 0.01  # it does move in every direction
 
 
+def test_the_hands_tabulated_intent_is_the_cycles_to_a_micrometre(setup):
+    """PositionIntent reads the cycle from a table: at phases between the table's
+    points, and past its ends, it gives the cycle's own."""
+    from backhoe_teleop.hand import PositionIntent
+
+    _, params, _ = setup
+    cycle = digging_cycle()
+    position = PositionIntent(params, cycle)
+    rng = np.random.default_rng(3)
+    for phase in [-1.0, 0.0, *rng.uniform(0.0, cycle.duration, 300), cycle.duration, 99.0]:
+        pos, pitch = position(phase)
+        want_pos, want_pitch = cycle_in_device_space(params, cycle, min(max(phase, 0.0), cycle.duration))
+        assert np.max(np.abs(pos - want_pos)) < 1e-6 and abs(pitch - want_pitch) < 1e-6, phase
+
+
 def test_every_hold_case_holds_the_measured_lengths_with_no_force(setup):
     geom, params, model = setup
     tel = Teleop(geom, params)

@@ -14,9 +14,10 @@ against resistance): d(phase)/dt = 1 / (1 + |F_motor| / slow_force), phase in se
 of the cycle's nominal time.  The stylus pitch follows the intent (a three-axis device
 renders no torque).
 
-In rate mode the intent is :class:`RateIntent`: the operator watches the bucket and holds
-the stylus off its rest point by what asks the cycle's velocity plus a correction toward
-where the bucket should be, and waits for a bucket that falls behind (its ``pace``).
+In position mode the intent is :class:`PositionIntent`, the cycle's stylus poses.  In
+rate mode it is :class:`RateIntent`: the operator watches the bucket and holds the stylus
+off its rest point by what asks the cycle's velocity plus a correction toward where the
+bucket should be, and waits for a bucket that falls behind (its ``pace``).
 """
 from __future__ import annotations
 
@@ -124,6 +125,34 @@ class Operator:
     @property
     def done(self) -> bool:
         return self.phase >= self.duration
+
+
+class PositionIntent:
+    """
+    The operator's intended stylus point in position mode.
+
+    The cycle's, in device space (core.cycle_in_device_space): (position (3,) m, pitch
+    rad) at a phase (s), tabulated every STEP of the phase and interpolated linearly.
+    The hand asks for it at 1 kHz, and numpy on one phase at a time costs twenty times
+    the rest of the hand, enough to starve the player on a loaded 2-core machine; over
+    1 ms of a minimum-jerk cycle the straight line is within a micrometre of the curve.
+    """
+
+    STEP = 1e-3  # s
+
+    def __init__(self, teleop_params, cycle):
+        n = max(2, math.ceil(cycle.duration / self.STEP) + 1)
+        self.h, self.end, self.last = cycle.duration / (n - 1), cycle.duration, n - 2
+        pos, pitch = cycle_in_device_space(teleop_params, cycle,
+                                           np.linspace(0.0, cycle.duration, n))
+        self.rows = np.column_stack([pos, pitch]).tolist()
+
+    def __call__(self, phase: float) -> tuple:
+        u = min(max(phase, 0.0), self.end) / self.h
+        k = min(int(u), self.last)
+        w = u - k
+        x = [a + w * (b - a) for a, b in zip(self.rows[k], self.rows[k + 1])]
+        return np.array(x[:3]), x[3]
 
 
 class RateIntent:

@@ -43,7 +43,7 @@ from std_msgs.msg import Bool
 
 from .core import (cycle_in_device_space, load_teleop_params, MODES, pose_to_target,
                    stylus_orientation, to_device, to_driver)
-from .hand import load_operator_params, Operator, RateIntent
+from .hand import load_operator_params, Operator, PositionIntent, RateIntent
 
 SUBSTEP = 1e-3  # s: the hand and stylus are integrated at 1 kHz whatever the timer does
 
@@ -79,6 +79,7 @@ class HapticPlayer(Node):
         if mode == 'rate' and not operator:
             raise ValueError('mode rate needs an operator: open loop plays positions')
         self.operator = self.watching = None
+        self.intent = PositionIntent(self.params, self.cycle)  # the cycle's stylus poses
         delay = fixed('force_delay', -1.0, "the teleop's force to the device's motor (< 0: the "
                       "operator file's device.force_delay)", 's', -1.0, 1.0)
         if operator:
@@ -129,11 +130,6 @@ class HapticPlayer(Node):
     def _on_force(self, msg: WrenchStamped) -> None:
         f = msg.wrench.force
         self.operator.receive(time.monotonic(), to_device(self.axes, (f.x, f.y, f.z)))
-
-    def intent(self, phase: float) -> tuple:
-        """Return the operator's intended stylus (position (3,), pitch) at a phase (s)."""
-        pos, pitch = cycle_in_device_space(self.params, self.cycle, phase)
-        return pos, float(pitch)
 
     def publish_intent(self, stamp, phase: float) -> None:
         """Publish the operator's intended bucket tip: the cycle's at their phase."""
