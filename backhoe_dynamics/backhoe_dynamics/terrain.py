@@ -106,7 +106,10 @@ def terrain_step(h, g, pend, npend, load, tip, phi, swing, dt):
     """
     res, half = g[G_RES], 0.5 * g[G_WIDTH]
     cs, ss = math.cos(swing), math.sin(swing)
-    reach = half + 2.0 * res
+    # The box around the edge's strip (its width across, half a cell along): every cell
+    # whose centre is on the strip has its centre in the box.
+    reach_x = abs(ss) * half + abs(cs) * 0.5 * res
+    reach_y = abs(cs) * half + abs(ss) * 0.5 * res
     # The open cuts the edge has left (or risen out of) are made.  Left by a cell's length:
     # a cut is opened on the cell the edge is in, and made once the edge is half a cell
     # past it, so that teeth jittering across a cell's border do not cut away the soil
@@ -128,8 +131,8 @@ def terrain_step(h, g, pend, npend, load, tip, phi, swing, dt):
         last = npend[0]
         pend[k, 0], pend[k, 1], pend[k, 2] = pend[last, 0], pend[last, 1], pend[last, 2]
     # The cells the edge is in now: open a cut, or deepen it.
-    i0, j0 = _cell(g, tip[0] - reach, tip[1] - reach)
-    i1, j1 = _cell(g, tip[0] + reach, tip[1] + reach)
+    i0, j0 = _cell(g, tip[0] - reach_x, tip[1] - reach_y)
+    i1, j1 = _cell(g, tip[0] + reach_x, tip[1] + reach_y)
     if i0 >= 0 and i1 >= 0:
         for i in range(i0, i1 + 1):
             for j in range(j0, j1 + 1):
