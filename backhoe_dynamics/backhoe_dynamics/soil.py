@@ -110,7 +110,9 @@ def failure_angle(c, rho, d, Q):
     a = hi - _GOLDEN * (hi - lo)
     b = lo + _GOLDEN * (hi - lo)
     fa, fb = _horizontal(a, rho, c, d, Q, work), _horizontal(b, rho, c, d, Q, work)
-    for _ in range(60):  # golden section to 1e-12 rad
+    # Golden section to 5e-8 rad: the force is least there, so it is off by a part in
+    # 1e14 (more steps would only cost: the simulator searches once a physics step).
+    for _ in range(36):
         if fa <= fb:
             hi, b, fb = b, a, fa
             a = hi - _GOLDEN * (hi - lo)
