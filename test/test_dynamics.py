@@ -328,6 +328,34 @@ def test_linearised_steps_are_as_accurate_as_rk4(jd47):
     assert np.abs(coarse - fine).max() < 1e-5
 
 
+def test_the_nodes_catch_up_steps_are_as_accurate_as_its_own(jd47):
+    """dynamics_sim, behind wall time, steps COARSE times its dt: over a 3 s stroke of
+    the boom into the soil and the swing, 2 ms steps stay within 0.5 mm of the cylinder
+    lengths 1 ms steps give (0.12 mm when measured)."""
+    from backhoe_dynamics.node import COARSE
+
+    geom, params = jd47
+
+    def run(dt):
+        sim = Simulator(geom, params)
+        target = sim.readout()[0].copy()
+        target[2] = geom.cylinders.max_length[2] - 0.01
+        swung = sim.theta + np.array([0.3, 0.0, 0.0, 0.0])
+        target[:2] = bk.joints_to_cylinders(geom, swung)[:2]  # the two swing together
+        sim.set_command(Command(target, np.zeros(5)))
+        out = []
+        for k in range(int(round(3.0 / dt))):
+            sim.step(dt)
+            if (k + 1) % int(round(0.01 / dt)) == 0:
+                out.append(sim.readout()[0])
+        return np.array(out), sim
+
+    own, sim = run(1e-3)
+    coarse, _ = run(COARSE * 1e-3)
+    assert np.ptp(own, axis=0).max() > 0.1 and np.any(sim.readout()[3] != 0)  # moved, in soil
+    assert np.abs(coarse - own).max() < 5e-4
+
+
 @pytest.mark.skipif(os.environ.get('BACKHOE_PROFILE') == 'lab-pc-no-numba',
                     reason='the profile without numba (tools/setup.sh) has no compiled kernels')
 def test_compiled_kernels_equal_the_plain_python_ones(jd47):

@@ -2,7 +2,8 @@
 ``ros2 run backhoe_dynamics dynamics_sim``: the simulated machine, a hardware stand-in.
 
 Subscribes backhoe/cylinders/command (CylinderCommand).  Runs the Simulator at
-``physics_rate`` (1 kHz), paced to wall time times ``time_scale``; publishes what the
+``physics_rate`` (1 kHz), paced to wall time times ``time_scale`` (catching up, when the
+machine is too slow for it, with steps twice as long); publishes what the
 sensors would read, backhoe/cylinders/state (CylinderState) at ``publish_rate``, with
 optional noise and quantisation, and the ground truth backhoe/sim/joint_states and
 backhoe/sim/bucket/state; the soil: backhoe/sim/bucket_load (BucketLoad) at
@@ -36,6 +37,13 @@ from .sim import Command, Simulator
 from .terrain import L_DUMPED, L_DUMPS, L_SURCHARGE, L_VOLUME
 
 MAX_CATCH_UP_S = 0.05  # wall time the physics may fall behind before it skips ahead
+# More than LATE_S behind wall time, the physics takes steps of COARSE times its own to
+# catch up: a machine too slow for physics_rate in real time (plain Python without
+# numba, a loaded 2-core one) still keeps time instead of skipping it, which would
+# slow the machine down.  RK4 at 2 ms is within 0.12 mm of 1 ms over a stroke into
+# the soil (test_dynamics).
+LATE_S = 0.01
+COARSE = 2
 
 
 class DynamicsSim(Node):
@@ -98,6 +106,7 @@ class DynamicsSim(Node):
         self.refused = 0
         self.last_refusal = None
         self.skipped = 0.0
+        self.coarse = 0  # physics steps taken at COARSE times dt, to catch up
         self.wall0 = time.monotonic()
         self.create_timer(1.0 / publish_rate, self.tick)
         self.create_timer(1.0, self.publish_diagnostics)
@@ -154,8 +163,11 @@ class DynamicsSim(Node):
             self.sim.command = Command(self.sim.command.length, np.zeros(5), active=False)
         try:
             while self.sim_time + self.dt <= target + 1e-12:
-                self.sim.step(self.dt)
-                self.sim_time += self.dt
+                late = target - self.sim_time > LATE_S + COARSE * self.dt
+                h = COARSE * self.dt if late else self.dt
+                self.sim.step(h)
+                self.sim_time += h
+                self.coarse += late
         except FloatingPointError as exc:
             self.get_logger().error(f'{exc}; valves closed', throttle_duration_sec=1.0)
             self.sim.command = Command(self.sim.command.length, np.zeros(5), active=False)
@@ -241,7 +253,7 @@ class DynamicsSim(Node):
             level, message = DiagnosticStatus.OK, 'ok'
         values = {'sim_time': f'{self.sim_time:.3f}', 'commands': self.commands,
                   'refused': self.refused, 'valves': 'open' if active else 'closed',
-                  'skipped_s': f'{self.skipped:.3f}'}
+                  'skipped_s': f'{self.skipped:.3f}', 'coarse_steps': self.coarse}
         self.pub_diag.publish(diagnostic_array(self.now(), level,
                                                'backhoe_dynamics: dynamics_sim', message,
                                                f'sim/{self.geom.name}', values))
