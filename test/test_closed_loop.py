@@ -50,6 +50,7 @@ class Watcher(Node):
                                  lambda m: self.joints.append(now()), 100)
 
 
+@pytest.mark.realtime
 @pytest.mark.parametrize("mode", ["position", "rate"])
 def test_player_teleop_sim_kinematics_dig_a_cycle(ros, mode):
     geom = bk.load_geometry("jd47")

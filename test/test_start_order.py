@@ -27,6 +27,7 @@ NODES = {  # executable: (package, node name, arguments)
 }
 
 
+@pytest.mark.realtime
 @pytest.mark.parametrize("order, one_by_one", [
     (["haptic_player", "teleop", "cylinder_to_joint", "dynamics_sim"], True),
     (["dynamics_sim", "haptic_player", "teleop", "cylinder_to_joint"], False),
