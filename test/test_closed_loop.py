@@ -106,7 +106,12 @@ def test_player_teleop_sim_kinematics_dig_a_cycle(ros, mode):
     assert in_soil.sum() > 50, "the bucket never dug"
     jdx = np.clip(np.searchsorted(F[:, 0], T[:, 0]), 0, len(F) - 1)
     air_before = T[:, 0] < T[np.argmax(in_soil), 0] - 0.5
-    assert np.median(fm[jdx[in_soil]]) > 2 * np.median(fm[jdx[air_before]]) + 0.05
+    # Over the samples where the teleop drove: a hold's force is exactly zero, and how
+    # often a loaded machine holds (its stalled pose stream) is its speed, not rendering.
+    driving = fm[jdx] > 0
+    soil_f, air_f = fm[jdx[in_soil & driving]], fm[jdx[air_before & driving]]
+    assert len(soil_f) > 20 and len(air_f) > 20, (len(soil_f), len(air_f))
+    assert np.median(soil_f) > 2 * np.median(air_f) + 0.05
     # No setpoint ever left the strokes.
     c = geom.cylinders
     L = np.array([x[1] for x in w.cmd])
