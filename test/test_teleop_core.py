@@ -251,6 +251,33 @@ def test_unreachable_target_stays_on_the_boundary_with_a_wall_pushing_back(setup
     assert np.dot(out.wrench, back) > 0
 
 
+@pytest.mark.parametrize("end", [1, -1], ids=["curled", "opened"])
+def test_a_bucket_at_its_stop_does_not_hold_the_swing(setup, end):
+    """A target whose bucket is past its cylinder's stroke (less the margin), the rest
+    reachable: the swing and the tip are the wanted ones, the bucket cylinder at the
+    stroke's end, not the whole target held at the last reachable one."""
+    geom, params, _ = setup
+    c = geom.cylinders
+    tel = Teleop(geom, params)
+    stop = (c.max_length[4] - params.stroke_margin[4] if end > 0
+            else c.min_length[4] + params.stroke_margin[4])
+    y = bk.joints_to_cylinders(geom, _rest(geom))
+    y[4] = stop + end * 0.0005  # half a millimetre past, as a bucket curled to its stop
+    theta = bk.cylinders_to_joints(geom, y)
+    theta[0] = math.radians(20.0)
+    wanted = tel.measured_target(theta)
+    assert tel.setpoints_for(wanted) is None
+    # The last target at swing 0, its bucket at the stop as a bisection leaves it.
+    y[4] = stop - end * 1e-6
+    tel.last_reachable = tel.measured_target(bk.cylinders_to_joints(geom, y))
+    target, y_sent = tel.reachable(wanted)
+    assert target[0] == pytest.approx(wanted[0], abs=1e-9)
+    tip, tip_wanted = target_to_pose(target)[0], target_to_pose(wanted)[0]
+    assert math.dist(tip, tip_wanted) < 0.01  # the bucket turned back by that only
+    assert np.allclose(tel.setpoints_for(target), y_sent, atol=1e-9)
+    assert y_sent[4] == pytest.approx(stop, abs=1e-9)
+
+
 def test_digging_force_is_the_soil_not_the_steel(setup):
     geom, params, model = setup
     theta = _rest(geom)

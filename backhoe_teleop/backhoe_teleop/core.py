@@ -356,11 +356,13 @@ class Teleop:
         reach = p[0] * math.cos(theta[0]) + p[1] * math.sin(theta[0])
         return np.array([float(theta[0]), p[2], reach, phi])
 
-    def setpoints_for(self, target):
+    def setpoints_for(self, target, bucket_to_its_stop=False):
         """
         Return cylinder lengths for a target.
 
         None if no pose inside the strokes (less the margin) reaches it.
+        bucket_to_its_stop: the bucket's angle may be past its cylinder's stroke, the
+        length returned then that stroke's end (less the margin).
         """
         # The planar arm in the swing-0 plane, then the target's swing: the reverse
         # displacement analysis (eqs. 17-25) without eq. 17's folding of theta_1.  Plain
@@ -370,24 +372,38 @@ class Teleop:
             return None
         theta = bk.reverse_kinematics(self.geom, (r, 0.0, h), phi, check=False)
         theta[0] = sw
+        free = 1 if bucket_to_its_stop else 0  # the bucket's joint and cylinder unchecked
         # Inside the joint range the strokes allow (where the bucket's four-bar closes),
         # then inside the strokes less the margin; NaN fails both comparisons.
-        if not all(lo <= t <= hi for t, lo, hi in zip(theta.tolist(), *self._joint_range)):
+        joints = theta.tolist()[:4 - free]
+        if not all(lo <= t <= hi for t, lo, hi in zip(joints, *self._joint_range)):
             return None
         y = bk.joints_to_cylinders(self.geom, theta, check=False)
-        if not all(lo <= v <= hi for v, lo, hi in zip(y.tolist(), *self._y_range)):
+        if not all(lo <= v <= hi for v, lo, hi in zip(y.tolist()[:5 - free], *self._y_range)):
             return None
+        if free:
+            if not math.isfinite(y[4]):  # the four-bar does not close
+                return None
+            y[4] = min(max(y[4], self._y_range[0][4]), self._y_range[1][4])
         return y
 
     def reachable(self, wanted):
         """
         Return the wanted target, or the reachable one nearest to it, and its setpoints.
 
-        The nearest on the way from the last reachable target (bisection).
+        When only the bucket's angle is past its cylinder's stroke, the target with the
+        bucket at that stroke's end (eqs. 7-12 from that length): a bucket curled to its
+        stop carries its load through the swing, and every target on the way from the
+        last reachable one asks the same curl, so a bisection toward them would hold the
+        swing too.  Else the nearest on the way from the last reachable target
+        (bisection).
         """
         y = self.setpoints_for(wanted)
         if y is not None or self.last_reachable is None:
             return wanted, y
+        y = self.setpoints_for(wanted, bucket_to_its_stop=True)
+        if y is not None:
+            return self.measured_target(bk.cylinders_to_joints(self.geom, y, check=False)), y
         lo, hi = 0.0, 1.0
         base = self.last_reachable
         best = (base, self.setpoints_for(base))
