@@ -384,7 +384,7 @@ class Teleop:
         if free:
             if not math.isfinite(y[4]):  # the four-bar does not close
                 return None
-            y[4] = min(max(y[4], self._y_range[0][4]), self._y_range[1][4])
+            y[4] = _clip(float(y[4]), self._y_range[0][4], self._y_range[1][4])
         return y
 
     def reachable(self, wanted):
