@@ -21,6 +21,8 @@ def pytest_configure(config):
     config.addinivalue_line(
         "markers", "realtime: the five-process closed loop, which needs the simulator in "
         "real time beside four other processes (numba; .ci/run's job without it leaves these out)")
+
+
 _domain = itertools.count(1 + (os.getpid() % 40) * 5)
 
 
