@@ -22,6 +22,7 @@ from rclpy.node import Node
 from std_msgs.msg import Bool
 
 import backhoe_kinematics as bk
+from backhoe_dynamics.params import load_dynamics_params
 from backhoe_kinematics.parameters import params_path
 from backhoe_teleop import load_teleop_params
 from conftest import wait_for
@@ -31,6 +32,12 @@ from ros2run import ros2_run, stop  # noqa: E402
 
 GEOM = bk.load_geometry("jd47")
 TELEOP = load_teleop_params("touch_jd47")
+# The fastest a cylinder with closed valves can sag (m/s): the leakage across its piston
+# at the relief pressure, made up by the smaller (rod-side) area.  With the load held,
+# the chambers' flows balance at |y_dot| = q (A_h / V_h + A_r / V_r) / (A_h^2 / V_h +
+# A_r^2 / V_r), which is below q / A_r.  A valve left open moves it at decimetres per second.
+_HYD = load_dynamics_params("jd47").hydraulics
+SAG_LIMIT = _HYD.leakage * GEOM.cylinders.relief_pressure / GEOM.cylinders.area_rod
 
 
 class Bench(Node):
@@ -142,14 +149,16 @@ def test_teleop_killed_mid_dig_the_arm_holds_and_a_new_teleop_ramps_from_it(ros,
         assert wait_for(lambda: b.said("dynamics_sim", "timed out", d), timeout=60)
         k1 = len(b.state)
         assert wait_for(lambda: len(b.state) > k1 + 100, timeout=60)  # 0.5 s of readings
-        y_rest = b.state[-1]
-        assert wait_for(lambda: len(b.state) > k1 + 300, timeout=60)
-        held = b.state[-1]
+        y_rest, t_rest = b.state[-1], b.state_stamp[-1]
+        assert wait_for(lambda: b.state_stamp[-1] >= t_rest + 1.0, timeout=60)
+        held, t_held = b.state[-1], b.state_stamp[-1]
         # ...having moved no more than the speed limits allow for the timeout and the
-        # valves' closing, and stays there (the oil's give only).
+        # valves' closing, and stays there: it sags only as fast as the pistons' leakage
+        # lets it, by the stamps (a slow simulator's readings span more than their rate).
         moved = np.abs(y_rest - y_kill)
         assert np.all(moved <= TELEOP.speed_limit * 0.3), moved
-        assert np.max(np.abs(held - y_rest)) < 2e-3
+        sag = np.abs(held - y_rest) / (t_held - t_rest)
+        assert np.all(sag <= SAG_LIMIT), (sag, SAG_LIMIT)
         assert k < k1 and max(b.cmd_stamp) < t_kill + 0.05  # nobody commanded since
         # A new teleop, the player still playing: it anchors where the arm is and ramps.
         t_restart = time.time()
@@ -187,7 +196,8 @@ def test_teleop_killed_mid_dig_the_arm_holds_and_a_new_teleop_ramps_from_it(ros,
         assert share.max() < 1.0, (
             f"step {steps[worst] * 1e3:.1f} mm of cylinder {worst[1]} at command {worst[0]} "
             f"of {len(new)}, {stamps[worst[0] + 1] - stamps[worst[0]]:.3f} s after the one before")
-        print(f"after the kill: moved {np.round(moved * 1e3, 1)} mm, then {np.max(np.abs(held - y_rest)) * 1e3:.2f} mm; "
+        print(f"after the kill: moved {np.round(moved * 1e3, 1)} mm, then sagged at "
+              f"{np.round(sag * 1e3, 2)} mm/s over {t_held - t_rest:.2f} s; "
               f"new teleop's first command heard {s0 - t_drive:.3f} s after it drove, "
               f"{np.max(np.abs(new[0] - then)) * 1e3:.1f} mm from the lengths then, "
               f"largest step {np.max(np.abs(np.diff(new, axis=0))) * 1e3:.2f} mm")
