@@ -19,7 +19,6 @@ import os
 import shutil
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -34,22 +33,39 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
+from backhoe_bag.bagfile import BagError, topic_messages, typed_reader  # noqa: E402
 from ros2run import ros2_run, stop  # noqa: E402
+
+TRUTH, MEASURED = "/backhoe/sim/joint_states", "/backhoe/joint_states"
+BUCKET = "/backhoe/sim/bucket/state"
 
 
 class Observer(Node):
+    """
+    The demo's eyes: counts the messages heard on the topics it listens to.
+
+    It listens only while the nodes come up and after the cycle, and is spun only by
+    _wait: through the cycle the demo takes no CPU from the five processes, which on a
+    2-core machine have none to spare.  What it checks of the run it reads from the bag.
+    """
+
     def __init__(self):
         super().__init__("demo_observer")
-        self.truth, self.measured, self.sim_bucket = {}, {}, 0
-        key = lambda m: (m.header.stamp.sec, m.header.stamp.nanosec)  # noqa: E731
-        self.create_subscription(JointState, "/backhoe/sim/joint_states",
-                                 lambda m: self.truth.__setitem__(key(m), np.array(m.position)), 100)
-        self.create_subscription(JointState, "/backhoe/joint_states",
-                                 lambda m: self.measured.__setitem__(key(m), np.array(m.position)), 100)
-        self.create_subscription(BucketState, "/backhoe/sim/bucket/state", self.on_bucket, 100)
+        self.heard, self.subs = {}, []
 
-    def on_bucket(self, _msg) -> None:
-        self.sim_bucket += 1
+    def listen(self, topics: dict) -> None:
+        """Count, from now, the messages on topics (name -> type); raw, so none is decoded."""
+        self.heard = dict.fromkeys(topics, 0)
+        self.subs = [self.create_subscription(cls, t, lambda _m, t=t: self.count(t), 100, raw=True)
+                     for t, cls in topics.items()]
+
+    def count(self, topic: str) -> None:
+        self.heard[topic] += 1
+
+    def deafen(self) -> None:
+        for sub in self.subs:
+            self.destroy_subscription(sub)
+        self.subs = []
 
 
 def main() -> int:
@@ -90,27 +106,28 @@ def main() -> int:
     obs = Observer()
     executor = SingleThreadedExecutor()
     executor.add_node(obs)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
-    spinner.start()
+    spin = lambda: executor.spin_once(timeout_sec=0.05)  # noqa: E731
     codes, interrupted = {}, False
     try:
         # Up when the machine's state and joints flow and the recorder subscribes them
         # (it looks for topics twice a second); generous limits, for a first start that
         # compiles the simulator's kernels on a busy machine.
-        recorded = ("/backhoe/cylinders/state", "/backhoe/joint_states")
-        if not _wait(lambda: obs.truth and obs.measured and all(
+        obs.listen({TRUTH: JointState, MEASURED: JointState})
+        recorded = ("/backhoe/cylinders/state", MEASURED)
+        if not _wait(lambda: all(obs.heard.values()) and all(
                 any(i.node_name == "backhoe_record" for i in obs.get_subscriptions_info_by_topic(t))
-                for t in recorded), procs, 120):
+                for t in recorded), procs, 120, spin):
             print("demo: the nodes did not come up", file=sys.stderr)
             return 1
+        obs.deafen()
         procs["haptic_player"] = ros2_run("backhoe_teleop", "haptic_player", "--ros-args", "-p",
                                           f"rate:={args.stylus_rate}", "-p",
                                           f"mode:={args.mode}", "-p",
                                           f"force_delay:={args.force_delay}", **quiet)
         codes["haptic_player"] = procs["haptic_player"].wait(timeout=300)
-        n = obs.sim_bucket  # the machine's last moves, then stop
+        obs.listen({BUCKET: BucketState})  # the machine's last moves, then stop
         nodes = {k: v for k, v in procs.items() if k != "haptic_player"}
-        _wait(lambda: obs.sim_bucket > n + 50, nodes, 30)
+        _wait(lambda: obs.heard[BUCKET] > 50, nodes, 30, spin)
     except KeyboardInterrupt:
         interrupted = True
     finally:
@@ -118,15 +135,13 @@ def main() -> int:
             if name in procs:
                 codes[name] = stop(procs[name])
         executor.shutdown()
-        spinner.join(timeout=5)
         obs.destroy_node()
         rclpy.try_shutdown()
 
-    common = sorted(set(obs.truth) & set(obs.measured))
-    agree = max(float(np.max(np.abs(obs.truth[k] - obs.measured[k]))) for k in common) if common else float("nan")
-    print(f"demo: cylinder_to_joint vs simulator ground truth: max |dtheta| {agree:.2e} rad "
-          f"over {len(common)} readings")
     rec_out = procs["record"].stdout.read() if procs["record"].stdout else ""
+    agree, common = _agreement(out)
+    print(f"demo: cylinder_to_joint vs simulator ground truth: max |dtheta| {agree:.2e} rad "
+          f"over {common} readings")
     print("demo: " + rec_out.strip().replace("\n", "\ndemo: "))
     print(f"demo: exit codes {codes}")
     r = subprocess.run([sys.executable, "-m", "backhoe_bag.plot", str(out), "--out", str(args.out)],
@@ -142,13 +157,35 @@ def main() -> int:
     return 0 if ok else 1
 
 
-def _wait(condition, procs, timeout: float) -> bool:
-    """Wait until condition() holds (True), a process ends or timeout s pass (False)."""
+def _agreement(bag: Path) -> tuple:
+    """
+    Return (max |theta - truth| rad, readings compared) from the bag.
+
+    The kinematics node's joints against the simulator's at the same stamps; NaN when
+    none match.
+    """
+    joints = {TRUTH: {}, MEASURED: {}}
+    try:
+        with typed_reader(bag) as reader:
+            for conn, _, raw in topic_messages(reader, tuple(joints)):
+                m = reader.deserialize(raw, conn.msgtype)
+                joints[conn.topic][(m.header.stamp.sec, m.header.stamp.nanosec)] = m.position
+    except BagError as exc:
+        print(f"demo: {exc}", file=sys.stderr)
+    common = set(joints[TRUTH]) & set(joints[MEASURED])
+    if not common:
+        return float("nan"), 0
+    return max(float(np.max(np.abs(np.subtract(joints[TRUTH][k], joints[MEASURED][k]))))
+               for k in common), len(common)
+
+
+def _wait(condition, procs, timeout: float, spin) -> bool:
+    """Spin until condition() holds (True), a process ends or timeout s pass (False)."""
     end = time.monotonic() + timeout
     while not condition():
         if time.monotonic() > end or any(p.poll() is not None for p in procs.values()):
             return False
-        time.sleep(0.05)
+        spin()
     return True
 
 
