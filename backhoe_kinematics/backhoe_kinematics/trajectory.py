@@ -91,9 +91,14 @@ class Trajectory:
         r, z, phi, sw = (q[..., i] for i in range(4))
         rd, zd, _, swd = (qd[..., i] for i in range(4))
         c, s = np.cos(sw), np.sin(sw)
-        p = np.stack([r * c, r * s, z], axis=-1)
         v = np.stack([rd * c - r * s * swd, rd * s + r * c * swd, zd], axis=-1)
-        return p, phi, v
+        return self.tip(q), phi, v
+
+    @staticmethod
+    def tip(q):
+        """Return the tip position (…, 3) m of q (…, 4) = (r, z, phi, swing) of :meth:`rzps`."""
+        r, z, sw = q[..., 0], q[..., 1], q[..., 3]
+        return np.stack([r * np.cos(sw), r * np.sin(sw), z], axis=-1)
 
     def waypoint_tips(self) -> list:
         """Return (name, bucket tip position (3,) m) of each waypoint, scaled as sampled."""

@@ -178,11 +178,25 @@ class RateIntent:
         pos, pitch = cycle_in_device_space(teleop_params, cycle, 0.0)
         self.rest = (np.asarray(pos, dtype=float), float(pitch))
         self.seen = None  # the bucket, machine axes (swing, height, reach, phi)
+        self.seen_tip = None  # its tip (3,) m
+        self._at = (None, None)  # (phase, the cycle's (q, q_dot) there)
 
     def see(self, target) -> None:
         """Take what the operator sees of the bucket: (swing rad, height m, reach m, phi rad)."""
         t = np.asarray(target, dtype=float)
-        self.seen = t if t.shape == (4,) and np.all(np.isfinite(t)) else self.seen
+        if t.shape == (4,) and np.all(np.isfinite(t)):
+            self.seen, self.seen_tip = t, target_to_pose(t)[0]
+
+    def _cycle_at(self, phase: float) -> tuple:
+        """
+        Return the cycle's (q, q_dot) at phase (Trajectory.rzps), kept for the next call.
+
+        The operator asks the pace at the phase it asked the intent at the step before:
+        at 1 kHz, computing it twice cost a third of the operator's step.
+        """
+        if phase != self._at[0]:
+            self._at = (phase, self.cycle.rzps(phase))
+        return self._at[1]
 
     def pace(self, phase: float) -> float:
         """
@@ -195,12 +209,12 @@ class RateIntent:
         """
         if self.seen is None:
             return 1.0
-        lag = math.dist(target_to_pose(self.seen)[0], self.cycle.sample(phase)[0])
+        lag = math.dist(self.seen_tip, self.cycle.tip(self._cycle_at(phase)[0]))
         lo, scale = self.wait
         return 1.0 / (1.0 + max(lag - lo, 0.0) / scale)
 
     def __call__(self, phase: float) -> tuple:
-        (r, z, phi, sw), (rd, zd, phid, swd) = (np.asarray(v) for v in self.cycle.rzps(phase))
+        (r, z, phi, sw), (rd, zd, phid, swd) = (np.asarray(v) for v in self._cycle_at(phase))
         rate = np.array([swd, zd, rd, phid])
         if self.seen is not None:
             rate = rate + self.k * (np.array([sw, z, r, phi]) - self.seen)
