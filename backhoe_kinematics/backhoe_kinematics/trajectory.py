@@ -9,6 +9,7 @@ pivot); ``scale`` stretches it in r and z for a bigger machine.
 """
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 import math
 
@@ -57,6 +58,7 @@ class Trajectory:
     def __init__(self, waypoints=DIGGING_CYCLE, scale: float = 1.0):
         self.waypoints = tuple(waypoints)
         self.times = np.cumsum([w.duration for w in self.waypoints])
+        self._ends = self.times.tolist()
         self._q = np.array([[w.r * scale, w.z * scale, w.phi, w.swing] for w in self.waypoints])
 
     @property
@@ -75,14 +77,19 @@ class Trajectory:
         The cycle in the machine's own coordinates (reach from the swing axis, height,
         bucket angle of eq. 16, swing theta_1), per s.
         """
-        t = np.clip(np.asarray(t, dtype=float), 0.0, self.duration)
-        k = np.clip(np.searchsorted(self.times, t, side='right'), 1, len(self.times) - 1)
+        last = len(self.times) - 1
+        if isinstance(t, float):  # one time (the player's operator, at 1 kHz): no arrays
+            t = min(max(t, 0.0), self.duration)
+            k = min(max(bisect.bisect_right(self._ends, t), 1), last)
+        else:
+            t = np.clip(np.asarray(t, dtype=float), 0.0, self.duration)
+            k = np.clip(np.searchsorted(self.times, t, side='right'), 1, last)
         t0, t1 = self.times[k - 1], self.times[k]
         s = (t - t0) / (t1 - t0)
         q0, q1 = self._q[k - 1], self._q[k]
         dq = q1 - q0
-        q = q0 + _min_jerk(s)[..., None] * dq
-        qd = (_min_jerk_rate(s) / (t1 - t0))[..., None] * dq
+        q = q0 + np.asarray(_min_jerk(s))[..., None] * dq
+        qd = np.asarray(_min_jerk_rate(s) / (t1 - t0))[..., None] * dq
         return q, qd
 
     def sample(self, t):
