@@ -64,3 +64,15 @@ def test_the_jd47_can_follow_the_cycle():
     speed = np.abs(np.gradient(y, t, axis=0)).max(axis=0)
     assert np.all(speed <= 0.85 * limit), speed / limit
     assert np.all(speed[2:] >= 0.5 * limit[2:])  # and not needlessly slow
+
+
+def test_one_time_gives_what_an_array_of_times_gives():
+    # rzps takes a float apart from arrays (the operator asks one time at 1 kHz).
+    cycle = digging_cycle()
+    t = np.concatenate([[-1.0, 0.0, cycle.duration, cycle.duration + 1.0], cycle.times,
+                        np.linspace(0.0, cycle.duration, 997)])
+    q, qd = cycle.rzps(t)
+    for k, tk in enumerate(t):
+        q1, qd1 = cycle.rzps(float(tk))
+        np.testing.assert_allclose(q1, q[k], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(qd1, qd[k], rtol=0, atol=1e-12)
