@@ -118,13 +118,23 @@ def test_without_commands_the_valves_close_and_the_arm_holds(rig):
     target[3] -= 0.1
     op.hold_for(0.3, target)  # stop while the stick is on its way
     assert sim.sim.command.active
-    assert wait_for(lambda: not sim.sim.command.active, timeout=60)
-    # The valves close (spool lag, oil compressing): the arm comes to rest, then stays.
-    assert wait_for(lambda: np.max(np.abs(op.states[-1].velocity)) < 2e-3, timeout=60)
-    n = len(op.states)
-    before = np.array(op.states[-1].length)
-    assert wait_for(lambda: len(op.states) > n + 50, timeout=60)  # 50 readings later
-    after = np.array(op.states[-1].length)
+
+    def held():
+        """(before, after) over 50 readings with the valves shut; None if a command came."""
+        taken = sim.commands
+        assert wait_for(lambda: not sim.sim.command.active, timeout=60)
+        # The valves close (spool lag, oil compressing): the arm comes to rest, then stays.
+        assert wait_for(lambda: np.max(np.abs(op.states[-1].velocity)) < 2e-3, timeout=60)
+        n = len(op.states)
+        before = np.array(op.states[-1].length)
+        assert wait_for(lambda: len(op.states) > n + 50, timeout=60)  # 50 readings later
+        # A starved executor may take a queued command after the timeout closed the
+        # valves: it opens them again, and that window says nothing of the hold.
+        return (before, np.array(op.states[-1].length)) if sim.commands == taken else None
+    # The queue holds 10 commands: after as many spoiled windows, none is left.
+    window = next((w for w in (held() for _ in range(11)) if w is not None), None)
+    assert window is not None, "commands still coming after 11 windows"
+    before, after = window
     assert np.max(np.abs(after - before)) < 1e-3  # holds (leakage sag only)
     assert wait_for(lambda: any("timed out" in d.message for d in op.diags), timeout=60)
 
