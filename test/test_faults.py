@@ -143,7 +143,6 @@ def test_teleop_killed_mid_dig_the_arm_holds_and_a_new_teleop_ramps_from_it(ros,
         t_kill = time.time()
         _kill(procs["teleop"])
         k, d = len(b.state), len(b.diag)
-        y_kill = b.state[-1]
         # The simulator's command timeout closes the valves: the arm comes to rest...
         # (said since the kill: a loaded machine may have timed out mid-dig before)
         assert wait_for(lambda: b.said("dynamics_sim", "timed out", d), timeout=60)
@@ -152,11 +151,16 @@ def test_teleop_killed_mid_dig_the_arm_holds_and_a_new_teleop_ramps_from_it(ros,
         y_rest, t_rest = b.state[-1], b.state_stamp[-1]
         assert wait_for(lambda: b.state_stamp[-1] >= t_rest + 1.0, timeout=60)
         held, t_held = b.state[-1], b.state_stamp[-1]
-        # ...having moved no more than the speed limits allow for the timeout and the
-        # valves' closing, and stays there: it sags only as fast as the pistons' leakage
-        # lets it, by the stamps (a slow simulator's readings span more than their rate).
-        moved = np.abs(y_rest - y_kill)
-        assert np.all(moved <= TELEOP.speed_limit * 0.3), moved
+        # ...going on to the setpoints it lagged when the teleop last commanded (mid-dig,
+        # centimetres), and past them or where it was then by no more than the speed limits
+        # allow for the timeout and the valves' closing: both by the stamps, which a
+        # starved machine delivers here late.  It stays there: it sags only as fast as the
+        # pistons' leakage lets it (a slow simulator's readings span more than their rate).
+        last = int(np.argmax(b.cmd_stamp))
+        y_last = b.state[min(np.searchsorted(b.state_stamp, b.cmd_stamp[last]), len(b.state) - 1)]
+        lo, hi = np.minimum(y_last, b.cmd[last]), np.maximum(y_last, b.cmd[last])
+        beyond = np.maximum(lo - y_rest, y_rest - hi)
+        assert np.all(beyond <= TELEOP.speed_limit * 0.3), (beyond, y_rest - y_last)
         sag = np.abs(held - y_rest) / (t_held - t_rest)
         assert np.all(sag <= SAG_LIMIT), (sag, SAG_LIMIT)
         assert k < k1 and max(b.cmd_stamp) < t_kill + 0.05  # nobody commanded since
@@ -196,7 +200,9 @@ def test_teleop_killed_mid_dig_the_arm_holds_and_a_new_teleop_ramps_from_it(ros,
         assert share.max() < 1.0, (
             f"step {steps[worst] * 1e3:.1f} mm of cylinder {worst[1]} at command {worst[0]} "
             f"of {len(new)}, {stamps[worst[0] + 1] - stamps[worst[0]]:.3f} s after the one before")
-        print(f"after the kill: moved {np.round(moved * 1e3, 1)} mm, then sagged at "
+        print(f"after the kill: {np.round((y_rest - y_last) * 1e3, 1)} mm from the lengths at "
+              f"the last command, {np.round(np.maximum(beyond, 0) * 1e3, 1)} mm beyond them "
+              f"and its setpoints, then sagged at "
               f"{np.round(sag * 1e3, 2)} mm/s over {t_held - t_rest:.2f} s; "
               f"new teleop's first command heard {s0 - t_drive:.3f} s after it drove, "
               f"{np.max(np.abs(new[0] - then)) * 1e3:.1f} mm from the lengths then, "
