@@ -1,5 +1,6 @@
-"""Faults survived, with real processes: the teleop or the simulator killed and
-restarted, a stylus stream that stops, sends NaN or jumps, malformed parameter files.
+"""Faults survived, with real processes: the teleop killed, or stopped and restarted,
+the simulator killed and restarted, a stylus stream that stops, sends NaN or jumps,
+malformed parameter files.
 (The recorder killed with SIGKILL is test_bag's.)  Every wait is on a condition."""
 from __future__ import annotations
 
@@ -134,12 +135,16 @@ def _inside_the_strokes(cmds):
     return bool(np.all(L >= c.min_length) and np.all(L <= c.max_length))
 
 
-def test_teleop_killed_mid_dig_the_arm_holds_and_a_new_teleop_ramps_from_it(ros, tmp_path):
+def _mid_dig(b):
+    """Wait until the commands have moved a cylinder by 5 cm: mid-cycle."""
+    assert wait_for(lambda: len(b.cmd) > 10, timeout=180)
+    y0 = b.cmd[0]
+    assert wait_for(lambda: np.max(np.abs(b.cmd[-1] - y0)) > 0.05, timeout=120)
+
+
+def test_teleop_killed_mid_dig_the_arm_holds(ros):
     with _loop(ros, "dynamics_sim", "cylinder_to_joint", "teleop", "haptic_player") as (b, procs):
-        # Mid-cycle: the commands have moved a cylinder by 5 cm.
-        assert wait_for(lambda: len(b.cmd) > 10, timeout=180)
-        y0 = b.cmd[0]
-        assert wait_for(lambda: np.max(np.abs(b.cmd[-1] - y0)) > 0.05, timeout=120)
+        _mid_dig(b)
         t_kill = time.time()
         _kill(procs["teleop"])
         k, d = len(b.state), len(b.diag)
@@ -164,6 +169,21 @@ def test_teleop_killed_mid_dig_the_arm_holds_and_a_new_teleop_ramps_from_it(ros,
         sag = np.abs(held - y_rest) / (t_held - t_rest)
         assert np.all(sag <= SAG_LIMIT), (sag, SAG_LIMIT)
         assert k < k1 and max(b.cmd_stamp) < t_kill + 0.05  # nobody commanded since
+        print(f"after the kill: {np.round((y_rest - y_last) * 1e3, 1)} mm from the lengths at "
+              f"the last command, {np.round(np.maximum(beyond, 0) * 1e3, 1)} mm beyond them "
+              f"and its setpoints, then sagged at {np.round(sag * 1e3, 2)} mm/s over "
+              f"{t_held - t_rest:.2f} s")
+
+
+def test_teleop_stopped_mid_dig_a_new_teleop_ramps_from_the_held_arm(ros, tmp_path):
+    # Stopped as an operator stops it (Ctrl-C), not killed: a participant killed with
+    # SIGKILL can leave Fast DDS's shared-memory ports so that a process started after it
+    # never hears one of the others (eProsima/Fast-DDS#5469; README, "After a crash").
+    with _loop(ros, "dynamics_sim", "cylinder_to_joint", "teleop", "haptic_player") as (b, procs):
+        _mid_dig(b)
+        d = len(b.diag)
+        assert stop(procs["teleop"]) == 0
+        assert wait_for(lambda: b.said("dynamics_sim", "timed out", d), timeout=60)
         # A new teleop, the player still playing: it anchors where the arm is and ramps.
         t_restart = time.time()
         log = open(tmp_path / "teleop.log", "w")
@@ -200,11 +220,7 @@ def test_teleop_killed_mid_dig_the_arm_holds_and_a_new_teleop_ramps_from_it(ros,
         assert share.max() < 1.0, (
             f"step {steps[worst] * 1e3:.1f} mm of cylinder {worst[1]} at command {worst[0]} "
             f"of {len(new)}, {stamps[worst[0] + 1] - stamps[worst[0]]:.3f} s after the one before")
-        print(f"after the kill: {np.round((y_rest - y_last) * 1e3, 1)} mm from the lengths at "
-              f"the last command, {np.round(np.maximum(beyond, 0) * 1e3, 1)} mm beyond them "
-              f"and its setpoints, then sagged at "
-              f"{np.round(sag * 1e3, 2)} mm/s over {t_held - t_rest:.2f} s; "
-              f"new teleop's first command heard {s0 - t_drive:.3f} s after it drove, "
+        print(f"new teleop's first command heard {s0 - t_drive:.3f} s after it drove, "
               f"{np.max(np.abs(new[0] - then)) * 1e3:.1f} mm from the lengths then, "
               f"largest step {np.max(np.abs(np.diff(new, axis=0))) * 1e3:.2f} mm")
         assert _inside_the_strokes(b.cmd)
