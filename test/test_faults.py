@@ -52,8 +52,8 @@ class Bench(Node):
         self.create_subscription(CylinderCommand, "/backhoe/cylinders/command", self.on_cmd, 100)
         self.state_stamp = []  # each reading's stamp (s)
         self.create_subscription(CylinderState, "/backhoe/cylinders/state", self.on_state, 100)
-        self.create_subscription(WrenchStamped, "/haptic/force_feedback", lambda m: self.force.append(
-            np.array([m.wrench.force.x, m.wrench.force.y, m.wrench.force.z])), 100)
+        self.force_stamp = []  # each force's stamp: the stylus pose's it answers (s)
+        self.create_subscription(WrenchStamped, "/haptic/force_feedback", self.on_force, 100)
         self.create_subscription(DiagnosticArray, "/diagnostics", lambda m: self.diag.extend(
             (s.name, s.level, s.message) for s in m.status), 100)
         self.pub_pose = self.create_publisher(PoseStamped, "/haptic/pose", 10)
@@ -65,6 +65,10 @@ class Bench(Node):
     def on_cmd(self, m):
         self.cmd_stamp.append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)
         self.cmd.append(np.array(m.length))
+
+    def on_force(self, m):
+        self.force_stamp.append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)
+        self.force.append(np.array([m.wrench.force.x, m.wrench.force.y, m.wrench.force.z]))
 
     def on_state(self, m):
         self.state.append(np.array(m.length))
@@ -235,10 +239,13 @@ def test_simulator_killed_the_teleop_stops_and_drives_again_on_the_next_press(ro
         # The kinematics node reports stale input; the teleop stops commanding.
         assert wait_for(lambda: b.said("cylinder_to_joint", "stale", d), timeout=60)
         assert wait_for(lambda: b.said("teleop", "cylinder state lost", d), timeout=60)
-        n, f = len(b.cmd), len(b.force)
+        # What answers a pose sent after this was heard (by the stamps: a starved machine
+        # may deliver here, after the diagnostics, what the teleop sent before).
+        t_lost, f = time.time(), len(b.force)
         assert wait_for(lambda: len(b.force) > f + 200, timeout=60)  # 1 s of poses
-        assert len(b.cmd) == n, "the teleop kept commanding a machine it cannot see"
-        assert all(np.all(x == 0) for x in b.force[f:])
+        assert max(b.cmd_stamp) < t_lost, "the teleop kept commanding a machine it cannot see"
+        after = [x for x, s in zip(list(b.force), list(b.force_stamp)) if s >= t_lost]
+        assert after and all(np.all(x == 0) for x in after)
         # The simulator back, the deadman still pressed: held, no command yet.
         d = len(b.diag)
         procs.update(_start(ros, "dynamics_sim"))
