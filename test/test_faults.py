@@ -143,7 +143,8 @@ def _mid_dig(b):
     """Wait until the commands have moved a cylinder by 5 cm: mid-cycle."""
     assert wait_for(lambda: len(b.cmd) > 10, timeout=180)
     y0 = b.cmd[0]
-    assert wait_for(lambda: np.max(np.abs(b.cmd[-1] - y0)) > 0.05, timeout=120)
+    assert wait_for(lambda: np.max(np.abs(b.cmd[-1] - y0)) > 0.05, timeout=120), (
+        np.abs(b.cmd[-1] - y0), len(b.cmd), [(n, m) for n, _, m in b.diag[-8:]])
 
 
 def test_teleop_killed_mid_dig_the_arm_holds(ros):
@@ -281,7 +282,8 @@ def test_a_stylus_that_stops_sends_nan_or_jumps_holds_the_machine(ros):
             b.hand = (0.0, 0.0, 0.0)  # back to normal: driving again
             # Said after the hold was (a "driving" said before it, on a busy machine,
             # would start the next fault in this hold, whose clutch takes any jump).
-            assert wait_for(lambda: b.said("teleop", "driving", d), timeout=60)
+            assert wait_for(lambda: b.said("teleop", "driving", d), timeout=60), (
+                reason, [m for n, _, m in b.diag[d:] if "teleop" in n][-5:])
         assert _inside_the_strokes(b.cmd)
         assert max(np.linalg.norm(x) for x in b.force) <= TELEOP.max_force + 1e-9
 
