@@ -41,6 +41,11 @@ _HYD = load_dynamics_params("jd47").hydraulics
 SAG_LIMIT = _HYD.leakage * GEOM.cylinders.relief_pressure / GEOM.cylinders.area_rod
 
 
+def _stamp(m) -> float:
+    """A message's header stamp (s)."""
+    return m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+
+
 class Bench(Node):
     """The test's eyes, and its hand on the stylus when no player runs."""
 
@@ -63,16 +68,16 @@ class Bench(Node):
         self.create_timer(0.005, self.tick)  # a 200 Hz stylus
 
     def on_cmd(self, m):
-        self.cmd_stamp.append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)
+        self.cmd_stamp.append(_stamp(m))
         self.cmd.append(np.array(m.length))
 
     def on_force(self, m):
-        self.force_stamp.append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)
+        self.force_stamp.append(_stamp(m))
         self.force.append(np.array([m.wrench.force.x, m.wrench.force.y, m.wrench.force.z]))
 
     def on_state(self, m):
         self.state.append(np.array(m.length))
-        self.state_stamp.append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)
+        self.state_stamp.append(_stamp(m))
 
     def tick(self):
         if self.hand is None:
