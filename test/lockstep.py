@@ -1,8 +1,10 @@
 """The closed haptic loop in lockstep at 1 kHz, without ROS: operator -> teleop core ->
 simulator -> teleop core -> operator, with a delay on the force path.  The machine's
-speed plays no part, so tests can put numbers on tracking, rendering and stability."""
+speed plays no part, so tests can put numbers on tracking, rendering and stability.
+A Transport puts the rates and delays of processes and DDS between them."""
 from __future__ import annotations
 
+from collections import deque
 import dataclasses
 
 import numpy as np
@@ -13,10 +15,37 @@ from backhoe_dynamics.sim import Command, Simulator
 from backhoe_dynamics.terrain import L_DUMPED
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params, Teleop
-from backhoe_teleop.core import target_to_pose
+from backhoe_teleop.core import Output, target_to_pose
 from backhoe_teleop.hand import load_operator_params, Operator, PositionIntent, RateIntent
+from backhoe_teleop.metrics import session_metrics, soil_contact
 
 DT = 1e-3
+
+
+@dataclasses.dataclass(frozen=True)
+class Transport:
+    """
+    Rates and delays between the parts, in s; the default is lockstep (every step, none).
+
+    state_period: the simulator's readings (1 / its publish rate); state_delay: a reading
+    reaches the teleop this late; pose_period: the teleop steps, and its force reaches
+    the device, once per stylus pose; command_delay: a command reaches the simulator this
+    late; see_delay: the rate-mode operator sees the bucket this late (one reading in
+    each state_period).
+    """
+
+    state_period: float = DT
+    state_delay: float = 0.0
+    pose_period: float = DT
+    command_delay: float = 0.0
+    see_delay: float = 0.0
+
+
+# The five-process demo's on a loaded 2-core machine (tools/demo.py: readings at 200 Hz,
+# poses at 250 Hz); the delays are estimates from its bags, where the loop's messages
+# arrive tens of milliseconds late and the kinematics node's bucket state later still.
+DEMO = Transport(state_period=0.005, state_delay=0.03, pose_period=0.004,
+                 command_delay=0.02, see_delay=0.1)
 
 
 @dataclasses.dataclass
@@ -37,7 +66,8 @@ class Run:
 
 
 def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, operator=None,
-                intent=None, material='', cycles=1, until_done=False, mode='position') -> Run:
+                intent=None, material='', cycles=1, until_done=False, mode='position',
+                transport=Transport()) -> Run:
     """
     Run the loop; intent(phase) -> (device position, pitch), default the report's cycle.
 
@@ -45,7 +75,7 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
     operator starts the cycle again when done, this many times in all; until_done: stop
     when the last cycle is done (duration is then the limit).  Run.sim is the simulator
     at the end (its terrain).  mode 'rate': the teleop in rate mode and the operator a
-    RateIntent that sees the bucket every step.
+    RateIntent that sees the bucket every step, or as transport says.
     """
     geom = bk.load_geometry('jd47')
     tp = teleop or load_teleop_params('touch_jd47')
@@ -65,17 +95,32 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
     left = cycles
     rec = {k: [] for k in ('tip', 'target', 'stylus', 'force', 'soil', 'rendered_soil',
                            'energy', 'damping', 'phase', 'load', 'dumped')}
+    every = {name: max(1, round(getattr(transport, name) / DT))
+             for name in ('state_period', 'pose_period')}
+    readings, seen, commands = deque(), deque(), deque()  # (time sent, what) in flight
+    reading = out = None
     for k in range(n):
         t = k * DT
         y, yd, f, F_soil = sim.readout()
-        if watching is not None:
-            watching.see(core.measured_target(sim.theta))
+        if k % every['state_period'] == 0:
+            readings.append((t, (y.copy(), f.copy(), yd.copy())))
+            if watching is not None:
+                seen.append((t, core.measured_target(sim.theta)))
+        while readings and readings[0][0] + transport.state_delay <= t + 1e-9:
+            reading = readings.popleft()
+        while seen and seen[0][0] + transport.see_delay <= t + 1e-9:
+            watching.see(seen.popleft()[1])
         pos, pitch = hand.step(t, DT)
-        out = core.step(t, (pos, pitch), t, True, False, (y, f, yd), t)
-        if out.length is not None:
-            sim.set_command(Command(out.length, out.velocity))
-        hand.receive(t, out.wrench)
+        if k % every['pose_period'] == 0 and reading is not None:
+            out = core.step(t, (pos, pitch), t, True, False, reading[1], reading[0])
+            if out.length is not None:
+                commands.append((t, Command(out.length, out.velocity)))
+            hand.receive(t, out.wrench)
+        while commands and commands[0][0] + transport.command_delay <= t + 1e-9:
+            sim.set_command(commands.popleft()[1])
         sim.step(DT)
+        if out is None:  # the teleop has heard no reading yet: nothing sent
+            out = Output(None, np.zeros(5), np.zeros(3), None, 'no cylinder state')
         rec['tip'].append(bk.forward_kinematics(geom, sim.theta)[0])
         rec['target'].append(np.full(3, np.nan) if out.target is None
                              else target_to_pose(out.target)[0])
@@ -96,3 +141,22 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
                 break
     return Run(np.arange(len(rec['tip'])) * DT, sim=sim,
                **{k: np.array(v) for k, v in rec.items()})
+
+
+def goal_figures(run: Run, max_force: float) -> dict:
+    """
+    Return the session's figures (metrics.session_metrics) of a run of the report's cycle.
+
+    With 'cycle_s', when the operator's intent reached the cycle's end (NaN if it did
+    not), and 'waypoint_miss_max_m', the largest of the waypoints' misses.
+    """
+    cycle = digging_cycle()
+    driving = ~np.isnan(run.target[:, 0])
+    m = session_metrics((run.t, run.tip), (run.t[driving], run.target[driving]),
+                        (run.t, run.force), max_force,
+                        in_soil=(run.t, soil_contact(run.soil)),
+                        waypoints=cycle.waypoint_tips())
+    done = run.phase >= cycle.duration
+    m['cycle_s'] = float(run.t[np.argmax(done)]) if done.any() else float('nan')
+    m['waypoint_miss_max_m'] = max(m['waypoint_miss_m'].values())
+    return m

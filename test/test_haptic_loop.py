@@ -12,9 +12,9 @@ import pytest
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params
 from backhoe_teleop.core import compression_force, cycle_in_device_space, rendered_magnitude
-from backhoe_teleop.metrics import r_squared, session_metrics, soil_contact
+from backhoe_teleop.metrics import r_squared, soil_contact
 from backhoe_teleop.hand import load_operator_params
-from lockstep import closed_loop, DT
+from lockstep import closed_loop, DT, goal_figures
 
 TELEOP = load_teleop_params('touch_jd47')
 CYCLE = digging_cycle()
@@ -30,12 +30,8 @@ def dig(request):
 
 def test_the_closed_loop_digs_the_cycle_on_its_targets(dig):
     mode, delay, run = dig
-    driving = ~np.isnan(run.target[:, 0])
-    m = session_metrics((run.t, run.tip), (run.t[driving], run.target[driving]),
-                        (run.t, run.force), TELEOP.max_force,
-                        in_soil=(run.t, soil_contact(run.soil)),
-                        waypoints=CYCLE.waypoint_tips())
-    done = run.t[np.argmax(run.phase >= CYCLE.duration)]
+    m = goal_figures(run, TELEOP.max_force)
+    done = m['cycle_s']
     misses = np.array(list(m['waypoint_miss_m'].values()))
     print(f'{mode} mode, delay {delay * 1e3:.0f} ms: tip vs target RMS {m["tip_target_rms_m"] * 1e3:.0f} mm, '
           f'max {m["tip_target_max_m"] * 1e3:.0f} mm; cycle {done:.1f} s '
