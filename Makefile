@@ -6,7 +6,7 @@ SOURCES := $(shell find backhoe_interfaces backhoe_ros backhoe_kinematics backho
 export BACKHOE_PROFILE ?= default
 STAMP := install/.backhoe-built-$(BACKHOE_PROFILE)
 
-.PHONY: setup test demo bench soak dig clean
+.PHONY: setup test demo bench soak dig loop clean
 
 setup: $(STAMP)
 
@@ -30,6 +30,10 @@ soak: $(STAMP)
 # The digging cycle three times in each named soil: soil moved, cycle times, terrain pictures.
 dig: $(STAMP)
 	source ./env.sh && python3 bench/dig.py
+
+# Issue 12's goal 6 in lockstep, with and without the five-process demo's timing (not in CI).
+loop: $(STAMP)
+	source ./env.sh && python3 bench/loop.py
 
 clean:
 	rm -rf build install log
