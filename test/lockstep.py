@@ -42,8 +42,10 @@ class Transport:
 
 
 # The five-process demo's on a loaded 2-core machine (tools/demo.py: readings at 200 Hz,
-# poses at 250 Hz); the delays are estimates from its bags, where the loop's messages
-# arrive tens of milliseconds late and the kinematics node's bucket state later still.
+# poses at 250 Hz).  The delays are estimates, not measured: there both cores are busy
+# and the stylus' poses come at half their rate or less, so every message of the loop
+# waits for its process; the kinematics node's bucket state, which the operator sees,
+# takes one process more.
 DEMO = Transport(state_period=0.005, state_delay=0.03, pose_period=0.004,
                  command_delay=0.02, see_delay=0.1)
 
