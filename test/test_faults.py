@@ -101,22 +101,28 @@ class Bench(Node):
         return None
 
 
-def _start(ros, *names, **extra):
+def _start(ros, *names, logs: Path | None = None, **extra):
+    """Start the named nodes; with logs, each one's stderr to logs/<name>.log."""
     args = {"dynamics_sim": ("backhoe_dynamics", ["-p", "publish_rate:=200.0"]),
             "cylinder_to_joint": ("backhoe_kinematics", []),
             "teleop": ("backhoe_teleop", []),
             "haptic_player": ("backhoe_teleop", ["-p", "rate:=250.0"])}
     out = dict(stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) | extra
-    return {n: ros2_run(args[n][0], n, "--ros-args", *args[n][1], domain_id=ros.domain_id, **out)
-            for n in names}
+    procs = {}
+    for n in names:
+        if logs is not None:
+            out["stderr"] = open(logs / f"{n}.log", "w")
+        procs[n] = ros2_run(args[n][0], n, "--ros-args", *args[n][1],
+                            domain_id=ros.domain_id, **out)
+    return procs
 
 
 @contextmanager
-def _loop(ros, *names):
+def _loop(ros, *names, logs: Path | None = None):
     """The bench and the named processes, all stopped at the end: (bench, processes)."""
     b = ros.add(Bench(ros.context))
     ros.start()
-    procs = _start(ros, *names)
+    procs = _start(ros, *names, logs=logs)
     try:
         yield b, procs
     finally:
@@ -236,14 +242,16 @@ def test_teleop_stopped_mid_dig_a_new_teleop_ramps_from_the_held_arm(ros, tmp_pa
         assert _inside_the_strokes(b.cmd)
 
 
-def test_simulator_gone_the_teleop_stops_and_drives_again_on_the_next_press(ros):
-    with _loop(ros, "dynamics_sim", "cylinder_to_joint", "teleop") as (b, procs):
+def test_simulator_gone_the_teleop_stops_and_drives_again_on_the_next_press(ros, tmp_path):
+    with _loop(ros, "dynamics_sim", "cylinder_to_joint", "teleop", logs=tmp_path) as (b, procs):
         b.hand, b.pressed = (0.0, 0.0, 0.0), True
         assert wait_for(lambda: len(b.cmd) > 50 and len(b.state) > 50, timeout=180)
         d = len(b.diag)
         # Stopped, not killed: to the teleop a crash is the same silence, and a simulator
         # started after a SIGKILL may never be heard (see the teleop's restart above).
-        assert stop(procs["dynamics_sim"]) == 0
+        rc = stop(procs["dynamics_sim"])
+        assert rc == 0, (f"dynamics_sim exited {rc} on Ctrl-C; its stderr ends: "
+                         + (tmp_path / "dynamics_sim.log").read_text()[-3000:])
         # The kinematics node reports stale input; the teleop stops commanding.
         assert wait_for(lambda: b.said("cylinder_to_joint", "stale", d), timeout=60)
         assert wait_for(lambda: b.said("teleop", "cylinder state lost", d), timeout=60)
