@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from concurrent.futures import ProcessPoolExecutor
 import json
+import math
 import os
 from pathlib import Path
 import sys
@@ -21,9 +22,8 @@ import sys
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'test'))
 
-from backhoe_kinematics.trajectory import digging_cycle  # noqa: E402
 from backhoe_teleop import load_teleop_params  # noqa: E402
-from lockstep import closed_loop, DEMO, goal_figures, Transport  # noqa: E402
+from lockstep import closed_loop, DEMO, GOAL_6, goal_figures, Transport  # noqa: E402
 
 FORCE_DELAY = 0.02  # s: goal 6's "stable at 20 ms added delay"
 RUNS = [(mode, name) for mode in ('position', 'rate') for name in ('lockstep', 'demo')]
@@ -34,26 +34,23 @@ def one(mode: str, timing: str) -> dict:
     run = closed_loop(force_delay=FORCE_DELAY, mode=mode, transport=transport)
     m = goal_figures(run, load_teleop_params('touch_jd47').max_force)
     return {'mode': mode, 'timing': timing, **{k: m[k] for k in (
-        'tip_target_rms_m', 'tip_target_max_m', 'cycle_s', 'waypoint_miss_m',
+        'tip_target_rms_m', 'tip_target_max_m', 'cycle_s', 'cycle_x', 'waypoint_miss_m',
         'waypoint_miss_max_m', 'force_at_limit_share_in_soil')}}
 
 
 def main() -> int:
-    nominal = digging_cycle().duration
     with ProcessPoolExecutor(max_workers=min(len(RUNS), os.cpu_count() or 1)) as pool:
         results = list(pool.map(one, *zip(*RUNS)))
     print(f'goal 6 in lockstep, {FORCE_DELAY * 1e3:.0f} ms on the force path; '
           f'"demo": {DEMO}')
     for r in results:
-        x = r['cycle_s'] / nominal  # NaN: the cycle did not end within 1.5x and a second
-        met = (r['tip_target_rms_m'] <= 0.05 and r['tip_target_max_m'] <= 0.15 and x <= 1.5
-               and r['waypoint_miss_max_m'] <= 0.05
-               and r['force_at_limit_share_in_soil'] <= 0.05)
+        x = r['cycle_x']  # NaN: the cycle did not end within 1.5x and a second
+        met = all(r[k] <= limit for k, limit in GOAL_6.items())
         worst = max(r['waypoint_miss_m'], key=r['waypoint_miss_m'].get)
         print(f"{r['mode']:8s} {r['timing']:8s}: tip vs target RMS "
               f"{r['tip_target_rms_m'] * 1e3:3.0f} mm (<= 50), max "
               f"{r['tip_target_max_m'] * 1e3:4.0f} mm (<= 150); cycle "
-              f"{'not done' if x != x else f'{x:.2f}x'} (<= 1.5x); "
+              f"{'not done' if math.isnan(x) else f'{x:.2f}x'} (<= 1.5x); "
               f"waypoints within {r['waypoint_miss_max_m'] * 1e3:4.0f} mm (<= 50; {worst}); "
               f"at the limit in the soil {r['force_at_limit_share_in_soil'] * 100:.1f} % "
               f"(<= 5): {'met' if met else 'NOT met'}", flush=True)

@@ -20,6 +20,11 @@ from backhoe_teleop.hand import load_operator_params, Operator, PositionIntent, 
 from backhoe_teleop.metrics import session_metrics, soil_contact
 
 DT = 1e-3
+# Issue 12's goal 6, each figure of goal_figures at most this: tip vs target RMS and max
+# (m), the cycle's time over its nominal, the worst waypoint's miss (m), the share of
+# in-soil time at the device's limit.
+GOAL_6 = {'tip_target_rms_m': 0.05, 'tip_target_max_m': 0.15, 'cycle_x': 1.5,
+          'waypoint_miss_max_m': 0.05, 'force_at_limit_share_in_soil': 0.05}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -150,7 +155,8 @@ def goal_figures(run: Run, max_force: float) -> dict:
     Return the session's figures (metrics.session_metrics) of a run of the report's cycle.
 
     With 'cycle_s', when the operator's intent reached the cycle's end (NaN if it did
-    not), and 'waypoint_miss_max_m', the largest of the waypoints' misses.
+    not), 'cycle_x', that over the cycle's nominal time, and 'waypoint_miss_max_m', the
+    largest of the waypoints' misses: the figures GOAL_6 bounds.
     """
     cycle = digging_cycle()
     driving = ~np.isnan(run.target[:, 0])
@@ -160,5 +166,6 @@ def goal_figures(run: Run, max_force: float) -> dict:
                         waypoints=cycle.waypoint_tips())
     done = run.phase >= cycle.duration
     m['cycle_s'] = float(run.t[np.argmax(done)]) if done.any() else float('nan')
+    m['cycle_x'] = m['cycle_s'] / cycle.duration
     m['waypoint_miss_max_m'] = max(m['waypoint_miss_m'].values())
     return m
