@@ -8,6 +8,7 @@ import time
 import numpy as np
 from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
 from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.duration import Duration
 from rclpy.node import Node
 from std_msgs.msg import Bool
 
@@ -120,6 +121,24 @@ def test_clutch_and_no_state(ros):
     steps = np.abs(np.diff(np.array(after), axis=0))
     assert np.all(steps <= node.params.speed_limit * 0.02 + 1e-9)  # no jump, only the ramp
     assert all(np.linalg.norm(f) <= node.params.max_force + 1e-9 for f in st.forces)
+
+
+def test_a_reading_is_dated_by_its_stamp_up_to_the_prediction_horizon(ros):
+    """A reading stamped 30 ms ago was taken 30 ms before it came; one stamped long ago
+    (a driver whose clock is not this machine's) or in the future, at most the
+    prediction horizon before, and never after it came."""
+    node, st, y, msg = _rig(ros)
+    horizon = node.params.prediction_horizon
+    for late, counted in ((0.03, 0.03), (1e4, horizon), (-5.0, 0.0)):
+        before = node.state_time
+        sent = time.monotonic()
+        msg.header.stamp = (node.get_clock().now() - Duration(seconds=late)).to_msg()
+        st.state.publish(msg)
+        assert wait_for(lambda: node.state_time != before)
+        came = time.monotonic()
+        assert sent - counted - 1e-3 <= node.state_time <= came - counted, late
+    _drive(st, msg, 0.3)  # stamped 5 s ahead: drives
+    assert node.last_hold is None
 
 
 def test_the_console_says_a_hold_reason_that_came_within_the_second(ros, capfd):

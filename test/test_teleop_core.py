@@ -318,6 +318,25 @@ def test_the_target_leads_a_machine_that_does_not_follow_by_the_leash_and_pulls_
     assert np.linalg.norm(out.wrench) <= params.max_force - params.dig_max + 1e-9
 
 
+def test_a_late_reading_places_the_machine_where_it_is_now(setup):
+    """A reading of the swing turning at 0.5 rad/s, taken age s ago: the clutch anchors
+    on the pose predicted to now, swing + 0.5 * age, the age counted up to the
+    prediction horizon (a reading past it is trusted no further)."""
+    geom, params, model = setup
+    theta = _rest(geom)
+    y, f = _state(geom, model, theta)
+    w, h = 0.5, 1e-6  # rad/s of swing; s of the finite difference for the cylinders' rates
+    yd = (bk.joints_to_cylinders(geom, theta + [w * h, 0, 0, 0]) - y) / h
+    t = 5.0
+    for age, ahead in ((0.0, 0.0), (0.02, 0.02), (0.2, params.prediction_horizon)):
+        assert age < params.state_timeout  # driving, not held
+        out = Teleop(geom, params).step(t, (np.zeros(3), 0.0), t, True, state=(y, f, yd),
+                                        state_time=t - age)
+        assert out.hold is None
+        assert out.target[0] == pytest.approx(theta[0] + w * ahead, abs=1e-6), age
+    assert 0.0 < params.prediction_horizon < 0.2
+
+
 def test_the_force_map_is_distinct_up_to_full_scale_and_saturates_only_beyond(setup):
     from dataclasses import replace
 

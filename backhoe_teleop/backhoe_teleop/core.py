@@ -44,6 +44,7 @@ class TeleopParams:
     pump_flow: float  # m^3/s the machine's pump gives all cylinders together
     rate_scaling: str  # together | each
     leash: float  # m: the target's tip leads the measured tip by at most this
+    prediction_horizon: float  # s: a reading this old at most is predicted to now
     digging_scale: float  # N at the stylus per N at the tip, for small forces
     soil_dead_band: float  # N at the tip: less is not rendered (the statics' error in the air)
     full_scale: float  # N at the tip rendered as dig_max (the compressive map)
@@ -84,6 +85,7 @@ def teleop_params_from_reader(r: ParameterReader) -> TeleopParams:
         pump_flow=r.num('setpoints.pump_flow', **pos),
         rate_scaling=r.text('setpoints.rate_scaling', RATE_SCALING),
         leash=r.num('setpoints.leash', **pos),
+        prediction_horizon=r.num('setpoints.prediction_horizon', nonnegative=True),
         digging_scale=r.num('force.digging_scale', nonnegative=True),
         soil_dead_band=r.num('force.soil_dead_band', nonnegative=True),
         full_scale=r.num('force.full_scale', **pos),
@@ -127,6 +129,7 @@ def check_teleop_params(p: TeleopParams):
               ('setpoints.pump_flow', [p.pump_flow], 0.0, False),
               ('setpoints.leash', [p.leash], 0.0, False),
               ('setpoints.stroke_margin', p.stroke_margin, 0.0, True),
+              ('setpoints.prediction_horizon', [p.prediction_horizon], 0.0, True),
               ('mapping.rate_dead_band', [p.rate_dead_band], 0.0, True),
               ('mapping.rate_gain', [p.rate_gain], 0.0, False),
               ('force.digging_scale', [p.digging_scale], 0.0, True),
@@ -424,7 +427,13 @@ class Teleop:
         Return the Output of one step at t (s).
 
         pose: (position (3,), pitch) or None; state: (lengths (5,) m, forces (5,) N[,
-        velocities (5,) m/s]) or None, a reading without velocities taken as still.
+        velocities (5,) m/s]) or None, a reading without velocities taken as still;
+        state_time: when the reading was taken, in t's clock.  The leash, the clutch and
+        the force of the machine's lag start from the machine's pose predicted from the
+        reading to t (its joint velocities times its age, at most prediction_horizon): a
+        reading tens of milliseconds old on a loaded machine would otherwise leash the
+        target to where the machine was, and a swing running past its target would be
+        caught late.
         """
         p = self.p
         age = math.inf if state is None or state_time is None else t - state_time
@@ -469,6 +478,9 @@ class Teleop:
                 state[2] if len(state) > 2 else None)
         except SensorError as exc:
             return self._hold(y_meas, f'cylinder state unusable: {exc}')
+        ahead = min(age, p.prediction_horizon)
+        if ahead > 0.0:  # where the machine is now, not where the reading saw it
+            measured_target = self.measured_target(st.theta + st.theta_dot * ahead)
         # Plain floats from here to the limiter: this runs once a pose (1 kHz).
         device = (*map(float, pose[0]), float(pose[1]))
         dt = 0.0 if self.last_t is None else max(t - self.last_t, 0.0)

@@ -177,8 +177,17 @@ class TeleopNode(Node):
             self.control()  # hold now, not at the next pose
 
     def on_state(self, msg: CylinderState) -> None:
+        """
+        Take a reading, and when it was taken: received, less how late its stamp says it is.
+
+        The lateness (this node's clock against the stamp) counts at most
+        prediction_horizon and never below 0, so a driver whose clock is not this
+        machine's shifts the reading's age by no more than that.
+        """
         self.state = (np.array(msg.length), np.array(msg.force), np.array(msg.velocity))
-        self.state_time = time.monotonic()
+        stamp = msg.header.stamp
+        late = self.get_clock().now().nanoseconds * 1e-9 - (stamp.sec + stamp.nanosec * 1e-9)
+        self.state_time = time.monotonic() - min(max(late, 0.0), self.params.prediction_horizon)
 
     def on_pose(self, raw: bytes) -> None:
         """

@@ -44,6 +44,11 @@ setpoints:
   # tracking_stiffness) and slows down (estimate: past the stick's lag when it stalls
   # in the soil, about 6 cm, so that a stalled bucket is still pushed at its relief).
   leash: 0.07
+  # s: the machine's pose is predicted from a reading this old at most (its joint
+  # velocities times the reading's age) for the leash and the lag force: the readings
+  # of a loaded 2-core machine reach the teleop 20-40 ms late (estimate, lockstep.DEMO
+  # in test/lockstep.py); past this the prediction is not trusted further.
+  prediction_horizon: 0.05
 force:
   # The soil's force on the bucket (the statics of the measured cylinder forces less the
   # arm's own weight and inertia) maps onto the stylus by a compressive map: digging_scale at small
