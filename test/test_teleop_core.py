@@ -337,6 +337,39 @@ def test_a_late_reading_places_the_machine_where_it_is_now(setup):
     assert 0.0 < params.prediction_horizon < 0.2
 
 
+def test_setpoints_close_on_a_still_target_without_running_past_it(setup):
+    """The stylus lifted 1 cm in a moment (11 cm of tip height asked, no leash) over a
+    machine that stays put: every cylinder's setpoint ramps to its target and stops on
+    it (at its acceleration limit alone it would run past by a third of the way); then
+    the stylus moving steadily, the setpoints keep up with the target."""
+    from dataclasses import replace
+
+    geom, params, model = setup
+    tel = Teleop(geom, replace(params, leash=10.0, tracking_stiffness=0.0))
+    y, f = _state(geom, model, _rest(geom))
+    t, dt = 0.0, 1e-3
+    tel.step(t, (np.zeros(3), 0.0), t, True, state=(y, f), state_time=t)
+    lengths = []
+    for k in range(1, 3001):
+        t += dt
+        out = tel.step(t, (np.array([0.0, 0.01 * min(k, 10) / 10, 0.0]), 0.0), t, True,
+                       state=(y, f), state_time=t)
+        lengths.append(out.length)
+    lengths = np.array(lengths)
+    final = tel.setpoints_for(out.target)
+    way = final - y
+    assert np.max(np.abs(way)) > 0.01  # the setpoints went somewhere
+    np.testing.assert_allclose(lengths[-1], final, atol=1e-6)  # and got there
+    past = np.max((lengths - final) * np.sign(way), axis=0)
+    assert np.all(past <= 1e-4), past  # m: never beyond the target
+    for k in range(1, 1001):  # 3 cm/s of stylus height: 0.3 m/s of tip
+        t += dt
+        out = tel.step(t, (np.array([0.0, 0.01 - 0.03 * k * dt, 0.0]), 0.0), t, True,
+                       state=(y, f), state_time=t)
+    lag = np.abs(out.length - tel.setpoints_for(out.target))
+    assert np.max(lag) < 2e-4, lag  # m: about a step's motion, not v^2 / (2 a)
+
+
 def test_the_force_map_is_distinct_up_to_full_scale_and_saturates_only_beyond(setup):
     from dataclasses import replace
 

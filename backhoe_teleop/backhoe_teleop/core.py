@@ -314,6 +314,7 @@ class Teleop:
         self.set_params(params)
         self.anchor = None  # (device (4,), machine target (4,)) of the clutch
         self.last_y = None
+        self.last_y_target = None  # the limiter's last target, for the target's rate
         self.state_lost = False  # until the deadman's next press, after losing the state
         self.last_v = np.zeros(5)
         self.last_reachable = None
@@ -626,20 +627,34 @@ class Teleop:
         """
         Return (setpoints, their rates) on the way from the last setpoints to y_target in dt.
 
-        The rates the step asks are first scaled all together, so that no cylinder
-        passes its speed limit and the cylinders' flows together (extending: head area,
+        Each setpoint closes on its target no faster than lets it stop there at its
+        acceleration limit, relative to the target's own rate since the last step
+        (v_rel^2 <= 2 a d, d the way left; near the target only, so the rates' direction
+        below is kept on the way): a setpoint that only rose at that limit would
+        run past the target and back, and the machine, fed the setpoints' rates, would
+        swing about a target the leash holds near it (the swing of a loaded machine in
+        rate mode with the readings tens of milliseconds late, in lockstep.DEMO).  The
+        rates the step asks are then scaled all together, so that no cylinder passes its
+        speed limit and the cylinders' flows together (extending: head area,
         retracting: annulus) do not pass the pump's: the tip keeps its direction
         instead of each cylinder saturating on its own (rate_scaling 'each', kept to
-        compare: each at its speed limit, the pump unheeded).  Then each is limited to
-        what its cylinder can do -- acceleration, and a speed from which it can still
-        stop before its margin (v^2 <= 2 a d), so that the rod is not driven into its
-        end stop -- and never outside the strokes less the margin (a cylinder that
-        starts in the margin is only let out of it).
+        compare: each at its speed limit, the pump unheeded, no closing rule).  Then
+        each is limited to what its cylinder can do -- acceleration, and a speed from
+        which it can still stop before its margin (v^2 <= 2 a d), so that the rod is not
+        driven into its end stop -- and never outside the strokes less the margin (a
+        cylinder that starts in the margin is only let out of it).
         """
+        y0s, yts = self.last_y.tolist(), y_target.tolist()
+        last, self.last_y_target = self.last_y_target, yts
         if dt <= 0:
             return self.last_y.copy(), np.zeros(5)
-        y0s = self.last_y.tolist()
-        want = [(yt - y0) / dt for yt, y0 in zip(y_target.tolist(), y0s)]
+        want = [(yt - y0) / dt for yt, y0 in zip(yts, y0s)]
+        if last is not None and self.p.rate_scaling == 'together':
+            for i, (yt, y0, a) in enumerate(zip(yts, y0s, self._a_limit)):
+                v_t = (yt - last[i]) / dt  # the target's own rate
+                rel, cap = want[i] - v_t, math.sqrt(2.0 * a * abs(yt - y0))
+                if rel * (yt - y0) > 0 and abs(rel) > cap:
+                    want[i] = v_t + math.copysign(cap, rel)
         if self.p.rate_scaling == 'each':
             want = [_clip(v, -vmax, vmax) for v, vmax in zip(want, self._v_limit)]
             k = 1.0
