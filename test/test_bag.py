@@ -152,6 +152,42 @@ def test_sigkill_loses_at_most_a_second_and_reindex_mends_the_bag(ros, tmp_path)
     assert must and must <= have, f"lost {len(must - have)} of the messages older than 1 s"
 
 
+def test_ctrl_c_mid_stream_closes_a_bag_that_reads_back_whole(ros, tmp_path):
+    """SIGINT while messages pour in, three times: the recorder exits 0, wrote every
+    message it counted (lost 0), and the bag reads back, each message whole (a Ctrl-C
+    that cut a write in half left an unreadable bag)."""
+    from rosbags.highlevel import AnyReader
+
+    node = ros.add(Node("flood_source", context=ros.context))
+    pub = node.create_publisher(CylinderState, "/backhoe/cylinders/state", 1000)
+    ros.start()
+    for run in range(3):
+        out = tmp_path / f"interrupted{run}"
+        proc = ros2_run("backhoe_bag", "record", "--ros-args", "-p", f"output:={out}",
+                        domain_id=ros.domain_id, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                        text=True)
+        try:
+            assert wait_for(lambda: pub.get_subscription_count() > 0, timeout=60)
+            m = CylinderState()
+            m.length = [0.5] * 5
+            for k in range(4000):  # no pause: the recorder is in a callback most of the time
+                m.header.stamp.sec = k
+                pub.publish(m)
+                if k == 3000:
+                    proc.send_signal(signal.SIGINT)
+            code = proc.wait(timeout=60)
+        finally:
+            stop(proc)
+        said = proc.stdout.read()
+        assert code == 0, said
+        assert said.rstrip().endswith("lost 0"), said
+        with AnyReader([out], default_typestore=typestore()) as reader:
+            n = sum(1 for c, _, raw in reader.messages() if reader.deserialize(raw, c.msgtype))
+        assert n > 0, said
+        assert pub.get_subscription_count() == 0 or wait_for(
+            lambda: pub.get_subscription_count() == 0, timeout=60)
+
+
 def _exe(name):
     from ros2run import executable
 

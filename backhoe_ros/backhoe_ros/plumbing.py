@@ -10,6 +10,7 @@ the CDR codec of the 1 kHz messages (:class:`HeaderAndDoubles`,
 from __future__ import annotations
 
 import gc
+import signal
 import struct
 import sys
 import time
@@ -24,11 +25,26 @@ def spin_node(factory, name: str, args=None, until=None) -> int:
     Spins until SIGINT/SIGTERM, or until
     ``until(node)`` is true and then 0.2 s more for the last messages to go out.
     Returns the node's ``exit_code`` attribute if it has one, else 0.
+
+    SIGINT and SIGTERM go to rclpy's handlers, which shut the context down and wake the
+    executor, and then to one here that only notes them: Python's own would raise
+    KeyboardInterrupt wherever the callback running then is (in a recorder's write it
+    leaves half a record and a bag that cannot be read).  A second one interrupts at
+    once.
     """
     import rclpy
     from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
+    stop = []  # the signals so far
+
+    def on_signal(*_):
+        if stop:
+            raise KeyboardInterrupt
+        stop.append(True)
+
+    for sig in (signal.SIGINT, signal.SIGTERM):  # before rclpy's, which call it after theirs
+        signal.signal(sig, on_signal)
     rclpy.init(args=args)
     # Built before the node logs that it is up, so a Ctrl-C that follows cannot catch
     # the executor half-built (its __del__ then prints a traceback).
@@ -38,22 +54,24 @@ def spin_node(factory, name: str, args=None, until=None) -> int:
         node = factory()
         executor.add_node(node)
         freeze_garbage_collector()
-    except (ValueError, ParameterException) as exc:
-        print(f'{name}: {exc}', file=sys.stderr)
-        shutdown()
-        return 2
-    except KeyboardInterrupt:  # Ctrl-C while starting: stop as cleanly as when running
+    except (Exception, KeyboardInterrupt) as exc:  # a bad parameter, or a signal
+        bad = isinstance(exc, (ValueError, ParameterException)) and not stop
+        if not (bad or stop):
+            raise
+        if bad:
+            print(f'{name}: {exc}', file=sys.stderr)
         if node is not None:
             node.destroy_node()
         shutdown()
-        return 0
+        return 2 if bad else 0
     try:
         if until is None:
             executor.spin()
         else:
-            while rclpy.ok() and not until(node):
+            while rclpy.ok() and not stop and not until(node):
                 executor.spin_once(timeout_sec=0.1)
-            time.sleep(0.2)
+            if not stop:
+                time.sleep(0.2)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:  # a callback caught by the shutdown (SIGTERM) is no error
