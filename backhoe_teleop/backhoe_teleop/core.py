@@ -322,7 +322,7 @@ class Teleop:
         self._stalled = None  # (anchor, last stylus position) when the pose stream stalled
         self.last_t = None
         self.last_device = None
-        self._measured = (None, None)  # (key, (arm state, soil force, tip)) of the last reading
+        self._measured = (None, None)  # (key, measured()'s answer) of the last reading
         self._observer = None  # (reading time, momentum estimate p_hat, its rate) or None
         self.energy = 0.0  # J: the passivity observer (Hannaford & Ryu 2002)
 
@@ -431,10 +431,10 @@ class Teleop:
         velocities (5,) m/s]) or None, a reading without velocities taken as still;
         state_time: when the reading was taken, in t's clock.  The leash, the clutch and
         the force of the machine's lag start from the machine's pose predicted from the
-        reading to t (its joint velocities times its age, at most prediction_horizon): a
-        reading tens of milliseconds old on a loaded machine would otherwise leash the
-        target to where the machine was, and a swing running past its target would be
-        caught late.
+        reading to t (its joint velocities times its age, at most prediction_horizon, the
+        pose taken on the chord to the horizon's): a reading tens of milliseconds old on a
+        loaded machine would otherwise leash the target to where the machine was, and a
+        swing running past its target would be caught late.
         """
         p = self.p
         age = math.inf if state is None or state_time is None else t - state_time
@@ -474,14 +474,16 @@ class Teleop:
                 self._stalled = (self.anchor, self.last_device)
             return self._hold(y_meas, reason)
         try:
-            st, F_dig, measured_target, v_tip = self.measured(
+            st, F_dig, measured_target, target_ahead, v_tip = self.measured(
                 np.asarray(y_meas, dtype=float), state[1], state_time,
                 state[2] if len(state) > 2 else None)
         except SensorError as exc:
             return self._hold(y_meas, f'cylinder state unusable: {exc}')
-        ahead = min(age, p.prediction_horizon)
-        if ahead > 0.0:  # where the machine is now, not where the reading saw it
-            measured_target = self.measured_target(st.theta + st.theta_dot * ahead)
+        if age > 0.0 and p.prediction_horizon > 0.0:
+            # Where the machine is now, not where the reading saw it: along the chord to
+            # the pose at the horizon, computed once per reading (poses come at 1 kHz).
+            k = min(age / p.prediction_horizon, 1.0)
+            measured_target = measured_target + k * (target_ahead - measured_target)
         # Plain floats from here to the limiter: this runs once a pose (1 kHz).
         device = (*map(float, pose[0]), float(pose[1]))
         dt = 0.0 if self.last_t is None else max(t - self.last_t, 0.0)
@@ -687,11 +689,12 @@ class Teleop:
 
     def measured(self, y, f, state_time, yd=None):
         """
-        Return (arm state, soil force on the stylus (3,) N, measured target, tip velocity).
+        Return (arm state, soil force (3,) N, measured target, it ahead, tip velocity).
 
         y lengths (m), f forces (N), yd velocities (m/s, None: still).  The soil force in
         device axes after the compressive map; the measured target in machine axes
-        (swing, height, reach, phi); the tip's velocity (3,) m/s in the base frame.
+        (swing, height, reach, phi), and ahead the pose the joints' velocities reach in
+        prediction_horizon; the tip's velocity (3,) m/s in the base frame.
 
         Computed once per reading (the device's poses come faster than the sensors'
         readings); raises SensorError for an unusable one.
@@ -713,8 +716,9 @@ class Teleop:
             F_machine = np.array([lateral, F_tip[2], radial]) * np.array(AXIS_SIGN[:3])
             n = math.hypot(*F_machine)
             scale = rendered_magnitude(self.p, n, self._Fc) / n if n > 0 else 0.0
+            ahead = self.measured_target(st.theta + st.theta_dot * self.p.prediction_horizon)
             self._measured = (key, (st, -scale * F_machine, self.measured_target(st.theta),
-                                    v_tip))
+                                    ahead, v_tip))
         return self._measured[1]
 
     def _external_torque(self, st, t):
