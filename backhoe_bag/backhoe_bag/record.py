@@ -4,7 +4,8 @@
 Default: every topic under backhoe/ and haptic/ (in the root namespace or one below it,
 /hoe2/backhoe/...), and /diagnostics, including topics that
 appear after the start (parameter ``topics``: a list of names, or ``regex``).  Messages
-are stored as the bytes received (raw subscriptions: no re-serialisation).  Output: the
+are stored as the bytes received (raw subscriptions: no re-serialisation), taken every
+10 ms and stamped with the time they were received.  Output: the
 parameter ``output`` (a bag directory), default bags/<timestamp>.  SIGINT/SIGTERM close
 the bag; a SIGKILL loses at most about ``flush_period`` seconds (reindex the bag).
 """
@@ -17,7 +18,7 @@ import re
 import sys
 import time
 
-from backhoe_ros.plumbing import declare, spin_node
+from backhoe_ros.plumbing import declare, polled, queued, spin_node
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -25,6 +26,11 @@ from .bagfile import BagError, BagWriter, qos_yaml
 
 # backhoe/ and haptic/ in the root namespace or in one machine's (/hoe2/backhoe/...).
 DEFAULT_REGEX = r'^(/[^/]+)?/(backhoe|haptic)(/.*)?$|^/diagnostics$'
+DEPTH = 1000  # messages each topic keeps waiting: a second of a 1 kHz topic
+# s between two takes of what waits (10 messages of a 1 kHz topic): a recorder woken for
+# each of the demo's 2000 messages a second took half a core of a 2-core machine from the
+# nodes it records, and fell behind at 5000 (plumbing.polled).
+POLL_PERIOD = 0.01
 
 
 def message_class(type_name: str):
@@ -71,8 +77,10 @@ class Recorder(Node):
         self.failed = None  # why writing stopped (spin_node then ends, exit status 1)
         self.exit_code = 0
         self.subs = {}
+        self.polled = polled()
         self.discover()
         self.create_timer(0.5, self.discover)
+        self.create_timer(POLL_PERIOD, self.take)
         self.create_timer(float(flush_period), self.flush)
         self.get_logger().info(f'recording to {self.bag.path}')
 
@@ -93,7 +101,7 @@ class Recorder(Node):
             reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in profiles)
             latched = bool(profiles) and all(
                 q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in profiles)
-            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
                              reliability=(ReliabilityPolicy.RELIABLE if reliable
                                           else ReliabilityPolicy.BEST_EFFORT),
                              durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
@@ -101,12 +109,20 @@ class Recorder(Node):
             self.bag.add_topic(topic, types[0], qos_yaml(profiles))
             self.received[topic] = 0
             self.subs[topic] = self.create_subscription(
-                cls, topic, lambda data, t=topic: self.on_message(t, data), qos, raw=True)
+                cls, topic, lambda _: None, qos, raw=True, callback_group=self.polled)
 
-    def on_message(self, topic: str, data: bytes) -> None:
-        self.received[topic] += 1
-        if not self.failed:
-            self._guarded(self.bag.write, topic, data, time.time_ns())
+    def take(self) -> None:
+        """Write every message waiting, in the order received, stamped when received."""
+        waiting = []
+        for topic, sub in self.subs.items():
+            if sub is not None:
+                for data, info in queued(sub, DEPTH, info=True):
+                    waiting.append((info.get('received_timestamp') or time.time_ns(), topic, data))
+        waiting.sort(key=lambda m: m[0])
+        for received, topic, data in waiting:
+            self.received[topic] += 1
+            if not self.failed:
+                self._guarded(self.bag.write, topic, data, received)
 
     def flush(self) -> None:
         if not self.failed:
@@ -123,6 +139,7 @@ class Recorder(Node):
 
     def destroy_node(self) -> None:
         """Close the bag (metadata.yaml) and print what was received and written."""
+        self.take()  # the last messages, in the bag, not lost
         try:
             self.bag.close()
         except BagError as exc:

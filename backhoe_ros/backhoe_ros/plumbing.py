@@ -1,11 +1,11 @@
 """
 The ROS plumbing every node of the suite shares.
 
-Starting and stopping (:func:`spin_node`, :func:`shutdown`), answering a backlog in one wake-up
-(:func:`queued`), diagnostics (:func:`diagnostic_array`), parameters with descriptors
-(:func:`declare`), publishers without QoS-event handlers (:func:`quiet_publisher`), and
-the CDR codec of the 1 kHz messages (:class:`HeaderAndDoubles`,
-:func:`read_header_and_doubles`).
+Starting and stopping (:func:`spin_node`, :func:`shutdown`), answering a backlog in one
+wake-up (:func:`queued`) or taking messages without one (:func:`polled`), diagnostics
+(:func:`diagnostic_array`), parameters with descriptors (:func:`declare`), publishers
+without QoS-event handlers (:func:`quiet_publisher`), and the CDR codec of the 1 kHz
+messages (:class:`HeaderAndDoubles`, :func:`read_header_and_doubles`).
 """
 from __future__ import annotations
 
@@ -107,9 +107,12 @@ def shutdown() -> None:
 DRAIN_MAX = 20
 
 
-def queued(sub, most: int = DRAIN_MAX - 1):
+def queued(sub, most: int = DRAIN_MAX - 1, info: bool = False):
     """
     Yield the messages waiting on subscription sub, at most ``most``, in order.
+
+    info: yield (message, info) pairs, info rmw's dict of the message (its
+    'received_timestamp', ns of the system clock, among them).
 
     For a 1 kHz callback to answer the messages queued behind its own.  The executor
     takes one message per wake-up, and a wake-up costs more CPU than the answer to a
@@ -128,9 +131,34 @@ def queued(sub, most: int = DRAIN_MAX - 1):
                 got = sub.handle.take_message(sub.msg_type, sub.raw)
                 if got is None:
                     return
-                yield got[0]
+                yield got if info else got[0]
     except (InvalidHandle, AttributeError):  # destroyed at shutdown; another rclpy
         return
+
+
+def polled():
+    """
+    Return a callback group the executor never waits on nor runs: its subscriptions are taken.
+
+    For a node that takes a subscription's messages in a callback of its own (a timer's,
+    with :func:`queued`) instead of being woken for each: a wake-up of rclpy's executor
+    (a wait over every subscription, timer and parameter service of the node) costs
+    several times the handling of one message, and on a 2-core machine running the
+    suite's five processes those wake-ups took a large share of the CPU.
+    """
+    from rclpy.callback_groups import CallbackGroup
+
+    class Polled(CallbackGroup):
+        def can_execute(self, entity) -> bool:
+            return False
+
+        def beginning_execution(self, entity) -> bool:
+            return False
+
+        def ending_execution(self, entity) -> None:
+            pass
+
+    return Polled()
 
 
 def freeze_garbage_collector() -> None:
