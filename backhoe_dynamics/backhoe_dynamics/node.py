@@ -23,7 +23,8 @@ import time
 
 from backhoe_interfaces.msg import BucketLoad, BucketState, CylinderCommand, CylinderState
 import backhoe_kinematics as bk
-from backhoe_ros.plumbing import declare, diagnostic_array, quiet_publisher, spin_node
+from backhoe_ros.plumbing import (declare, diagnostic_array, polled, queued, quiet_publisher,
+                                  spin_node)
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
@@ -44,6 +45,7 @@ MAX_CATCH_UP_S = 0.05  # wall time the physics may fall behind before it skips a
 # the soil (test_dynamics).
 LATE_S = 0.01
 COARSE = 2
+COMMAND_DEPTH = 10  # commands kept between two ticks: the newest is the one that counts
 
 
 class DynamicsSim(Node):
@@ -97,7 +99,11 @@ class DynamicsSim(Node):
         self.pub_clock = quiet_publisher(self, Clock, '/clock', 10) if self.sim_clock else None
         self.pub_load = quiet_publisher(self, BucketLoad, 'backhoe/sim/bucket_load', 10)
         self.pub_terrain = quiet_publisher(self, PointCloud2, 'backhoe/sim/terrain', 2)
-        self.create_subscription(CylinderCommand, 'backhoe/cylinders/command', self.on_command, 10)
+        # Taken at each tick, not a wake-up each (plumbing.polled): the physics uses the
+        # newest command at a tick either way.
+        self.sub_command = self.create_subscription(
+            CylinderCommand, 'backhoe/cylinders/command', self.on_command, COMMAND_DEPTH,
+            callback_group=polled())
         self.create_service(Trigger, 'backhoe/sim/reset_terrain', self.on_reset_terrain)
 
         self.sim_time = 0.0
@@ -150,6 +156,8 @@ class DynamicsSim(Node):
         self.last_command_wall = time.monotonic()
 
     def tick(self) -> None:
+        for msg in queued(self.sub_command, COMMAND_DEPTH):
+            self.on_command(msg)
         target = (time.monotonic() - self.wall0) * self.time_scale
         if target - self.sim_time > MAX_CATCH_UP_S * self.time_scale:
             # Too far behind (the machine is too slow for this time scale): skip ahead
