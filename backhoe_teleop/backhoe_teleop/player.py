@@ -35,7 +35,7 @@ import time
 
 from backhoe_interfaces.msg import BucketState
 from backhoe_kinematics.trajectory import digging_cycle
-from backhoe_ros.plumbing import declare, spin_node
+from backhoe_ros.plumbing import declare, polled, queued, spin_node
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 import numpy as np
 from rclpy.node import Node
@@ -46,6 +46,7 @@ from .core import (cycle_in_device_space, load_teleop_params, MODES, pose_to_tar
 from .hand import load_operator_params, Operator, PositionIntent, RateIntent
 
 SUBSTEP = 1e-3  # s: the hand and stylus are integrated at 1 kHz whatever the timer does
+DEPTH = 100  # messages of a topic taken between two ticks at most: 0.1 s of forces at 1 kHz
 
 
 class HapticPlayer(Node):
@@ -79,6 +80,10 @@ class HapticPlayer(Node):
         if mode == 'rate' and not operator:
             raise ValueError('mode rate needs an operator: open loop plays positions')
         self.operator = self.watching = None
+        # Every subscription is taken at the tick (plumbing.polled): each message would
+        # wake the executor, hundreds of times a second, for microseconds of work.
+        self.polled = polled()
+        self.sub_bucket = self.sub_force = None
         self.intent = PositionIntent(self.params, self.cycle)  # the cycle's stylus poses
         delay = fixed('force_delay', -1.0, "the teleop's force to the device's motor (< 0: the "
                       "operator file's device.force_delay)", 's', -1.0, 1.0)
@@ -90,10 +95,14 @@ class HapticPlayer(Node):
             if mode == 'rate':
                 self.params = replace(self.params, mode='rate')
                 intent = self.watching = RateIntent(self.params, self.cycle, op)
-                self.create_subscription(BucketState, 'backhoe/bucket/state', self._on_bucket, 10)
+                self.sub_bucket = self.create_subscription(
+                    BucketState, 'backhoe/bucket/state', lambda _: None, DEPTH,
+                    callback_group=self.polled)
             self.operator = Operator(op, intent, self.cycle.duration,
                                      None if self.watching is None else self.watching.pace)
-            self.create_subscription(WrenchStamped, 'haptic/force_feedback', self._on_force, 10)
+            self.sub_force = self.create_subscription(
+                WrenchStamped, 'haptic/force_feedback', lambda _: None, DEPTH,
+                callback_group=self.polled)
         self.last_tick = None
         self.finished_at = None  # when the cycle's end was reached (closed loop)
         self.pub_pose = self.create_publisher(PoseStamped, 'haptic/pose', 10)
@@ -104,7 +113,8 @@ class HapticPlayer(Node):
         self._intent.header.frame_id = 'backhoe_base'
         self.next_intent = 0.0
         self.engaged = False  # a target from the teleop heard: it has anchored
-        self.create_subscription(BucketState, 'backhoe/teleop/target', self._on_target, 10)
+        self.sub_target = self.create_subscription(
+            BucketState, 'backhoe/teleop/target', lambda _: None, 10, callback_group=self.polled)
         self.wait_until = time.monotonic() + self.wait_timeout
         self.exit_code = 0
         self.listening = not self.wait_for
@@ -119,17 +129,25 @@ class HapticPlayer(Node):
             self.get_logger().warning("the cycle leaves the device's workspace with this mapping: "
                                       'a real stylus could not follow it')
 
-    def _on_target(self, _msg) -> None:
-        self.engaged = True
-
     def _on_bucket(self, msg: BucketState) -> None:
         """Let the operator see the bucket, in the machine's axes (swing, height, reach, phi)."""
         p = msg.tip_position
         self.watching.see(pose_to_target((p.x, p.y, p.z), msg.bucket_angle))
 
-    def _on_force(self, msg: WrenchStamped) -> None:
-        f = msg.wrench.force
-        self.operator.receive(time.monotonic(), to_device(self.axes, (f.x, f.y, f.z)))
+    def take(self, now: float) -> None:
+        """Take what came since the last tick; now: time.monotonic() of this one."""
+        for _ in queued(self.sub_target, 10):
+            self.engaged = True  # the teleop has anchored
+        if self.sub_bucket is not None:
+            for msg in queued(self.sub_bucket, DEPTH):
+                self._on_bucket(msg)
+        if self.sub_force is not None:
+            wall = time.time_ns()
+            for msg, info in queued(self.sub_force, DEPTH, info=True):
+                # Dated when rmw received it: the device's delay counts from there.
+                age = max(wall - (info.get('received_timestamp') or wall), 0) * 1e-9
+                f = msg.wrench.force
+                self.operator.receive(now - age, to_device(self.axes, (f.x, f.y, f.z)))
 
     def publish_intent(self, stamp, phase: float) -> None:
         """Publish the operator's intended bucket tip: the cycle's at their phase."""
@@ -172,6 +190,7 @@ class HapticPlayer(Node):
         if self.done:
             return
         now = time.monotonic()
+        self.take(now)
         if not self.listening and now >= self.next_check:  # a graph query, 10 times a second
             self.next_check = now + 0.1
             self.listening = self.engaged and self.heard()
