@@ -25,6 +25,9 @@ DT = 1e-3
 # in-soil time at the device's limit.
 GOAL_6 = {'tip_target_rms_m': 0.05, 'tip_target_max_m': 0.15, 'cycle_x': 1.5,
           'waypoint_miss_max_m': 0.05, 'force_at_limit_share_in_soil': 0.05}
+# s the demo's operator keeps the last pose after the cycle before releasing the
+# deadman (haptic_player's linger): the end of what its metrics judge.
+LINGER = 1.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -156,16 +159,21 @@ def goal_figures(run: Run, max_force: float) -> dict:
 
     With 'cycle_s', when the operator's intent reached the cycle's end (NaN if it did
     not), 'cycle_x', that over the cycle's nominal time, and 'waypoint_miss_max_m', the
-    largest of the waypoints' misses: the figures GOAL_6 bounds.
+    largest of the waypoints' misses: the figures GOAL_6 bounds.  Over the run up to
+    LINGER s after the cycle's end, as in the demo (the still arm after it would
+    dilute the RMS), or the whole run if the cycle did not end.
     """
     cycle = digging_cycle()
-    driving = ~np.isnan(run.target[:, 0])
-    m = session_metrics((run.t, run.tip), (run.t[driving], run.target[driving]),
-                        (run.t, run.force), max_force,
-                        in_soil=(run.t, soil_contact(run.soil)),
-                        waypoints=cycle.waypoint_tips())
     done = run.phase >= cycle.duration
-    m['cycle_s'] = float(run.t[np.argmax(done)]) if done.any() else float('nan')
+    cycle_s = float(run.t[np.argmax(done)]) if done.any() else float('nan')
+    judged = ~(run.t > cycle_s + LINGER)  # all of it when cycle_s is NaN
+    t = run.t[judged]
+    driving = ~np.isnan(run.target[judged, 0])
+    m = session_metrics((t, run.tip[judged]), (t[driving], run.target[judged][driving]),
+                        (t, run.force[judged]), max_force,
+                        in_soil=(t, soil_contact(run.soil[judged])),
+                        waypoints=cycle.waypoint_tips())
+    m['cycle_s'] = cycle_s
     m['cycle_x'] = m['cycle_s'] / cycle.duration
     m['waypoint_miss_max_m'] = max(m['waypoint_miss_m'].values())
     return m
