@@ -170,7 +170,7 @@ def test_ctrl_c_mid_stream_closes_a_bag_that_reads_back_whole(ros, tmp_path):
             assert wait_for(lambda: pub.get_subscription_count() > 0, timeout=60)
             m = CylinderState()
             m.length = [0.5] * 5
-            for k in range(4000):  # no pause: the recorder is in a callback most of the time
+            for k in range(4000):  # no pause: the recorder is writing most of the time
                 m.header.stamp.sec = k
                 pub.publish(m)
                 if k == 3000:
@@ -184,8 +184,7 @@ def test_ctrl_c_mid_stream_closes_a_bag_that_reads_back_whole(ros, tmp_path):
         with AnyReader([out], default_typestore=typestore()) as reader:
             n = sum(1 for c, _, raw in reader.messages() if reader.deserialize(raw, c.msgtype))
         assert n > 0, said
-        assert pub.get_subscription_count() == 0 or wait_for(
-            lambda: pub.get_subscription_count() == 0, timeout=60)
+        assert wait_for(lambda: pub.get_subscription_count() == 0, timeout=60)
 
 
 def _exe(name):
