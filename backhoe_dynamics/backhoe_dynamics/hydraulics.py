@@ -23,14 +23,7 @@ import math
 
 import numpy as np
 
-try:
-    from numba import njit
-except ImportError:  # plain Python: the same arithmetic, slower
-    def njit(*function, **_options):
-        """Stand in for numba's decorator: a bare one and one with options leave f as it is."""
-        if function and callable(function[0]):
-            return function[0]
-        return lambda f: f
+from .compiled import njit
 
 # Rows of the per-cylinder constants array (see cylinder_constants).
 A_H, A_R, Y_MIN, Y_MAX, V_H0, V_R0, F_C, B_V, V_MAX, K_POS, K_STOP = range(11)

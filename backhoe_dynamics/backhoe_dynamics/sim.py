@@ -38,7 +38,8 @@ from backhoe_kinematics.linkage import CYLINDER_JOINT, pose_lengths_and_arms, to
 from backhoe_kinematics.rigid_body import BackhoeModel
 import numpy as np
 
-from .hydraulics import cylinder_constants, cylinder_rates, njit
+from .compiled import njit
+from .hydraulics import cylinder_constants, cylinder_rates
 from .params import DynamicsParams
 from .soil import C_SIZE, soil_constants, soil_force_into, step_coefficients
 from .terrain import L_VOLUME, surface_at, Terrain

@@ -38,7 +38,7 @@ import math
 
 import numpy as np
 
-from .hydraulics import njit
+from .compiled import njit
 
 G = 9.80665  # m/s^2 (standard gravity)
 # Entries of the soil's constants array (see soil_constants).

@@ -45,7 +45,7 @@ import math
 
 import numpy as np
 
-from .hydraulics import njit
+from .compiled import njit
 from .soil import critical_height
 
 # Entries of the grid's constants (see Terrain.grid).
