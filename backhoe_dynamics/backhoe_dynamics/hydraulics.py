@@ -120,11 +120,12 @@ def cylinder_rates(p_h, p_r, spool, y, yd, active, y_set, v_ff, per, s, out):
     ps = min(load + s[DP_VALVE], relief)
     # Meter-in and meter-out orifices; the outlet is held to the flow of the pump-limited
     # speed |u| v_max, so an overrunning load cannot outrun the pump.  Flows are signed
-    # into the head (q_h) and into the rod side (q_r).
-    q_h = np.zeros(5)
-    q_r = np.zeros(5)
+    # into the head (q_h, held in out[1] until the pressure rates replace them) and into
+    # the rod side (q_r, in out[2]).
+    q_h, q_r = out[1], out[2]
     inflow = 0.0
     for i in range(5):
+        q_h[i] = q_r[i] = 0.0
         u = min(max(spool[i], -1.0), 1.0)
         a = abs(u)
         if a == 0.0:
