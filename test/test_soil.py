@@ -423,8 +423,7 @@ def test_the_compiled_terrain_step_equals_the_plain_python_one():
             z = params.soil.ground_height + (-0.3 if k < 250 else 0.3)
             tip = np.array([2.5 - 0.004 * k, rng.normal(0, 0.01), z + rng.normal(0, 0.01)])
             phi = 0.5 if k < 300 else 1.6
-            out.append(step(t.heights, t.loose, t.grid, t.pending, t.npending, t.frozen,
-                            t.active, t.load, tip, phi, 0.0, 1e-3 * 20))
+            out.append(step(*t.arrays, tip, phi, 0.0, 1e-3 * 20))  # (surface, heap)
         runs.append((np.array(out), t.heights.copy(), t.load.copy()))
     (a, ha, la), (b, hb, lb) = runs
     assert la[L_VOLUME] + la[L_DUMPED] > 0.01  # it cut, filled and poured

@@ -235,7 +235,7 @@ class Simulator:
         if self.soil_enabled:  # the soil at x, the terrain as it is
             t = self.terrain
             tip = lin[LIN_TIP:LIN_TIP + 3]
-            self._soil_at(surface_at(t.heights, t.grid, tip[0], tip[1]), tip, x)
+            self._soil_at(surface_at(t.heights, t.grid, tip[0], tip[1]), t.heap_height(), tip, x)
         qdd = self._stage(0, x, self._tau, 0.0, lin, command.packed())
         dx = self._k[0].copy()
         dx[4:8] = qdd
@@ -264,16 +264,15 @@ class Simulator:
         """Advance the terrain and the bucket's load by this step; put the load on the bucket."""
         t = self.terrain
         tip = lin[LIN_TIP:LIN_TIP + 3]
-        surface = t.step(tip, bucket_angle(MATH, x[1] + x[2] + x[3]), x[0], dt)
-        self._soil_at(surface, tip, x)
+        surface, heap = t.step(tip, bucket_angle(MATH, x[1] + x[2] + x[3]), x[0], dt)
+        self._soil_at(surface, heap, tip, x)
         mass = t.load[L_VOLUME] * self.soil.material.density
         if abs(mass - self.model.payload) > 0.5 or (mass == 0.0 < self.model.payload):
             self.model.set_payload(mass, self.params.bucket.load_com)
 
-    def _soil_at(self, surface, tip, x) -> None:
-        """Set the soil's coefficients for the stages: the tip (m) under surface (m) at x."""
-        step_coefficients(self._soil_c, surface, tip, x[1] + x[2] + x[3],
-                          self.terrain.heap_height(), self._sc)
+    def _soil_at(self, surface, heap, tip, x) -> None:
+        """Set the stages' soil coefficients: the tip (m) under surface, heap (m) at x."""
+        step_coefficients(self._soil_c, surface, tip, x[1] + x[2] + x[3], heap, self._sc)
 
     def reset_terrain(self) -> None:
         """Flatten the terrain, empty the bucket."""

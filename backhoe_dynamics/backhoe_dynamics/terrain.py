@@ -122,6 +122,13 @@ def heap_length(slope, width, volume):
 
 
 @njit(cache=True)
+def _heap_height(g, load):
+    """Height (m) at the blade of the surcharge in load (:func:`heap_length`)."""
+    slope = g[G_REPOSE]
+    return slope * heap_length(slope, g[G_WIDTH], load[L_SURCHARGE])
+
+
+@njit(cache=True)
 def _touch(active, i, j):
     """Put cell (i, j) in the box of cells to settle."""
     if active[A_I0] > active[A_I1]:
@@ -241,7 +248,8 @@ def terrain_step(h, loose, g, pend, npend, frozen, active, load, tip, phi, swing
     constants, pend (PENDING, 3) the open cuts (i, j, lowest edge height), npend (1,)
     their count, frozen (nx, ny) 1 where a cut is open, active (4,) the box still
     settling, load the bucket's state; tip (3, m) of the teeth, phi of eq. 16, swing
-    theta_1 (rad).  Returns the surface height at the tip (m).
+    theta_1 (rad).  Returns the surface's height at the tip and the heap's at the blade
+    (m, :meth:`Terrain.heap_height`).
     """
     res, half = g[G_RES], 0.5 * g[G_WIDTH]
     cs, ss = math.cos(swing), math.sin(swing)
@@ -327,7 +335,7 @@ def terrain_step(h, loose, g, pend, npend, frozen, active, load, tip, phi, swing
     if not out_of_soil:
         load[L_POURING] = 0.0
     _relax(h, loose, g, frozen, active, max(1, int(round(SWEEPS * dt / 1e-3))))
-    return surface
+    return surface, _heap_height(g, load)
 
 
 def neighbour_pairs(x):
@@ -369,6 +377,9 @@ class Terrain:
         self.frozen = np.zeros((nx, ny), dtype=np.uint8)
         self.active = np.zeros(4, dtype=np.int64)
         self.load = np.zeros(L_SIZE)
+        # terrain_step's first arguments, in its order (the arrays are changed in place).
+        self.arrays = (self.heights, self.loose, self.grid, self.pending, self.npending,
+                       self.frozen, self.active, self.load)
         self.reset()
 
     def reset(self) -> None:
@@ -380,10 +391,9 @@ class Terrain:
         self.active[:] = (0, -1, 0, -1)  # nothing to settle
         self.load[:] = 0.0
 
-    def step(self, tip, phi: float, swing: float, dt: float) -> float:
-        """Advance by dt (s) with the teeth at tip (3, m): :func:`terrain_step`."""
-        return terrain_step(self.heights, self.loose, self.grid, self.pending, self.npending,
-                            self.frozen, self.active, self.load, tip, phi, swing, dt)
+    def step(self, tip, phi: float, swing: float, dt: float) -> tuple:
+        """Advance by dt (s) with the teeth at tip (3, m); (surface, heap): terrain_step's."""
+        return terrain_step(*self.arrays, tip, phi, swing, dt)
 
     @property
     def cell_area(self) -> float:
@@ -401,8 +411,7 @@ class Terrain:
 
     def heap_height(self) -> float:
         """Height (m) at the blade of the surcharge pushed ahead now (:func:`heap_length`)."""
-        slope = self.grid[G_REPOSE]
-        return slope * heap_length(slope, self.grid[G_WIDTH], self.load[L_SURCHARGE])
+        return _heap_height(self.grid, self.load)
 
     def slopes(self) -> np.ndarray:
         """Return the slope (m/m) between every two neighbours (:func:`neighbour_slopes`)."""
