@@ -9,7 +9,7 @@ import backhoe_kinematics as bk
 from backhoe_dynamics.params import load_dynamics_params
 from backhoe_dynamics.sim import Command, integrate_free, Simulator
 from backhoe_kinematics.rigid_body import BackhoeModel
-from timing import per_call_us
+from timing import interleaved_per_call_us
 
 
 def _semi_implicit_euler_energy(model, q0, qd0, t_end, dt):
@@ -20,6 +20,9 @@ def _semi_implicit_euler_energy(model, q0, qd0, t_end, dt):
         q = q + dt * qd
         E.append(model.energy(q, qd))
     return np.array(E)
+
+
+ABA_RTF = "real-time factor at 1 kHz: bare Pinocchio aba (RK4, 4 calls/step)"
 
 
 def run(geometry="jd47") -> dict:
@@ -34,15 +37,17 @@ def run(geometry="jd47") -> dict:
     sim.set_command(Command(target, np.zeros(5)))
     for _ in range(200):
         sim.step()
-    # Best of 3 runs of 2000 steps (0.6 s of the digging stroke, the tip in the soil).
-    step = per_call_us(sim.step, n=2000, repeat=3) * 1e-6
-    out["physics step (hydraulics + linkage + soil, RK4) [us]"] = step * 1e6
-    out["real-time factor at 1 kHz: ours"] = 1e-3 / step
-    # Bare Pinocchio aba, the same RK4 (four calls a step), timed the same way.
+    # Bare Pinocchio aba, the same RK4 (four calls a step), timed in turn with the step:
+    # best of 6 rounds, 500 steps each (3 s of the digging stroke, the tip in the soil).
     model = BackhoeModel(geom)
     q, qd, tau = sim.theta, sim.theta_dot, np.zeros(4)
-    aba_step = 4 * per_call_us(lambda: model.forward_dynamics(q, qd, tau), n=8000, repeat=3) * 1e-6
-    out["real-time factor at 1 kHz: bare Pinocchio aba (RK4, 4 calls/step)"] = 1e-3 / aba_step
+    best = interleaved_per_call_us({
+        "step": (sim.step, 500),
+        "aba": (lambda: model.forward_dynamics(q, qd, tau), 2000)})
+    step, aba_step = best["step"] * 1e-6, 4 * best["aba"] * 1e-6
+    out["physics step (hydraulics + linkage + soil, RK4) [us]"] = step * 1e6
+    out["real-time factor at 1 kHz: ours"] = 1e-3 / step
+    out[ABA_RTF] = 1e-3 / aba_step
     try:
         import roboticstoolbox as rtb
 

@@ -12,7 +12,8 @@
 4. The teleop's latency at a 1 kHz pose stream, pose in -> command out and pose in ->
    force out, against the same goals and the same relay (latency.py).
 5. The dynamics: one physics step, the real-time factor at 1 kHz (goal >= 20x) beside
-   bare Pinocchio aba and RTB fdyn, the integrator's energy error (dynamics.py).
+   bare Pinocchio aba's (goal >= 0.5x of it, timed in turn) and RTB fdyn, the
+   integrator's energy error (dynamics.py).
 6. The bags: writer throughput, and the recorder's losses at 5000 msg/s (bag.py).
 
 The machine's speed can drift (by a third to a half on a shared 2-core VM): the bare
@@ -140,7 +141,7 @@ def main() -> int:
               f"(runs {r['command p99_runs_ms']}); force p50 {r['force p50_ms']:6.3f} p99 "
               f"{r['force p99_ms']:6.3f} ms; lost {r['lost']:.0f}")
     print("== dynamics (jd47)")
-    from dynamics import run as run_dynamics
+    from dynamics import ABA_RTF, run as run_dynamics
 
     dyn = run_dynamics()
     for k, v in dyn.items():
@@ -168,7 +169,9 @@ def main() -> int:
     print(f"  teleop one process p99 command {t1['command p99_ms']:.3f} ms, force {t1['force p99_ms']:.3f} ms (goal <= 2 ms)")
     print(f"  teleop across processes p99 command {t2['command p99_ms']:.3f} ms vs relay {relay['p99_ms']:.3f} ms: "
           f"{t2['command p99_ms'] / relay['p99_ms']:.2f}x (goal <= 1.5x)")
-    print(f"  dynamics real-time factor at 1 kHz {dyn['real-time factor at 1 kHz: ours']:.2f}x (goal >= 20x)")
+    ours, aba = dyn["real-time factor at 1 kHz: ours"], dyn[ABA_RTF]
+    print(f"  dynamics real-time factor at 1 kHz {ours:.2f}x (goal >= 20x), bare Pinocchio aba "
+          f"{aba:.2f}x: {ours / aba:.2f}x aba (goal >= 0.5x)")
     print(f"  recorder at 5000 msg/s across processes: lost {bag['lost']} (goal 0)")
     if args.json:
         args.json.write_text(json.dumps(results, indent=2, default=float))
