@@ -12,7 +12,6 @@ the bag; a SIGKILL loses at most about ``flush_period`` seconds (reindex the bag
 from __future__ import annotations
 
 from datetime import datetime
-import importlib
 from pathlib import Path
 import re
 import sys
@@ -23,6 +22,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from .bagfile import BagError, BagWriter, qos_yaml
+from .msgtypes import message_class
 
 # backhoe/ and haptic/ in the root namespace or in one machine's (/hoe2/backhoe/...).
 DEFAULT_REGEX = r'^(/[^/]+)?/(backhoe|haptic)(/.*)?$|^/diagnostics$'
@@ -31,15 +31,6 @@ DEPTH = 1000  # messages each topic keeps waiting: a second of a 1 kHz topic
 # each of the demo's 2000 messages a second took half a core of a 2-core machine from the
 # nodes it records, and fell behind at 5000 (plumbing.polled).
 POLL_PERIOD = 0.01
-
-
-def message_class(type_name: str):
-    """'sensor_msgs/msg/JointState' -> the generated Python class, or None."""
-    try:
-        pkg, kind, name = type_name.split('/')
-        return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
-    except (ValueError, ImportError, AttributeError):
-        return None
 
 
 class Recorder(Node):

@@ -25,7 +25,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 import yaml
 
 from .bagfile import bag_messages, bag_topics, BagError
-from .record import message_class
+from .msgtypes import message_class
 
 
 def qos_from_yaml(text: str) -> QoSProfile:
