@@ -194,16 +194,27 @@ def _exe(name):
 
 
 def _small_bag(tmp_path, n=300):
-    bag = BagWriter(tmp_path / "b", flush_period=0.0)
-    bag.add_topic("/backhoe/cylinders/state", "backhoe_interfaces/msg/CylinderState", "")
     from rclpy.serialization import serialize_message
 
-    for k in range(n):
-        m = CylinderState()
-        m.header.stamp.sec = k
-        bag.write("/backhoe/cylinders/state", serialize_message(m), 1_000_000 + k)
-    bag.close()
+    with BagWriter(tmp_path / "b", flush_period=0.0) as bag:
+        bag.add_topic("/backhoe/cylinders/state", "backhoe_interfaces/msg/CylinderState", "")
+        for k in range(n):
+            m = CylinderState()
+            m.header.stamp.sec = k
+            bag.write("/backhoe/cylinders/state", serialize_message(m), 1_000_000 + k)
     return tmp_path / "b"
+
+
+def test_leaving_the_writers_block_closes_the_bag_also_on_an_error(tmp_path):
+    from rclpy.serialization import serialize_message
+
+    with pytest.raises(ZeroDivisionError):
+        with BagWriter(tmp_path / "b", flush_period=3600.0) as bag:
+            bag.add_topic("/backhoe/cylinders/state", "backhoe_interfaces/msg/CylinderState", "")
+            bag.write("/backhoe/cylinders/state", serialize_message(CylinderState()), 1_000)
+            1 / 0
+    assert bag.closed and (tmp_path / "b" / "metadata.yaml").exists()
+    assert len(list(read_messages(tmp_path / "b" / "b_0.mcap"))) == 1  # indexed and whole
 
 
 def test_damaged_bag_is_a_clear_error_and_reindex_keeps_what_is_readable(tmp_path):

@@ -52,7 +52,8 @@ class BagWriter:
     Write one bag.
 
     ``split_size`` (bytes) and ``split_duration`` (s) start a new MCAP file when
-    exceeded (0: never).
+    exceeded (0: never).  A context manager: leaving the ``with`` block closes the bag,
+    also on an exception (what was written stays readable).
     """
 
     def __init__(self, path, compression: str = 'none', flush_period: float = 0.5,
@@ -150,6 +151,12 @@ class BagWriter:
     @property
     def counts(self) -> dict:
         return {t: s.count for t, s in self._topics.items()}
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        self.close()
 
     def close(self) -> None:
         if self.closed:
@@ -315,14 +322,13 @@ def reindex(bag: Path) -> dict:
     for src in mcap_files(bag):
         tmp_dir = bag.parent / f'.{bag.name}.reindex'
         shutil.rmtree(tmp_dir, ignore_errors=True)
-        out = BagWriter(tmp_dir, flush_period=3600.0)
-        try:
-            for topic, typ, t, data, qos in read_messages(src):
-                out.add_topic(topic, typ, qos)
-                out.write(topic, data, t)
-        except BagError as exc:
-            errors.append(str(exc))
-        out.close()
+        with BagWriter(tmp_dir, flush_period=3600.0) as out:
+            try:
+                for topic, typ, t, data, qos in read_messages(src):
+                    out.add_topic(topic, typ, qos)
+                    out.write(topic, data, t)
+            except BagError as exc:
+                errors.append(str(exc))
         (tmp_dir / out.files[0].name).replace(src)
         shutil.rmtree(tmp_dir)
         stats = out.files[0]
