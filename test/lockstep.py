@@ -12,7 +12,6 @@ import numpy as np
 import backhoe_kinematics as bk
 from backhoe_dynamics.params import load_dynamics_params
 from backhoe_dynamics.sim import Command, Simulator
-from backhoe_dynamics.terrain import L_DUMPED
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params, Teleop
 from backhoe_teleop.core import Output, target_to_pose
@@ -142,7 +141,7 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
         rec['damping'].append(out.damping)
         rec['phase'].append(hand.phase)
         rec['load'].append(sim.model.payload)
-        rec['dumped'].append(sim.terrain.load[L_DUMPED])
+        rec['dumped'].append(sim.terrain.bucket_load().dumped)
         if hand.done and left > 0:
             left -= 1
             if left:

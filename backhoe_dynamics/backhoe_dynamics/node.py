@@ -35,7 +35,6 @@ from std_srvs.srv import Trigger
 
 from .params import load_dynamics_params, soil_names
 from .sim import Command, Simulator
-from .terrain import L_DUMPED, L_DUMPS, L_SURCHARGE, L_VOLUME
 
 MAX_CATCH_UP_S = 0.05  # wall time the physics may fall behind before it skips ahead
 # More than LATE_S behind wall time, the physics takes steps of COARSE times its own to
@@ -228,12 +227,12 @@ class DynamicsSim(Node):
         return response
 
     def publish_load(self) -> None:
-        load = self.sim.terrain.load
+        load = self.sim.terrain.bucket_load()
         msg = BucketLoad()
         msg.header.stamp, msg.header.frame_id = self.now(), self.frame_id
-        msg.volume, msg.surcharge = float(load[L_VOLUME]), float(load[L_SURCHARGE])
+        msg.volume, msg.surcharge = load.volume, load.surcharge
         msg.mass = float(self.sim.model.payload)
-        msg.dumped, msg.dumps = float(load[L_DUMPED]), int(load[L_DUMPS])
+        msg.dumped, msg.dumps = load.dumped, load.dumps
         self.pub_load.publish(msg)
 
     def publish_terrain(self) -> None:

@@ -42,6 +42,7 @@ Only the cells around the edge and those still settling are touched in a step
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -357,6 +358,15 @@ def neighbour_slopes(heights, resolution: float) -> np.ndarray:
                            for a, b, dist in neighbour_pairs(h)])
 
 
+class BucketLoad(NamedTuple):
+    """The bucket's load: held and pushed ahead (m^3), poured so far (m^3), and pours."""
+
+    volume: float
+    surcharge: float
+    dumped: float
+    dumps: int
+
+
 class Terrain:
     """The height field and the bucket's load, as numpy arrays the compiled step shares."""
 
@@ -412,6 +422,12 @@ class Terrain:
     def heap_height(self) -> float:
         """Height (m) at the blade of the surcharge pushed ahead now (:func:`heap_length`)."""
         return _heap_height(self.grid, self.load)
+
+    def bucket_load(self) -> BucketLoad:
+        """Return the bucket's load now."""
+        ld = self.load
+        return BucketLoad(float(ld[L_VOLUME]), float(ld[L_SURCHARGE]), float(ld[L_DUMPED]),
+                          int(ld[L_DUMPS]))
 
     def slopes(self) -> np.ndarray:
         """Return the slope (m/m) between every two neighbours (:func:`neighbour_slopes`)."""
