@@ -31,7 +31,8 @@ soak: $(STAMP)
 dig: $(STAMP)
 	source ./env.sh && python3 bench/dig.py
 
-# Issue 12's goal 6 in lockstep, with and without the five-process demo's timing (not in CI).
+# The closed loop's goals in lockstep, with and without the five-process demo's timing
+# (not in CI).
 loop: $(STAMP)
 	source ./env.sh && python3 bench/loop.py
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""make loop: issue 12's goal 6 in lockstep, with and without the five-process demo's timing.
+"""make loop: the closed loop's goals in lockstep, with and without the demo's timing.
 
 The closed loop of test/lockstep.py (operator on a Touch, teleop core, simulator at 1 kHz,
 no ROS) on the report's cycle, 20 ms added on the force path, in position and in rate
@@ -7,7 +7,8 @@ mode: once in lockstep (what test_haptic_loop asserts), once with lockstep.DEMO'
 and delays between the parts (the demo's readings and poses, estimates of its delays).
 The machine's speed plays no part, so a run says what the timing alone does to the loop.
 Per run: tip vs target RMS and max, the cycle's time against its nominal, every
-waypoint's miss, the share of in-soil time at the device limit, each against goal 6.
+waypoint's miss, the share of in-soil time at the device limit, each against its goal
+(lockstep.LOOP_GOALS).
 Figures to build/loop/loop.json.
 """
 from __future__ import annotations
@@ -23,9 +24,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'test'))
 
 from backhoe_teleop import load_teleop_params  # noqa: E402
-from lockstep import closed_loop, DEMO, GOAL_6, goal_figures, Transport  # noqa: E402
+from lockstep import closed_loop, DEMO, LOOP_GOALS, goal_figures, Transport  # noqa: E402
 
-FORCE_DELAY = 0.02  # s: goal 6's "stable at 20 ms added delay"
+FORCE_DELAY = 0.02  # s added on the force path: the loop is to stay stable with it
 RUNS = [(mode, name) for mode in ('position', 'rate') for name in ('lockstep', 'demo')]
 
 
@@ -41,11 +42,11 @@ def one(mode: str, timing: str) -> dict:
 def main() -> int:
     with ProcessPoolExecutor(max_workers=min(len(RUNS), os.cpu_count() or 1)) as pool:
         results = list(pool.map(one, *zip(*RUNS)))
-    print(f'goal 6 in lockstep, {FORCE_DELAY * 1e3:.0f} ms on the force path; '
+    print(f"the loop's goals in lockstep, {FORCE_DELAY * 1e3:.0f} ms on the force path; "
           f'"demo": {DEMO}')
     for r in results:
         x = r['cycle_x']  # NaN: the cycle did not end within 1.5x and a second
-        met = all(r[k] <= limit for k, limit in GOAL_6.items())
+        met = all(r[k] <= limit for k, limit in LOOP_GOALS.items())
         worst = max(r['waypoint_miss_m'], key=r['waypoint_miss_m'].get)
         print(f"{r['mode']:8s} {r['timing']:8s}: tip vs target RMS "
               f"{r['tip_target_rms_m'] * 1e3:3.0f} mm (<= 50), max "

@@ -19,10 +19,10 @@ from backhoe_teleop.hand import load_operator_params, Operator, PositionIntent, 
 from backhoe_teleop.metrics import session_metrics, soil_contact
 
 DT = 1e-3
-# Issue 12's goal 6, each figure of goal_figures at most this: tip vs target RMS and max
-# (m), the cycle's time over its nominal, the worst waypoint's miss (m), the share of
-# in-soil time at the device's limit.
-GOAL_6 = {'tip_target_rms_m': 0.05, 'tip_target_max_m': 0.15, 'cycle_x': 1.5,
+# The closed loop's goals, each figure of goal_figures at most this: tip vs target RMS
+# and max (m), the cycle's time over its nominal, the worst waypoint's miss (m), the
+# share of in-soil time at the device's limit.
+LOOP_GOALS = {'tip_target_rms_m': 0.05, 'tip_target_max_m': 0.15, 'cycle_x': 1.5,
           'waypoint_miss_max_m': 0.05, 'force_at_limit_share_in_soil': 0.05}
 # s the demo's operator keeps the last pose after the cycle before releasing the
 # deadman (haptic_player's linger): the end of what its metrics judge.
@@ -158,7 +158,7 @@ def goal_figures(run: Run, max_force: float) -> dict:
 
     With 'cycle_s', when the operator's intent reached the cycle's end (NaN if it did
     not), 'cycle_x', that over the cycle's nominal time, and 'waypoint_miss_max_m', the
-    largest of the waypoints' misses: the figures GOAL_6 bounds.  Over the run up to
+    largest of the waypoints' misses: the figures LOOP_GOALS bounds.  Over the run up to
     LINGER s after the cycle's end, as in the demo (the still arm after it would
     dilute the RMS), or the whole run if the cycle did not end.
     """

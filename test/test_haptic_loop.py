@@ -14,7 +14,7 @@ from backhoe_teleop import load_teleop_params
 from backhoe_teleop.core import compression_force, cycle_in_device_space, rendered_magnitude
 from backhoe_teleop.metrics import r_squared, soil_contact
 from backhoe_teleop.hand import load_operator_params
-from lockstep import closed_loop, DT, GOAL_6, goal_figures
+from lockstep import closed_loop, DT, LOOP_GOALS, goal_figures
 
 TELEOP = load_teleop_params('touch_jd47')
 CYCLE = digging_cycle()
@@ -37,13 +37,13 @@ def test_the_closed_loop_digs_the_cycle_on_its_targets(dig):
           f'max {m["tip_target_max_m"] * 1e3:.0f} mm; cycle {done:.1f} s '
           f'({done / CYCLE.duration:.2f}x); waypoints missed by at most {misses.max() * 1e3:.0f} mm; '
           f'at the limit in the soil {m["force_at_limit_share_in_soil"] * 100:.1f} %')
-    assert run.phase[-1] >= CYCLE.duration and m['cycle_x'] <= GOAL_6['cycle_x']
-    assert m['tip_target_rms_m'] <= GOAL_6['tip_target_rms_m']
-    assert m['tip_target_max_m'] <= GOAL_6['tip_target_max_m']
+    assert run.phase[-1] >= CYCLE.duration and m['cycle_x'] <= LOOP_GOALS['cycle_x']
+    assert m['tip_target_rms_m'] <= LOOP_GOALS['tip_target_rms_m']
+    assert m['tip_target_max_m'] <= LOOP_GOALS['tip_target_max_m']
     # Every waypoint within 5 cm, those in the soil (plunge, drag, curl) too.
-    assert np.all(misses <= GOAL_6['waypoint_miss_max_m']), np.round(misses * 1e3)
+    assert np.all(misses <= LOOP_GOALS['waypoint_miss_max_m']), np.round(misses * 1e3)
     assert m['in_soil_share'] > 0.2  # it dug
-    assert m['force_at_limit_share_in_soil'] <= GOAL_6['force_at_limit_share_in_soil']
+    assert m['force_at_limit_share_in_soil'] <= LOOP_GOALS['force_at_limit_share_in_soil']
     assert np.all(np.linalg.norm(run.force, axis=1) <= TELEOP.max_force + 1e-9)
 
 
