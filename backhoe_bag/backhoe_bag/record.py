@@ -27,9 +27,9 @@ from .msgtypes import message_class
 # backhoe/ and haptic/ in the root namespace or in one machine's (/hoe2/backhoe/...).
 DEFAULT_REGEX = r'^(/[^/]+)?/(backhoe|haptic)(/.*)?$|^/diagnostics$'
 DEPTH = 1000  # messages each topic keeps waiting: a second of a 1 kHz topic
-# s between two takes of what waits (10 messages of a 1 kHz topic): a recorder woken for
-# each of the demo's 2000 messages a second took half a core of a 2-core machine from the
-# nodes it records, and fell behind at 5000 (plumbing.polled).
+# s between two takes of what waits (10 messages of a 1 kHz topic): a callback for each
+# message costs the recorder more than the message, at the thousands a second the loop
+# sends, and that CPU is taken from the nodes it records (plumbing.polled).
 POLL_PERIOD = 0.01
 
 
