@@ -588,8 +588,8 @@ class Teleop:
         behind, sqrt(leash / gap) (from the closed loop in lockstep, test_haptic_loop).
         Toward it, the share rises to 1 with the cosine between the tip's velocity and
         the way to the wanted tip: with less, a machine left far behind (after a stall)
-        would crawl after it, its lead only the leash (the swing in the five-process demo
-        on a loaded machine).
+        would crawl after it, its lead only the leash (a swing whose readings come tens of
+        milliseconds late, lockstep.DEMO).
         """
         gap = _tip_gap(wanted, measured)
         if gap <= self.p.leash:
