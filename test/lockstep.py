@@ -23,7 +23,7 @@ DT = 1e-3
 # and max (m), the cycle's time over its nominal, the worst waypoint's miss (m), the
 # share of in-soil time at the device's limit.
 LOOP_GOALS = {'tip_target_rms_m': 0.05, 'tip_target_max_m': 0.15, 'cycle_x': 1.5,
-          'waypoint_miss_max_m': 0.05, 'force_at_limit_share_in_soil': 0.05}
+              'waypoint_miss_max_m': 0.05, 'force_at_limit_share_in_soil': 0.05}
 # s the demo's operator keeps the last pose after the cycle before releasing the
 # deadman (haptic_player's linger): the end of what its metrics judge.
 LINGER = 1.0
