@@ -358,7 +358,7 @@ def neighbour_slopes(heights, resolution: float) -> np.ndarray:
                            for a, b, dist in neighbour_pairs(h)])
 
 
-class BucketLoad(NamedTuple):
+class Load(NamedTuple):
     """The bucket's load: held and pushed ahead (m^3), poured so far (m^3), and pours."""
 
     volume: float
@@ -387,9 +387,6 @@ class Terrain:
         self.frozen = np.zeros((nx, ny), dtype=np.uint8)
         self.active = np.zeros(4, dtype=np.int64)
         self.load = np.zeros(L_SIZE)
-        # terrain_step's first arguments, in its order (the arrays are changed in place).
-        self.arrays = (self.heights, self.loose, self.grid, self.pending, self.npending,
-                       self.frozen, self.active, self.load)
         self.reset()
 
     def reset(self) -> None:
@@ -400,6 +397,12 @@ class Terrain:
         self.frozen[:] = 0
         self.active[:] = (0, -1, 0, -1)  # nothing to settle
         self.load[:] = 0.0
+
+    @property
+    def arrays(self) -> tuple:
+        """terrain_step's first arguments, in its order (it changes them in place)."""
+        return (self.heights, self.loose, self.grid, self.pending, self.npending,
+                self.frozen, self.active, self.load)
 
     def step(self, tip, phi: float, swing: float, dt: float) -> tuple:
         """Advance by dt (s) with the teeth at tip (3, m); (surface, heap): terrain_step's."""
@@ -423,11 +426,11 @@ class Terrain:
         """Height (m) at the blade of the surcharge pushed ahead now (:func:`heap_length`)."""
         return _heap_height(self.grid, self.load)
 
-    def bucket_load(self) -> BucketLoad:
+    def bucket_load(self) -> Load:
         """Return the bucket's load now."""
         ld = self.load
-        return BucketLoad(float(ld[L_VOLUME]), float(ld[L_SURCHARGE]), float(ld[L_DUMPED]),
-                          int(ld[L_DUMPS]))
+        return Load(float(ld[L_VOLUME]), float(ld[L_SURCHARGE]), float(ld[L_DUMPED]),
+                    int(ld[L_DUMPS]))
 
     def slopes(self) -> np.ndarray:
         """Return the slope (m/m) between every two neighbours (:func:`neighbour_slopes`)."""
