@@ -180,6 +180,33 @@ def test_swing_step_settles_without_hunting(name, seconds, swing):
     assert np.abs(err[-3000:]).max() < 1e-3  # the last 3 s
 
 
+@pytest.mark.parametrize("feedback", [True, False], ids=["pressure-feedback", "none"])
+def test_the_loaded_arm_does_not_ring_on_its_oil(jd47, feedback):
+    """The arm out, 96 kg in the bucket (a full load of loam), a 5 mm step of the boom's
+    setpoint: the tip's vertical speed rings at the oil columns' 6-7 Hz mode.  The servo's
+    dynamic pressure feedback (hydraulics.py) damps it to under 1 mm/s RMS half a second
+    after the step; without it the ring is still 3-5 mm/s there (measured), and what a
+    stylus coupled to the tip would feel."""
+    geom, params = jd47
+    if not feedback:
+        params = dataclasses.replace(params, hydraulics=dataclasses.replace(
+            params.hydraulics, pressure_feedback_gain=np.zeros(5)))
+    theta = np.array([0.0, 0.636, 4.739, 4.227])  # the demo's swing to the dump, loaded
+    sim = Simulator(geom, params, theta0=theta, soil_enabled=False)
+    sim.model.set_payload(96.0, params.bucket.load_com)
+    y = bk.joints_to_cylinders(geom, theta)
+    sim.set_command(Command(y, np.zeros(5)))
+    _run(sim, 1.0)
+    y[2] += 0.005
+    sim.set_command(Command(y, np.zeros(5)))
+    z = _run(sim, 1.2, lambda s: bk.forward_kinematics(geom, s.theta)[0][2])
+    vz = np.diff(z) / 1e-3
+    n = 150  # ms: about one period of the mode, so the moving mean keeps what is not ringing
+    ring = vz[n:] - np.convolve(vz, np.ones(n) / n, mode="valid")[:-1]
+    late = float(np.std(ring[500:1000]))  # 0.65-1.15 s after the step
+    assert (late < 1e-3) == feedback, f"{late * 1e3:.2f} mm/s"
+
+
 def test_setpoint_past_the_stroke_is_refused(jd47):
     geom, params = jd47
     sim = Simulator(geom, params, soil_enabled=False)
@@ -273,11 +300,13 @@ def test_bucket_driven_into_the_soil_feels_it(jd47):
 
 
 def _random_states(geom, n, rng):
-    """Simulator states spread over the stroke box: poses, speeds, pressures, spools."""
+    """Simulator states spread over the stroke box: poses, speeds, pressures, spools, the
+    load pressures' low-pass, the soil's deflection."""
     for _ in range(n):
         q = bk.cylinders_to_joints(geom, bk.random_cylinder_lengths(geom, 1, rng)[0])
         x = np.concatenate([q, rng.normal(0, 0.3, 4), rng.uniform(0.2e6, 25e6, 10), rng.uniform(-1, 1, 5),
-                            rng.uniform(-0.01, 0.01, 2), rng.uniform(0.0, 0.02, 1)])
+                            rng.uniform(-10e6, 25e6, 5), rng.uniform(-0.01, 0.01, 2),
+                            rng.uniform(0.0, 0.02, 1)])
         yield x
 
 
@@ -373,9 +402,9 @@ def test_compiled_kernels_equal_the_plain_python_ones(jd47):
         y = bk.joints_to_cylinders(geom, x[:4])
         yd, y_set, v_ff = rng.normal(0, 0.2, 5), y + rng.normal(0, 0.05, 5), rng.normal(0, 0.1, 5)
         for active in (True, False):
-            a, b = np.zeros((4, 5)), np.zeros((4, 5))
-            cylinder_rates(x[8:13], x[13:18], x[18:23], y, yd, active, y_set, v_ff, per, s, a)
-            cylinder_rates.py_func(x[8:13], x[13:18], x[18:23], y, yd, active, y_set, v_ff, per, s, b)
+            a, b = np.zeros((5, 5)), np.zeros((5, 5))
+            cylinder_rates(*x[8:28].reshape(4, 5), y, yd, active, y_set, v_ff, per, s, a)
+            cylinder_rates.py_func(*x[8:28].reshape(4, 5), y, yd, active, y_set, v_ff, per, s, b)
             assert np.allclose(a, b, rtol=1e-12, atol=1e-9)
         tip, v = rng.normal(0, 1, 3), rng.normal(0, 1, 3)
         psi, heap = rng.uniform(-4, 1), rng.uniform(0, 0.5)  # m high at the blade
@@ -415,8 +444,9 @@ def test_an_end_stop_is_the_cylinders_steel_and_the_sensor_reads_past_it(jd47):
     y = 0.5 * (c.min_length + c.max_length)
     y[4] = c.max_length[4] + 1e-3
     pt = np.full(5, params.hydraulics.tank_pressure)
-    out = np.zeros((4, 5))
-    cylinder_rates(pt, pt, np.zeros(5), y, np.zeros(5), False, y, np.zeros(5), per, s, out)
+    out = np.zeros((5, 5))
+    cylinder_rates(pt, pt, np.zeros(5), np.zeros(5), y, np.zeros(5), False, y, np.zeros(5), per, s,
+                   out)
     f_tank = pt * c.area_head - pt * c.area_rod
     assert out[0, 4] - f_tank[4] == pytest.approx(-k[4] * 1e-3, rel=1e-9)
     # The simulator there: its reading is the true length, and the kinematics agrees.

@@ -4,14 +4,19 @@ The five valve-controlled cylinders: rod forces and the rates of pressures and s
 Cylinder i (CylinderState order): rod force f = p_head A_head - p_rod A_rod - friction +
 end-stop force.  Chambers: p_dot = beta / V (Q_valve -+ A y_dot - leakage - relief),
 V = line volume + swept volume.  The valve is a critical-centre 4-way proportional
-valve: spool u = clip(K_p (y_set - y) + v_ff / v_max, -1, 1), followed with a
-first-order lag; orifice flow Q = K_v u sqrt(dp), fed by one load-sensing pump (supply =
-highest working pressure + the valves' rated drop, at most the relief setting) whose flow
-is shared (all flows scaled down together when the inflows would exceed it); the outlet
-is held to the flow of the pump-limited speed, so an overrunning load cannot outrun the
-pump.  Relief and make-up valves keep each chamber in [tank, relief].  The end stops are
-a spring and a one-way damper: they store and dissipate energy, never make it; the
-spring is the cylinder's steel load path (:func:`end_stop_stiffness`).
+valve: spool u = clip(K_p (y_set - y) + v_ff / v_max - K_pf (p_L - p_f), -1, 1), followed
+with a first-order lag, where p_L = p_head - p_rod A_rod / A_head is the load pressure and
+p_f its low-pass over T_pf: dynamic pressure feedback, which bleeds the chamber like a
+leak while the load pressure swings (the oil column's mode with the arm's inertia) and
+not at all under a steady load, so the setpoint is still held without error.
+
+Orifice flow Q = K_v u sqrt(dp), fed by one load-sensing pump (supply = highest working
+pressure + the valves' rated drop, at most the relief setting) whose flow is shared (all
+flows scaled down together when the inflows would exceed it); the outlet is held to the
+flow of the pump-limited speed, so an overrunning load cannot outrun the pump.  Relief
+and make-up valves keep each chamber in [tank, relief].  The end stops are a spring and
+a one-way damper: they store and dissipate energy, never make it; the spring is the
+cylinder's steel load path (:func:`end_stop_stiffness`).
 
 :func:`cylinder_rates` is the simulator's inner loop, four times per physics step: it is
 compiled by numba when numba is installed and runs as plain Python otherwise (about
@@ -26,10 +31,10 @@ import numpy as np
 from .compiled import njit
 
 # Rows of the per-cylinder constants array (see cylinder_constants).
-A_H, A_R, Y_MIN, Y_MAX, V_H0, V_R0, F_C, B_V, V_MAX, K_POS, K_STOP = range(11)
+A_H, A_R, Y_MIN, Y_MAX, V_H0, V_R0, F_C, B_V, V_MAX, K_POS, K_STOP, K_PF, T_PF, N_PER = range(14)
 # Entries of the scalar constants array.
 (BETA, P_TANK, P_RELIEF, Q_PUMP, DP_VALVE, K_VALVE, T_SPOOL, LEAKAGE, K_RELIEF,
- B_STOP, V_FRICTION) = range(11)
+ B_STOP, V_FRICTION, N_SCALAR) = range(12)
 P_LIN = 1e5  # Pa: the orifice law is linear below 1 bar, so flow is smooth at dp = 0
 
 
@@ -46,13 +51,13 @@ def end_stop_stiffness(geom, hyd) -> np.ndarray:
 
 def cylinder_constants(geom, hyd) -> tuple[np.ndarray, np.ndarray]:
     """
-    (per-cylinder constants (11, 5), scalars (11,)) in SI, for :func:`cylinder_rates`.
+    (per-cylinder constants (N_PER, 5), scalars (N_SCALAR,)) in SI, for :func:`cylinder_rates`.
 
     The valve is sized so that fully open it passes the whole pump flow at the rated
     pressure drop; v_max is the extending speed at full pump flow.
     """
     c = geom.cylinders
-    per = np.zeros((11, 5))
+    per = np.zeros((N_PER, 5))
     per[A_H], per[A_R] = c.area_head, c.area_rod
     per[Y_MIN], per[Y_MAX] = c.min_length, c.max_length
     per[V_H0], per[V_R0] = hyd.line_volume_head, hyd.line_volume_rod
@@ -60,7 +65,9 @@ def cylinder_constants(geom, hyd) -> tuple[np.ndarray, np.ndarray]:
     per[V_MAX] = hyd.pump_flow / c.area_head
     per[K_POS] = hyd.position_gain
     per[K_STOP] = end_stop_stiffness(geom, hyd)
-    s = np.zeros(11)
+    per[K_PF] = hyd.pressure_feedback_gain
+    per[T_PF] = hyd.pressure_feedback_time_constant
+    s = np.zeros(N_SCALAR)
     s[BETA], s[P_TANK], s[P_RELIEF] = hyd.bulk_modulus, hyd.tank_pressure, float(c.relief_pressure)
     s[Q_PUMP], s[DP_VALVE] = hyd.pump_flow, hyd.valve_pressure_drop
     s[K_VALVE] = hyd.pump_flow / math.sqrt(hyd.valve_pressure_drop)
@@ -82,14 +89,21 @@ def _orifice(dp):
 
 
 @njit(cache=True)
-def cylinder_rates(p_h, p_r, spool, y, yd, active, y_set, v_ff, per, s, out):
+def load_pressure(p_h, p_r, per, i):
+    """Cylinder i's load pressure p_L (Pa): the pressures' net force over the head's area."""
+    return p_h - p_r * per[A_R, i] / per[A_H, i]
+
+
+@njit(cache=True)
+def cylinder_rates(p_h, p_r, spool, p_f, y, yd, active, y_set, v_ff, per, s, out):
     """
     Rod forces and state rates of the five cylinders.
 
-    p_h, p_r: chamber pressures (Pa); spool: openings (-1..1); y, yd: lengths (m) and
-    rates (m/s); active: follow (y_set (m), v_ff (m/s)) or close the valves; per, s: from
-    :func:`cylinder_constants`.  Fills out (4, 5): rod force (N), dp_head/dt and
-    dp_rod/dt (Pa/s), spool rate (1/s).
+    p_h, p_r: chamber pressures (Pa); spool: openings (-1..1); p_f: the load pressures'
+    low-pass (Pa); y, yd: lengths (m) and rates (m/s); active: follow (y_set (m), v_ff
+    (m/s)) or close the valves; per, s: from :func:`cylinder_constants`.  Fills out
+    (5, 5): rod force (N), dp_head/dt and dp_rod/dt (Pa/s), spool rate (1/s), dp_f/dt
+    (Pa/s).
     """
     pt, relief = s[P_TANK], s[P_RELIEF]
     # Rod forces: pressures, friction, end stops (spring plus one-way damper).
@@ -108,9 +122,12 @@ def cylinder_rates(p_h, p_r, spool, y, yd, active, y_set, v_ff, per, s, out):
     load = pt
     for i in range(5):
         u = min(max(spool[i], -1.0), 1.0)
+        p_swing = load_pressure(p_h[i], p_r[i], per, i) - p_f[i]
+        out[4, i] = p_swing / per[T_PF, i]
         u_cmd = 0.0
         if active:
-            u_cmd = per[K_POS, i] * (y_set[i] - y[i]) + v_ff[i] / per[V_MAX, i]
+            u_cmd = (per[K_POS, i] * (y_set[i] - y[i]) + v_ff[i] / per[V_MAX, i]
+                     - per[K_PF, i] * p_swing)
             u_cmd = min(max(u_cmd, -1.0), 1.0)
         out[3, i] = (u_cmd - u) / s[T_SPOOL]
         if u > 0.0:

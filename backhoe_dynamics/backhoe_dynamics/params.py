@@ -28,6 +28,8 @@ class Hydraulics:
     end_stop_damping: float  # N s/m
     friction_speed: float  # m/s over which Coulomb friction builds up (tanh)
     spool_time_constant: float  # s, first-order lag of the valve spool
+    pressure_feedback_gain: np.ndarray  # 1/Pa per cylinder: spool per Pa of load-pressure swing
+    pressure_feedback_time_constant: np.ndarray  # s per cylinder: of the load pressure's low-pass
 
 
 @dataclass(frozen=True)
@@ -133,10 +135,12 @@ def load_dynamics_params(name_or_path: str | Path = 'jd47', material: str = '') 
         end_stop_damping=h('end_stop_damping', nonnegative=True),
         friction_speed=h('friction_speed', positive=True),
         spool_time_constant=h('spool_time_constant', positive=True),
+        pressure_feedback_gain=h5('pressure_feedback_gain'),
+        pressure_feedback_time_constant=h5('pressure_feedback_time_constant'),
     )
-    for key in ('line_volume_head', 'line_volume_rod'):
+    for key in ('line_volume_head', 'line_volume_rod', 'pressure_feedback_time_constant'):
         if np.any(getattr(hyd, key) <= 0):
-            raise r.error(f'hydraulics.{key}', 'line volumes must be positive')
+            raise r.error(f'hydraulics.{key}', 'must be positive')
     lo_hi = lambda key: tuple(r.vec(key, 2).tolist())  # noqa: E731
     soil = Soil(
         material=load_soil_material(material or r.text('soil.material')),

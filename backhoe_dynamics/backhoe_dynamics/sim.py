@@ -1,8 +1,9 @@
 """
 The simulated machine: rigid arm (eq. 109) + valve-controlled cylinders + soil.
 
-State x = [q (4, rad), q_dot (4, rad/s), p_head (5, Pa), p_rod (5, Pa), spool (5), the soil's
-deflection at the tip (3, m: horizontal and the bearing's, :func:`.soil.soil_force_into`)],
+State x = [q (4, rad), q_dot (4, rad/s), p_head (5, Pa), p_rod (5, Pa), spool (5), the load
+pressures' low-pass (5, Pa: the servo's pressure feedback), the soil's deflection at the tip
+(3, m: horizontal and the bearing's, :func:`.soil.soil_force_into`)],
 integrated by classical RK4 at a fixed step (1 ms by default): semi-implicit Euler drifts
 badly in energy on this arm, whose M varies strongly with the pose.
 
@@ -39,7 +40,7 @@ from backhoe_kinematics.rigid_body import BackhoeModel
 import numpy as np
 
 from .compiled import njit
-from .hydraulics import cylinder_constants, cylinder_rates
+from .hydraulics import cylinder_constants, cylinder_rates, load_pressure
 from .params import DynamicsParams
 from .soil import C_SIZE, soil_constants, soil_force_into, step_coefficients
 from .terrain import L_VOLUME, surface_at, Terrain
@@ -53,8 +54,9 @@ RK4_WEIGHTS = (1.0, 2.0, 2.0, 1.0)
 # The step's linearisation, packed in one array (see Simulator.linearise): the pose q_m
 # it is taken at, the lengths y, moment arms dy/dq, tip and J_v (3 x 4, row-major) there.
 LIN_Q, LIN_Y, LIN_ARM, LIN_TIP, LIN_J, LIN_SIZE = 0, 4, 9, 14, 17, 29
-# The state: q (4), q_dot (4), p_head (5), p_rod (5), spool (5), the soil's deflection (3).
-X_SOIL, X_SIZE = 23, 26
+# The state: q (4), q_dot (4), p_head (5), p_rod (5), spool (5), the load pressures'
+# low-pass (5), the soil's deflection (3).
+X_SOIL, X_SIZE = 28, 31
 # A command packed in one array: active (1.0 or 0.0), length setpoints, feed-forwards.
 CMD_ACTIVE, CMD_Y, CMD_V, CMD_SIZE = 0, 1, 6, 11
 
@@ -82,7 +84,7 @@ def _stage(i, x, k, qdd, dt, lin, cmd, soil_on, per, s, soil_c, rates, F, xs, ta
     See the module docstring; but for the rigid body: k[i - 1]'s joint accelerations
     are qdd, Pinocchio's answer to stage i - 1.  Sets the stage state xs = x + h k[i - 1]
     (h = RK4_NODES[i] dt), fills k[i] but for its q_dd, the joint torques tau (4, N m)
-    there, the cylinders' rates (4, 5) as :func:`cylinder_rates` does and the soil force
+    there, the cylinders' rates (5, 5) as :func:`cylinder_rates` does and the soil force
     F (3, N).
     """
     if i == 0:
@@ -99,7 +101,7 @@ def _stage(i, x, k, qdd, dt, lin, cmd, soil_on, per, s, soil_c, rates, F, xs, ta
         arm = lin[LIN_ARM + c]
         y[c] = lin[LIN_Y + c] + arm * (xs[j] - lin[LIN_Q + j])
         yd[c] = arm * xs[4 + j]
-    cylinder_rates(xs[8:13], xs[13:18], xs[18:23], y, yd, cmd[CMD_ACTIVE] != 0.0,
+    cylinder_rates(xs[8:13], xs[13:18], xs[18:23], xs[23:28], y, yd, cmd[CMD_ACTIVE] != 0.0,
                    cmd[CMD_Y:CMD_Y + 5], cmd[CMD_V:CMD_V + 5], per, s, rates)
     tau[0], tau[1], tau[2], tau[3] = _torque_sum(lin[LIN_ARM:LIN_ARM + 5], rates[0])
     F[0] = F[1] = F[2] = 0.0
@@ -121,6 +123,7 @@ def _stage(i, x, k, qdd, dt, lin, cmd, soil_on, per, s, soil_c, rates, F, xs, ta
         k[i, j] = xs[4 + j]
     for c in range(5):
         k[i, 8 + c], k[i, 13 + c], k[i, 18 + c] = rates[1, c], rates[2, c], rates[3, c]
+        k[i, 23 + c] = rates[4, c]
     k[i, X_SOIL], k[i, X_SOIL + 1], k[i, X_SOIL + 2] = dz[0], dz[1], dz[2]
 
 
@@ -157,13 +160,15 @@ class Simulator:
         self.terrain = Terrain(self.soil, params.bucket)
         # Work arrays, reused every step: the linearisation, cylinder rates, soil force,
         # RK4 stages, the stage state (and views of its q and q_dot for Pinocchio), torques.
-        self._lin, self._rates, self._F = np.zeros(LIN_SIZE), np.zeros((4, 5)), np.zeros(3)
+        self._lin, self._rates, self._F = np.zeros(LIN_SIZE), np.zeros((5, 5)), np.zeros(3)
         self._k, self._xs, self._tau = np.zeros((4, X_SIZE)), np.zeros(X_SIZE), np.zeros(4)
         self._qs, self._vs = self._xs[0:4], self._xs[4:8]
         theta0 = params.rest_pose if theta0 is None else np.asarray(theta0, dtype=float)
         bk.joints_to_cylinders(geom, theta0)  # raises if the pose is outside the strokes
         self.t = 0.0
-        self.x = np.concatenate([theta0, np.zeros(4), self.holding_pressures(theta0), np.zeros(8)])
+        p, per = self.holding_pressures(theta0), self._per
+        p_f = [load_pressure(p[i], p[5 + i], per, i) for i in range(5)]  # settled: no swing
+        self.x = np.concatenate([theta0, np.zeros(4), p, np.zeros(5), p_f, np.zeros(3)])
         self.set_command(Command(bk.joints_to_cylinders(geom, theta0), np.zeros(5), active=False))
 
     # -- set-up --------------------------------------------------------------------

@@ -23,6 +23,10 @@ hydraulics:
   end_stop_modulus: 2.0e+11  # Pa: steel, as jd47.yaml (stiffness = E x rod section / max length)
   end_stop_damping: 2.0e+5  # N s/m: as jd47.yaml
   spool_time_constant: 0.05  # s: proportional valve spool lag (typical 30-80 ms; estimate)
+  # Dynamic pressure feedback in the servo law (hydraulics.py): off, not tuned for this
+  # machine (jd47.yaml says how it was for that one).
+  pressure_feedback_gain: [0.0, 0.0, 0.0, 0.0, 0.0]  # 1/Pa
+  pressure_feedback_time_constant: [0.2, 0.2, 0.05, 0.05, 0.05]  # s (unused while the gain is 0)
   friction_speed: 0.002  # m/s: as jd47.yaml
 soil:
   material: loam  # one of soils.yaml (loose_sand, loam, clay); the node's soil parameter picks another

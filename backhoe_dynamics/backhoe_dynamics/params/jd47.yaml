@@ -34,6 +34,16 @@ hydraulics:
   end_stop_modulus: 2.0e+11  # Pa
   end_stop_damping: 2.0e+5  # N s/m: dissipates only while moving into the stop
   spool_time_constant: 0.05  # s: proportional valve spool lag (typical 30-80 ms; estimate)
+  # Dynamic pressure feedback in the servo law (hydraulics.py): spool per Pa of the load
+  # pressure's swing about its low-pass.  Without it the loaded arm rings on its oil
+  # columns at 6-7 Hz (damping ratio about 0.06, simulated) and a held swing with the arm
+  # out can hunt; the feedback bleeds the chambers like a leak in that band only, so a
+  # steady load is still held without error.  Boom, stick, bucket: full spool at 200 bar
+  # of swing, the low-pass's corner at 3.2 Hz; the swing, whose hunting is slower
+  # (0.7 Hz), at 2000 bar over a 0.8 Hz corner.  A numerical choice, tuned in simulation
+  # (test_dynamics: test_the_loaded_arm_does_not_ring_on_its_oil): an estimate.
+  pressure_feedback_gain: [5.0e-9, 5.0e-9, 5.0e-8, 5.0e-8, 5.0e-8]  # 1/Pa
+  pressure_feedback_time_constant: [0.2, 0.2, 0.05, 0.05, 0.05]  # s
   friction_speed: 0.002  # m/s: Coulomb friction smoothed over 2 mm/s (numerical choice)
 soil:
   material: loam  # one of soils.yaml (loose_sand, loam, clay); the node's soil parameter picks another
