@@ -385,8 +385,9 @@ def test_a_heap_loads_the_part_of_the_wedge_it_covers():
         return width * np.sum(0.5 * (q[1:] + q[:-1]) * np.diff(x, axis=0), axis=0)  # trapezoids
 
     betas = np.radians([60.0, 30.0, 15.0, 5.0, 3.0])
-    Q = [surcharge_load(c, rho, b, d, h_s) for b in betas]
-    np.testing.assert_allclose(Q, load(d * (1 / np.tan(rho) + 1 / np.tan(betas))), rtol=1e-6)
+    tops = d * (1 / np.tan(rho) + 1 / np.tan(betas))  # the wedge's top, m
+    Q = [surcharge_load(c, top, h_s) for top in tops]
+    np.testing.assert_allclose(Q, load(tops), rtol=1e-6)
     assert Q[0] < Q[1] < Q[2] < Q[3] and Q[3] == pytest.approx(Q[4], rel=1e-12)
     assert Q[4] == pytest.approx(gamma * volume, rel=1e-12)  # all of the heap
     H, _, beta = cutting_force(c, rho, d, heap=h_s)

@@ -47,6 +47,7 @@ G = 9.80665  # m/s^2 (standard gravity)
 # Entries of a step's coefficients (see step_coefficients), read by soil_force_into.
 C_ON, C_SURFACE, C_H2, C_H1, C_V2, C_V1, C_K, C_B, C_TRAVEL, C_RELEASE, C_SIZE = range(11)
 _GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
+TOLERANCE = 1e-8  # rad, on the failure angle
 # With a heap the force can have a second minimum where the wedge's top first covers all of
 # it: the least of a scan at this many angles is bracketed before the golden section.
 _SCAN = 16
@@ -79,99 +80,148 @@ def critical_height(soil) -> float:
 
 
 @njit(cache=True)
-def surcharge_load(c, rho, beta, d, h_s):
+def surcharge_load(c, top, h_s):
     """
     Weight (N) of the heap ahead of the blade that bears on the wedge's top.
 
-    The top runs d (cot rho + cot beta) forward from where the blade meets the surface;
-    the heap's pressure there is gamma (h_s - x tan repose) (McKyes' q, uniform for a
-    repose of 0), integrated over the part of the top the heap covers.  rho, beta (rad),
-    d and h_s (m, the heap's height at the blade: :meth:`.terrain.Terrain.heap_height`).
+    The top runs top = d (cot rho + cot beta) (m) forward from where the blade meets the
+    surface; the heap's pressure there is gamma (h_s - x tan repose) (McKyes' q, uniform
+    for a repose of 0), integrated over the part of the top the heap covers.  h_s (m):
+    the heap's height at the blade (:meth:`.terrain.Terrain.heap_height`).
     """
     if not h_s > 0.0:
         return 0.0
-    top = d * (1.0 / math.tan(rho) + 1.0 / math.tan(beta))
     slope = c[S_REPOSE]
     covered = top if slope <= 0.0 else min(top, h_s / slope)
     return c[S_GAMMA] * c[S_WIDTH] * covered * (h_s - 0.5 * slope * covered)
 
 
 @njit(cache=True)
-def _wedge(beta, rho, phi, delta, out):
+def _wedge_constants(c, rho):
+    """
+    Return the wedge's terms that do not depend on beta: (u_x, u_z, cot rho, tan phi).
+
+    u = (sin rho, cos rho) + tan(delta) (cos rho, -sin rho): the direction of the
+    blade's normal push on the wedge with the friction against the soil sliding up it,
+    at rake rho (rad).
+    """
+    sr, cr, t_delta = math.sin(rho), math.cos(rho), math.tan(c[S_DELTA])
+    return sr + t_delta * cr, cr - t_delta * sr, cr / sr, math.tan(c[S_PHI])
+
+
+@njit(cache=True)
+def _wedge(sb, cb, k, out):
     """
     Blade force per unit of each term at failure angle beta: out = (H, V) x 4 terms.
 
+    sb, cb: sin(beta), cos(beta).
+
     Terms: weight (per gamma w d^2), cohesion (per c w d), adhesion (per c_a w d),
     surcharge (per Q).  H: the horizontal push the blade needs (+: into the soil), V:
-    the vertical force the blade puts on the soil (+: up).  False if the wedge has no
-    solution at this beta.
+    the vertical force the blade puts on the soil (+: up).  k: the terms of
+    :func:`_wedge_constants`.  False if the wedge has no solution at this beta.
     """
-    t_delta, t_phi = math.tan(delta), math.tan(phi)
-    sr, cr, sb, cb = math.sin(rho), math.cos(rho), math.sin(beta), math.cos(beta)
-    # Blade on the wedge: N_b u + C_a (cr, -sr), u = (sr, cr) + tan(delta) (cr, -sr): its
-    # normal into the soil, and friction and adhesion against the soil sliding up it.
-    # Soil below on the wedge: N_f s - C (cb, sb), s = (-sb, cb) - tan(phi) (cb, sb).
-    # Weight and surcharge (0, -(W + Q)).  Balance: N_b u + N_f s = R, per term.
-    ux, uz = sr + t_delta * cr, cr - t_delta * sr
+    ux, uz, cot_rho, t_phi = k
+    # Blade on the wedge: N_b u + C_a (cr, -sr), friction and adhesion against the soil
+    # sliding up it.  Soil below on the wedge: N_f s - C (cb, sb), s = (-sb, cb) -
+    # tan(phi) (cb, sb).  Weight and surcharge (0, -(W + Q)).  Balance: N_b u + N_f s =
+    # R, per term.
     sx, sz = -sb - t_phi * cb, cb - t_phi * sb
     det = ux * sz - uz * sx
     if not det > 1e-9:
         return False
-    for k in range(4):
-        if k == 0:  # W = 1/2 gamma w d^2 (cot rho + cot beta)
-            rx, rz = 0.0, 0.5 * (cr / sr + cb / sb)
-        elif k == 1:  # C = c w d / sin(beta) along (cb, sb)
-            rx, rz = cb / sb, 1.0
-        elif k == 2:  # C_a = c_a w d / sin(rho) along (cr, -sr), moved over
-            rx, rz = -cr / sr, 1.0
+    cot_beta = cb / sb
+    for term in range(4):
+        if term == 0:  # W = 1/2 gamma w d^2 (cot rho + cot beta)
+            rx, rz = 0.0, 0.5 * (cot_rho + cot_beta)
+        elif term == 1:  # C = c w d / sin(beta) along (cb, sb)
+            rx, rz = cot_beta, 1.0
+        elif term == 2:  # C_a = c_a w d / sin(rho) along (cr, -sr), moved over
+            rx, rz = -cot_rho, 1.0
         else:  # Q
             rx, rz = 0.0, 1.0
         n_b = (rx * sz - rz * sx) / det
-        out[2 * k], out[2 * k + 1] = n_b * ux, n_b * uz
-    out[4] += cr / sr  # the adhesion is part of the blade's force too
+        out[2 * term], out[2 * term + 1] = n_b * ux, n_b * uz
+    out[4] += cot_rho  # the adhesion is part of the blade's force too
     out[5] -= 1.0
     return True
 
 
 @njit(cache=True)
-def _horizontal(beta, rho, c, d, h_s, work):
-    if not _wedge(beta, rho, c[S_PHI], c[S_DELTA], work):
+def _horizontal(beta, k, c, d, h_s, work):
+    """Return the horizontal force (N) the blade needs with the soil failing at beta."""
+    sb, cb = math.sin(beta), math.cos(beta)
+    if not _wedge(sb, cb, k, work):
         return math.inf
     w = c[S_WIDTH]
+    top = d * (k[2] + cb / sb)
     return (w * (c[S_GAMMA] * d * d * work[0] + c[S_COHESION] * d * work[2]
-                 + c[S_ADHESION] * d * work[4]) + surcharge_load(c, rho, beta, d, h_s) * work[6])
+                 + c[S_ADHESION] * d * work[4]) + surcharge_load(c, top, h_s) * work[6])
 
 
 @njit(cache=True)
 def failure_angle(c, rho, d, h_s):
-    """Return the failure plane's angle beta (rad) that needs the least horizontal force."""
+    """
+    Return the failure plane's angle beta (rad) that needs the least horizontal force.
+
+    Brent's minimisation (golden sections and parabolas through the last three
+    points) to TOLERANCE: the force is least there, so it is off by a part in 1e14.
+    """
     work = np.empty(8)
+    k = _wedge_constants(c, rho)
     lo, hi = 1e-3, 0.5 * math.pi - 1e-3
-    # Golden section to 5e-8 rad: the force is least there, so it is off by a part in
-    # 1e14 (more steps would only cost: the simulator searches once a physics step).
-    steps = 36
     if h_s > 0.0:
         width = (hi - lo) / _SCAN
         least, k_least = math.inf, 0
-        for k in range(_SCAN + 1):
-            f = _horizontal(lo + k * width, rho, c, d, h_s, work)
+        for n in range(_SCAN + 1):
+            f = _horizontal(lo + n * width, k, c, d, h_s, work)
             if f < least:
-                least, k_least = f, k
+                least, k_least = f, n
         lo, hi = lo + max(k_least - 1, 0) * width, lo + min(k_least + 1, _SCAN) * width
-        steps = 32  # the bracket is 2 / _SCAN of the range
-    a = hi - _GOLDEN * (hi - lo)
-    b = lo + _GOLDEN * (hi - lo)
-    fa, fb = _horizontal(a, rho, c, d, h_s, work), _horizontal(b, rho, c, d, h_s, work)
-    for _ in range(steps):
-        if fa <= fb:
-            hi, b, fb = b, a, fa
-            a = hi - _GOLDEN * (hi - lo)
-            fa = _horizontal(a, rho, c, d, h_s, work)
+    x = w = v = lo + (1.0 - _GOLDEN) * (hi - lo)
+    fx = fw = fv = _horizontal(x, k, c, d, h_s, work)
+    step = last = 0.0  # this step and the one before the last
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        if abs(x - mid) <= 2.0 * TOLERANCE - 0.5 * (hi - lo):
+            break
+        p = q = 0.0
+        if abs(last) > TOLERANCE:  # a parabola through x, w and v
+            r = (x - w) * (fx - fv)
+            q = (x - v) * (fx - fw)
+            p = (x - v) * q - (x - w) * r
+            q = 2.0 * (q - r)
+            if q > 0.0:
+                p = -p
+            q = abs(q)
+            before, last = last, step
         else:
-            lo, a, fa = a, b, fb
-            b = lo + _GOLDEN * (hi - lo)
-            fb = _horizontal(b, rho, c, d, h_s, work)
-    return 0.5 * (lo + hi)
+            before = 0.0
+        if abs(p) < abs(0.5 * q * before) and q * (lo - x) < p < q * (hi - x):
+            step = p / q  # its vertex, unless that is within TOLERANCE of the bracket
+            if x + step - lo < 2.0 * TOLERANCE or hi - x - step < 2.0 * TOLERANCE:
+                step = TOLERANCE if x < mid else -TOLERANCE
+        else:  # a golden section of the larger part
+            last = (hi - x) if x < mid else (lo - x)
+            step = (1.0 - _GOLDEN) * last
+        u = x + (step if abs(step) >= TOLERANCE else math.copysign(TOLERANCE, step))
+        fu = _horizontal(u, k, c, d, h_s, work)
+        if fu <= fx:
+            if u < x:
+                hi = x
+            else:
+                lo = x
+            v, fv, w, fw, x, fx = w, fw, x, fx, u, fu
+        else:
+            if u < x:
+                lo = u
+            else:
+                hi = u
+            if fu <= fw or w == x:
+                v, fv, w, fw = w, fw, u, fu
+            elif fu <= fv or v == x or v == w:
+                v, fv = u, fu
+    return x
 
 
 @njit(cache=True)
@@ -183,13 +233,15 @@ def _cutting_terms(c, rho, d, h_s, out):
     """
     work = np.empty(8)
     beta = failure_angle(c, rho, d, h_s)
-    _wedge(beta, rho, c[S_PHI], c[S_DELTA], work)
+    k = _wedge_constants(c, rho)
+    sb, cb = math.sin(beta), math.cos(beta)
+    _wedge(sb, cb, k, work)
     w = c[S_WIDTH]
     out[0] = w * c[S_GAMMA] * work[0]
     out[1] = w * (c[S_COHESION] * work[2] + c[S_ADHESION] * work[4])
     out[2] = w * c[S_GAMMA] * work[1]
     out[3] = w * (c[S_COHESION] * work[3] + c[S_ADHESION] * work[5])
-    Q = surcharge_load(c, rho, beta, d, h_s)
+    Q = surcharge_load(c, d * (k[2] + cb / sb), h_s)
     out[4], out[5] = Q * work[6], Q * work[7]
     return beta
 
