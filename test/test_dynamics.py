@@ -310,6 +310,36 @@ def _random_states(geom, n, rng):
         yield x
 
 
+def test_the_stages_maps_are_the_kinematics(machine):
+    """The simulator's compiled maps (maps.py) against the kinematics' equations over
+    each joint's range and the margin beyond it: lengths within 1e-12 m, moment arms
+    1e-11 m/rad, the tip and J_v as forward_kinematics and jacobian; beyond the table
+    they go on linearly."""
+    from backhoe_dynamics.maps import lengths_and_arms, map_tables, MARGIN, tip_and_jacobian
+    from backhoe_kinematics.linkage import pose_lengths_and_arms
+
+    geom, _ = machine
+    mc, table = map_tables(geom)
+    lo, hi = geom.joint_range
+    q = lo - MARGIN + (hi - lo + 2 * MARGIN) * np.random.default_rng(5).random((2000, 4))
+    y_ref, arm_ref = pose_lengths_and_arms(geom, q)
+    y, arm, tip, J = np.zeros(5), np.zeros(5), np.zeros(3), np.zeros((3, 4))
+    for k in range(len(q)):
+        lengths_and_arms(mc, table, q[k], y, arm)
+        np.testing.assert_allclose(y, y_ref[k], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(arm, arm_ref[k], rtol=0, atol=1e-11)
+        tip_and_jacobian(mc, q[k], tip, J)
+        np.testing.assert_allclose(tip, bk.forward_kinematics(geom, q[k])[0], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(J, bk.jacobian(geom, q[k])[:3], rtol=0, atol=1e-12)
+    beyond = hi + MARGIN + 0.01  # 10 mrad past the table's end
+    lengths_and_arms(mc, table, beyond, y, arm)
+    end_y, end_arm = table[:, -1, 0], table[:, -1, 1]
+    joint = [0, 0, 1, 2, 3]
+    np.testing.assert_allclose(arm, end_arm, rtol=0, atol=0)
+    np.testing.assert_allclose(y, end_y + end_arm * (beyond[joint] - (hi + MARGIN)[joint]),
+                               rtol=0, atol=1e-12)
+
+
 def test_derivative_goes_through_the_force_to_torque_map(jd47):
     """qdd of the simulator = Pinocchio's forward dynamics under the kinematics' own
     cylinder_forces_to_joint_torques (eqs. 44-89) of its rod forces, plus J^T of the
@@ -332,10 +362,9 @@ def test_derivative_goes_through_the_force_to_torque_map(jd47):
     assert in_soil > 10  # some of the poses had the tip in the soil
 
 
-def test_linearised_steps_are_as_accurate_as_rk4(jd47):
-    """The kinematic maps linearised about each step's midpoint (see sim.py) cost no
-    accuracy: 1 ms steps stay within 1e-5 rad of 0.125 ms steps over a 3 s boom and
-    bucket move (linearised about the step's start they were 2.5e-4 rad off)."""
+def test_1ms_steps_are_as_accurate_as_finer_ones(jd47):
+    """RK4 with the tabulated maps at every stage (see sim.py): 1 ms steps stay within
+    1e-5 rad of 0.125 ms steps over a 3 s boom and bucket move."""
     geom, params = jd47
 
     def run(dt):

@@ -12,20 +12,18 @@ forces become joint torques through the kinematics' force-to-torque map (eqs. 44
 never a shortcut, and the soil's force (:mod:`.soil`) at the tip through J^T.
 
 The kinematic maps -- the cylinder lengths y(q) (eqs. 26-43), their moment arms dy/dq
-(eqs. 44-89), the tip position and its Jacobian -- are evaluated once per step, about its
-predicted midpoint q_m = q + q_dot dt/2, and linearised over it: y = y_m + (dy/dq)(q -
-q_m), y_dot = (dy/dq) q_dot, tau = (dy/dq)^T f, the same for the tip; the rigid body
-(Pinocchio's aba) is still evaluated exactly at every RK4 stage.  The power the
-cylinders put in, f . y_dot, is exactly the power tau . q_dot the arm takes (one map on
-both sides), so the linearisation creates no energy, and its error stays below RK4's
-own: against a 0.125 ms reference over a 3 s boom-and-bucket step, 1 ms steps are off by
-2.3e-6 rad (maps at every stage: 2.0e-6).  About the step's start instead, they were off
-by 2.5e-4 rad (first order).
+(eqs. 44-89), the tip and its Jacobian (eqs. 13-14) -- are evaluated at every RK4 stage,
+compiled (:mod:`.maps`: y and dy/dq tabulated from the kinematics' equations), as is
+the rigid body (Pinocchio's aba).  The power the cylinders put in, f . y_dot, is exactly
+the power tau . q_dot the arm takes (y_dot = (dy/dq) q_dot, tau = (dy/dq)^T f: one map
+on both sides), the same for the soil through J, so the maps create no energy.
 
-Cost: a step is one pass of the kinematic maps and four stages, each one compiled call
-for the cylinders and soil (:func:`_stage`) and one Pinocchio aba.  The step's
-linearisation and the command are packed in one array each (LIN_*, CMD_*), because
-every argument of a compiled call costs time on each call.
+Cost: a step is one compiled call for the terrain and the step's soil coefficients
+(:func:`_soil_step`), four stages, each one compiled call for the maps, cylinders and
+soil (:func:`_stage`) and one Pinocchio aba, and one call that combines them
+(:func:`_advance`).  Every argument of a compiled call costs time on each call (about
+0.1 us an array), so the stages share one work array (the state, the stages, what
+they computed: W_*) and one array of constants (P_*), sliced by the offsets below.
 """
 from __future__ import annotations
 
@@ -34,31 +32,60 @@ import math
 
 import backhoe_kinematics as bk
 from backhoe_kinematics.arm import bucket_angle
-from backhoe_kinematics.backend import MATH
-from backhoe_kinematics.linkage import CYLINDER_JOINT, pose_lengths_and_arms, torque_sum
+from backhoe_kinematics.linkage import CYLINDER_JOINT, torque_sum
 from backhoe_kinematics.rigid_body import BackhoeModel
 import numpy as np
 
-from .compiled import njit
-from .hydraulics import cylinder_constants, cylinder_rates, load_pressure
+from .compiled import njit, OPS
+from .hydraulics import cylinder_constants, cylinder_rates, load_pressure, N_PER, N_SCALAR
+from .maps import lengths_and_arms, M_SIZE, map_tables, tip_and_jacobian
 from .params import DynamicsParams
-from .soil import C_SIZE, soil_constants, soil_force_into, step_coefficients
-from .terrain import L_VOLUME, surface_at, Terrain
+from .soil import C_SIZE, S_SIZE, soil_constants, soil_force_into, step_coefficients
+from .terrain import L_VOLUME, surface_at, Terrain, terrain_step
 
 # The kinematics' rules, compiled for the stages (plain Python without numba).
 _torque_sum = njit(torque_sum)
+_bucket_angle = njit(bucket_angle)
 # Classical RK4: stage i is taken at x + RK4_NODES[i] dt k[i - 1]; the step combines the
 # stages with RK4_WEIGHTS (times dt / 6).
 RK4_NODES = (0.0, 0.5, 0.5, 1.0)
 RK4_WEIGHTS = (1.0, 2.0, 2.0, 1.0)
-# The step's linearisation, packed in one array (see Simulator.linearise): the pose q_m
-# it is taken at, the lengths y, moment arms dy/dq, tip and J_v (3 x 4, row-major) there.
-LIN_Q, LIN_Y, LIN_ARM, LIN_TIP, LIN_J, LIN_SIZE = 0, 4, 9, 14, 17, 29
 # The state: q (4), q_dot (4), p_head (5), p_rod (5), spool (5), the load pressures'
 # low-pass (5), the soil's deflection (3).
 X_SOIL, X_SIZE = 28, 31
 # A command packed in one array: active (1.0 or 0.0), length setpoints, feed-forwards.
 CMD_ACTIVE, CMD_Y, CMD_V, CMD_SIZE = 0, 1, 6, 11
+# The work array (offsets): the state x; the stages k (4, X_SIZE); the stage's state xs,
+# its joint torques (4, N m), cylinder rates (5, 5: cylinder_rates'), soil force (3, N),
+# lengths y (5, m), their rates (5, m/s), tip (3, m) and J_v (3, 4); the command (CMD_*);
+# the step's soil coefficients (soil.C_*); scratch for the calls: the moment arms (5),
+# the tip's velocity (3), the deflection's rate (3), a pose (4), the next state.
+W_X = 0
+W_K = W_X + X_SIZE
+W_XS = W_K + 4 * X_SIZE
+W_TAU = W_XS + X_SIZE
+W_RATES = W_TAU + 4
+W_F = W_RATES + 25
+W_Y = W_F + 3
+W_YD = W_Y + 5
+W_TIP = W_YD + 5
+W_J = W_TIP + 3
+W_CMD = W_J + 12
+W_SC = W_CMD + CMD_SIZE
+W_ARM = W_SC + C_SIZE
+W_V = W_ARM + 5
+W_DZ = W_V + 3
+W_Q = W_DZ + 3
+W_NEXT = W_Q + 4
+W_SIZE = W_NEXT + X_SIZE
+# The constants (offsets): the cylinders' (N_PER, 5) and scalars (N_SCALAR) of cylinder_constants,
+# the maps' (maps.M_*), the soil's (soil.S_*), 1.0 with the soil on (0.0 without), the
+# maps' table (5, points, 2: maps.map_tables), flat.
+P_PER, P_S = 0, 5 * N_PER
+P_MAP = P_S + N_SCALAR
+P_SOIL = P_MAP + M_SIZE
+P_SOIL_ON = P_SOIL + S_SIZE
+P_TABLE = P_SOIL_ON + 1
 
 
 @dataclass
@@ -73,52 +100,56 @@ class Command:
         return np.concatenate([[1.0 if self.active else 0.0], self.length, self.velocity])
 
 
-# Not cached: numba's cache does not notice a change in the functions this one calls
-# from other modules (cylinder_rates, soil_force_into), and a stale copy of them here
-# computed garbage after an edit.  So it is compiled at start; they come from their caches.
+# Not cached: numba's cache does not notice a change in the functions these call from
+# other modules (cylinder_rates, soil_force_into, the maps), and a stale copy of them
+# here computed garbage after an edit.  So they are compiled at start; those come from
+# their caches.
 @njit
-def _stage(i, x, k, qdd, dt, lin, cmd, soil_on, per, s, soil_c, rates, F, xs, tau):
+def _stage(i, dt, qdd, w, p):
     """
-    Run RK4 stage i (0..3) of a step of dt from x, linearised by lin.
+    Run RK4 stage i (0..3) of a step of dt from the state in w.
 
     See the module docstring; but for the rigid body: k[i - 1]'s joint accelerations
     are qdd, Pinocchio's answer to stage i - 1.  Sets the stage state xs = x + h k[i - 1]
-    (h = RK4_NODES[i] dt), fills k[i] but for its q_dd, the joint torques tau (4, N m)
-    there, the cylinders' rates (5, 5) as :func:`cylinder_rates` does and the soil force
-    F (3, N).
+    (h = RK4_NODES[i] dt), fills k[i] but for its q_dd, and, there, the joint torques
+    tau, the cylinders' rates as :func:`cylinder_rates` does, the lengths and their
+    rates, the tip and J_v, and the soil force (with the soil on: the step's coefficients).
     """
+    x, xs = w[W_X:W_X + X_SIZE], w[W_XS:W_XS + X_SIZE]
+    k = w[W_K:W_K + 4 * X_SIZE].reshape((4, X_SIZE))
     if i == 0:
         xs[:] = x
     else:
         k[i - 1, 4:8] = qdd
         h = RK4_NODES[i] * dt
-        for n in range(x.shape[0]):
+        for n in range(X_SIZE):
             xs[n] = x[n] + h * k[i - 1, n]
-    y = np.empty(5)
-    yd = np.empty(5)
+    y, yd, tau = w[W_Y:W_Y + 5], w[W_YD:W_YD + 5], w[W_TAU:W_TAU + 4]
+    rates = w[W_RATES:W_RATES + 25].reshape((5, 5))
+    arm = w[W_ARM:W_ARM + 5]
+    lengths_and_arms(p[P_MAP:P_SOIL], p[P_TABLE:].reshape((5, -1, 2)), xs[0:4], y, arm)
     for c in range(5):
-        j = CYLINDER_JOINT[c]
-        arm = lin[LIN_ARM + c]
-        y[c] = lin[LIN_Y + c] + arm * (xs[j] - lin[LIN_Q + j])
-        yd[c] = arm * xs[4 + j]
+        yd[c] = arm[c] * xs[4 + CYLINDER_JOINT[c]]
+    cmd = w[W_CMD:W_CMD + CMD_SIZE]
     cylinder_rates(xs[8:13], xs[13:18], xs[18:23], xs[23:28], y, yd, cmd[CMD_ACTIVE] != 0.0,
-                   cmd[CMD_Y:CMD_Y + 5], cmd[CMD_V:CMD_V + 5], per, s, rates)
-    tau[0], tau[1], tau[2], tau[3] = _torque_sum(lin[LIN_ARM:LIN_ARM + 5], rates[0])
+                   cmd[CMD_Y:CMD_Y + 5], cmd[CMD_V:CMD_V + 5],
+                   p[P_PER:P_S].reshape((N_PER, 5)), p[P_S:P_MAP], rates)
+    tau[0], tau[1], tau[2], tau[3] = _torque_sum(arm, rates[0])
+    F = w[W_F:W_F + 3]
     F[0] = F[1] = F[2] = 0.0
-    dz = np.zeros(3)
-    if soil_on:
-        tip = np.empty(3)
-        v = np.empty(3)
+    dz = w[W_DZ:W_DZ + 3]
+    dz[0] = dz[1] = dz[2] = 0.0
+    if p[P_SOIL_ON] != 0.0:
+        tip, J = w[W_TIP:W_TIP + 3], w[W_J:W_J + 12].reshape((3, 4))
+        tip_and_jacobian(p[P_MAP:P_SOIL], xs[0:4], tip, J)
+        v = w[W_V:W_V + 3]
         for r in range(3):
-            tip[r], v[r] = lin[LIN_TIP + r], 0.0
+            v[r] = 0.0
             for j in range(4):
-                Jrj = lin[LIN_J + 4 * r + j]
-                tip[r] += Jrj * (xs[j] - lin[LIN_Q + j])
-                v[r] += Jrj * xs[4 + j]
-        if soil_force_into(soil_c, tip, v, xs[X_SOIL:X_SOIL + 3], F, dz):
+                v[r] += J[r, j] * xs[4 + j]
+        if soil_force_into(w[W_SC:W_SC + C_SIZE], tip, v, xs[X_SOIL:X_SOIL + 3], F, dz):
             for j in range(4):
-                for r in range(3):
-                    tau[j] += lin[LIN_J + 4 * r + j] * F[r]
+                tau[j] += J[0, j] * F[0] + J[1, j] * F[1] + J[2, j] * F[2]
     for j in range(4):
         k[i, j] = xs[4 + j]
     for c in range(5):
@@ -144,6 +175,41 @@ def _rk4_combine(x, k, dt, out):
     return ok
 
 
+@njit
+def _advance(dt, qdd, w):
+    """Finish the step of dt in w (qdd: stage 3's q_dd); False, w's state kept, if it diverged."""
+    x, k = w[W_X:W_X + X_SIZE], w[W_K:W_K + 4 * X_SIZE].reshape((4, X_SIZE))
+    k[3, 4:8] = qdd
+    out = w[W_NEXT:W_NEXT + X_SIZE]
+    if not _rk4_combine(x, k, dt, out):
+        return False
+    x[:] = out
+    return True
+
+
+@njit
+def _soil_step(dt, w, p, h, loose, g, pend, npend, frozen, active, load):
+    """
+    Advance the terrain by the step of dt about to start from w; fill its soil coefficients.
+
+    The teeth are taken at the step's predicted midpoint q + q_dot dt / 2 (the tip goes
+    into w), with phi, the bucket angle of eq. 16, there; h .. load: the terrain's
+    arrays (:attr:`.terrain.Terrain.arrays`), changed in place by :func:`terrain_step`.
+    Returns the bucket's load (m^3).
+    """
+    x, q = w[W_X:W_X + X_SIZE], w[W_Q:W_Q + 4]
+    for j in range(4):
+        q[j] = x[j] + 0.5 * dt * x[4 + j]
+    tip = w[W_TIP:W_TIP + 3]
+    tip_and_jacobian(p[P_MAP:P_SOIL], q, tip, w[W_J:W_J + 12].reshape((3, 4)))
+    phi = _bucket_angle(OPS, q[1] + q[2] + q[3])
+    surface, heap = terrain_step(h, loose, g, pend, npend, frozen, active, load, tip, phi,
+                                 x[0], dt)
+    step_coefficients(p[P_SOIL:P_SOIL_ON], surface, tip, x[1] + x[2] + x[3], heap,
+                      w[W_SC:W_SC + C_SIZE])
+    return load[L_VOLUME]
+
+
 class Simulator:
     """The hardware stand-in.  ``step(dt)`` advances it; the properties read it out."""
 
@@ -154,22 +220,37 @@ class Simulator:
         self.soil_enabled = soil_enabled
         c = geom.cylinders
         self.A_h, self.A_r = c.area_head, c.area_rod
-        self._per, self._s = cylinder_constants(geom, self.hyd)
-        self._soil_c = soil_constants(self.soil.material, params.bucket.width, self.soil)
-        self._sc = np.zeros(C_SIZE)  # the step's soil coefficients (soil.step_coefficients)
+        per, s = cylinder_constants(geom, self.hyd)
+        map_c, table = map_tables(geom)
+        self._p = np.concatenate([per.ravel(), s, map_c,
+                                  soil_constants(self.soil.material, params.bucket.width,
+                                                 self.soil),
+                                  [1.0 if soil_enabled else 0.0], table.ravel()])
         self.terrain = Terrain(self.soil, params.bucket)
-        # Work arrays, reused every step: the linearisation, cylinder rates, soil force,
-        # RK4 stages, the stage state (and views of its q and q_dot for Pinocchio), torques.
-        self._lin, self._rates, self._F = np.zeros(LIN_SIZE), np.zeros((5, 5)), np.zeros(3)
-        self._k, self._xs, self._tau = np.zeros((4, X_SIZE)), np.zeros(X_SIZE), np.zeros(4)
-        self._qs, self._vs = self._xs[0:4], self._xs[4:8]
+        self._density = self.soil.material.density  # kg/m^3, of the load
+        # The work array the compiled calls share (W_*), and views of it: the state, the
+        # stage's q, q_dot and torques for Pinocchio.
+        self._w = np.zeros(W_SIZE)
+        self._x = self._w[W_X:W_X + X_SIZE]
+        self._qs, self._vs = self._w[W_XS:W_XS + 4], self._w[W_XS + 4:W_XS + 8]
+        self._tau = self._w[W_TAU:W_TAU + 4]
+        self._no_qdd = np.zeros(4)  # stage 0 reads no q_dd
         theta0 = params.rest_pose if theta0 is None else np.asarray(theta0, dtype=float)
         bk.joints_to_cylinders(geom, theta0)  # raises if the pose is outside the strokes
         self.t = 0.0
-        p, per = self.holding_pressures(theta0), self._per
+        p = self.holding_pressures(theta0)
         p_f = [load_pressure(p[i], p[5 + i], per, i) for i in range(5)]  # settled: no swing
         self.x = np.concatenate([theta0, np.zeros(4), p, np.zeros(5), p_f, np.zeros(3)])
         self.set_command(Command(bk.joints_to_cylinders(geom, theta0), np.zeros(5), active=False))
+
+    @property
+    def x(self) -> np.ndarray:
+        """Return the state (X_SIZE,): q, q_dot, p_head, p_rod, spool, p_f, soil deflection."""
+        return self._x
+
+    @x.setter
+    def x(self, value) -> None:
+        self._x[:] = value
 
     # -- set-up --------------------------------------------------------------------
     def holding_pressures(self, theta) -> np.ndarray:
@@ -208,76 +289,54 @@ class Simulator:
     def command(self, command: Command) -> None:
         self._command = Command(np.asarray(command.length, dtype=float),
                                 np.asarray(command.velocity, dtype=float), command.active)
-        self._cmd = self._command.packed()  # what the compiled stages read
+        self._w[W_CMD:W_CMD + CMD_SIZE] = self._command.packed()  # what the stages read
 
     # -- the model -----------------------------------------------------------------
-    def linearise(self, q) -> np.ndarray:
-        """
-        Pack the kinematic maps at q (LIN_*) for a step to be linearised about.
-
-        q, the lengths y (5, m, eqs. 26-43), their moment arms dy/dq (5, eqs. 44-89), and
-        Pinocchio's tip (3, m) and J_v (3, 4).  Into the simulator's own work array.
-        """
-        y, arm = pose_lengths_and_arms(self.geom, q)
-        tip, J = self.model.tip_and_jacobian(q)
-        np.concatenate((q, y, arm, tip, J.ravel()), out=self._lin)
-        return self._lin
-
-    def _stage(self, i, x, qdd, dt, lin, cmd):
-        """Stage i of :func:`_stage`, then Pinocchio's aba (eq. 109) on it: its q_dd."""
-        _stage(i, x, self._k, qdd, dt, lin, cmd, self.soil_enabled, self._per, self._s,
-               self._sc, self._rates, self._F, self._xs, self._tau)
-        m = self.model
-        return m.pin.aba(m.model, m.data, self._qs, self._vs, self._tau)
-
     def derivative(self, x, command: Command):
         """
         Return dx/dt at x, the rod forces (N), cylinder lengths (m), rates (m/s), soil force (N).
 
-        The maps are evaluated at x itself.
+        The soil at x under the terrain as it is; the simulator's own state is not touched.
         """
-        lin = self.linearise(np.array(x[0:4]))
-        if self.soil_enabled:  # the soil at x, the terrain as it is
+        w = self._w.copy()
+        w[W_X:W_X + X_SIZE] = x
+        w[W_CMD:W_CMD + CMD_SIZE] = command.packed()
+        if self.soil_enabled:
+            tip = w[W_TIP:W_TIP + 3]
+            tip_and_jacobian(self._p[P_MAP:P_SOIL], w[W_X:W_X + 4], tip,
+                             w[W_J:W_J + 12].reshape(3, 4))
             t = self.terrain
-            tip = lin[LIN_TIP:LIN_TIP + 3]
-            self._soil_at(surface_at(t.heights, t.grid, tip[0], tip[1]), t.heap_height(), tip, x)
-        qdd = self._stage(0, x, self._tau, 0.0, lin, command.packed())
-        dx = self._k[0].copy()
-        dx[4:8] = qdd
-        y = lin[LIN_Y:LIN_Y + 5].copy()
-        yd = lin[LIN_ARM:LIN_ARM + 5] * x[4:8][list(CYLINDER_JOINT)]
-        return dx, self._rates[0].copy(), y, yd, self._F.copy()
+            surface = surface_at(t.heights, t.grid, tip[0], tip[1])
+            step_coefficients(self._p[P_SOIL:P_SOIL_ON], surface, tip, x[1] + x[2] + x[3],
+                              t.heap_height(), w[W_SC:W_SC + C_SIZE])
+        _stage(0, 0.0, self._no_qdd, w, self._p)
+        m = self.model
+        dx = w[W_K:W_K + X_SIZE].copy()
+        dx[4:8] = m.pin.aba(m.model, m.data, w[W_XS:W_XS + 4], w[W_XS + 4:W_XS + 8],
+                            w[W_TAU:W_TAU + 4])
+        return (dx, w[W_RATES:W_RATES + 5].copy(), w[W_Y:W_Y + 5].copy(),
+                w[W_YD:W_YD + 5].copy(), w[W_F:W_F + 3].copy())
 
     def step(self, dt: float = 1e-3) -> None:
         """One RK4 step of dt seconds under the current command."""
-        x, cmd = self.x, self._cmd
-        lin = self.linearise(x[0:4] + 0.5 * dt * x[4:8])  # about the step's predicted midpoint
+        w, p = self._w, self._p
         if self.soil_enabled:
-            self._dig(lin, x, dt)
-        qdd = self._stage(0, x, self._tau, dt, lin, cmd)  # (stage 0 reads no q_dd)
-        qdd = self._stage(1, x, qdd, dt, lin, cmd)
-        qdd = self._stage(2, x, qdd, dt, lin, cmd)
-        qdd = self._stage(3, x, qdd, dt, lin, cmd)
-        self._k[3, 4:8] = qdd
-        x_new = np.empty(X_SIZE)
-        if not _rk4_combine(x, self._k, dt, x_new):
+            self._dig(dt)
+        m = self.model
+        aba, model, data, qs, vs, tau = m.pin.aba, m.model, m.data, self._qs, self._vs, self._tau
+        qdd = self._no_qdd
+        for i in range(4):
+            _stage(i, dt, qdd, w, p)
+            qdd = aba(model, data, qs, vs, tau)
+        if not _advance(dt, qdd, w):
             raise FloatingPointError(f'simulation diverged at t = {self.t:.4f} s')
-        self.x = x_new
         self.t += dt
 
-    def _dig(self, lin, x, dt) -> None:
+    def _dig(self, dt) -> None:
         """Advance the terrain and the bucket's load by this step; put the load on the bucket."""
-        t = self.terrain
-        tip = lin[LIN_TIP:LIN_TIP + 3]
-        surface, heap = t.step(tip, bucket_angle(MATH, x[1] + x[2] + x[3]), x[0], dt)
-        self._soil_at(surface, heap, tip, x)
-        mass = t.load[L_VOLUME] * self.soil.material.density
+        mass = _soil_step(dt, self._w, self._p, *self.terrain.arrays) * self._density
         if abs(mass - self.model.payload) > 0.5 or (mass == 0.0 < self.model.payload):
             self.model.set_payload(mass, self.params.bucket.load_com)
-
-    def _soil_at(self, surface, heap, tip, x) -> None:
-        """Set the stages' soil coefficients: the tip (m) under surface, heap (m) at x."""
-        step_coefficients(self._soil_c, surface, tip, x[1] + x[2] + x[3], heap, self._sc)
 
     def reset_terrain(self) -> None:
         """Flatten the terrain, empty the bucket."""

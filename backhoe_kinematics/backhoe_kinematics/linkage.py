@@ -97,7 +97,7 @@ def _swing_candidates(lk, ops, y1, y2):
 
 def cylinders_to_joints(geom: Geometry, y, check: bool = True):
     """
-    Joint angles theta (…, 4) from cylinder lengths y (…, 5) by eqs. 1-12.
+    Joint angles theta (..., 4) from cylinder lengths y (..., 5) by eqs. 1-12.
 
     Raises StrokeError for a NaN or a length outside its stroke (``check=False`` skips
     that for callers that already checked).
@@ -175,7 +175,7 @@ def swing_disagreement(geom: Geometry, y) -> np.ndarray:
 
 def joints_to_cylinders(geom: Geometry, theta, check: bool = True):
     """
-    Cylinder lengths y (…, 5) for joint angles theta (…, 4), eqs. 26-43.
+    Cylinder lengths y (..., 5) for joint angles theta (..., 4), eqs. 26-43.
 
     With ``check`` (default) a pose the strokes cannot reach raises StrokeError; lengths
     within 1e-9 m of a stroke end are put on it (round-off of a round trip).
@@ -243,7 +243,7 @@ def bucket_H_from_theta4(geom: Geometry, theta4: float) -> tuple:
 
 def cylinder_moment_arms(geom: Geometry, y, check: bool = True):
     """
-    Torque per unit rod force, (…, 5): d y_i / d theta_j of the joint cylinder i drives.
+    Torque per unit rod force, (..., 5): d y_i / d theta_j of the joint cylinder i drives.
 
     Entries: swing cylinders 1 and 2 about z0 (eqs. 44-50), boom about z1 (53-57), stick
     about z2 (58-63), bucket about z3 through the four-bar (64-89).  By virtual work this
@@ -268,14 +268,15 @@ def solve_reading(geom: Geometry, y) -> tuple:
 
 def pose_lengths_and_arms(geom: Geometry, theta) -> tuple:
     """
-    Return (y (5,), moment arms (5,)) of one pose theta (4,), plain floats, unchecked.
+    Return (y (..., 5), moment arms (..., 5)) of poses theta (..., 4), unchecked.
 
     joints_to_cylinders and cylinder_moment_arms at once, the arms from the pose's own
-    angles rather than solved again from y.  The simulator's per-step kinematics.
+    angles rather than solved again from y (so also beyond the strokes, where the
+    simulator's end stops are).  What the simulator tabulates.
     """
-    t1, t2, t3, t4 = (float(v) for v in theta)
-    y, H, _ = _lengths(geom, MATH, t1, t2, t3, t4)
-    return np.array(y), np.array(_moment_arms(geom.linkage, MATH, y, t1, t2, t3, t4, H))
+    (t1, t2, t3, t4), ops, pack = split(theta, 4, 'joint angles')
+    y, H, _ = _lengths(geom, ops, t1, t2, t3, t4)
+    return pack(y), pack(_moment_arms(geom.linkage, ops, y, t1, t2, t3, t4, H))
 
 
 def _statics(lk, ops, cols):
@@ -316,7 +317,7 @@ def _moment_arms(lk, ops, cols, th1, th2, th3, th4, H):
 
 def cylinder_forces_to_joint_torques(geom: Geometry, y, f, check: bool = True):
     """
-    Joint torques tau (…, 4) from rod forces f (…, 5; + pushing the rod out), eqs. 44-89.
+    Joint torques tau (..., 4) from rod forces f (..., 5; + pushing the rod out), eqs. 44-89.
 
     The report's eq. 49 uses |f_r|; here the sign is kept, so a pulling cylinder gives
     the opposite torque.  Internal forces through the joint axes do no work and are
