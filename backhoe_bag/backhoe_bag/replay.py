@@ -146,6 +146,9 @@ def main(argv=None) -> int:
         print(f'replay: {exc}', file=sys.stderr)
         shutdown()
         return 1
+    except KeyboardInterrupt:  # Ctrl-C before anything was played
+        shutdown()
+        return 0
     print(f'replay: {node.count} messages from {args.bag} at rate {args.rate:g}', flush=True)
     try:
         # Give subscribers the time to match before the first message: up to --wait s,
