@@ -46,6 +46,11 @@ def workdir(tmp_path_factory):
     return d
 
 
+def _its_own(exe: str, line: str) -> bool:
+    """A line the program wrote: an rclpy log line, or one that starts with its name."""
+    return bool(re.search(r"\[(INFO|WARN|ERROR)\] \[", line)) or line.startswith(f"{exe}:")
+
+
 @pytest.mark.parametrize("pkg, exe, args", readme_commands(),
                          ids=[f"{p}-{e}{'-' + '_'.join(a)[:20] if a else ''}" for p, e, a in readme_commands()])
 def test_readme_ros2_run_lines_resolve_and_work(pkg, exe, args, workdir):
@@ -62,7 +67,10 @@ def test_readme_ros2_run_lines_resolve_and_work(pkg, exe, args, workdir):
         if exe in TOOLS:
             code = proc.wait(timeout=300)
         else:
-            assert wait_for(lambda: lines or proc.poll() is not None, timeout=120), f"{exe}: silent"
+            # Up when it says so itself: a line of its log or its own, not the DDS
+            # library's (Fast DDS reports a busy shared-memory port as an error line).
+            assert wait_for(lambda: any(_its_own(exe, line) for line in lines)
+                            or proc.poll() is not None, timeout=120), f"{exe}: silent"
             assert proc.poll() is None, f"{exe} {args} ended by itself:\n{''.join(lines)}"
     finally:
         code = stop(proc)
