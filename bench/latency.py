@@ -13,12 +13,11 @@ import numpy as np
 import rclpy
 from backhoe_interfaces.msg import CylinderState
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 import backhoe_kinematics as bk
-from backhoe_ros.plumbing import freeze_garbage_collector, queued
+from backhoe_ros.plumbing import freeze_garbage_collector, make_executor, queued
 from backhoe_ros.plumbing import read_header_and_doubles
 from ros2run import ros2_run, stop
 
@@ -85,7 +84,7 @@ def _session(make_driver, make_local, start_proc, connected, seconds: float, set
     domain = next(_domain)
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
-    executor = SingleThreadedExecutor(context=ctx)
+    executor = make_executor(context=ctx)  # the nodes' own, for the one-process runs
     driver = make_driver(ctx)
     executor.add_node(driver)
     proc, local = None, None

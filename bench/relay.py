@@ -8,10 +8,9 @@ import sys
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
-import rclpy  # noqa: E402
 from backhoe_interfaces.msg import CylinderState  # noqa: E402
+from backhoe_ros.plumbing import spin_node  # noqa: E402
 from rclpy.event_handler import PublisherEventCallbacks  # noqa: E402
-from rclpy.executors import ExternalShutdownException  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
@@ -20,7 +19,7 @@ class Relay(Node):
     def __init__(self, **kwargs):
         super().__init__("bare_relay", start_parameter_services=False, **kwargs)
         # Set up as cylinder_to_joint is (no parameter services, no publisher QoS-event
-        # handlers), so that only the work differs.
+        # handlers; spin_node below), so that only the work differs.
         self.pub = self.create_publisher(JointState, "/backhoe/joint_states", 100,
                                          event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
         self.create_subscription(CylinderState, "/backhoe/cylinders/state", self.on_state, 100)
@@ -32,16 +31,7 @@ class Relay(Node):
 
 
 def main() -> int:
-    rclpy.init()
-    node = Relay()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(Relay, "bare_relay")  # as the nodes are run: their executor, their loop
 
 
 if __name__ == "__main__":

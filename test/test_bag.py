@@ -152,10 +152,13 @@ def test_sigkill_loses_at_most_a_second_and_reindex_mends_the_bag(ros, tmp_path)
     assert must and must <= have, f"lost {len(must - have)} of the messages older than 1 s"
 
 
-def test_ctrl_c_mid_stream_closes_a_bag_that_reads_back_whole(ros, tmp_path):
+@pytest.mark.parametrize("executor", ["single", "events"])
+def test_ctrl_c_mid_stream_closes_a_bag_that_reads_back_whole(ros, tmp_path, executor):
     """SIGINT while messages pour in, three times: the recorder exits 0, wrote every
     message it counted (lost 0), and the bag reads back, each message whole (a Ctrl-C
-    that cut a write in half left an unreadable bag)."""
+    that cut a write in half left an unreadable bag).  Under either executor
+    (plumbing.make_executor): the EventsExecutor hands it each message, the other
+    leaves them for its timer."""
     from rosbags.highlevel import AnyReader
 
     node = ros.add(Node("flood_source", context=ros.context))
@@ -165,7 +168,7 @@ def test_ctrl_c_mid_stream_closes_a_bag_that_reads_back_whole(ros, tmp_path):
         out = tmp_path / f"interrupted{run}"
         proc = ros2_run("backhoe_bag", "record", "--ros-args", "-p", f"output:={out}",
                         domain_id=ros.domain_id, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                        text=True)
+                        text=True, env_extra={"BACKHOE_EXECUTOR": executor})
         try:
             assert wait_for(lambda: pub.get_subscription_count() > 0, timeout=60)
             m = CylinderState()

@@ -4,14 +4,16 @@
 Default: every topic under backhoe/ and haptic/ (in the root namespace or one below it,
 /hoe2/backhoe/...), and /diagnostics, including topics that
 appear after the start (parameter ``topics``: a list of names, or ``regex``).  Messages
-are stored as the bytes received (raw subscriptions: no re-serialisation), taken every
-10 ms and stamped with the time they were received.  Output: the
+are stored as the bytes received (raw subscriptions: no re-serialisation), each as the
+executor hands it over (plumbing.make_executor; with the SingleThreadedExecutor taken
+every 10 ms instead) and stamped with the time it was received.  Output: the
 parameter ``output`` (a bag directory), default bags/<timestamp>.  SIGINT/SIGTERM close
 the bag; a SIGKILL loses at most about ``flush_period`` seconds (reindex the bag).
 """
 from __future__ import annotations
 
 from datetime import datetime
+from functools import partial
 from pathlib import Path
 import re
 import sys
@@ -27,9 +29,10 @@ from .msgtypes import message_class
 # backhoe/ and haptic/ in the root namespace or in one machine's (/hoe2/backhoe/...).
 DEFAULT_REGEX = r'^(/[^/]+)?/(backhoe|haptic)(/.*)?$|^/diagnostics$'
 DEPTH = 1000  # messages each topic keeps waiting: a second of a 1 kHz topic
-# s between two takes of what waits (10 messages of a 1 kHz topic): a callback for each
-# message costs the recorder more than the message, at the thousands a second the loop
-# sends, and that CPU is taken from the nodes it records (plumbing.polled).
+# s between two takes of what waits (10 messages of a 1 kHz topic), with the
+# SingleThreadedExecutor: a wake-up of it for each message costs the recorder more than
+# the message, at the thousands a second the loop sends, and that CPU is taken from the
+# nodes it records (plumbing.polled).
 POLL_PERIOD = 0.01
 
 
@@ -99,11 +102,13 @@ class Recorder(Node):
                                          else DurabilityPolicy.VOLATILE))
             self.bag.add_topic(topic, types[0], qos_yaml(profiles))
             self.received[topic] = 0
+            # One argument: the executor hands it the message alone, as it arrives.
             self.subs[topic] = self.create_subscription(
-                cls, topic, lambda _: None, qos, raw=True, callback_group=self.polled)
+                cls, topic, partial(self.write, topic), qos, raw=True,
+                callback_group=self.polled)
 
     def take(self) -> None:
-        """Write every message waiting, in the order received, stamped when received."""
+        """Write every message waiting (polled), in the order received, stamped when received."""
         waiting = []
         for topic, sub in self.subs.items():
             if sub is not None:
@@ -111,9 +116,13 @@ class Recorder(Node):
                     waiting.append((info.get('received_timestamp') or time.time_ns(), topic, data))
         waiting.sort(key=lambda m: m[0])
         for received, topic, data in waiting:
-            self.received[topic] += 1
-            if not self.failed:
-                self._guarded(self.bag.write, topic, data, received)
+            self.write(topic, data, received)
+
+    def write(self, topic: str, data: bytes, received: int = 0) -> None:
+        """Write one message; received: ns of the system clock, 0 for now (as it arrives)."""
+        self.received[topic] += 1
+        if not self.failed:
+            self._guarded(self.bag.write, topic, data, received or time.time_ns())
 
     def flush(self) -> None:
         if not self.failed:

@@ -1,8 +1,9 @@
 """
 The ROS plumbing every node of the suite shares.
 
-Starting and stopping (:func:`spin_node`, :func:`shutdown`), answering a backlog in one
-wake-up (:func:`queued`) or taking messages without one (:func:`polled`), diagnostics
+Starting and stopping (:func:`spin_node`, :func:`shutdown`), the executor
+(:func:`make_executor`), answering a backlog in one wake-up (:func:`queued`) or taking
+messages without one (:func:`polled`), diagnostics
 (:func:`diagnostic_array`), parameters with descriptors (:func:`declare`), publishers
 without QoS-event handlers (:func:`quiet_publisher`), and the CDR codec of the 1 kHz
 messages (:class:`HeaderAndDoubles`, :func:`read_header_and_doubles`).
@@ -10,10 +11,54 @@ messages (:class:`HeaderAndDoubles`, :func:`read_header_and_doubles`).
 from __future__ import annotations
 
 import gc
+import os
 import signal
 import struct
 import sys
 import time
+
+
+# The environment variable that picks the executor (make_executor): 'single' or 'events'.
+EXECUTOR_VARIABLE = 'BACKHOE_EXECUTOR'
+
+
+def make_executor(context=None):
+    """
+    Return the executor a node of the suite spins in.
+
+    rclpy's SingleThreadedExecutor, or with ``BACKHOE_EXECUTOR=events`` its
+    EventsExecutor (rclpy.experimental; Jazzy's rclpy has it from 7.1.4), which hands
+    each message to its callback from C++, without the wait over every entity of the
+    node that the other makes per wake-up: about a third less CPU per message at 1 kHz
+    (``make bench`` gives both).  Not the default: on an overloaded machine (two busy
+    processes more than the two cores) a relay under it once stalled for most of a
+    second and lost a third of its messages, where the SingleThreadedExecutor lost none.
+    It takes every subscription's messages whatever its callback group (so a
+    :func:`polled` subscription's callback must handle its message), runs no coroutine
+    callbacks and passes timer callbacks no argument; the suite uses neither.  Its
+    spin() runs no callback in rclpy 7.1.6: :func:`spin_node` calls spin_once in a loop,
+    as SingleThreadedExecutor.spin does.
+    """
+    if executor_choice() == 'events':
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    from rclpy.executors import SingleThreadedExecutor
+
+    return SingleThreadedExecutor(context=context)
+
+
+def executor_choice() -> str:
+    """Return 'events' or 'single': the executor :func:`make_executor` builds here."""
+    choice = os.environ.get(EXECUTOR_VARIABLE, 'single')
+    if choice not in ('events', 'single'):
+        raise ValueError(f"{EXECUTOR_VARIABLE}={choice!r}: 'events' or 'single'")
+    if choice == 'events':
+        try:
+            from rclpy.experimental import EventsExecutor  # noqa: F401
+        except ImportError:  # an rclpy before 7.1.4
+            return 'single'
+    return choice
 
 
 def spin_node(factory, name: str, args=None, until=None) -> int:
@@ -34,7 +79,7 @@ def spin_node(factory, name: str, args=None, until=None) -> int:
     """
     import rclpy
     from rclpy.exceptions import ParameterException
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
 
     stop = []  # the signals so far
 
@@ -48,7 +93,7 @@ def spin_node(factory, name: str, args=None, until=None) -> int:
     rclpy.init(args=args)
     # Built before the node logs that it is up, so a Ctrl-C that follows cannot catch
     # the executor half-built (its __del__ then prints a traceback).
-    executor = SingleThreadedExecutor()
+    executor = make_executor()
     node = None
     try:
         node = factory()
@@ -65,13 +110,11 @@ def spin_node(factory, name: str, args=None, until=None) -> int:
         shutdown()
         return 2 if bad else 0
     try:
-        if until is None:
-            executor.spin()
-        else:
-            while rclpy.ok() and not stop and not until(node):
-                executor.spin_once(timeout_sec=0.1)
-            if not stop:
-                time.sleep(0.2)
+        # spin_once in a loop (see make_executor).
+        while rclpy.ok() and not stop and not (until is not None and until(node)):
+            executor.spin_once(timeout_sec=0.1)
+        if until is not None and not stop:
+            time.sleep(0.2)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:  # a callback caught by the shutdown (SIGTERM) is no error
@@ -138,13 +181,16 @@ def queued(sub, most: int = DRAIN_MAX - 1, info: bool = False):
 
 def polled():
     """
-    Return a callback group the executor never waits on nor runs: its subscriptions are taken.
+    Return a callback group the SingleThreadedExecutor never waits on nor runs.
 
     For a node that takes a subscription's messages in a callback of its own (a timer's,
-    with :func:`queued`) instead of being woken for each: a wake-up of rclpy's executor
-    (a wait over every subscription, timer and parameter service of the node) costs
-    several times the handling of one message, and on a 2-core machine running the
-    suite's five processes those wake-ups took a large share of the CPU.
+    with :func:`queued`) instead of being woken for each: a wake-up of that executor (a
+    wait over every subscription, timer and parameter service of the node) costs several
+    times the handling of one message, and on a 2-core machine running the suite's five
+    processes those wake-ups took a large share of the CPU.  The EventsExecutor
+    (:func:`make_executor`) has no such wake-up and ignores the group: it runs the
+    subscription's callback for each message, and the timer's :func:`queued` finds none.
+    So a polled subscription's callback is its handler, the same the timer calls.
     """
     from rclpy.callback_groups import CallbackGroup
 

@@ -80,8 +80,9 @@ class HapticPlayer(Node):
         if mode == 'rate' and not operator:
             raise ValueError('mode rate needs an operator: open loop plays positions')
         self.operator = self.watching = None
-        # Every subscription is taken at the tick (plumbing.polled): each message would
-        # wake the executor, hundreds of times a second, for microseconds of work.
+        # With the SingleThreadedExecutor every subscription is taken at the tick
+        # (plumbing.polled): each message would wake it, hundreds of times a second, for
+        # microseconds of work.  The EventsExecutor hands each to its callback at once.
         self.polled = polled()
         self.sub_bucket = self.sub_force = None
         self.intent = PositionIntent(self.params, self.cycle)  # the cycle's stylus poses
@@ -96,12 +97,12 @@ class HapticPlayer(Node):
                 self.params = replace(self.params, mode='rate')
                 intent = self.watching = RateIntent(self.params, self.cycle, op)
                 self.sub_bucket = self.create_subscription(
-                    BucketState, 'backhoe/bucket/state', lambda _: None, DEPTH,
+                    BucketState, 'backhoe/bucket/state', self._on_bucket, DEPTH,
                     callback_group=self.polled)
             self.operator = Operator(op, intent, self.cycle.duration,
                                      None if self.watching is None else self.watching.pace)
             self.sub_force = self.create_subscription(
-                WrenchStamped, 'haptic/force_feedback', lambda _: None, DEPTH,
+                WrenchStamped, 'haptic/force_feedback', self._on_force, DEPTH,
                 callback_group=self.polled)
         self.last_tick = None
         self.finished_at = None  # when the cycle's end was reached (closed loop)
@@ -114,7 +115,7 @@ class HapticPlayer(Node):
         self.next_intent = 0.0
         self.engaged = False  # a target from the teleop heard: it has anchored
         self.sub_target = self.create_subscription(
-            BucketState, 'backhoe/teleop/target', lambda _: None, 10, callback_group=self.polled)
+            BucketState, 'backhoe/teleop/target', self._on_target, 10, callback_group=self.polled)
         self.wait_until = time.monotonic() + self.wait_timeout
         self.exit_code = 0
         self.listening = not self.wait_for
@@ -134,20 +135,32 @@ class HapticPlayer(Node):
         p = msg.tip_position
         self.watching.see(pose_to_target((p.x, p.y, p.z), msg.bucket_angle))
 
-    def take(self, now: float) -> None:
-        """Take what came since the last tick; now: time.monotonic() of this one."""
-        for _ in queued(self.sub_target, 10):
-            self.engaged = True  # the teleop has anchored
+    def _on_target(self, _msg: BucketState) -> None:
+        self.engaged = True  # the teleop has anchored
+
+    def _on_force(self, msg: WrenchStamped, received: int = 0) -> None:
+        """
+        Hand the teleop's force to the operator, dated when it was received.
+
+        received: ns of the system clock rmw received it at (0: now, as it arrives); the
+        device's delay counts from there.
+        """
+        now = time.monotonic()
+        if received:
+            now -= max(time.time_ns() - received, 0) * 1e-9
+        f = msg.wrench.force
+        self.operator.receive(now, to_device(self.axes, (f.x, f.y, f.z)))
+
+    def take(self) -> None:
+        """Take what came since the last tick (polled)."""
+        for msg in queued(self.sub_target, 10):
+            self._on_target(msg)
         if self.sub_bucket is not None:
             for msg in queued(self.sub_bucket, DEPTH):
                 self._on_bucket(msg)
         if self.sub_force is not None:
-            wall = time.time_ns()
             for msg, info in queued(self.sub_force, DEPTH, info=True):
-                # Dated when rmw received it: the device's delay counts from there.
-                age = max(wall - (info.get('received_timestamp') or wall), 0) * 1e-9
-                f = msg.wrench.force
-                self.operator.receive(now - age, to_device(self.axes, (f.x, f.y, f.z)))
+                self._on_force(msg, info.get('received_timestamp') or 0)
 
     def publish_intent(self, stamp, phase: float) -> None:
         """Publish the operator's intended bucket tip: the cycle's at their phase."""
@@ -190,7 +203,7 @@ class HapticPlayer(Node):
         if self.done:
             return
         now = time.monotonic()
-        self.take(now)
+        self.take()
         if not self.listening and now >= self.next_check:  # a graph query, 10 times a second
             self.next_check = now + 0.1
             self.listening = self.engaged and self.heard()
