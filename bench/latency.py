@@ -77,10 +77,17 @@ class Driver(Node):
         self.sent += 1
 
 
+def process_cpu_s(pid: int) -> float:
+    """CPU time (user + system, s) process pid has taken so far, from /proc."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def _session(make_driver, make_local, start_proc, connected, seconds: float, settle: float):
     """Run a driver node against the node under test (in this process when make_local is
     given, else the process start_proc(domain) starts) for `seconds` once connected;
-    returns the driver with what it recorded."""
+    returns the driver with what it recorded, and in `cpu_s` the CPU the node's process
+    took over those seconds (NaN in one process)."""
     domain = next(_domain)
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
@@ -107,9 +114,11 @@ def _session(make_driver, make_local, start_proc, connected, seconds: float, set
             if time.monotonic() > end:
                 raise RuntimeError("the node under test never connected")
         spin_for(settle)  # let both directions finish matching (and inputs arrive)
+        cpu0 = process_cpu_s(proc.pid) if proc is not None else float("nan")
         driver.running = True
         spin_for(seconds)
         driver.running = False
+        driver.cpu_s = process_cpu_s(proc.pid) - cpu0 if proc is not None else float("nan")
         spin_for(1.0)  # drain
     finally:
         executor.shutdown()
@@ -147,7 +156,8 @@ def run_latency(what: str, where: str, seconds: float) -> dict:
                       seconds, settle=0.5)
     lat = np.array(list(driver.back.values())) * 1e-6
     return {"p50_ms": float(np.percentile(lat, 50)), "p99_ms": float(np.percentile(lat, 99)),
-            "sent": driver.sent, "lost": driver.sent - len(lat), "rate_hz": driver.sent / seconds}
+            "sent": driver.sent, "lost": driver.sent - len(lat), "rate_hz": driver.sent / seconds,
+            "cpu_us_per_msg": driver.cpu_s / max(driver.sent, 1) * 1e6}
 
 
 class PoseDriver(Node):
@@ -210,7 +220,7 @@ def run_teleop_latency(where: str, seconds: float) -> dict:
                       lambda domain: ros2_run("backhoe_teleop", "teleop", domain_id=domain),
                       lambda d: d.pub_pose.get_subscription_count() and d.count_publishers("/backhoe/cylinders/command"),
                       seconds, settle=1.0)  # cylinder states and the deadman reach it first
-    out = {"sent": driver.sent}
+    out = {"sent": driver.sent, "cpu_us_per_pose": driver.cpu_s / max(driver.sent, 1) * 1e6}
     for name, got in (("command", driver.cmd), ("force", driver.force)):
         lat = np.array([got[s] for s in driver.stamps if s in got]) * 1e-6  # answers to our poses
         out[f"{name} p50_ms"] = float(np.percentile(lat, 50))

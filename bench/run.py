@@ -38,6 +38,7 @@ sys.path.insert(0, str(HERE))
 import numpy as np  # noqa: E402
 
 import backhoe_kinematics as bk  # noqa: E402
+from backhoe_ros.plumbing import executor_choice  # noqa: E402
 from timing import per_call_us  # noqa: E402
 
 
@@ -121,10 +122,12 @@ def main() -> int:
         r = {"p50_ms": float(np.median([x["p50_ms"] for x in rs])),
              "p99_ms": float(np.median([x["p99_ms"] for x in rs])),
              "p99_runs_ms": [round(x["p99_ms"], 3) for x in rs],
-             "sent": sum(x["sent"] for x in rs), "lost": sum(x["lost"] for x in rs)}
+             "sent": sum(x["sent"] for x in rs), "lost": sum(x["lost"] for x in rs),
+             "cpu_us_per_msg": float(np.median([x["cpu_us_per_msg"] for x in rs]))}
         results[f"latency {what}, {where}"] = r
+        cpu = "" if np.isnan(r["cpu_us_per_msg"]) else f"  CPU {r['cpu_us_per_msg']:.0f} us/msg"
         print(f"  {what:18s} {where:17s} p50 {r['p50_ms']:6.3f} ms  p99 {r['p99_ms']:6.3f} ms "
-              f"(runs {r['p99_runs_ms']})  sent {r['sent']}  lost {r['lost']}")
+              f"(runs {r['p99_runs_ms']})  sent {r['sent']}  lost {r['lost']}{cpu}")
     print("== teleop latency at a 1 kHz device pose stream (pose in -> command out, pose in -> force out)")
     from latency import run_teleop_latency
 
@@ -139,7 +142,8 @@ def main() -> int:
         results[f"teleop latency, {where}"] = r
         print(f"  teleop {where:17s} command p50 {r['command p50_ms']:6.3f} p99 {r['command p99_ms']:6.3f} ms "
               f"(runs {r['command p99_runs_ms']}); force p50 {r['force p50_ms']:6.3f} p99 "
-              f"{r['force p99_ms']:6.3f} ms; lost {r['lost']:.0f}")
+              f"{r['force p99_ms']:6.3f} ms; lost {r['lost']:.0f}"
+              + ("" if np.isnan(r["cpu_us_per_pose"]) else f"; CPU {r['cpu_us_per_pose']:.0f} us/pose"))
     print("== dynamics (jd47)")
     from dynamics import ABA_RTF, run as run_dynamics
 
@@ -169,6 +173,9 @@ def main() -> int:
     print(f"  teleop one process p99 command {t1['command p99_ms']:.3f} ms, force {t1['force p99_ms']:.3f} ms (goal <= 2 ms)")
     print(f"  teleop across processes p99 command {t2['command p99_ms']:.3f} ms vs relay {relay['p99_ms']:.3f} ms: "
           f"{t2['command p99_ms'] / relay['p99_ms']:.2f}x (goal <= 1.5x)")
+    print(f"  CPU at 1 kHz ({executor_choice()} executor): teleop "
+          f"{t2['cpu_us_per_pose']:.0f} us a pose (goal <= 150 us), cylinder_to_joint "
+          f"{node['cpu_us_per_msg']:.0f} us a reading, bare relay {relay['cpu_us_per_msg']:.0f} us")
     ours, aba = dyn["real-time factor at 1 kHz: ours"], dyn[ABA_RTF]
     print(f"  dynamics real-time factor at 1 kHz {ours:.2f}x (goal >= 20x), bare Pinocchio aba "
           f"{aba:.2f}x: {ours / aba:.2f}x aba (goal >= 0.5x)")
