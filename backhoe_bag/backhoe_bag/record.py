@@ -4,9 +4,9 @@
 Default: every topic under backhoe/ and haptic/ (in the root namespace or one below it,
 /hoe2/backhoe/...), and /diagnostics, including topics that
 appear after the start (parameter ``topics``: a list of names, or ``regex``).  Messages
-are stored as the bytes received (raw subscriptions: no re-serialisation), each as the
-executor hands it over (plumbing.make_executor; with the SingleThreadedExecutor taken
-every 10 ms instead) and stamped with the time it was received.  Output: the
+are stored as the bytes received (raw subscriptions: no re-serialisation), taken every
+10 ms (under the EventsExecutor, plumbing.make_executor, each as it arrives) and stamped
+with the time they were received.  Output: the
 parameter ``output`` (a bag directory), default bags/<timestamp>.  SIGINT/SIGTERM close
 the bag; a SIGKILL loses at most about ``flush_period`` seconds (reindex the bag).
 """
