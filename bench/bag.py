@@ -19,6 +19,7 @@ from rclpy.serialization import serialize_message
 
 from backhoe_bag.bagfile import BagWriter
 from backhoe_bag.msgtypes import typestore
+from latency import process_cpu_s
 from ros2run import ros2_run, stop
 
 _domain = itertools.count(170 + os.getpid() % 20)
@@ -76,6 +77,7 @@ def recorder_losses(rate=2000.0, seconds=3.0) -> dict:
             ex.spin_once(timeout_sec=0.05)
         time.sleep(0.3)
         msg = CylinderState()
+        cpu0 = process_cpu_s(proc.pid)
         start = time.perf_counter()
         while time.perf_counter() - start < seconds:
             due = start + sent / rate
@@ -83,7 +85,8 @@ def recorder_losses(rate=2000.0, seconds=3.0) -> dict:
                 pass
             pub.publish(msg)
             sent += 1
-        time.sleep(1.0)
+        time.sleep(1.0)  # the last 10 ms takes, in the CPU figure too
+        cpu = process_cpu_s(proc.pid) - cpu0
     finally:
         code = stop(proc)
         report = proc.stdout.read()
@@ -94,4 +97,5 @@ def recorder_losses(rate=2000.0, seconds=3.0) -> dict:
     m = re.search(r"/backhoe/cylinders/state\s+(\d+)\s+(\d+)", report)
     received, written = (int(m.group(1)), int(m.group(2))) if m else (0, 0)
     return {f"recorder at {rate:g} msg/s: sent": sent, "received": received, "written": written,
-            "lost": sent - written, "exit code": code}
+            "lost": sent - written, "exit code": code,
+            "CPU per message [us]": cpu / max(sent, 1) * 1e6}

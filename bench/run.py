@@ -179,7 +179,8 @@ def main() -> int:
     ours, aba = dyn["real-time factor at 1 kHz: ours"], dyn[ABA_RTF]
     print(f"  dynamics real-time factor at 1 kHz {ours:.2f}x (goal >= 20x), bare Pinocchio aba "
           f"{aba:.2f}x: {ours / aba:.2f}x aba (goal >= 0.5x)")
-    print(f"  recorder at 5000 msg/s across processes: lost {bag['lost']} (goal 0)")
+    print(f"  recorder at 5000 msg/s across processes: lost {bag['lost']} (goal 0), "
+          f"CPU {bag['CPU per message [us]']:.0f} us a message")
     if args.json:
         args.json.write_text(json.dumps(results, indent=2, default=float))
     return 0
