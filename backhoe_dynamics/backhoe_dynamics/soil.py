@@ -154,21 +154,32 @@ def _horizontal(beta, k, c, d, h_s, work):
     if not _wedge(sb, cb, k, work):
         return math.inf
     w = c[S_WIDTH]
-    top = d * (k[2] + cb / sb)
     return (w * (c[S_GAMMA] * d * d * work[0] + c[S_COHESION] * d * work[2]
-                 + c[S_ADHESION] * d * work[4]) + surcharge_load(c, top, h_s) * work[6])
+                 + c[S_ADHESION] * d * work[4])
+            + surcharge_load(c, _top(d, k, sb, cb), h_s) * work[6])
+
+
+@njit(cache=True)
+def _top(d, k, sb, cb):
+    """Return the length (m) of the wedge's top, d (cot rho + cot beta); k: _wedge_constants'."""
+    return d * (k[2] + cb / sb)
 
 
 @njit(cache=True)
 def failure_angle(c, rho, d, h_s):
+    """Return the failure plane's angle beta (rad) that needs the least horizontal force."""
+    return _least_force_angle(c, _wedge_constants(c, rho), d, h_s)
+
+
+@njit(cache=True)
+def _least_force_angle(c, k, d, h_s):
     """
-    Return the failure plane's angle beta (rad) that needs the least horizontal force.
+    :func:`failure_angle` with the rake's terms k (:func:`_wedge_constants`) given.
 
     Brent's minimisation (golden sections and parabolas through the last three
     points) to TOLERANCE: the force is least there, so it is off by a part in 1e14.
     """
     work = np.empty(8)
-    k = _wedge_constants(c, rho)
     lo, hi = 1e-3, 0.5 * math.pi - 1e-3
     if h_s > 0.0:
         width = (hi - lo) / _SCAN
@@ -232,8 +243,8 @@ def _cutting_terms(c, rho, d, h_s, out):
     The soil's own terms by power of d, and the surcharge's force (N) at that beta.
     """
     work = np.empty(8)
-    beta = failure_angle(c, rho, d, h_s)
     k = _wedge_constants(c, rho)
+    beta = _least_force_angle(c, k, d, h_s)
     sb, cb = math.sin(beta), math.cos(beta)
     _wedge(sb, cb, k, work)
     w = c[S_WIDTH]
@@ -241,7 +252,7 @@ def _cutting_terms(c, rho, d, h_s, out):
     out[1] = w * (c[S_COHESION] * work[2] + c[S_ADHESION] * work[4])
     out[2] = w * c[S_GAMMA] * work[1]
     out[3] = w * (c[S_COHESION] * work[3] + c[S_ADHESION] * work[5])
-    Q = surcharge_load(c, d * (k[2] + cb / sb), h_s)
+    Q = surcharge_load(c, _top(d, k, sb, cb), h_s)
     out[4], out[5] = Q * work[6], Q * work[7]
     return beta
 
