@@ -258,18 +258,16 @@ def test_a_pour_forms_a_cone_at_the_angle_of_repose(material):
     assert t.slopes().max() <= math.tan(repose) + REPOSE_TOLERANCE / res
 
 
-def _drag_and_lift(params, spill=True, settle=3000):
-    """A bucket dragged toward the machine at 0.25 m from x 2.6 to 1.8 m, held while the
-    trench's walls settle, then lifted out: full from the start (all it cuts is pushed
-    ahead) or, spill=False, never full.  Returns the terrain, the edge's x, the surcharge
-    gathered, the heights before the lift and the terrain's volume at the start."""
-    from backhoe_dynamics.terrain import G_CAPACITY, Terrain
+def _drag_and_lift(params, room=0.0, extra=0.0, settle=3000):
+    """A bucket with room m^3 left (what it cuts beyond is pushed ahead) dragged toward the
+    machine at 0.25 m from x 2.6 to 1.8 m, held while the trench's walls settle, raised
+    out of its cut, given extra m^3 of surcharge, then lifted clear of the ground and left
+    settle steps.  Returns the terrain, the edge's x, the surcharge let go, the heights
+    before the lift and the terrain's volume at the start."""
+    from backhoe_dynamics.terrain import Terrain
 
     t = Terrain(params.soil, params.bucket)
-    if spill:
-        t.load[L_VOLUME] = params.bucket.capacity
-    else:
-        t.grid[G_CAPACITY] = 1.0  # m^3: room for all of it
+    t.load[L_VOLUME] = params.bucket.capacity - room
     g0 = params.soil.ground_height
     v0 = t.volume()
     x = 2.6
@@ -278,51 +276,55 @@ def _drag_and_lift(params, spill=True, settle=3000):
         x -= 1e-3
     for _ in range(2000):
         t.step(np.array([x, 0.0, g0 - 0.25]), 0.5, 0.0, 1e-3)
+    t.step(np.array([x, 0.0, g0 + 0.02]), 0.5, 0.0, 1e-3)  # out of its cut, not clear
+    t.load[L_SURCHARGE] += extra
+    v0 += extra  # the terrain ends with it
     gathered, before = t.load[L_SURCHARGE], t.heights.copy()
-    t.step(np.array([x, 0.0, g0 + 0.02]), 0.5, 0.0, 1e-3)  # out of the soil
-    for _ in range(settle):
+    for _ in range(1 + settle):  # clear of the ground
         t.step(np.array([x, 0.0, g0 + 0.5]), 0.5, 0.0, 1e-3)
     return t, x, gathered, before, v0
 
 
-def test_the_spill_is_left_in_front_of_the_edge_and_slumps_into_the_cut(dig):
-    """A full bucket dragged toward the machine pushes a heap ahead; lifted out, it leaves
-    the heap where it stood, in front of its edge as the wedge saw it (the edge's width,
-    highest at the edge, a heap's length long: its centre a third of that ahead), and the
-    heap settles, its face against the edge slumping into the cut (against the same cut
-    without a spill), no farther than a cone of it would reach."""
-    from backhoe_dynamics.terrain import heap_length
-
+def test_the_spill_runs_back_into_the_cut_and_the_rest_stays_in_front(dig):
+    """A bucket nearly full dragged toward the machine pushes a heap ahead; it holds it
+    while its teeth are in their cut, and lifted clear of the ground lets it go: the heap
+    runs back into the cut, nearest the edge first, up to the ground, and what the cut
+    cannot take stays in front of the edge (toward the machine); then it settles, nothing
+    lost."""
     params = dig[1]
-    res, repose = params.soil.resolution, params.soil.material.repose_angle
-    t, x, gathered, before, _ = _drag_and_lift(params, settle=0)
-    assert gathered > 0.05 and t.load[L_SURCHARGE] == 0
-    length = heap_length(math.tan(repose), params.bucket.width, gathered)
-    left = np.clip(t.heights - before, 0.0, None)
+    res, g0 = params.soil.resolution, params.soil.ground_height
+    t, x, gathered, before, v0 = _drag_and_lift(params, room=0.04, settle=0)
     xs, ys = t.cell_centres()
-    centre = np.sum(left.sum(axis=1) * xs) / left.sum()
-    # The step's own settling passes have begun to run its face into the cut behind the
-    # edge and its flanks to the sides; the most is on the heap's cells.
-    X, Y = np.meshgrid(xs, ys, indexing='ij')
-    across = np.abs(Y) <= 0.5 * params.bucket.width + res
-    on_heap = (X >= x - length - res) & (X <= x + res) & across
-    heap = left[on_heap].sum() / left.sum()
-    print(f"{gathered * 1e3:.0f} L left about x {centre:.3f} m, the edge at {x:.3f} m "
-          f"(a heap {length:.2f} m long): {heap:.1%} on the heap's cells")
-    assert centre == pytest.approx(x - length / 3, abs=res)  # toward the machine
-    assert heap > 0.8
-    t, x, gathered, _, v0 = _drag_and_lift(params)
-    bare = _drag_and_lift(params, spill=False)[0]
-    assert t.active[0] > t.active[1] and bare.active[0] > bare.active[1]
+    cut = before < g0 - 1e-3
+    hole = np.sum(g0 - before[cut]) * res * res
+    left = t.heights - before
+    in_cut = left[cut].sum() * res * res
+    print(f"{gathered * 1e3:.0f} L let go into a cut of {hole * 1e3:.0f} L: "
+          f"{in_cut / gathered:.0%} in the cut")
+    assert gathered > 0.05 and t.load[L_SURCHARGE] == 0
+    assert hole > gathered and in_cut == pytest.approx(gathered, rel=1e-9)  # all of it
+    assert t.heights.max() <= g0 + 1e-12  # up to the ground, none above it
+    # Nearest first: every cell it filled to the ground is nearer the edge than any it did
+    # not reach.
+    X = np.meshgrid(xs, ys, indexing='ij')[0]
+    full = cut & (t.heights >= g0 - 1e-12)
+    open_ = cut & (left == 0.0)
+    assert full.any() and open_.any()
+    assert np.abs(X[full] - x).max() <= np.abs(X[open_] - x).min()
+    # More than the cut can take: the cut filled, the rest in front of the edge.
+    t, x, gathered, before, v0 = _drag_and_lift(params, extra=0.1, settle=0)
+    left = t.heights - before
+    cut = before < g0 - 1e-3
+    ahead = (X < x) & ~cut
+    print(f"{gathered * 1e3:.0f} L let go: {left[cut].sum() * res * res * 1e3:.0f} L in the "
+          f"cut, {left[ahead].sum() * res * res * 1e3:.0f} L in front of it")
+    assert np.all(t.heights[cut] >= g0 - 1e-3)
+    assert left[ahead].sum() > 0.99 * (gathered - np.sum(g0 - before[cut])) / (res * res)
+    # Settled, nothing lost.
+    t, x, gathered, _, v0 = _drag_and_lift(params, extra=0.1)
+    assert t.active[0] > t.active[1]  # at rest
     assert abs(t.volume() - v0) <= 1e-6 * gathered
-    assert bare.load[L_SURCHARGE] == 0 and bare.load[L_VOLUME] > 0.05
-    fill = np.clip(t.heights - bare.heights, 0.0, None)
-    in_cut = fill[bare.heights < params.soil.ground_height - 1e-3].sum() * res * res
-    on = np.argwhere(fill > 1e-6)
-    far = np.hypot(xs[on[:, 0]] - x, ys[on[:, 1]]).max()
-    print(f"{in_cut / gathered:.0%} of the spill in the cut; it reaches {far:.2f} m from the edge")
-    assert in_cut > 0.1 * gathered
-    assert far <= length + _cone_radius(gathered, repose) + res
+    assert t.load[L_SURCHARGE] == 0
 
 
 def _mckyes_horizontal(beta, rho, phi, delta, gamma, width, d, load):

@@ -7,12 +7,14 @@ plane at the tip.  A cell under the edge, with the edge below its surface, is cu
 the lowest the edge went in it once the edge has left it (so the depth of cut at the tip
 is the uncut soil's, and a bucket pushed straight down meets the soil it pushes into).
 What is cut goes into the bucket up to its heaped capacity, the rest is pushed ahead as a
-surcharge (a heap against the blade that loads the cutting wedge, :mod:`.soil`) and is
-left where it stood when the bucket comes out of the soil: in front of the edge, as high
-as the wedge took it and falling away at the angle of repose; front is the way the heap
-was pushed (from where it began to gather to where it last grew; a bucket lifted out
-moves back over its cut, away from it), and its face against the edge slumps into the
-cut.
+surcharge (a heap against the blade that loads the cutting wedge, :mod:`.soil`).  The
+bucket holds it while its teeth are in their cut and lets it go once it is lifted clear of
+the ground (as for pouring): it runs back into the cut (:func:`_fill_cut`, nearest the
+edge first, up to the ground), and what the cut cannot take is left in front of the edge,
+as high as the wedge took it and falling away at the angle of repose; front is the way the
+heap was pushed (from where it began to gather to where it last grew).  Let go only once
+clear, it lands under a bucket already above it: the teeth do not meet it again on the
+way out.
 With phi (eq. 16) past the dump angle and the tip above the ground (the terrain under it
 and the flat ground, so not in its own trench) the bucket pours its load at the dump rate
 onto the cell under the tip.
@@ -26,10 +28,10 @@ thickness of loose soil on it (what was spilled, poured or slumped onto it): onl
 moves, unless the intact soil below it stands higher above the neighbour than its
 critical height (:func:`.soil.critical_height`, 4 c / gamma tan(45 deg + phi / 2); 0
 for a soil without cohesion), when the wall fails and slumps too.  So a pour forms a
-cone at the angle of repose, the spill slumps into the cut, a cut in sand slumps to the
-angle of repose as it is cut, and one in loam or clay stands as cut (2.3 and 4.4 m
-critical heights, deeper than the arm digs); a wall that stands for a while and then
-fails is not modelled.  A cell with an open cut (the teeth in it) takes no part in the
+cone at the angle of repose, the spill's edge slumps into the open cut, a cut in sand
+slumps to the angle of repose as it is cut, and one in loam or clay stands as cut (2.3
+and 4.4 m critical heights, deeper than the arm digs); a wall that stands for a while and
+then fails is not modelled.  A cell with an open cut (the teeth in it) takes no part in the
 settling until it is cut, so the teeth meet the soil as it stood.
 
 Nothing is lost: the terrain's volume plus the bucket's plus the surcharge's is
@@ -229,6 +231,43 @@ def _deposit(h, loose, g, active, tip, cs, ss, ahead_x, ahead_y, volume):
 
 
 @njit(cache=True)
+def _fill_cut(h, loose, g, active, tip, cs, ss, volume):
+    """
+    Run volume (m^3) of the heap back into the cut the edge leaves; return what is left.
+
+    The cut: the cells on the edge's strip (its width across, the arm's plane along)
+    below the flat ground.  Nearest the tip along the plane first, each is filled with
+    loose soil up to the ground, until the volume is used; what the cut cannot take is
+    left (for :func:`_deposit`).
+    """
+    nx, ny = h.shape
+    res, half, ground = g[G_RES], 0.5 * g[G_WIDTH], g[G_GROUND]
+    along = np.empty(nx * ny)
+    where = np.empty(nx * ny, dtype=np.int64)
+    n = 0
+    for i in range(nx):
+        cx = g[G_X0] + (i + 0.5) * res - tip[0]
+        for j in range(ny):
+            if not h[i, j] < ground:
+                continue
+            cy = g[G_Y0] + (j + 0.5) * res - tip[1]
+            if abs(-ss * cx + cs * cy) <= half:
+                along[n] = abs(cs * cx + ss * cy)
+                where[n] = i * ny + j
+                n += 1
+    for k in np.argsort(along[:n]):
+        if not volume > 0.0:
+            break
+        i, j = where[k] // ny, where[k] % ny
+        dh = min(ground - h[i, j], volume / (res * res))
+        h[i, j] += dh
+        loose[i, j] += dh
+        volume -= dh * res * res
+        _touch(active, i, j)
+    return max(volume, 0.0)
+
+
+@njit(cache=True)
 def _heap_share(g, i, j, tip, cs, ss, ahead_x, ahead_y, half, length):
     """Return the heap's height over cell (i, j)'s centre per its height at the edge (0 off it)."""
     cx = g[G_X0] + (i + 0.5) * g[G_RES] - tip[0]
@@ -307,19 +346,23 @@ def terrain_step(h, loose, g, pend, npend, frozen, active, load, tip, phi, swing
         load[L_TO_X], load[L_TO_Y] = tip[0], tip[1]
     surface = surface_at(h, g, tip[0], tip[1])
     out_of_soil = tip[2] >= surface
-    # Out of the soil, the surcharge falls off in front of the edge.
-    if out_of_soil and load[L_SURCHARGE] > 0.0:
+    above = tip[2] > max(surface, g[G_GROUND]) + CLEARANCE  # not in a trench of its own
+    # Lifted clear of the ground, the bucket lets the heap go: it runs back into the cut,
+    # and what the cut cannot take is left in front of the edge.
+    if above and load[L_SURCHARGE] > 0.0:
+        left = _fill_cut(h, loose, g, active, tip, cs, ss, load[L_SURCHARGE])
         ax, ay = load[L_TO_X] - load[L_FROM_X], load[L_TO_Y] - load[L_FROM_Y]
         n = math.hypot(ax, ay)
         if n > 0.0:
             ax, ay = ax / n, ay / n
         else:  # gathered in one place: toward the machine, the way a backhoe digs
             ax, ay = -cs, -ss
-        if _deposit(h, loose, g, active, tip, cs, ss, ax, ay, load[L_SURCHARGE]):
+        if left > 0.0 and not _deposit(h, loose, g, active, tip, cs, ss, ax, ay, left):
+            load[L_SURCHARGE] = left
+        else:
             load[L_SURCHARGE] = 0.0
     # Opened above the ground, the bucket pours onto the cell under the tip.
     # A dump is counted once, from its first pour to the next time the bucket is in the soil.
-    above = tip[2] > max(surface, g[G_GROUND]) + CLEARANCE  # not in a trench of its own
     pouring = phi >= g[G_DUMP_ANGLE] and above and load[L_VOLUME] > 0.0
     if pouring:
         i, j = _cell(g, tip[0], tip[1])
