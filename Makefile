@@ -27,9 +27,10 @@ bench: $(STAMP)
 soak: $(STAMP)
 	source ./env.sh && python3 bench/soak.py --minutes $(or $(MINUTES),60)
 
-# The digging cycle three times in each named soil: soil moved, cycle times, terrain pictures.
+# The digging cycle three times in each named soil: soil moved, cycle times, terrain pictures
+# (GRADE="HEIGHT SLOPE", m and rad: a design grade drawn in the cut's sections).
 dig: $(STAMP)
-	source ./env.sh && python3 bench/dig.py
+	source ./env.sh && python3 bench/dig.py $(if $(GRADE),--grade $(GRADE))
 
 # The closed loop's goals in lockstep, with and without the five-process demo's timing
 # (not in CI).

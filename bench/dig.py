@@ -5,10 +5,12 @@ The closed loop of test/lockstep.py (operator on a Touch, teleop core, simulator
 1 kHz, no ROS; the machine's speed plays no part): per soil, the soil moved per cycle
 (what the bucket poured out), each cycle's time, the peak soil force on the bucket, and
 a picture of the terrain after the three cycles.  Figures to build/dig/dig.json, the
-pictures to build/dig/terrain_<soil>.png.
+pictures to build/dig/terrain_<soil>.png (with a design grade in the cut's section:
+``--grade HEIGHT SLOPE``, m and rad, or ``make dig GRADE="HEIGHT SLOPE"``).
 """
 from __future__ import annotations
 
+import argparse
 import json
 from pathlib import Path
 import sys
@@ -20,6 +22,7 @@ sys.path.insert(0, str(ROOT / 'test'))
 
 from backhoe_bag.plot import plot_terrain  # noqa: E402
 from backhoe_dynamics.params import soil_names  # noqa: E402
+from backhoe_kinematics.grade import DesignGrade  # noqa: E402
 from backhoe_kinematics.trajectory import digging_cycle  # noqa: E402
 from lockstep import closed_loop  # noqa: E402
 
@@ -42,7 +45,16 @@ def dig(material: str) -> dict:
             'bucket_peak_kg': float(run.load.max()), 'sim': run.sim}
 
 
-def main() -> int:
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    ap.add_argument('--grade', type=float, nargs=2, metavar=('HEIGHT', 'SLOPE'),
+                    help='a design grade for the sections: height at the swing axis (m), '
+                         'rise along the reach (rad)')
+    args = ap.parse_args(argv)
+    try:
+        grade = DesignGrade.checked(*args.grade) if args.grade else None
+    except ValueError as exc:
+        ap.error(str(exc))
     out = ROOT / 'build' / 'dig'
     out.mkdir(parents=True, exist_ok=True)
     results = []
@@ -52,7 +64,7 @@ def main() -> int:
         flat = sim.terrain.points().astype(float)
         flat[:, 2] = sim.params.soil.ground_height
         plot_terrain([flat, sim.terrain.points().astype(float)],
-                     out / f'terrain_{material}.png')
+                     out / f'terrain_{material}.png', grade)
         results.append(r)
         for k, c in enumerate(r['cycles'], 1):
             print(f"{material:10s} cycle {k}: {c['moved_m3'] * 1e3:5.1f} L moved in "

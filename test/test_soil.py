@@ -14,6 +14,7 @@ from backhoe_dynamics.sim import Command, Simulator
 from backhoe_dynamics.soil import (cutting_force, S_COHESION, S_DELTA, S_GAMMA, S_PHI, S_SIZE,
                                    S_WIDTH, soil_constants)
 from backhoe_dynamics.terrain import L_DUMPED, L_DUMPS, L_SURCHARGE, L_VOLUME
+from backhoe_kinematics.grade import DesignGrade
 
 
 def _blade(gamma, phi_deg, delta_deg=0.0, cohesion=0.0, width=1.0):
@@ -125,6 +126,22 @@ def test_the_terrain_picture_shows_the_cut_and_its_section(dig, tmp_path):
     assert r.max() > 3.0 and np.all(np.diff(r) > 0)  # from the axis out to the grid's edge
     path = plot_terrain([before, after], tmp_path / 'terrain.png')
     assert path.stat().st_size > 40000  # the relief drawn (an empty canvas: 15 kB)
+    grade = DesignGrade(params.soil.ground_height - 0.3, math.radians(-2.0))
+    path = plot_terrain([before, after], tmp_path / 'graded.png', grade)
+    assert path.stat().st_size > 40000
+
+
+def test_a_design_grade_is_a_plane_along_the_reach_and_a_bad_one_is_refused(capsys):
+    from backhoe_bag.plot import main
+
+    grade = DesignGrade.checked(-0.6, math.atan(0.02))
+    np.testing.assert_allclose(grade.height_at([0.0, 1.0, 2.5]), [-0.6, -0.58, -0.55])
+    for bad in ((math.nan, 0.0), (-0.6, math.inf), (-0.6, math.radians(81.0))):
+        with pytest.raises(ValueError, match='design grade'):
+            DesignGrade.checked(*bad)
+    with pytest.raises(SystemExit) as exc:
+        main(['no_such_bag', '--grade', 'nan', '0'])
+    assert exc.value.code == 2 and 'design grade' in capsys.readouterr().err
 
 
 def _cone_radius(volume, repose):

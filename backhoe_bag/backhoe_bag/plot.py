@@ -1,10 +1,11 @@
 """
-``ros2 run backhoe_bag plot <bag> [--out DIR] [--geometry jd47]``: a session's plots.
+``ros2 run backhoe_bag plot <bag> [--out DIR] [--geometry jd47] [--grade H S]``: its plots.
 
 The report's plots, as PNG: cylinder lengths with their strokes, joint angles, the
 bucket tip path in the side view with the arm at several instants, the ground and the
 target path, the cylinder forces with the force fed back to the operator, and the
-simulator's terrain at the session's start and end (backhoe/sim/terrain).
+simulator's terrain at the session's start and end (backhoe/sim/terrain), with a design
+grade in the cut's section if one is given.
 """
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ import sys
 
 import backhoe_kinematics as bk
 from backhoe_kinematics.figure import stick_figure
+from backhoe_kinematics.grade import DesignGrade
 import numpy as np
 
 from .bagfile import bag_topics, BagError, topic_messages, typed_reader
@@ -44,7 +46,8 @@ def series(bag: Path, topics=None, max_points: int = MAX_POINTS) -> dict:
     return {k: (np.array(v[0]), v[1]) for k, v in out.items()}
 
 
-def plot(bag: Path, out: Path, geometry: str = 'jd47', ground: float | None = None) -> list:
+def plot(bag: Path, out: Path, geometry: str = 'jd47', ground: float | None = None,
+         grade=None) -> list:
     import matplotlib
 
     matplotlib.use('Agg')
@@ -130,7 +133,7 @@ def plot(bag: Path, out: Path, geometry: str = 'jd47', ground: float | None = No
         written.append(_save(fig, out / 'tip_path.png'))
     clouds = terrain_clouds(bag)
     if clouds:
-        written.append(plot_terrain(clouds, out / 'terrain.png'))
+        written.append(plot_terrain(clouds, out / 'terrain.png', grade))
     return written
 
 
@@ -186,14 +189,15 @@ def cut_section(x, y, before, after):
     return r[inside], angle, before[ii, jj], after[ii, jj]
 
 
-def plot_terrain(clouds, path: Path) -> Path:
+def plot_terrain(clouds, path: Path, grade=None) -> Path:
     """
     Draw the terrain at the end as shaded relief, and the cut's section before and after.
 
     clouds: the first and the last terrain clouds (n, 3) m.  Left: the end's heights in
     colour, lit from the north-west, with the outline of what was cut (1 cm or more below
     the start) and of what was piled (1 cm or more above it), and the section's line.
-    Right: the heights along the cut, from the swing axis through its deepest cell.
+    Right: the heights along the cut, from the swing axis through its deepest cell, and
+    the design grade there if one is given (a :class:`backhoe_kinematics.grade.DesignGrade`).
     """
     import matplotlib.pyplot as plt
     from matplotlib.colors import LightSource, Normalize
@@ -225,11 +229,13 @@ def plot_terrain(clouds, path: Path) -> Path:
     ax2.plot(r, h0, color='0.5', label='at the start')
     ax2.plot(r, h1, color='brown', label='at the end')
     ax2.fill_between(r, h0, h1, where=h1 < h0, color='tan', alpha=0.5, label='cut')
+    if grade is not None:
+        ax2.plot(r, grade.height_at(r), 'g--', label='design grade')
     ax2.set_aspect('equal')
     ax2.set_xlabel('distance from the swing axis along the cut (m)')
     ax2.set_ylabel('height (m)')
     ax2.set_title('section along the cut (red dotted line)')
-    ax2.legend(loc='lower left')
+    ax2.legend(loc='best')
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -253,7 +259,14 @@ def main(argv=None) -> int:
     ap.add_argument('--out', type=Path, help='default: <bag>/plots')
     ap.add_argument('--geometry', default='jd47')
     ap.add_argument('--ground', type=float, help="ground height, m (default: the dynamics file's)")
+    ap.add_argument('--grade', type=float, nargs=2, metavar=('HEIGHT', 'SLOPE'),
+                    help="a design grade for the terrain's section: its height at the swing "
+                         'axis (m) and its rise along the reach (rad)')
     args = ap.parse_args(argv)
+    try:
+        grade = DesignGrade.checked(*args.grade) if args.grade else None
+    except ValueError as exc:
+        ap.error(str(exc))
     ground = args.ground
     if ground is None:
         try:
@@ -263,7 +276,7 @@ def main(argv=None) -> int:
         except Exception:  # no dynamics package or file: draw no ground
             ground = None
     try:
-        for p in plot(args.bag, args.out or args.bag / 'plots', args.geometry, ground):
+        for p in plot(args.bag, args.out or args.bag / 'plots', args.geometry, ground, grade):
             print(p)
     except BagError as exc:
         print(f'plot: {exc}', file=sys.stderr)
