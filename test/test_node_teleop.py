@@ -277,3 +277,50 @@ def test_another_drivers_axes_from_the_parameter_file(ros, tmp_path):
     f = st.forces[-1]
     assert np.linalg.norm(f) > 0.1, f
     assert f[2] < -0.9 * np.linalg.norm(f), f
+
+
+def test_a_design_grade_set_while_running_floors_the_commands_and_is_drawn(ros):
+    """grade.* set on the running node: the marker for RViz appears at the grade, a bad
+    slope is refused and changes nothing, and the stylus pushed below the grade sends no
+    target below it, no setpoint more than the over-dig bound (1 cm) below it (the
+    setpoints ramp to a stop at their acceleration limits), and feels the floor push up."""
+    from rclpy.parameter import Parameter
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from visualization_msgs.msg import Marker
+
+    node, st, y, msg = _rig(ros)
+    geom = node.geom
+    markers, targets = [], []
+    st.create_subscription(BucketState, "/backhoe/teleop/target",
+                           lambda m: targets.append(m.tip_position.z), 100)
+    st.create_subscription(Marker, "/backhoe/teleop/grade", markers.append,
+                           QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    assert wait_for(lambda: markers and markers[-1].action == Marker.DELETE)  # none yet
+    tip_h = node.core.measured_target(load_dynamics_params("jd47").rest_pose)[1]
+    height = tip_h - 0.05
+    done = node.set_parameters_atomically([Parameter("grade.enabled", value=True),
+                                           Parameter("grade.height", value=height),
+                                           Parameter("grade.slope", value=0.0)])
+    assert done.successful
+    assert wait_for(lambda: markers[-1].action == Marker.ADD)
+    assert len(markers[-1].points) > 0 and all(p.z == height for p in markers[-1].points)
+    bad = node.set_parameters_atomically([Parameter("grade.slope", value=math.nan)])
+    assert not bad.successful and node.params.grade_slope == 0.0
+    end = time.monotonic() + 1.0
+    k = 0
+    while time.monotonic() < end:  # 12 mm of stylus down: 13 cm of tip, 8 below the grade
+        st.state.publish(msg)
+        st.enable.publish(Bool(data=True))
+        st.send_pose(0.0, -0.012 * min(k / 100, 1.0), 0.0)
+        k += 1
+        time.sleep(0.004)
+    assert wait_for(lambda: len(st.cmds) > 100 and len(st.forces) > 100 and targets)
+    lowest = min(bk.forward_kinematics(geom, bk.cylinders_to_joints(geom, c))[0][2]
+                 for _, c in st.cmds)
+    print(f"targets at least {(min(targets) - height) * 1e3:.2f} mm and setpoints' tip "
+          f"{(lowest - height) * 1e3:.2f} mm above the grade; the stylus pushed up by "
+          f"{st.forces[-1][1]:.2f} N")
+    assert min(targets) >= height - 1e-9
+    assert lowest >= height - 0.01
+    assert tip_h - min(targets) > 0.049  # it went down to the grade
+    assert st.forces[-1][1] > 1.0  # the floor pushes the stylus up

@@ -540,3 +540,79 @@ def test_a_stalled_pose_stream_that_resumes_keeps_its_mapping(setup):
     t += 1e-3
     tel.step(t, (pose, 0.0), t, True, state=(y, f), state_time=t)
     assert tel.anchor is not anchor and tel.anchor[0][:3] == tuple(pose)
+
+
+def _graded(params, height, mode="position"):
+    from dataclasses import replace
+
+    return replace(params, mode=mode, grade_enabled=True, grade_height=height,
+                   grade_slope=math.radians(-2.0))
+
+
+@pytest.mark.parametrize("mode", ["position", "rate"])
+def test_the_target_never_goes_below_a_design_grade_and_the_stylus_meets_a_floor(setup, mode):
+    """The machine still, the stylus pushed down far below a grade set under the tip: the
+    target stops on the grade (its swing, reach and bucket as asked), and the floor
+    pushes the stylus up (within the device's force)."""
+    geom, params, model = setup
+    y, f = _state(geom, model, _rest(geom))
+    tel = Teleop(geom, params)
+    tip_h, reach = tel.measured_target(_rest(geom))[1:3]
+    tel = Teleop(geom, _graded(params, tip_h - 0.05 - reach * math.tan(math.radians(-2.0)),
+                               mode))
+    floor = lambda target: tel.p.grade_height + target[2] * math.tan(tel.p.grade_slope)  # noqa
+    t = 0.0
+    tel.step(t, (np.zeros(3), 0.0), t, True, state=(y, f), state_time=t)
+    # Down by 12 mm of stylus in 1 s: 13 cm of tip, 8 cm below the grade (position mode);
+    # rate mode, 15 mm: 0.1 m/s down.
+    down = 0.012 if mode == "position" else 0.015
+    lowest, ups = math.inf, []
+    for k in range(1, 1500):
+        t += 1e-3
+        pos = np.array([0.0, -down * min(k / 1000, 1.0), 0.0])
+        out = tel.step(t, (pos, 0.0), t, True, state=(y, f), state_time=t)
+        lowest = min(lowest, out.target[1] - floor(out.target))
+        ups.append(out.wrench[1])
+        assert np.linalg.norm(out.wrench) <= params.max_force + 1e-9
+    print(f"{mode}: the target at least {lowest * 1e3:.3f} mm above the grade; the floor's "
+          f"push {ups[-1]:.2f} N")
+    assert lowest >= -1e-12
+    assert out.target[1] - floor(out.target) < 1e-3  # on it
+    assert tel.setpoints_for(out.target) is not None
+    # The floor pushes up as the wall does, wall_stiffness by the stylus' depth below it
+    # (position: less the 5 mm to the grade; rate: the offset beyond the dead band), with
+    # the pull toward the machine on top, saturated at the device's force.
+    depth = down - (0.05 / params.scale[1] if mode == "position" else params.rate_dead_band)
+    assert 0.9 * params.wall_stiffness * depth <= ups[-1] <= params.max_force + 1e-9
+
+
+def test_a_moving_machine_stops_on_the_grade_when_the_operator_pushes_8_cm_below(setup):
+    """Lockstep, the simulated machine at 1 kHz: the stylus drives the tip down to 8 cm
+    below a grade (in the air, 10 cm under the tip) and holds there; the tip stops on the
+    grade, over-dig at most 1 cm."""
+    from backhoe_dynamics.sim import Command, Simulator
+
+    geom, params, model = setup
+    dyn = load_dynamics_params("jd47")
+    sim = Simulator(geom, dyn, theta0=_rest(geom))
+    tel = Teleop(geom, params)
+    tip_h, reach = tel.measured_target(sim.theta)[1:3]
+    tel = Teleop(geom, _graded(params, tip_h - 0.10 - reach * math.tan(math.radians(-2.0))))
+    rise = math.tan(tel.p.grade_slope)
+    below = []
+    for k in range(4000):
+        t = k * 1e-3
+        y, yd, f, _ = sim.readout()
+        dy = -(0.18 / params.scale[1]) * min(t / 1.5, 1.0)  # 18 cm of tip: 8 below the grade
+        out = tel.step(t, (np.array([0.0, dy, 0.0]), 0.0), t, True, state=(y, f, yd),
+                       state_time=t)
+        if out.length is not None:
+            sim.set_command(Command(out.length, out.velocity))
+        sim.step(1e-3)
+        tip = bk.forward_kinematics(geom, sim.theta)[0]
+        below.append(tel.p.grade_height + math.hypot(tip[0], tip[1]) * rise - tip[2])
+    below = np.array(below)
+    print(f"the tip at most {below.max() * 1e3:.1f} mm below the grade; in the last second "
+          f"{-below[-1000:].max() * 1e3:.1f} to {-below[-1000:].min() * 1e3:.1f} mm above it")
+    assert below.max() <= 0.01
+    assert np.all(np.abs(below[-1000:]) <= 0.01)  # it rests on it

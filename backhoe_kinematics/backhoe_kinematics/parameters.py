@@ -98,6 +98,13 @@ class ParameterReader:
             raise self.error(dotted, f'{val!r} must be {want}')
         return val
 
+    def flag(self, dotted: str) -> bool:
+        """Return a true or false."""
+        val = self.get(dotted)
+        if not isinstance(val, bool):
+            raise self.error(dotted, f'{val!r} must be true or false')
+        return val
+
     def num(self, dotted: str, positive=False, nonnegative=False) -> float:
         """Return a finite number (int or float, not bool), optionally > 0 or >= 0."""
         val = self.get(dotted)

@@ -230,9 +230,9 @@ def diagnostic_array(stamp, level, name: str, message: str, hardware_id: str, va
     return arr
 
 
-def quiet_publisher(node, kind, topic: str, depth: int):
+def quiet_publisher(node, kind, topic: str, qos):
     """
-    Create a publisher without QoS-event handlers.
+    Create a publisher without QoS-event handlers; qos: a depth or a QoSProfile.
 
     Each handler is one more waitable in every wait of the executor at 1 kHz; the
     subscribers' side reports incompatible QoS anyway.
@@ -240,7 +240,7 @@ def quiet_publisher(node, kind, topic: str, depth: int):
     from rclpy.event_handler import PublisherEventCallbacks
 
     quiet = PublisherEventCallbacks(use_default_callbacks=False)
-    return node.create_publisher(kind, topic, depth, event_callbacks=quiet)
+    return node.create_publisher(kind, topic, qos, event_callbacks=quiet)
 
 
 def declare(node, name: str, default, description: str, unit: str = '', low=None, high=None,

@@ -13,6 +13,7 @@ import math
 from pathlib import Path
 
 import backhoe_kinematics as bk
+from backhoe_kinematics.grade import DesignGrade
 from backhoe_kinematics.parameters import ParameterError, ParameterReader, read_parameter_file
 from backhoe_kinematics.rigid_body import BackhoeModel
 from backhoe_kinematics.sensing import arm_state, SensorError, tip_velocity_and_force
@@ -58,6 +59,9 @@ class TeleopParams:
     state_timeout: float  # s: older, hold
     state_lost_timeout: float  # s: older, stop commanding until the deadman's next press
     max_pose_step: float  # m between two poses, more is a glitch: hold
+    grade_enabled: bool = False  # a design grade the tip's target never goes below
+    grade_height: float = 0.0  # m: its height at the swing axis (base frame)
+    grade_slope: float = 0.0  # rad: its rise along the reach
 
 
 def load_teleop_params(name_or_path: str | Path = 'touch_jd47') -> TeleopParams:
@@ -99,6 +103,8 @@ def teleop_params_from_reader(r: ParameterReader) -> TeleopParams:
         state_timeout=r.num('safety.state_timeout', **pos),
         state_lost_timeout=r.num('safety.state_lost_timeout', **pos),
         max_pose_step=r.num('safety.max_pose_step', **pos),
+        **({'grade_enabled': r.flag('grade.enabled'), 'grade_height': r.num('grade.height'),
+            'grade_slope': r.num('grade.slope')} if 'grade' in r.raw else {}),
     )
     problem = check_teleop_params(p)
     if problem is not None:
@@ -150,6 +156,12 @@ def check_teleop_params(p: TeleopParams):
         return 'force.soil_dead_band', f'{p.soil_dead_band} must be below force.full_scale'
     if not p.dig_max <= p.max_force:
         return 'force.dig_max', f'{p.dig_max} must not exceed device.max_force ({p.max_force})'
+    if not isinstance(p.grade_enabled, bool):
+        return 'grade.enabled', f'{p.grade_enabled!r} must be true or false'
+    try:
+        DesignGrade.checked(p.grade_height, p.grade_slope)
+    except (TypeError, ValueError) as exc:
+        return 'grade', str(exc)
     if not p.state_lost_timeout > p.state_timeout:
         return 'safety.state_lost_timeout', (f'{p.state_lost_timeout} must exceed '
                                              f'safety.state_timeout ({p.state_timeout})')
@@ -347,6 +359,9 @@ class Teleop:
         self._areas = (c.area_head.tolist(), c.area_rod.tolist())
         self._v_limit = params.speed_limit.tolist()
         self._Fc = compression_force(params)
+        # The grade as plain floats for the 1 kHz path: (height m, rise per m of reach).
+        self._grade = ((params.grade_height, math.tan(params.grade_slope))
+                       if params.grade_enabled else None)
         self._measured = (None, None)  # the rendered force depends on the map
         self._observer = None
         if old is not None and (old.mode != params.mode or np.any(old.scale != params.scale)
@@ -503,16 +518,26 @@ class Teleop:
             self.last_v = np.zeros(5)
             dt = 0.0
         a_dev, a_machine = self.anchor
+        below = 0.0  # m the stylus asks below the grade (machine units)
         if p.mode == 'position':  # device_to_machine of the stylus' offset from the anchor
             d = [s * (x - x0) for s, x, x0 in zip(AXIS_SIGN, device, a_dev)]
             wanted = a_machine + p.scale * np.array(d)
+            wanted, below = self._on_grade(wanted)
         else:  # rate: the offset from the anchor beyond the dead band sets the velocity
             off = np.array(device) - np.array(a_dev)
             mag = math.hypot(*off[:3])
             gain = max(mag - p.rate_dead_band, 0.0) / mag if mag > 0 else 0.0
             rate = p.rate_gain * device_to_machine(p, off[:3] * gain, off[3]) / p.scale
             wanted = self._integrate(rate * dt, measured_target)
+            if self._grade is not None:
+                wanted = self._on_grade(wanted)[0]
+                self.rate_target, floored = self._on_grade(self.rate_target)
+                if floored > 0.0:  # held on the grade: the floor pushes back the stylus'
+                    below = max(-off[1] * gain * p.scale[1], 0.0)  # push into it
         leashed, feed_forward = self._leash(wanted, measured_target, v_tip)
+        # A machine below the grade is brought up to it, and one running toward it is
+        # stopped short by as far as it would pass it in prediction_horizon: its lag.
+        leashed = self._on_grade(leashed, self._on_grade(target_ahead)[1])[0]
         target, y_target = self.reachable(leashed)
         if y_target is None:  # not even the last reachable target is: hold where we are
             return self._hold(y_meas, 'no reachable target')
@@ -531,8 +556,10 @@ class Teleop:
             F_lag = p.tracking_stiffness * lag_dev
             n, room = math.hypot(*F_lag), p.max_force - p.dig_max
             F_dev = F_dev + (F_lag if n <= room else F_lag * (room / n))
-        if target is not leashed:
-            wall_dev, _ = machine_to_device(p, target - leashed)
+        if target is not leashed or below > 0.0:  # walls, the floor of a grade
+            wall = target - leashed
+            wall[1] += below
+            wall_dev, _ = machine_to_device(p, wall)
             if math.hypot(*wall_dev) > 1e-9:
                 F_dev = F_dev + p.wall_stiffness * wall_dev - p.wall_damping * v_dev
         F_dev, alpha = self._passive(F_dev, v_dev, dt)
@@ -542,6 +569,26 @@ class Teleop:
             F_dev = F_dev * (p.max_force / n)
         return Output(y_cmd, v_cmd * feed_forward, F_dev.copy(), target, None, self.energy,
                       alpha, F_dig)
+
+    def _on_grade(self, target, lift=0.0):
+        """
+        Return (target, m it was below the grade): raised onto the design grade if below.
+
+        The grade is a plane over the reach (:class:`backhoe_kinematics.grade.DesignGrade`):
+        the tip's height may not be below height + reach tan(slope) (+ lift, m); the
+        target is raised to it, its swing, reach and bucket angle as they were.  No
+        grade: as is.
+        """
+        if self._grade is None:
+            return target, 0.0
+        height, rise = self._grade
+        floor = height + lift + float(target[2]) * rise
+        gap = floor - float(target[1])
+        if not gap > 0.0:
+            return target, 0.0
+        target = target.copy()
+        target[1] = floor
+        return target, gap
 
     def _integrate(self, step, measured):
         """

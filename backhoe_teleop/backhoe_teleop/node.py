@@ -13,10 +13,12 @@ publishes backhoe/cylinders/command (CylinderCommand) and haptic/force_feedback
 100 Hz, for plots) backhoe/teleop/target (BucketState: the target sent); a 100 Hz
 timer keeps holding when the poses stop.  /diagnostics says why it holds.  All of the
 control is :class:`backhoe_teleop.core.Teleop`.  The tunables (mode, scale,
-digging_scale, wall_stiffness, wall_damping, speed_limit) start from the parameter file
-and can be set while it runs; a bad value is refused with its reason and changes
-nothing.  The 1 kHz messages (the pose in, the command and the force out) are taken and
-sent as CDR bytes (:mod:`backhoe_ros.plumbing`), the rest as messages.
+digging_scale, wall_stiffness, wall_damping, speed_limit, and the design grade:
+grade.enabled, grade.height, grade.slope) start from the parameter file and can be set
+while it runs; a bad value is refused with its reason and changes nothing.  With a grade
+on, backhoe/teleop/grade (visualization_msgs/Marker, latched) draws it for RViz.  The
+1 kHz messages (the pose in, the command and the force out) are taken and sent as CDR
+bytes (:mod:`backhoe_ros.plumbing`), the rest as messages.
 """
 from __future__ import annotations
 
@@ -30,13 +32,15 @@ import backhoe_kinematics as bk
 from backhoe_ros.plumbing import (declare, diagnostic_array, HeaderAndDoubles, queued,
                                   quiet_publisher, read_header_and_doubles, spin_node)
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PoseStamped, WrenchStamped
+from geometry_msgs.msg import Point, PoseStamped, WrenchStamped
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import Joy
 from std_msgs.msg import Bool
+from visualization_msgs.msg import Marker
 
 from .core import (AXES, load_teleop_params, MODES, stylus_pitch, target_to_pose, Teleop,
                    to_device, to_driver)
@@ -53,7 +57,16 @@ TUNABLES = {
     'wall_damping': ('wall_damping', 'damping of the workspace walls at the stylus', 'N s/m',
                      (0.0, 100.0)),
     'speed_limit': ('speed_limit', 'setpoint speed limit per cylinder', 'm/s', None),
+    'grade.enabled': ('grade_enabled', 'hold the tip above the design grade (grade control)',
+                      '', None),
+    'grade.height': ('grade_height', "the design grade's height at the swing axis, base frame",
+                     'm', (-5.0, 5.0)),
+    'grade.slope': ('grade_slope', "the design grade's rise along the reach", 'rad',
+                    (-1.396, 1.396)),
 }
+
+
+GRADE_REACH = (0.8, 3.2)  # m from the swing axis: the band of the grade drawn (the arm's reach)
 
 
 class TeleopNode(Node):
@@ -106,6 +119,9 @@ class TeleopNode(Node):
         self.pub_force = quiet_publisher(self, WrenchStamped, 'haptic/force_feedback', 10)
         self.pub_target = quiet_publisher(self, BucketState, 'backhoe/teleop/target', 10)
         self.pub_diag = quiet_publisher(self, DiagnosticArray, '/diagnostics', 10)
+        self.pub_grade = quiet_publisher(self, Marker, 'backhoe/teleop/grade', QoSProfile(
+            depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))  # RViz sees it when it joins
+        self.publish_grade()
         # 100 poses (0.1 s at 1 kHz) of queue: a moment's stall delays poses, loses none.
         sub_quiet = SubscriptionEventCallbacks(use_default_callbacks=False)
         sub = lambda kind, topic, cb, depth, raw=False: self.create_subscription(  # noqa: E731
@@ -156,7 +172,30 @@ class TeleopNode(Node):
             return SetParametersResult(successful=False, reason=str(exc))
         self.params = new
         self.get_logger().info(f'parameters set: {values}')
+        if any(name.startswith('grade.') for name in values):
+            self.publish_grade()
         return SetParametersResult(successful=True)
+
+    def publish_grade(self) -> None:
+        """Draw the design grade (a band of its surface over the reach), or delete it."""
+        m = Marker(ns='design_grade', id=0, type=Marker.TRIANGLE_LIST)
+        m.header.frame_id = 'backhoe_base'
+        m.header.stamp = self.get_clock().now().to_msg()
+        p = self.params
+        if not p.grade_enabled:
+            m.action = Marker.DELETE
+            self.pub_grade.publish(m)
+            return
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = m.scale.z = 1.0
+        m.color.r, m.color.g, m.color.b, m.color.a = 0.1, 0.8, 0.2, 0.5
+        rise = math.tan(p.grade_slope)
+        swings = np.linspace(-0.5 * math.pi, 0.5 * math.pi, 19)
+        corners = [[Point(x=r * math.cos(a), y=r * math.sin(a), z=p.grade_height + r * rise)
+                    for r in GRADE_REACH] for a in swings]
+        for (a0, a1), (b0, b1) in zip(corners, corners[1:]):
+            m.points += [a0, a1, b1, a0, b1, b0]
+        self.pub_grade.publish(m)
 
     def on_enable(self, msg: Bool) -> None:
         was, self.enable = self.enable, bool(msg.data)

@@ -98,3 +98,12 @@ safety:
   # hand at 2 m/s moves 2 mm per 1 kHz sample, 8 mm per 250 Hz one): hold, and re-anchor
   # at the next pose, so the machine does not follow the jump (estimate).
   max_pose_step: 0.02
+# A design grade (grade control): the tip's target never goes below the plane z = height
+# + reach tan(slope) in the base frame (m, rad; the same at every swing angle), and the
+# stylus meets it as a floor of force.wall_stiffness.  Off unless enabled; height and
+# slope are a user's choice, not the machine's: here an example, a level cut 0.4 m below
+# the ground of backhoe_dynamics' jd47.yaml (-0.3556 m).
+grade:
+  enabled: false
+  height: -0.7556  # m (example)
+  slope: 0.0  # rad (example)
