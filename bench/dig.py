@@ -20,9 +20,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'test'))
 
-from backhoe_bag.plot import plot_terrain  # noqa: E402
+from backhoe_bag.plot import add_grade_argument, parsed_grade, plot_terrain  # noqa: E402
 from backhoe_dynamics.params import soil_names  # noqa: E402
-from backhoe_kinematics.grade import DesignGrade  # noqa: E402
 from backhoe_kinematics.trajectory import digging_cycle  # noqa: E402
 from lockstep import closed_loop  # noqa: E402
 
@@ -47,14 +46,8 @@ def dig(material: str) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
-    ap.add_argument('--grade', type=float, nargs=2, metavar=('HEIGHT', 'SLOPE'),
-                    help='a design grade for the sections: height at the swing axis (m), '
-                         'rise along the reach (rad)')
-    args = ap.parse_args(argv)
-    try:
-        grade = DesignGrade.checked(*args.grade) if args.grade else None
-    except ValueError as exc:
-        ap.error(str(exc))
+    add_grade_argument(ap)
+    grade = parsed_grade(ap, ap.parse_args(argv))
     out = ROOT / 'build' / 'dig'
     out.mkdir(parents=True, exist_ok=True)
     results = []

@@ -251,6 +251,21 @@ def _save(fig, path):
     return path
 
 
+def add_grade_argument(ap) -> None:
+    """Give an argument parser ``--grade HEIGHT SLOPE``, a design grade to draw."""
+    ap.add_argument('--grade', type=float, nargs=2, metavar=('HEIGHT', 'SLOPE'),
+                    help="a design grade for the terrain's section: its height at the swing "
+                         'axis (m) and its rise along the reach (rad)')
+
+
+def parsed_grade(ap, args):
+    """Return the DesignGrade of ``--grade``, None without it; a bad one exits (status 2)."""
+    try:
+        return DesignGrade.checked(*args.grade) if args.grade else None
+    except ValueError as exc:
+        ap.error(str(exc))
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     ap = argparse.ArgumentParser(prog='ros2 run backhoe_bag plot',
@@ -259,14 +274,9 @@ def main(argv=None) -> int:
     ap.add_argument('--out', type=Path, help='default: <bag>/plots')
     ap.add_argument('--geometry', default='jd47')
     ap.add_argument('--ground', type=float, help="ground height, m (default: the dynamics file's)")
-    ap.add_argument('--grade', type=float, nargs=2, metavar=('HEIGHT', 'SLOPE'),
-                    help="a design grade for the terrain's section: its height at the swing "
-                         'axis (m) and its rise along the reach (rad)')
+    add_grade_argument(ap)
     args = ap.parse_args(argv)
-    try:
-        grade = DesignGrade.checked(*args.grade) if args.grade else None
-    except ValueError as exc:
-        ap.error(str(exc))
+    grade = parsed_grade(ap, args)
     ground = args.ground
     if ground is None:
         try:
