@@ -535,8 +535,9 @@ class Teleop:
                 if floored > 0.0:  # held on the grade: the floor pushes back the stylus'
                     below = max(-off[1] * gain * p.scale[1], 0.0)  # push into it
         leashed, feed_forward = self._leash(wanted, measured_target, v_tip)
-        # A machine below the grade is brought up to it, and one running toward it is
-        # stopped short by as far as it would pass it in prediction_horizon: its lag.
+        # The target above the grade by as far as the machine's pose in prediction_horizon
+        # is below it: a machine running into the grade is stopped short by its lag, one
+        # below it is brought up.
         leashed = self._on_grade(leashed, self._on_grade(target_ahead)[1])[0]
         target, y_target = self.reachable(leashed)
         if y_target is None:  # not even the last reachable target is: hold where we are
