@@ -12,6 +12,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+MAX_SLOPE = math.radians(80.0)  # rad: a surface steeper than this is no grade
+
 
 class DesignGrade(NamedTuple):
     """height (m): the surface's z at the swing axis; slope (rad): its rise along the reach."""
@@ -31,7 +33,7 @@ class DesignGrade(NamedTuple):
         if not (math.isfinite(height) and math.isfinite(slope)):
             raise ValueError(f'a design grade needs a finite height and slope, not '
                              f'{height!r}, {slope!r}')
-        if abs(slope) > math.radians(80.0):
+        if abs(slope) > MAX_SLOPE:
             raise ValueError(f'a design grade slope of {slope!r} rad is beyond +-80 deg')
         return cls(height, slope)
 

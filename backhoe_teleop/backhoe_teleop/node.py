@@ -29,6 +29,7 @@ import time
 
 from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
 import backhoe_kinematics as bk
+from backhoe_kinematics.grade import DesignGrade, MAX_SLOPE
 from backhoe_ros.plumbing import (declare, diagnostic_array, HeaderAndDoubles, queued,
                                   quiet_publisher, read_header_and_doubles, spin_node)
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -62,7 +63,7 @@ TUNABLES = {
     'grade.height': ('grade_height', "the design grade's height at the swing axis, base frame",
                      'm', (-5.0, 5.0)),
     'grade.slope': ('grade_slope', "the design grade's rise along the reach", 'rad',
-                    (-1.396, 1.396)),
+                    (-MAX_SLOPE, MAX_SLOPE)),
 }
 
 
@@ -189,10 +190,10 @@ class TeleopNode(Node):
         m.pose.orientation.w = 1.0
         m.scale.x = m.scale.y = m.scale.z = 1.0
         m.color.r, m.color.g, m.color.b, m.color.a = 0.1, 0.8, 0.2, 0.5
-        rise = math.tan(p.grade_slope)
+        z = DesignGrade(p.grade_height, p.grade_slope).height_at(GRADE_REACH).tolist()
         swings = np.linspace(-0.5 * math.pi, 0.5 * math.pi, 19)
-        corners = [[Point(x=r * math.cos(a), y=r * math.sin(a), z=p.grade_height + r * rise)
-                    for r in GRADE_REACH] for a in swings]
+        corners = [[Point(x=r * math.cos(a), y=r * math.sin(a), z=zr)
+                    for r, zr in zip(GRADE_REACH, z)] for a in swings]
         for (a0, a1), (b0, b1) in zip(corners, corners[1:]):
             m.points += [a0, a1, b1, a0, b1, b0]
         self.pub_grade.publish(m)
