@@ -118,6 +118,13 @@ class ParameterReader:
             raise self.error(dotted, f'{val!r} must be {what}')
         return val
 
+    def index(self, dotted: str) -> int:
+        """Return a non-negative integer (an index, not bool)."""
+        val = self.get(dotted)
+        if isinstance(val, bool) or not isinstance(val, int) or val < 0:
+            raise self.error(dotted, f'{val!r} must be an integer >= 0')
+        return val
+
     def vec(self, dotted: str, n: int, positive=False, nonnegative=False) -> np.ndarray:
         """Return a read-only array of n finite numbers, optionally each > 0 or >= 0."""
         val = self.get(dotted)
