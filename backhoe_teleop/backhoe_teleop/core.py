@@ -19,13 +19,22 @@ from backhoe_kinematics.rigid_body import BackhoeModel
 from backhoe_kinematics.sensing import arm_state, SensorError, tip_velocity_and_force
 import numpy as np
 
+from .levers import CYLINDER, cylinder_senses, lever_rates, load_lever_pattern
+
 AXES = ('swing', 'height', 'reach', 'bucket_angle')
 # Device axes (x right, y up, z toward the operator, pitch) -> machine axes (swing,
 # height, reach, bucket angle): reach grows as the stylus is pushed away, -z.  The one
 # place the device's z is flipped; forces come back through the same signs.
 AXIS_SIGN = (1.0, 1.0, -1.0, 1.0)
-MODES = ('position', 'rate')
+STYLUS_MODES = ('position', 'rate')  # the stylus drives (Teleop.step)
+MODES = (*STYLUS_MODES, 'levers')  # levers: a gamepad drives (Teleop.step_levers)
 RATE_SCALING = ('together', 'each')  # all cylinders' rates scaled as one, or each on its own
+# Levers mode: a lever that lowers the tip onto a grade stops its target as if the
+# setpoints braked at this share of their acceleration limits, so that they slow down
+# over the last centimetres: an arm running down lags its setpoints, and runs on past
+# setpoints that stop at the full limits by more than the centimetre of over-dig allowed
+# (estimate, from full stick of boom down in lockstep: test_teleop_levers).
+GRADE_BRAKE = 0.25
 
 
 @dataclass(frozen=True)
@@ -36,7 +45,7 @@ class TeleopParams:
     device_axes: np.ndarray  # (3, 3): rows, the device frame's x, y, z in the driver's axes
     centre: np.ndarray  # machine target at the device origin (swing, height, reach, phi)
     scale: np.ndarray  # machine units per device unit, same order
-    mode: str  # position | rate
+    mode: str  # position | rate | levers
     rate_dead_band: float  # m
     rate_gain: float  # (machine unit/s) per m
     stroke_margin: np.ndarray  # m per cylinder
@@ -59,6 +68,11 @@ class TeleopParams:
     state_timeout: float  # s: older, hold
     state_lost_timeout: float  # s: older, stop commanding until the deadman's next press
     max_pose_step: float  # m between two poses, more is a glitch: hold
+    lever_pattern: str  # levers mode: iso | sae | a pattern file's path (levers.py)
+    lever_rate: np.ndarray  # at full stick: swing rad/s, boom, stick, bucket m/s
+    lever_dead_band: float  # share of a stick's travel about its centre that asks nothing
+    lever_lead: float  # s: a function's target leads the machine by at most its full rate's
+    joy_timeout: float  # s: an older Joy holds the machine
     grade_enabled: bool = False  # a design grade the tip's target never goes below
     grade_height: float = 0.0  # m: its height at the swing axis (base frame)
     grade_slope: float = 0.0  # rad: its rise along the reach
@@ -103,6 +117,11 @@ def teleop_params_from_reader(r: ParameterReader) -> TeleopParams:
         state_timeout=r.num('safety.state_timeout', **pos),
         state_lost_timeout=r.num('safety.state_lost_timeout', **pos),
         max_pose_step=r.num('safety.max_pose_step', **pos),
+        lever_pattern=r.text('levers.pattern'),
+        lever_rate=r.vec('levers.rate', 4, **pos),
+        lever_dead_band=r.num('levers.dead_band', nonnegative=True),
+        lever_lead=r.num('levers.lead', **pos),
+        joy_timeout=r.num('levers.joy_timeout', **pos),
         **({'grade_enabled': r.flag('grade.enabled'), 'grade_height': r.num('grade.height'),
             'grade_slope': r.num('grade.slope')} if 'grade' in r.raw else {}),
     )
@@ -147,13 +166,23 @@ def check_teleop_params(p: TeleopParams):
               ('force.max_passivity_damping', [p.max_passivity_damping], 0.0, True),
               ('force.wall_stiffness', [p.wall_stiffness], 0.0, True),
               ('force.wall_damping', [p.wall_damping], 0.0, True),
-              ('safety.max_pose_step', [p.max_pose_step], 0.0, False))
+              ('safety.max_pose_step', [p.max_pose_step], 0.0, False),
+              ('levers.rate', p.lever_rate, 0.0, False),
+              ('levers.dead_band', [p.lever_dead_band], 0.0, True),
+              ('levers.lead', [p.lever_lead], 0.0, False),
+              ('levers.joy_timeout', [p.joy_timeout], 0.0, False))
     for key, values, bound, inclusive in checks:
         v = np.asarray(values, dtype=float)
         if not np.all(np.isfinite(v)) or np.any(v < bound if inclusive else v <= bound):
             return key, f'{v.tolist()} must be {">=" if inclusive else ">"} {bound}'
     if not p.soil_dead_band < p.full_scale:
         return 'force.soil_dead_band', f'{p.soil_dead_band} must be below force.full_scale'
+    if not p.lever_dead_band < 1.0:
+        return 'levers.dead_band', f'{p.lever_dead_band} must be below 1 (the whole stick)'
+    try:
+        load_lever_pattern(p.lever_pattern)
+    except ParameterError as exc:
+        return 'levers.pattern', str(exc)
     if not p.dig_max <= p.max_force:
         return 'force.dig_max', f'{p.dig_max} must not exceed device.max_force ({p.max_force})'
     if not isinstance(p.grade_enabled, bool):
@@ -323,6 +352,8 @@ class Teleop:
         self.model = BackhoeModel(geom)  # G(q) of eq. 111, to take the arm's own weight off
         lo, hi = geom.joint_range
         self._joint_range = (lo.tolist(), hi.tolist())  # plain floats for the 1 kHz checks
+        self._senses = cylinder_senses(geom)  # levers: the way each cylinder runs
+        self._levers = None  # levers mode: the functions' targets, lengths (5,) m
         self.set_params(params)
         self.anchor = None  # (device (4,), machine target (4,)) of the clutch
         self.last_y = None
@@ -359,6 +390,7 @@ class Teleop:
         self._areas = (c.area_head.tolist(), c.area_rod.tolist())
         self._v_limit = params.speed_limit.tolist()
         self._Fc = compression_force(params)
+        self.pattern = load_lever_pattern(params.lever_pattern)
         # The grade as plain floats for the 1 kHz path: (height m, rise per m of reach).
         self._grade = ((params.grade_height, math.tan(params.grade_slope))
                        if params.grade_enabled else None)
@@ -366,7 +398,8 @@ class Teleop:
         self._observer = None
         if old is not None and (old.mode != params.mode or np.any(old.scale != params.scale)
                                 or np.any(old.centre != params.centre)
-                                or np.any(old.stroke_margin != params.stroke_margin)):
+                                or np.any(old.stroke_margin != params.stroke_margin)
+                                or old.lever_pattern != params.lever_pattern):
             self.anchor = self._stalled = None
 
     # -- kinematics of targets ----------------------------------------------------
@@ -453,35 +486,11 @@ class Teleop:
         """
         p = self.p
         age = math.inf if state is None or state_time is None else t - state_time
-        if age > p.state_lost_timeout:  # the machine is gone: command nothing
-            self.state_lost = self.state_lost or self.last_y is not None
-            self.last_y = None
-            why = 'no cylinder state' if state is None else 'cylinder state lost'
-            self._stalled = None
-            return self._hold(None, why)
-        if age > p.state_timeout:
-            if self.anchor is not None:  # the machine's readings stalled while driving
-                self._stalled = (self.anchor, self.last_device)
-            return self._hold(None, 'cylinder state too old')
+        held = self._machine_hold(age, state)
+        if held is not None:
+            return held
         y_meas = state[0]
-        if self.state_lost and not enable:
-            self.state_lost = False  # released: the next press drives again
-        reason = None
-        if estop:
-            reason = 'estop'
-        elif self.state_lost:
-            reason = 'cylinder state was lost: press the deadman again'
-        elif not enable:
-            reason = 'deadman released'
-        elif pose is None or pose_time is None:
-            reason = 'no device pose'
-        elif t - pose_time > p.pose_timeout:
-            reason = 'device pose too old'
-        elif not (all(map(math.isfinite, pose[0])) and math.isfinite(pose[1])):
-            reason = 'device pose is NaN'
-        elif (self.last_device is not None
-              and math.dist(self.last_device, pose[0]) > p.max_pose_step):
-            reason = 'device pose jumped'
+        reason = self._operator_hold(enable, estop) or self._pose_problem(t, pose, pose_time)
         if reason is not None:
             if reason != 'device pose too old':
                 self._stalled = None
@@ -489,16 +498,9 @@ class Teleop:
                 self._stalled = (self.anchor, self.last_device)
             return self._hold(y_meas, reason)
         try:
-            st, F_dig, measured_target, target_ahead, v_tip = self.measured(
-                np.asarray(y_meas, dtype=float), state[1], state_time,
-                state[2] if len(state) > 2 else None)
+            st, F_dig, measured_target, target_ahead, v_tip = self._now(state, state_time, age)
         except SensorError as exc:
             return self._hold(y_meas, f'cylinder state unusable: {exc}')
-        if age > 0.0 and p.prediction_horizon > 0.0:
-            # Where the machine is now, not where the reading saw it: along the chord to
-            # the pose at the horizon, computed once per reading (poses come at 1 kHz).
-            k = min(age / p.prediction_horizon, 1.0)
-            measured_target = measured_target + k * (target_ahead - measured_target)
         # Plain floats from here to the limiter: this runs once a pose (1 kHz).
         device = (*map(float, pose[0]), float(pose[1]))
         dt = 0.0 if self.last_t is None else max(t - self.last_t, 0.0)
@@ -570,6 +572,180 @@ class Teleop:
             F_dev = F_dev * (p.max_force / n)
         return Output(y_cmd, v_cmd * feed_forward, F_dev.copy(), target, None, self.energy,
                       alpha, F_dig)
+
+    def step_levers(self, t, axes=None, axes_time=None, enable=False, estop=False,
+                    state=None, state_time=None) -> Output:
+        """
+        Return the Output of one step at t (s) in levers mode: a gamepad's sticks as levers.
+
+        axes: a Joy's axes, or None; axes_time: when they came, in t's clock.  Holds as
+        :meth:`step` for the machine's state, the estop and the deadman, and for no Joy,
+        one older than joy_timeout, one without an axis of the pattern, a NaN axis.  Each
+        function's target runs at its lever's rate (:func:`backhoe_teleop.levers.
+        lever_rates`), the swing's as a joint: no coordinated motion.  It leads the
+        machine by at most lever_lead of its full rate, so a function that cannot follow
+        (the bucket stalled in the soil) does not wind up, and a released lever stops the
+        machine near where it is.  The setpoints follow the targets through the limits
+        of every mode (:meth:`_limit`: acceleration, the strokes less the margins, the
+        pump's flow shared).  With a grade, a lever that would take the tip below it
+        stops at it (:meth:`_stop_at_grade`).  No force on a stylus: Output.soil is the
+        soil's force mapped as for one, for a pad's rumble.
+        """
+        p = self.p
+        age = math.inf if state is None or state_time is None else t - state_time
+        held = self._machine_hold(age, state)
+        if held is not None:
+            return held
+        y_meas = state[0]
+        reason = self._operator_hold(enable, estop)
+        rates = None
+        if reason is None:
+            if axes is None or axes_time is None:
+                reason = 'no Joy'
+            elif t - axes_time > p.joy_timeout:
+                reason = 'Joy too old'
+            else:
+                rates = lever_rates(self.pattern, p.lever_rate, p.lever_dead_band, axes)
+                reason = rates if isinstance(rates, str) else None
+        if reason is not None:
+            return self._hold(y_meas, reason)
+        try:
+            st, F_dig, _, target_ahead, _ = self._now(state, state_time, age)
+        except SensorError as exc:
+            return self._hold(y_meas, f'cylinder state unusable: {exc}')
+        dt = 0.0 if self.last_t is None else max(t - self.last_t, 0.0)
+        if self.anchor is None:  # leaving a hold: the targets where the machine is
+            self.anchor = ((), self.measured_target(st.theta))
+            self.last_y = self._levers = self._on_stroke(y_meas)
+            self.last_v = np.zeros(5)
+            dt = 0.0
+        # The machine now (its lengths predicted over the reading's age), and how far
+        # each function's target may lead it.
+        k = min(max(age, 0.0), p.prediction_horizon)
+        y_now = np.asarray(y_meas, dtype=float)
+        if len(state) > 2:
+            y_now = y_now + k * np.asarray(state[2], dtype=float)
+        theta_now = st.theta + k * st.theta_dot
+        lead = p.lever_lead * p.lever_rate
+        swing = self._swing_of(self._levers) + rates[0] * dt
+        lo, hi = self._joint_range[0][0], self._joint_range[1][0]
+        swing = _clip(_clip(swing, theta_now[0] - lead[0], theta_now[0] + lead[0]), lo, hi)
+        y = self._levers.copy()
+        y[:2] = bk.joints_to_cylinders(self.geom, [swing, *theta_now[1:]], check=False)[:2]
+        for i, rate, sense, ahead in zip(CYLINDER, rates[1:], self._senses, lead[1:]):
+            y[i] = _clip(y[i] + sense * rate * dt, y_now[i] - ahead, y_now[i] + ahead)
+        y = np.clip(y, self.y_lo, self.y_hi)
+        if self._grade is not None:  # where the setpoints stop, braking gently
+            v = self.last_v
+            brake = v * np.abs(v) / (2.0 * GRADE_BRAKE * np.asarray(self._a_limit))
+            y = self._stop_at_grade(self._levers, y, self._on_grade(target_ahead)[1], brake)
+        self._levers = y
+        y_cmd, v_cmd = self._limit(y, dt)
+        self.last_y, self.last_v, self.last_t = y_cmd, v_cmd, t
+        target = self.measured_target(bk.cylinders_to_joints(self.geom, y_cmd, check=False))
+        return Output(y_cmd, v_cmd, np.zeros(3), target, None, soil=F_dig)
+
+    def _swing_of(self, y):
+        """Return the swing angle theta_1 (rad) of cylinder lengths (eqs. 1-6)."""
+        return float(bk.cylinders_to_joints(self.geom, y, check=False)[0])
+
+    def _below_grade(self, y, lift):
+        """Return how far (m) the tip of cylinder lengths y is below the grade + lift."""
+        theta = bk.cylinders_to_joints(self.geom, y, check=False)
+        tip, _ = bk.forward_kinematics(self.geom, theta)
+        height, rise = self._grade
+        return height + lift + math.hypot(tip[0], tip[1]) * rise - float(tip[2])
+
+    def _stop_at_grade(self, y0, y1, lift, brake):
+        """
+        Return the lever targets y1, or the step from y0 cut short at the grade.
+
+        The cylinders whose part of the step lowers the tip stop together where it would
+        pass below the grade (lift m above it, as in the other modes) once the setpoints
+        have braked (brake: m each runs on past its target at its acceleration limit);
+        the others go on, so a boom raised while the stick runs in still rises.
+        Bisection, on the tip's height from the forward kinematics (eqs. 1-16).
+        """
+        if self._below_grade(y1 + brake, lift) <= 0.0:
+            return y1
+        step, lower = y1 - y0, np.zeros(5)
+        start = self._below_grade(y0, lift)
+        for i in CYLINDER:
+            one = y0.copy()
+            one[i] += step[i]
+            if self._below_grade(one, lift) > start:
+                lower[i] = step[i]
+        rest = y1 - lower
+        if self._below_grade(rest + brake, lift) > 0.0:
+            return rest
+        lo, hi = 0.0, 1.0
+        for _ in range(12):
+            mid = 0.5 * (lo + hi)
+            if self._below_grade(rest + mid * lower + brake, lift) > 0.0:
+                hi = mid
+            else:
+                lo = mid
+        return rest + lo * lower
+
+    def _machine_hold(self, age, state):
+        """
+        Return the hold of a machine whose readings are lost or too old (age s), or None.
+
+        Lost (older than state_lost_timeout, or none ever): no setpoints at all, and the
+        loop resumes only on the deadman's next press.  Too old: the last setpoints.
+        """
+        if age > self.p.state_lost_timeout:  # the machine is gone: command nothing
+            self.state_lost = self.state_lost or self.last_y is not None
+            self.last_y = None
+            self._stalled = None
+            return self._hold(None, 'no cylinder state' if state is None
+                              else 'cylinder state lost')
+        if age > self.p.state_timeout:
+            if self.anchor is not None:  # the machine's readings stalled while driving
+                self._stalled = (self.anchor, self.last_device)
+            return self._hold(None, 'cylinder state too old')
+        return None
+
+    def _operator_hold(self, enable, estop):
+        """Return why the operator's side holds (estop, deadman), or None."""
+        if self.state_lost and not enable:
+            self.state_lost = False  # released: the next press drives again
+        if estop:
+            return 'estop'
+        if self.state_lost:
+            return 'cylinder state was lost: press the deadman again'
+        if not enable:
+            return 'deadman released'
+        return None
+
+    def _pose_problem(self, t, pose, pose_time):
+        """Return why a device pose cannot drive (none, old, NaN, a jump), or None."""
+        if pose is None or pose_time is None:
+            return 'no device pose'
+        if t - pose_time > self.p.pose_timeout:
+            return 'device pose too old'
+        if not (all(map(math.isfinite, pose[0])) and math.isfinite(pose[1])):
+            return 'device pose is NaN'
+        if (self.last_device is not None
+                and math.dist(self.last_device, pose[0]) > self.p.max_pose_step):
+            return 'device pose jumped'
+        return None
+
+    def _now(self, state, state_time, age):
+        """
+        Return :meth:`measured` of a reading, its measured target predicted to now.
+
+        Where the machine is now, not where the reading saw it (age s ago): along the
+        chord to the pose at the prediction horizon, computed once per reading (poses
+        come at 1 kHz).  SensorError for an unusable reading.
+        """
+        st, F_dig, measured_target, target_ahead, v_tip = self.measured(
+            np.asarray(state[0], dtype=float), state[1], state_time,
+            state[2] if len(state) > 2 else None)
+        if age > 0.0 and self.p.prediction_horizon > 0.0:
+            k = min(age / self.p.prediction_horizon, 1.0)
+            measured_target = measured_target + k * (target_ahead - measured_target)
+        return st, F_dig, measured_target, target_ahead, v_tip
 
     def _on_grade(self, target, lift=0.0):
         """

@@ -41,7 +41,7 @@ import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Bool
 
-from .core import (cycle_in_device_space, load_teleop_params, MODES, pose_to_target,
+from .core import (cycle_in_device_space, load_teleop_params, pose_to_target, STYLUS_MODES,
                    stylus_orientation, to_device, to_driver)
 from .hand import load_operator_params, Operator, PositionIntent, RateIntent
 
@@ -75,8 +75,8 @@ class HapticPlayer(Node):
                          "closed through a simulated hand ('' plays the cycle open loop)")
         mode = fixed('mode', '', "the teleop's mapping mode the operator plays in, position or "
                      "rate ('' for the teleop file's)") or self.params.mode
-        if mode not in MODES:
-            raise ValueError(f'mode {mode!r}: one of {list(MODES)}')
+        if mode not in STYLUS_MODES:
+            raise ValueError(f'mode {mode!r}: one of {list(STYLUS_MODES)} (a hand on a stylus)')
         if mode == 'rate' and not operator:
             raise ValueError('mode rate needs an operator: open loop plays positions')
         self.operator = self.watching = None

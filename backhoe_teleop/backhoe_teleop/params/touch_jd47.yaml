@@ -98,6 +98,27 @@ safety:
   # hand at 2 m/s moves 2 mm per 1 kHz sample, 8 mm per 250 Hz one): hold, and re-anchor
   # at the next pose, so the machine does not follow the jump (estimate).
   max_pose_step: 0.02
+# Levers mode (mode: levers): a gamepad's sticks as the machine's valve levers, each
+# stick axis one function's rate, with no coordinated motion; the setpoints then pass
+# the same limits as in the other modes (setpoints above).
+levers:
+  pattern: iso  # or sae, or a pattern file's path (levers_iso.yaml says what one holds)
+  # At full stick: the swing in rad/s (its two cylinders as one joint), the boom, stick
+  # and bucket cylinders in m/s.  The cylinders' are their setpoint speed limits above;
+  # the swing's is about the swing cylinders' 0.2 m/s at mid-swing, where 1 rad of
+  # swing takes 0.19 m of each (from the geometry file's linkage; estimate).
+  rate: [1.0, 0.12, 0.15, 0.15]
+  # Share of a stick's travel about its centre that asks nothing: a gamepad's sticks
+  # rest within a few per cent of it (estimate).
+  dead_band: 0.1
+  # s: a function's target leads the machine by at most this much of its full rate, so
+  # a function that cannot follow does not wind up, and a released lever stops the
+  # machine within about as far (estimate: a few cm of cylinder, past the machine's lag).
+  lead: 0.25
+  # s: an older Joy holds the machine.  joy_node and joy_linux_node send a stick held
+  # still again only at their autorepeat_rate (Hz): run them with 20 or more, or a
+  # still stick reads as a lost pad (estimate: 10 Joys missed at 20 Hz).
+  joy_timeout: 0.5
 # A design grade (grade control): the tip's target never goes below the plane z = height
 # + reach tan(slope) in the base frame (m, rad; the same at every swing angle), and the
 # stylus meets it as a floor of force.wall_stiffness.  Off unless enabled; height and
