@@ -324,3 +324,51 @@ def test_a_design_grade_set_while_running_floors_the_commands_and_is_drawn(ros):
     assert lowest >= height - 0.01
     assert tip_h - min(targets) > 0.049  # it went down to the grade
     assert st.forces[-1][1] > 1.0  # the floor pushes the stylus up
+
+
+def test_levers_from_a_joy_with_the_deadman_on_it_and_the_soil_as_rumble(ros):
+    """mode levers, the deadman the pattern's button of the same Joy: a boom stick drives
+    the boom's cylinder alone, the pad rumbles (0..1), releasing the button holds, a Joy
+    gone stale holds, and poses drive nothing."""
+    from sensor_msgs.msg import Joy, JoyFeedbackArray
+
+    node, st, y, msg = _rig(ros, mode="levers", deadman_topic="joy")
+    joy = st.create_publisher(Joy, "/joy", 10)
+    rumbles = []
+    st.create_subscription(JoyFeedbackArray, "/joy/set_feedback", rumbles.append, 10)
+    assert wait_for(lambda: joy.get_subscription_count() > 0, timeout=60)
+    assert wait_for(lambda: node.pub_rumble.get_subscription_count() > 0, timeout=60)
+    button = node.core.pattern.deadman_button
+    boom = node.core.pattern.axis[1]
+
+    def drive(value, pressed, seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            st.state.publish(msg)
+            axes = [0.0] * 6
+            axes[boom] = value
+            buttons = [0] * 8
+            buttons[button] = int(pressed)
+            joy.publish(Joy(axes=axes, buttons=buttons))
+            st.send_pose(0.0, 0.01, 0.0)  # a stylus that would drive in another mode
+            time.sleep(0.02)
+
+    drive(1.0, True, 0.5)  # ISO: right stick forward, boom down
+    assert wait_for(lambda: node.last_hold is None, timeout=60)
+    drive(1.0, True, 0.3)
+    moved = st.cmds[-1][1] - y
+    print(f"the boom's setpoint moved {moved[2] * 1e3:.1f} mm; {len(rumbles)} rumbles")
+    assert moved[2] > 1e-3 and np.all(np.abs(moved[[0, 1, 3, 4]]) < 1e-12)
+    assert wait_for(lambda: rumbles)
+    assert all(f.type == f.TYPE_RUMBLE and 0.0 <= f.intensity <= 1.0
+               for r in rumbles for f in r.array)
+    drive(1.0, False, 0.2)
+    assert wait_for(lambda: node.last_hold == "deadman released")
+    assert wait_for(lambda: rumbles[-1].array[0].intensity == 0.0)
+    drive(1.0, True, 0.3)
+    assert wait_for(lambda: node.last_hold is None, timeout=60)
+    end = time.monotonic() + 1.0  # the pad goes quiet, the machine's readings do not
+    while time.monotonic() < end:
+        st.state.publish(msg)
+        time.sleep(0.02)
+    assert wait_for(lambda: node.last_hold == "Joy too old")

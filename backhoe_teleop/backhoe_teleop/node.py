@@ -19,6 +19,15 @@ while it runs; a bad value is refused with its reason and changes nothing.  With
 on, backhoe/teleop/grade (visualization_msgs/Marker, latched) draws it for RViz.  The
 1 kHz messages (the pose in, the command and the force out) are taken and sent as CDR
 bytes (:mod:`backhoe_ros.plumbing`), the rest as messages.
+
+With ``mode:=levers`` a gamepad drives instead, the way the machine's valve levers do:
+sensor_msgs/Joy on ``joy`` (as joy_node publishes it; remap it for another), one stick
+axis a function, in the pattern ``lever_pattern`` (iso, sae or a file's path,
+:mod:`backhoe_teleop.levers`).  The stylus' poses then drive nothing, the 100 Hz timer
+steps the core, and the soil's force drives the pad's rumble (sensor_msgs/
+JoyFeedbackArray on ``joy/set_feedback``, as joy_linux takes it) instead of a force.
+``deadman_topic:=joy`` makes the deadman a button of the same Joy: ``deadman_button``,
+or the pattern file's when that is -1.
 """
 from __future__ import annotations
 
@@ -39,7 +48,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
-from sensor_msgs.msg import Joy
+from sensor_msgs.msg import Joy, JoyFeedback, JoyFeedbackArray
 from std_msgs.msg import Bool
 from visualization_msgs.msg import Marker
 
@@ -58,6 +67,8 @@ TUNABLES = {
     'wall_damping': ('wall_damping', 'damping of the workspace walls at the stylus', 'N s/m',
                      (0.0, 100.0)),
     'speed_limit': ('speed_limit', 'setpoint speed limit per cylinder', 'm/s', None),
+    'lever_pattern': ('lever_pattern', "levers mode: the gamepad's pattern, iso, sae or a "
+                      '.yaml path', '', None),
     'grade.enabled': ('grade_enabled', 'hold the tip above the design grade (grade control)',
                       '', None),
     'grade.height': ('grade_height', "the design grade's height at the swing axis, base frame",
@@ -68,6 +79,8 @@ TUNABLES = {
 
 
 GRADE_REACH = (0.8, 3.2)  # m from the swing axis: the band of the grade drawn (the arm's reach)
+LEVERS = 'joy'  # the gamepad's topic in levers mode
+RUMBLE_PERIOD = 0.1  # s between two rumbles while driving the levers: a felt cue, not a force
 
 
 class TeleopNode(Node):
@@ -106,11 +119,14 @@ class TeleopNode(Node):
             self, 'device_frame', 'haptic_device', 'frame of the stylus poses; a pose in '
             'another is refused (the machine holds)', read_only=True)
         self.refused_frame = None  # the frame of the last pose, if it was refused
-        deadman = declare(self, 'deadman_topic', 'haptic/enable', 'the deadman: a '
-                          'std_msgs/Bool, or a sensor_msgs/Joy with deadman_button >= 0',
-                          read_only=True)
+        self.deadman_topic = declare(
+            self, 'deadman_topic', 'haptic/enable', 'the deadman: a std_msgs/Bool, or a '
+            f'sensor_msgs/Joy with deadman_button >= 0 or on {LEVERS}', read_only=True)
         self.deadman_button = declare(self, 'deadman_button', -1, 'button of the Joy deadman '
-                                      '(-1: the deadman is a Bool)', '', -1, 127, read_only=True)
+                                      f'(-1: the deadman is a Bool, on {LEVERS} the lever '
+                                      "pattern's button)", '', -1, 127, read_only=True)
+        self.sticks = self.sticks_time = None  # levers mode: the last Joy's axes, when
+        self.last_rumble = -math.inf
         self.last_hold = 'starting'
         self.said_hold, self.said_time = 'starting', -math.inf  # on the console, when (s)
         # The passivity observer (J) and controller (N s/m), for /diagnostics: the last
@@ -128,10 +144,15 @@ class TeleopNode(Node):
         sub = lambda kind, topic, cb, depth, raw=False: self.create_subscription(  # noqa: E731
             kind, topic, cb, depth, event_callbacks=sub_quiet, raw=raw)
         self.sub_pose = sub(PoseStamped, 'haptic/pose', self.on_pose, 100, raw=True)
-        if self.deadman_button < 0:
-            sub(Bool, deadman, self.on_enable, 10)
+        self._sub = sub
+        self._joys = {}  # topic -> its Joy subscription
+        self.pub_rumble = None
+        if self.deadman_button < 0 and self.deadman_topic != LEVERS:
+            sub(Bool, self.deadman_topic, self.on_enable, 10)
         else:
-            sub(Joy, deadman, self.on_joy, 10)
+            self.hear_joy(self.deadman_topic)
+        if self.params.mode == 'levers':
+            self.hear_joy(LEVERS)
         sub(Bool, 'backhoe/estop', self.on_estop, 10)
         sub(CylinderState, 'backhoe/cylinders/state', self.on_state, 10)
         # The two 1 kHz outputs go out as bytes; the 100 Hz target as a message.
@@ -172,6 +193,8 @@ class TeleopNode(Node):
         except ValueError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         self.params = new
+        if new.mode == 'levers':
+            self.hear_joy(LEVERS)
         self.get_logger().info(f'parameters set: {values}')
         if any(name.startswith('grade.') for name in values):
             self.publish_grade()
@@ -203,9 +226,25 @@ class TeleopNode(Node):
         if was and not self.enable:
             self.control()  # released: hold now, not at the next pose
 
-    def on_joy(self, msg: Joy) -> None:
+    def hear_joy(self, topic: str) -> None:
+        """Subscribe the Joys of a topic once (the levers and the deadman may share one)."""
+        if topic in self._joys:
+            return
+        self._joys[topic] = self._sub(Joy, topic, lambda msg: self.on_joy(topic, msg), 10)
+        if topic == LEVERS:
+            self.pub_rumble = quiet_publisher(self, JoyFeedbackArray, f'{LEVERS}/set_feedback',
+                                              10)
+
+    def on_joy(self, topic: str, msg: Joy) -> None:
+        """Take a Joy: the levers' axes (on LEVERS), the deadman (on deadman_topic)."""
+        if topic == LEVERS:
+            self.sticks, self.sticks_time = list(msg.axes), time.monotonic()
+        if topic == self.deadman_topic:
+            self.on_deadman_button(msg)
+
+    def on_deadman_button(self, msg: Joy) -> None:
         """Take the deadman from a Joy button: 1 is pressed; a Joy without it releases."""
-        b = self.deadman_button
+        b = self.deadman_button if self.deadman_button >= 0 else self.core.pattern.deadman_button
         if b >= len(msg.buttons):
             self.get_logger().error(f'deadman: the Joy has {len(msg.buttons)} buttons, no '
                                     f'button {b}: released', throttle_duration_sec=1.0)
@@ -234,8 +273,10 @@ class TeleopNode(Node):
         Answer this pose, then those queued behind it (plumbing.queued).
 
         A backlog after a stall drains at the cost of the answers alone, at most
-        plumbing.DRAIN_MAX in all.
+        plumbing.DRAIN_MAX in all.  In levers mode poses drive nothing.
         """
+        if self.params.mode == 'levers':
+            return
         self.answer(raw)
         for m in queued(self.sub_pose):
             self.answer(m)
@@ -262,7 +303,8 @@ class TeleopNode(Node):
 
     def on_timer(self) -> None:
         now = time.monotonic()
-        if self.pose_time is None or now - self.pose_time > self.params.pose_timeout:
+        if (self.params.mode == 'levers' or self.pose_time is None
+                or now - self.pose_time > self.params.pose_timeout):
             self.control()  # no fresh poses: keep holding (and ramping from the measured lengths)
 
     def control(self, stamp=None) -> None:
@@ -272,10 +314,14 @@ class TeleopNode(Node):
         They carry the stamp (sec, nanosec) of the pose they answer (now, when holding on
         the timer).
         """
+        levers = self.params.mode == 'levers'
         try:
-            out = self.core.step(time.monotonic(), self.pose, self.pose_time, self.enable,
-                                 self.estop,
-                                 self.state, self.state_time)
+            if levers:
+                out = self.core.step_levers(time.monotonic(), self.sticks, self.sticks_time,
+                                            self.enable, self.estop, self.state, self.state_time)
+            else:
+                out = self.core.step(time.monotonic(), self.pose, self.pose_time, self.enable,
+                                     self.estop, self.state, self.state_time)
         except Exception as exc:  # never die in the control loop; hold instead
             self.get_logger().error(f'teleop step failed: {exc}', throttle_duration_sec=1.0)
             self.core.anchor = None
@@ -289,10 +335,13 @@ class TeleopNode(Node):
         setpoints = None if out.length is None else out.length.tolist() + out.velocity.tolist()
         if setpoints is not None and all(map(math.isfinite, setpoints)):
             self.pub_cmd.publish(self._cmd_bytes(sec, nanosec, '', setpoints))
-        self.pub_force.publish(self._force_bytes(sec, nanosec, self.device_frame,
-                                                 to_driver(self.axes, out.wrench.tolist())
-                                                 + [0.0, 0.0, 0.0]))
         now = time.monotonic()
+        if levers:
+            self.rumble(out, now)
+        else:
+            self.pub_force.publish(self._force_bytes(sec, nanosec, self.device_frame,
+                                                     to_driver(self.axes, out.wrench.tolist())
+                                                     + [0.0, 0.0, 0.0]))
         if out.target is not None and now - self.last_target_time >= self.target_period:
             self.last_target_time = now
             p, phi = target_to_pose(out.target)
@@ -307,6 +356,22 @@ class TeleopNode(Node):
         if hold != self.last_hold:
             self.last_hold = hold
             self.publish_diagnostics()
+
+    def rumble(self, out, now: float) -> None:
+        """
+        Rumble the pad by the soil's force: its share of force.dig_max, 0 when holding.
+
+        Both motors (joy_linux: rumble 0 and 1); at most every RUMBLE_PERIOD while driving.
+        """
+        if out.hold is None and now - self.last_rumble < RUMBLE_PERIOD:
+            return
+        if out.hold is not None and self.last_rumble == -math.inf:
+            return  # nothing rumbled since the last hold: nothing to stop
+        share = 0.0 if out.hold is not None or out.soil is None else min(
+            math.hypot(*out.soil) / self.params.dig_max, 1.0)
+        self.last_rumble = now if out.hold is None else -math.inf
+        self.pub_rumble.publish(JoyFeedbackArray(array=[
+            JoyFeedback(type=JoyFeedback.TYPE_RUMBLE, id=i, intensity=share) for i in (0, 1)]))
 
     def say_hold(self) -> None:
         """
