@@ -15,7 +15,8 @@ from backhoe_dynamics.sim import Command, Simulator
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params, Teleop
 from backhoe_teleop.core import Output, target_to_pose
-from backhoe_teleop.hand import load_operator_params, Operator, PositionIntent, RateIntent
+from backhoe_teleop.hand import (HybridIntent, load_operator_params, Operator, PositionIntent,
+                                 RateIntent)
 from backhoe_teleop.metrics import session_metrics, soil_contact
 
 DT = 1e-3
@@ -84,7 +85,7 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
     operator starts the cycle again when done, this many times in all; until_done: stop
     when the last cycle is done (duration is then the limit).  Run.sim is the simulator
     at the end (its terrain).  mode 'rate': the teleop in rate mode and the operator a
-    RateIntent that sees the bucket every step, or as transport says.
+    RateIntent that sees the bucket every step, or as transport says; 'hybrid' a HybridIntent.
     """
     geom = bk.load_geometry('jd47')
     tp = teleop or load_teleop_params('touch_jd47')
@@ -94,9 +95,9 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
     cycle = digging_cycle()
     sim = Simulator(geom, load_dynamics_params('jd47', material))
     watching = None
-    if mode == 'rate':
-        tp = dataclasses.replace(tp, mode='rate')
-        watching = intent = RateIntent(tp, cycle, op_params)
+    if mode != 'position':
+        tp = dataclasses.replace(tp, mode=mode)
+        watching = intent = (RateIntent if mode == 'rate' else HybridIntent)(tp, cycle, op_params)
     core = Teleop(geom, tp)
     hand = Operator(op_params, intent or PositionIntent(tp, cycle),
                     cycle.duration, None if watching is None else watching.pace)

@@ -21,8 +21,8 @@ CYCLE = digging_cycle()
 
 
 @pytest.fixture(scope='module', params=[('position', 0.002), ('position', 0.020),
-                                        ('rate', 0.002), ('rate', 0.020)],
-                ids=['position-2ms', 'position-20ms', 'rate-2ms', 'rate-20ms'])
+                                        ('rate', 0.002), ('rate', 0.020), ('hybrid', 0.020)],
+                ids=['position-2ms', 'position-20ms', 'rate-2ms', 'rate-20ms', 'hybrid-20ms'])
 def dig(request):
     mode, delay = request.param
     return mode, delay, closed_loop(force_delay=delay, mode=mode)

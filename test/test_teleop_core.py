@@ -413,6 +413,35 @@ def test_rate_mode_moves_the_target_at_the_offset(setup):
     assert math.isfinite(h1)
 
 
+def test_hybrid_mode_swings_at_the_rate_and_places_the_arm_in_its_plane(setup):
+    """Hybrid: the stylus' x offset moves the swing at rate_gain beyond the dead band,
+    its y and z place the tip's height and reach as position mode does, at once; a swing
+    the machine does not follow stops at the leash (no windup)."""
+    from dataclasses import replace
+
+    geom, params, model = setup
+    tel = Teleop(geom, replace(params, mode="hybrid", max_pose_step=1.0, leash=10.0))
+    y, f = _state(geom, model, _rest(geom))
+    t = 0.0
+    tel.step(t, (np.zeros(3), 0.0), t, True, state=(y, f), state_time=t)
+    start = tel.last_reachable.copy()
+    for _ in range(500):  # 2 cm right, 5 mm up, 5 mm away for 0.5 s
+        t += 1e-3
+        tel.step(t, (np.array([0.02, 0.005, -0.005]), 0.0), t, True, state=(y, f), state_time=t)
+    moved = tel.last_reachable - start
+    assert moved[0] == pytest.approx(params.rate_gain * (0.02 - params.rate_dead_band) * 0.5,
+                                     rel=0.02)
+    assert moved[1] == pytest.approx(params.scale[1] * 0.005, rel=1e-6)
+    assert moved[2] == pytest.approx(params.scale[2] * 0.005, rel=1e-6)
+    tel = Teleop(geom, replace(params, mode="hybrid", max_pose_step=1.0))
+    tel.step(0.0, (np.zeros(3), 0.0), 0.0, True, state=(y, f), state_time=0.0)
+    for k in range(2000):  # the machine stays put: the swing target waits at the leash
+        t = 1e-3 * (k + 1)
+        out = tel.step(t, (np.array([0.05, 0.0, 0.0]), 0.0), t, True, state=(y, f), state_time=t)
+    lead = abs(out.target[0] - start[0]) * start[2]  # m at the tip
+    assert params.leash * 0.9 <= lead <= params.leash * 1.01
+
+
 def test_rate_mode_stops_at_the_leash_and_is_not_dragged_by_the_machine(setup):
     from dataclasses import replace
 

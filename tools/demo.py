@@ -82,7 +82,7 @@ def main() -> int:
                     default=float(os.environ.get("DELAY", "-1")),
                     help="s from the teleop's force to the simulated device's motor, added "
                          "to DDS's (env DELAY; default the operator file's)")
-    ap.add_argument("--mode", choices=("position", "rate"),
+    ap.add_argument("--mode", choices=("position", "rate", "hybrid"),
                     default=os.environ.get("MODE", "position"),
                     help="the teleop's mapping mode, and the operator's (env MODE)")
     args = ap.parse_args()

@@ -26,7 +26,8 @@ AXES = ('swing', 'height', 'reach', 'bucket_angle')
 # height, reach, bucket angle): reach grows as the stylus is pushed away, -z.  The one
 # place the device's z is flipped; forces come back through the same signs.
 AXIS_SIGN = (1.0, 1.0, -1.0, 1.0)
-STYLUS_MODES = ('position', 'rate')  # the stylus drives (Teleop.step)
+# The stylus drives (Teleop.step); hybrid: position in the arm's plane, rate in swing.
+STYLUS_MODES = ('position', 'rate', 'hybrid')
 MODES = (*STYLUS_MODES, 'levers')  # levers: a gamepad drives (Teleop.step_levers)
 RATE_SCALING = ('together', 'each')  # all cylinders' rates scaled as one, or each on its own
 # Levers mode: a lever that lowers the tip onto a grade stops its target as if the
@@ -45,9 +46,9 @@ class TeleopParams:
     device_axes: np.ndarray  # (3, 3): rows, the device frame's x, y, z in the driver's axes
     centre: np.ndarray  # machine target at the device origin (swing, height, reach, phi)
     scale: np.ndarray  # machine units per device unit, same order
-    mode: str  # position | rate | levers
-    rate_dead_band: float  # m
-    rate_gain: float  # (machine unit/s) per m
+    mode: str  # position | rate | hybrid | levers
+    rate_dead_band: float  # m (rate mode, and hybrid's swing)
+    rate_gain: float  # (machine unit/s) per m (rate mode, and hybrid's swing)
     stroke_margin: np.ndarray  # m per cylinder
     speed_limit: np.ndarray  # m/s per cylinder
     acceleration_limit: np.ndarray  # m/s^2 per cylinder
@@ -521,9 +522,11 @@ class Teleop:
             dt = 0.0
         a_dev, a_machine = self.anchor
         below = 0.0  # m the stylus asks below the grade (machine units)
-        if p.mode == 'position':  # device_to_machine of the stylus' offset from the anchor
+        if p.mode in ('position', 'hybrid'):  # the stylus' offset from the anchor, mapped
             d = [s * (x - x0) for s, x, x0 in zip(AXIS_SIGN, device, a_dev)]
             wanted = a_machine + p.scale * np.array(d)
+            if p.mode == 'hybrid':
+                wanted[0] = self._swing_at_rate(device[0] - a_dev[0], dt, measured_target)
             wanted, below = self._on_grade(wanted)
         else:  # rate: the offset from the anchor beyond the dead band sets the velocity
             off = np.array(device) - np.array(a_dev)
@@ -720,6 +723,8 @@ class Teleop:
 
     def _pose_problem(self, t, pose, pose_time):
         """Return why a device pose cannot drive (none, old, NaN, a jump), or None."""
+        if self.p.mode not in STYLUS_MODES:
+            return f'{self.p.mode} mode: the stylus drives nothing'
         if pose is None or pose_time is None:
             return 'no device pose'
         if t - pose_time > self.p.pose_timeout:
@@ -766,6 +771,27 @@ class Teleop:
         target = target.copy()
         target[1] = floor
         return target, gap
+
+    def _swing_at_rate(self, offset, dt, measured):
+        """
+        Return hybrid mode's swing target (rad), moved at the stylus' rate, and keep it.
+
+        offset: the stylus' x from its anchor (m); beyond rate_dead_band it asks rate_gain
+        rad/s per m, as in rate mode (rate control did best for the swing and position
+        control in the arm's plane: Robotics 13(11) 163, 2024).  It stays within the
+        leash of the machine's swing (an angle of leash m at the tip's reach), or comes
+        nearer to it, and inside the swing's joint range: no windup.
+        """
+        p = self.p
+        beyond = math.copysign(max(abs(offset) - p.rate_dead_band, 0.0), offset)
+        swing = self.rate_target[0] + AXIS_SIGN[0] * p.rate_gain * beyond * dt
+        sw = float(measured[0])
+        near = max(p.leash / max(float(measured[2]), p.leash), abs(self.rate_target[0] - sw))
+        swing = _clip(swing, sw - near, sw + near)
+        swing = _clip(swing, self._joint_range[0][0], self._joint_range[1][0])
+        self.rate_target = self.rate_target.copy()
+        self.rate_target[0] = swing
+        return swing
 
     def _integrate(self, step, measured):
         """

@@ -223,3 +223,30 @@ class RateIntent:
         band = self.p.rate_dead_band * min(n / self.RAMP, 1.0)
         pos = off[:3] * ((n + band) / n) if n > 0 else off[:3]
         return self.rest[0] + pos, self.rest[1] + float(off[3])
+
+
+class HybridIntent(RateIntent):
+    """
+    The operator's intended stylus point in hybrid mode, watching the bucket.
+
+    The arm's plane by position (:class:`PositionIntent`'s height, reach and pitch) and
+    the swing by rate (:class:`RateIntent`'s, on the device's x alone): the stylus held
+    off its rest point's x by what asks the cycle's swing rate plus a correction toward
+    the swing it should be at, pushed out past the dead band.
+    """
+
+    def __init__(self, teleop_params, cycle, operator: OperatorParams):
+        super().__init__(teleop_params, cycle, operator)
+        self.position = PositionIntent(teleop_params, cycle)
+
+    def __call__(self, phase: float) -> tuple:
+        (_, _, _, sw), (_, _, _, swd) = self._cycle_at(phase)
+        rate = float(swd)
+        if self.seen is not None:
+            rate += self.k * (float(sw) - self.seen[0])
+        off = AXIS_SIGN[0] * rate / self.p.rate_gain  # beyond the dead band
+        band = self.p.rate_dead_band * min(abs(off) / self.RAMP, 1.0)
+        pos, pitch = self.position(phase)
+        pos = pos.copy()
+        pos[0] = self.rest[0][0] + off + math.copysign(band, off)
+        return pos, pitch

@@ -12,8 +12,9 @@ operator slows down against the force felt.  ``operator`` '' plays the cycle's p
 as they are (open loop).  ``mode`` rate (the teleop in rate mode too): the operator
 watches the bucket (backhoe/bucket/state, the kinematics node's) and holds the stylus
 off its rest point by the rate the cycle asks plus a correction toward it
-(backhoe_teleop.hand.RateIntent), and waits for a bucket that falls behind; it needs
-the operator.  ``force_delay`` (s, >= 0) replaces the operator file's delay from the
+(backhoe_teleop.hand.RateIntent), and waits for a bucket that falls behind; ``mode``
+hybrid the same for the swing alone, the arm's plane by position (HybridIntent).  Both
+need the operator.  ``force_delay`` (s, >= 0) replaces the operator file's delay from the
 teleop's force to the device's motor (the DDS hop comes on top).
 It holds the start pose, deadman pressed, until the loop is closed: the node
 ``wait_for`` (default teleop; '' for nobody) subscribes both topics and the teleop
@@ -43,7 +44,7 @@ from std_msgs.msg import Bool
 
 from .core import (cycle_in_device_space, load_teleop_params, pose_to_target, STYLUS_MODES,
                    stylus_orientation, to_device, to_driver)
-from .hand import load_operator_params, Operator, PositionIntent, RateIntent
+from .hand import HybridIntent, load_operator_params, Operator, PositionIntent, RateIntent
 
 SUBSTEP = 1e-3  # s: the hand and stylus are integrated at 1 kHz whatever the timer does
 DEPTH = 100  # messages of a topic taken between two ticks at most: 0.1 s of forces at 1 kHz
@@ -73,12 +74,12 @@ class HapticPlayer(Node):
         self.cycle = digging_cycle()
         operator = fixed('operator', 'operator_touch', 'operator parameter file: the loop is '
                          "closed through a simulated hand ('' plays the cycle open loop)")
-        mode = fixed('mode', '', "the teleop's mapping mode the operator plays in, position or "
-                     "rate ('' for the teleop file's)") or self.params.mode
+        mode = fixed('mode', '', "the teleop's mapping mode the operator plays in, "
+                     f"{', '.join(STYLUS_MODES)} ('' for the teleop file's)") or self.params.mode
         if mode not in STYLUS_MODES:
             raise ValueError(f'mode {mode!r}: one of {list(STYLUS_MODES)} (a hand on a stylus)')
-        if mode == 'rate' and not operator:
-            raise ValueError('mode rate needs an operator: open loop plays positions')
+        if mode != 'position' and not operator:
+            raise ValueError(f'mode {mode} needs an operator: open loop plays positions')
         self.operator = self.watching = None
         # With the SingleThreadedExecutor every subscription is taken at the tick
         # (plumbing.polled): each message would wake it, hundreds of times a second, for
@@ -93,9 +94,10 @@ class HapticPlayer(Node):
             if delay >= 0:
                 op = replace(op, force_delay=delay)
             intent = self.intent
-            if mode == 'rate':
-                self.params = replace(self.params, mode='rate')
-                intent = self.watching = RateIntent(self.params, self.cycle, op)
+            if mode != 'position':
+                self.params = replace(self.params, mode=mode)
+                watcher = RateIntent if mode == 'rate' else HybridIntent
+                intent = self.watching = watcher(self.params, self.cycle, op)
                 self.sub_bucket = self.create_subscription(
                     BucketState, 'backhoe/bucket/state', self._on_bucket, DEPTH,
                     callback_group=self.polled)
