@@ -349,6 +349,25 @@ class Simulator:
         _, f, y, yd, F = self.derivative(self.x, self.command)
         return y, yd, f, F
 
+    def pump_power(self, yd) -> float:
+        """
+        Return the power the pump puts into the oil now (W), at rod speeds yd (m/s).
+
+        The load-sensing pump's supply is the highest inlet pressure of an open valve plus
+        the valves' rated drop, at most the relief (:mod:`.hydraulics`); its flow is what
+        the moving rods take in (the head's area extending, the annulus retracting).
+        Leakage, the relief's flow and the standby flow are not counted.
+        """
+        x = self._x
+        p_head, p_rod, spool = x[8:13], x[13:18], x[18:23]
+        inlet = [p_head[i] if spool[i] > 0.0 else p_rod[i] for i in range(5) if spool[i] != 0.0]
+        if not inlet:
+            return 0.0
+        supply = min(max(inlet) + self.hyd.valve_pressure_drop,
+                     float(self.geom.cylinders.relief_pressure))
+        flow = sum(self.A_h[i] * v if v > 0.0 else self.A_r[i] * -v for i, v in enumerate(yd))
+        return supply * float(flow)
+
     @property
     def theta(self) -> np.ndarray:
         return self.x[:4].copy()
