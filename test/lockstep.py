@@ -17,6 +17,8 @@ from backhoe_teleop import load_teleop_params, Teleop
 from backhoe_teleop.core import Output, target_to_pose
 from backhoe_teleop.hand import (HybridIntent, load_operator_params, Operator, PositionIntent,
                                  RateIntent)
+from backhoe_teleop.lever_operator import LeverOperator
+from backhoe_teleop.levers import load_lever_pattern
 from backhoe_teleop.metrics import session_metrics, soil_contact
 
 DT = 1e-3
@@ -58,6 +60,40 @@ DEMO = Transport(state_period=0.005, state_delay=0.03, pose_period=0.004,
                  command_delay=0.02, see_delay=0.1)
 
 
+PAD_PERIOD = 0.02  # s: a gamepad's Joys (joy_node's autorepeat at 50 Hz)
+LEVER_PERIOD = 0.01  # s: the teleop steps the levers on its 100 Hz timer
+
+
+class _LeverHands:
+    """The lever operator as closed_loop steps an operator: no stylus, a pad's axes."""
+
+    def __init__(self, operator: LeverOperator):
+        self.operator, self.axes, self.seen = operator, [0.0] * 8, None
+
+    def see(self, seen) -> None:
+        self.seen = seen  # (joints, lengths)
+
+    def step(self, t, dt):
+        if self.seen is not None and round(t / DT) % round(PAD_PERIOD / DT) == 0:
+            self.axes = list(self.operator.step(t, *self.seen))
+        return np.zeros(3), 0.0
+
+    def receive(self, t, wrench):
+        pass  # a pad feels no force (the teleop's soil force is its rumble)
+
+    @property
+    def phase(self):
+        return float(self.operator.index)
+
+    @phase.setter
+    def phase(self, value):
+        self.operator.restart()
+
+    @property
+    def done(self):
+        return self.operator.done
+
+
 @dataclasses.dataclass
 class Run:
     t: np.ndarray  # s
@@ -69,9 +105,10 @@ class Run:
     rendered_soil: np.ndarray  # (n, 3) N, the soil's part of the wrench
     energy: np.ndarray  # (n,) J, the passivity observer
     damping: np.ndarray  # (n,) N s/m, the passivity controller's
-    phase: np.ndarray  # (n,) s of the cycle's nominal time
+    phase: np.ndarray  # (n,) s of the cycle's nominal time (levers: the waypoint's index)
     load: np.ndarray  # (n,) kg in the bucket
     dumped: np.ndarray  # (n,) m^3 poured out of the bucket so far
+    pump_power: np.ndarray  # (n,) W, the pump's (Simulator.pump_power)
     sim: object = None  # the simulator at the end
 
 
@@ -94,19 +131,25 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
                                     **({} if stiffness is None else {'stiffness': stiffness}))
     cycle = digging_cycle()
     sim = Simulator(geom, load_dynamics_params('jd47', material))
-    watching = None
-    if mode != 'position':
+    watching = levers = None
+    if mode == 'levers':
+        tp = dataclasses.replace(tp, mode='levers')
+        levers = _LeverHands(LeverOperator(geom, tp, load_lever_pattern(tp.lever_pattern),
+                                           cycle))
+    elif mode != 'position':
         tp = dataclasses.replace(tp, mode=mode)
         watching = intent = (RateIntent if mode == 'rate' else HybridIntent)(tp, cycle, op_params)
     core = Teleop(geom, tp)
-    hand = Operator(op_params, intent or PositionIntent(tp, cycle),
-                    cycle.duration, None if watching is None else watching.pace)
+    hand = levers or Operator(op_params, intent or PositionIntent(tp, cycle),
+                              cycle.duration, None if watching is None else watching.pace)
     n = int(round((duration or cycles * 1.5 * cycle.duration + 1.0) / DT))
     left = cycles
     rec = {k: [] for k in ('tip', 'target', 'stylus', 'force', 'soil', 'rendered_soil',
-                           'energy', 'damping', 'phase', 'load', 'dumped')}
+                           'energy', 'damping', 'phase', 'load', 'dumped', 'pump_power')}
     every = {name: max(1, round(getattr(transport, name) / DT))
              for name in ('state_period', 'pose_period')}
+    if levers is not None:
+        every['pose_period'] = round(LEVER_PERIOD / DT)
     readings, seen, commands = deque(), deque(), deque()  # (time sent, what) in flight
     reading = out = None
     for k in range(n):
@@ -116,13 +159,18 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
             readings.append((t, (y.copy(), f.copy(), yd.copy())))
             if watching is not None:
                 seen.append((t, core.measured_target(sim.theta)))
+            elif levers is not None:
+                seen.append((t, (sim.theta, y.copy())))
         while readings and readings[0][0] + transport.state_delay <= t + 1e-9:
             reading = readings.popleft()
         while seen and seen[0][0] + transport.see_delay <= t + 1e-9:
-            watching.see(seen.popleft()[1])
+            (watching or levers).see(seen.popleft()[1])
         pos, pitch = hand.step(t, DT)
         if k % every['pose_period'] == 0 and reading is not None:
-            out = core.step(t, (pos, pitch), t, True, False, reading[1], reading[0])
+            if levers is None:
+                out = core.step(t, (pos, pitch), t, True, False, reading[1], reading[0])
+            else:
+                out = core.step_levers(t, hand.axes, t, True, False, reading[1], reading[0])
             if out.length is not None:
                 commands.append((t, Command(out.length, out.velocity)))
             hand.receive(t, out.wrench)
@@ -143,6 +191,7 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
         rec['phase'].append(hand.phase)
         rec['load'].append(sim.model.payload)
         rec['dumped'].append(sim.terrain.bucket_load().dumped)
+        rec['pump_power'].append(sim.pump_power(yd))
         if hand.done and left > 0:
             left -= 1
             if left:

@@ -177,3 +177,43 @@ def test_a_pattern_with_two_functions_on_one_axis_or_no_name_is_refused(tmp_path
     with pytest.raises(ValueError, match="levers.pattern"):
         tel.set_params(dataclasses.replace(params, lever_pattern=str(path)))
     assert tel.p.lever_pattern == "iso"
+
+
+def test_the_lever_operator_pushes_one_or_two_levers_the_same_through_either_pattern(setup):
+    """Wherever the machine is, the rule-based operator pushes at most two sticks, and the
+    ISO and SAE pads it holds ask the machine the same rates (the patterns round-trip)."""
+    from backhoe_kinematics.trajectory import digging_cycle
+    from backhoe_teleop.lever_operator import LeverOperator
+
+    geom, params, theta, y = setup
+    cycle = digging_cycle()
+    ops = {n: LeverOperator(geom, params, load_lever_pattern(n), cycle) for n in ("iso", "sae")}
+    lo, hi = geom.joint_range
+    rng = np.random.default_rng(7)
+    pushed = 0
+    for k in range(40):
+        q = theta if k == 0 else lo + rng.uniform(0.2, 0.8, 4) * (hi - lo)
+        lengths = bk.joints_to_cylinders(geom, q)
+        for op in ops.values():
+            op.index = k % len(op.goals)
+        axes = {n: op.step(0.3 * k, q, lengths) for n, op in ops.items()}
+        rates = {n: lever_rates(ops[n].pattern, params.lever_rate, params.lever_dead_band, a)
+                 for n, a in axes.items()}
+        assert all(sum(1 for x in a if x != 0.0) <= 2 for a in axes.values())
+        assert np.allclose(rates["iso"], rates["sae"], atol=1e-12)
+        pushed += any(x != 0.0 for x in axes["iso"])
+    assert pushed > 30
+
+
+def test_the_lever_operator_digs_the_cycle_in_lockstep():
+    """The lever operator on the ISO pad walks every waypoint of the report's cycle in the
+    simulated soil, and fills and empties the bucket."""
+    from backhoe_kinematics.trajectory import digging_cycle
+    from lockstep import closed_loop
+
+    cycle = digging_cycle()
+    run = closed_loop(mode="levers", until_done=True, duration=2.0 * cycle.duration)
+    print(f"levers: the cycle in {run.t[-1]:.1f} s, {run.dumped[-1] * 1e3:.0f} L poured, "
+          f"peak load {run.load.max():.0f} kg")
+    assert run.phase[-1] == len(cycle.waypoints)  # every waypoint, the last included
+    assert run.dumped[-1] > 0.03 and run.load.max() > 50.0
