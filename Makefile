@@ -6,7 +6,7 @@ SOURCES := $(shell find backhoe_interfaces backhoe_ros backhoe_kinematics backho
 export BACKHOE_PROFILE ?= default
 STAMP := install/.backhoe-built-$(BACKHOE_PROFILE)
 
-.PHONY: setup test demo bench soak dig loop clean
+.PHONY: setup test demo bench soak dig study loop clean
 
 setup: $(STAMP)
 
@@ -31,6 +31,12 @@ soak: $(STAMP)
 # (GRADE="HEIGHT SLOPE", m and rad: a design grade drawn in the cut's sections).
 dig: $(STAMP)
 	source ./env.sh && python3 bench/dig.py $(if $(GRADE),--grade $(GRADE))
+
+# The simulated operators in every mode (levers iso and sae, position, rate, hybrid):
+# cycle time, soil per hour, tip path, felt force, pump energy; to study_output/
+# (CYCLES=N per mode, default 2; GRADE="HEIGHT SLOPE" adds over-dig).
+study: $(STAMP)
+	source ./env.sh && python3 bench/study.py $(if $(CYCLES),--cycles $(CYCLES)) $(if $(GRADE),--grade $(GRADE))
 
 # The closed loop's goals in lockstep, with and without the five-process demo's timing
 # (not in CI).

@@ -1,0 +1,164 @@
+#!/usr/bin/env python3
+"""make study: the simulated operators dig the report's cycle in every mode, compared.
+
+The closed loop of test/lockstep.py (no ROS; the machine's speed plays no part): the
+hand on a Touch (backhoe_teleop.hand) in position, rate and hybrid mode, and the
+rule-based lever operator (backhoe_teleop.lever_operator) on a gamepad in the ISO and
+SAE patterns, each through ``--cycles`` cycles (``make study CYCLES=N``), with a design
+grade if one is given (``--grade HEIGHT SLOPE``, ``make study GRADE="H S"``).  Written
+to study_output/ (replacing the last): study.json and study.md (a row per mode),
+cycle_and_soil.png (cycle time and soil per hour per mode) and tip_paths.png (each
+mode's tip in the arm's plane against the cycle's path).  Without a network link in the
+suite yet, all at the loop's own delays (the hand's 2 ms to the device's motor).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+from pathlib import Path
+import shutil
+import sys
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / 'test'))
+
+from backhoe_bag.plot import add_grade_argument, parsed_grade  # noqa: E402
+from backhoe_kinematics.trajectory import digging_cycle  # noqa: E402
+from backhoe_teleop import load_teleop_params  # noqa: E402
+from lockstep import closed_loop, DT  # noqa: E402
+
+# name -> (the teleop's mode, its lever pattern)
+MODES = {'levers iso': ('levers', 'iso'), 'levers sae': ('levers', 'sae'),
+         'position': ('position', None), 'rate': ('rate', None), 'hybrid': ('hybrid', None)}
+FORCE_DELAY = 0.002  # s, the teleop's force to the device's motor
+EVERY = 10  # samples: the figures over the tip path every 10 ms
+
+
+def path_distance(tips, path) -> np.ndarray:
+    """Return each tip's distance (m) to the nearest point of the path (both (n, 3))."""
+    out = np.empty(len(tips))
+    for a in range(0, len(tips), 500):
+        d = np.linalg.norm(tips[a:a + 500, None, :] - path[None, :, :], axis=2)
+        out[a:a + 500] = d.min(axis=1)
+    return out
+
+
+def figures(run, cycle, grade) -> dict:
+    """Return the mode's figures from one run of N cycles."""
+    ends = list(np.flatnonzero(np.diff(run.phase) < 0) + 1) + [len(run.t)]
+    starts = [0] + ends[:-1]
+    times = [float(run.t[b - 1] - run.t[a]) for a, b in zip(starts, ends)]
+    moved = float(run.dumped[-1])
+    duration = float(run.t[-1])
+    path = cycle.sample(np.arange(0.0, cycle.duration, EVERY * DT))[0]
+    off = path_distance(run.tip[::EVERY], path)
+    felt = np.linalg.norm(run.force, axis=1)
+    energy = float(np.sum(run.pump_power) * DT)
+    out = {'cycles': len(times), 'cycle_time_s': times,
+           'cycle_time_mean_s': float(np.mean(times)),
+           'soil_moved_l': moved * 1e3, 'soil_per_hour_m3': moved / duration * 3600.0,
+           'tip_path_rms_mm': float(np.sqrt(np.mean(off ** 2)) * 1e3),
+           'tip_path_max_mm': float(off.max() * 1e3),
+           'felt_force_peak_n': float(felt.max()), 'felt_force_mean_n': float(felt.mean()),
+           'pump_energy_kj': energy * 1e-3,
+           'pump_energy_mj_per_m3': energy / moved * 1e-6 if moved > 0 else None,
+           'over_dig_mm': None}
+    if grade is not None:
+        reach = np.hypot(run.tip[:, 0], run.tip[:, 1])
+        out['over_dig_mm'] = float(max(np.max(grade.height_at(reach) - run.tip[:, 2]), 0.0)
+                                   * 1e3)
+    return out
+
+
+def table(results: dict) -> str:
+    """Return the Markdown table, a row per mode."""
+    rows = ['| mode | cycle s | soil m^3/h | tip vs path RMS / max mm | felt force peak / mean N '
+            '| pump MJ/m^3 | over-dig mm |', '|---|---|---|---|---|---|---|']
+    for name, f in results.items():
+        felt = ('rumble only' if name.startswith('levers')
+                else f"{f['felt_force_peak_n']:.2f} / {f['felt_force_mean_n']:.2f}")
+        energy, over = f['pump_energy_mj_per_m3'], f['over_dig_mm']
+        energy = '-' if energy is None else f'{energy:.2f}'
+        over = '-' if over is None else f'{over:.1f}'
+        rows.append(f"| {name} | {f['cycle_time_mean_s']:.1f} | {f['soil_per_hour_m3']:.2f} | "
+                    f"{f['tip_path_rms_mm']:.0f} / {f['tip_path_max_mm']:.0f} | {felt} | "
+                    f'{energy} | {over} |')
+    return '\n'.join(rows) + '\n'
+
+
+def plots(results: dict, tips: dict, cycle, out: Path) -> None:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    names = list(results)
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.8))
+    a.bar(names, [results[n]['cycle_time_mean_s'] for n in names], color='tab:blue')
+    a.axhline(cycle.duration, color='k', lw=0.8, ls='--', label='nominal')
+    a.set_ylabel('cycle time (s)')
+    a.legend()
+    b.bar(names, [results[n]['soil_per_hour_m3'] for n in names], color='tab:brown')
+    b.set_ylabel('soil moved (m$^3$/h)')
+    for ax in (a, b):
+        ax.tick_params(axis='x', rotation=30)
+    fig.tight_layout()
+    fig.savefig(out / 'cycle_and_soil.png', dpi=110)
+    plt.close(fig)
+    path = cycle.sample(np.arange(0.0, cycle.duration, EVERY * DT))[0]
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    ax.plot(np.hypot(path[:, 0], path[:, 1]), path[:, 2], 'k--', lw=1.5, label="the cycle's path")
+    for name in names:
+        tip = tips[name]
+        ax.plot(np.hypot(tip[:, 0], tip[:, 1]), tip[:, 2], lw=0.9, label=name)
+    ax.set_xlabel('reach from the swing axis (m)')
+    ax.set_ylabel('tip height (m)')
+    ax.set_aspect('equal')
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / 'tip_paths.png', dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    ap.add_argument('--cycles', type=int, default=2, help='cycles per mode (default 2)')
+    add_grade_argument(ap)
+    args = ap.parse_args(argv)
+    grade = parsed_grade(ap, args)
+    if args.cycles < 1:
+        ap.error('--cycles must be at least 1')
+    base = load_teleop_params('touch_jd47')
+    if grade is not None:
+        base = dataclasses.replace(base, grade_enabled=True, grade_height=grade.height,
+                                   grade_slope=grade.slope)
+    cycle = digging_cycle()
+    results, tips = {}, {}
+    for name, (mode, pattern) in MODES.items():
+        tp = base if pattern is None else dataclasses.replace(base, lever_pattern=pattern)
+        run = closed_loop(force_delay=FORCE_DELAY, teleop=tp, mode=mode, cycles=args.cycles,
+                          until_done=True, duration=3.0 * args.cycles * cycle.duration)
+        results[name] = figures(run, cycle, grade)
+        tips[name] = run.tip[::EVERY]
+        f = results[name]
+        print(f"{name:10s}: {f['cycles']} cycles of {f['cycle_time_mean_s']:.1f} s, "
+              f"{f['soil_moved_l']:.0f} L ({f['soil_per_hour_m3']:.2f} m^3/h), tip vs path RMS "
+              f"{f['tip_path_rms_mm']:.0f} mm", flush=True)
+    out = ROOT / 'study_output'
+    shutil.rmtree(out, ignore_errors=True)
+    out.mkdir()
+    meta = {'cycles': args.cycles, 'force_delay_s': FORCE_DELAY,
+            'grade': None if grade is None else grade._asdict(),
+            'nominal_cycle_s': cycle.duration}
+    (out / 'study.json').write_text(json.dumps({'study': meta, 'modes': results}, indent=1))
+    (out / 'study.md').write_text(table(results))
+    plots(results, tips, cycle, out)
+    print(table(results), end='')
+    print(f'study: written to {out}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
