@@ -137,3 +137,21 @@ def test_a_step_settles_with_delay_over_the_hands_stiffness_range(delay, stiffne
     # what its damping limit allows.
     assert run.energy.min() > -0.01
     assert np.all(np.linalg.norm(run.force, axis=1) <= TELEOP.max_force + 1e-9)
+
+
+def test_a_cycle_along_a_design_grade_leaves_its_floor_on_the_grade():
+    """Position mode, a level grade 5 cm above the cycle's drag (whose intent runs 5 cm
+    below it): the cut's floor within 1 cm below the grade anywhere (over-dig) and 3 cm
+    above it over the cut's length (under-dig), in the session's metrics."""
+    from backhoe_kinematics.grade import DesignGrade
+    from backhoe_teleop.metrics import grade_figures
+
+    grade = DesignGrade(-0.95, 0.0)
+    tp = dataclasses.replace(TELEOP, grade_enabled=True, grade_height=grade.height)
+    run = closed_loop(force_delay=0.002, teleop=tp, until_done=True)
+    g = grade_figures(run.tip, grade)
+    print(f"over-dig {g['over_dig_m'] * 1e3:.1f} mm, under-dig {g['under_dig_m'] * 1e3:.1f} mm "
+          f"over a cut of {g['cut_length_m']:.2f} m; {run.dumped[-1] * 1e3:.0f} L moved")
+    assert g['over_dig_m'] <= 0.01
+    assert g['under_dig_m'] <= 0.03 and g['cut_length_m'] >= 0.3
+    assert run.dumped[-1] > 0.03  # it still dug

@@ -36,6 +36,11 @@ RATE_SCALING = ('together', 'each')  # all cylinders' rates scaled as one, or ea
 # setpoints that stop at the full limits by more than the centimetre of over-dig allowed
 # (estimate, from full stick of boom down in lockstep: test_teleop_levers).
 GRADE_BRAKE = 0.25
+# 1/s: the integral part of the grade's lift (Teleop._grade_lift): a machine held below a
+# target on the grade (a bucket curling in the soil ahead of the boom) has its target
+# raised by this much per second per metre it is below (estimate: in lockstep over the
+# report's cycle with a grade in the drag, more made the over-dig worse, not better).
+GRADE_GAIN = 10.0
 
 
 @dataclass(frozen=True)
@@ -355,6 +360,7 @@ class Teleop:
         self._joint_range = (lo.tolist(), hi.tolist())  # plain floats for the 1 kHz checks
         self._senses = cylinder_senses(geom)  # levers: the way each cylinder runs
         self._levers = None  # levers mode: the functions' targets, lengths (5,) m
+        self._lift = 0.0  # m: the grade's integral lift (_grade_lift)
         self.set_params(params)
         self.anchor = None  # (device (4,), machine target (4,)) of the clutch
         self.last_y = None
@@ -396,6 +402,7 @@ class Teleop:
         self._grade = ((params.grade_height, math.tan(params.grade_slope))
                        if params.grade_enabled else None)
         self._measured = (None, None)  # the rendered force depends on the map
+        self._lift = 0.0  # a new grade starts with no integral lift
         self._observer = None
         if old is not None and (old.mode != params.mode or np.any(old.scale != params.scale)
                                 or np.any(old.centre != params.centre)
@@ -519,6 +526,7 @@ class Teleop:
             self.energy = 0.0
             self.last_y = self._on_stroke(y_meas)
             self.last_v = np.zeros(5)
+            self._lift = 0.0
             dt = 0.0
         a_dev, a_machine = self.anchor
         below = 0.0  # m the stylus asks below the grade (machine units)
@@ -541,9 +549,9 @@ class Teleop:
                     below = max(-off[1] * gain * p.scale[1], 0.0)  # push into it
         leashed, feed_forward = self._leash(wanted, measured_target, v_tip)
         # The target above the grade by as far as the machine's pose in prediction_horizon
-        # is below it: a machine running into the grade is stopped short by its lag, one
-        # below it is brought up.
-        leashed = self._on_grade(leashed, self._on_grade(target_ahead)[1])[0]
+        # is below it, and by that gap's integral: a machine running into the grade is
+        # stopped short by its lag, one held below it is brought up.
+        leashed = self._on_grade(leashed, self._grade_lift(target_ahead, dt))[0]
         target, y_target = self.reachable(leashed)
         if y_target is None:  # not even the last reachable target is: hold where we are
             return self._hold(y_meas, 'no reachable target')
@@ -751,6 +759,22 @@ class Teleop:
             k = min(age / self.p.prediction_horizon, 1.0)
             measured_target = measured_target + k * (target_ahead - measured_target)
         return st, F_dig, measured_target, target_ahead, v_tip
+
+    def _grade_lift(self, ahead, dt):
+        """
+        Return how far (m) to hold the target above the grade: the machine's lag into it.
+
+        As far as the machine's pose in prediction_horizon (ahead) is below the grade,
+        plus the integral of that (GRADE_GAIN per s), which grows while the machine
+        keeps below a target on the grade (a bucket curling in the soil ahead of the
+        boom) and runs down as the machine rises above it; never below zero.
+        """
+        if self._grade is None:
+            return 0.0
+        height, rise = self._grade
+        gap = height + float(ahead[2]) * rise - float(ahead[1])  # > 0: below
+        self._lift = max(self._lift + GRADE_GAIN * gap * dt, 0.0)
+        return max(gap, 0.0) + self._lift
 
     def _on_grade(self, target, lift=0.0):
         """
