@@ -28,6 +28,7 @@ sys.path.insert(0, str(ROOT / 'test'))
 from backhoe_bag.plot import add_grade_argument, parsed_grade  # noqa: E402
 from backhoe_kinematics.trajectory import digging_cycle  # noqa: E402
 from backhoe_teleop import load_teleop_params  # noqa: E402
+from backhoe_teleop.metrics import grade_figures  # noqa: E402
 from lockstep import closed_loop, DT  # noqa: E402
 
 # name -> (the teleop's mode, its lever pattern)
@@ -65,24 +66,25 @@ def figures(run, cycle, grade) -> dict:
            'felt_force_peak_n': float(felt.max()), 'felt_force_mean_n': float(felt.mean()),
            'pump_energy_kj': energy * 1e-3,
            'pump_energy_mj_per_m3': energy / moved * 1e-6 if moved > 0 else None,
-           'over_dig_mm': None}
+           'over_dig_mm': None, 'under_dig_mm': None}
     if grade is not None:
-        reach = np.hypot(run.tip[:, 0], run.tip[:, 1])
-        out['over_dig_mm'] = float(max(np.max(grade.height_at(reach) - run.tip[:, 2]), 0.0)
-                                   * 1e3)
+        g = grade_figures(run.tip, grade)
+        out['over_dig_mm'] = g['over_dig_m'] * 1e3
+        out['under_dig_mm'] = None if g['under_dig_m'] is None else g['under_dig_m'] * 1e3
     return out
 
 
 def table(results: dict) -> str:
     """Return the Markdown table, a row per mode."""
     rows = ['| mode | cycle s | soil m^3/h | tip vs path RMS / max mm | felt force peak / mean N '
-            '| pump MJ/m^3 | over-dig mm |', '|---|---|---|---|---|---|---|']
+            '| pump MJ/m^3 | over / under-dig mm |', '|---|---|---|---|---|---|---|']
     for name, f in results.items():
         felt = ('rumble only' if name.startswith('levers')
                 else f"{f['felt_force_peak_n']:.2f} / {f['felt_force_mean_n']:.2f}")
-        energy, over = f['pump_energy_mj_per_m3'], f['over_dig_mm']
+        energy, over, under = f['pump_energy_mj_per_m3'], f['over_dig_mm'], f['under_dig_mm']
         energy = '-' if energy is None else f'{energy:.2f}'
-        over = '-' if over is None else f'{over:.1f}'
+        under = '-' if under is None else f'{under:.0f}'
+        over = '-' if over is None else f'{over:.1f} / {under}'
         rows.append(f"| {name} | {f['cycle_time_mean_s']:.1f} | {f['soil_per_hour_m3']:.2f} | "
                     f"{f['tip_path_rms_mm']:.0f} / {f['tip_path_max_mm']:.0f} | {felt} | "
                     f'{energy} | {over} |')

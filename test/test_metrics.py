@@ -92,3 +92,26 @@ def test_metrics_of_the_session_bag_print_and_write_json(ros, tmp_path):
 def test_metrics_of_a_missing_bag_is_one_line_and_status_1(ros, tmp_path):
     code, text = run_tool(ros, "backhoe_bag", "metrics", str(tmp_path / "nothing"), timeout=120)
     assert code == 1 and "metrics:" in text and "Traceback" not in text, text
+
+
+def test_the_cut_s_floor_against_a_design_grade():
+    """A tip that dips 8 mm below a level grade once, and rides 2 cm above it over one
+    10 cm stretch of a 1 m cut: over-dig 8 mm, under-dig 2 cm over 1 m."""
+    from backhoe_kinematics.grade import DesignGrade
+    from backhoe_teleop.metrics import grade_figures
+
+    grade = DesignGrade(-0.9, 0.0)
+    reach = np.linspace(1.5, 2.5, 1001)
+    z = np.full_like(reach, -0.9)
+    z[(reach > 1.8) & (reach < 1.9)] += 0.02
+    z[500] -= 0.008
+    tips = np.column_stack([reach, np.zeros_like(reach), z])
+    path = np.vstack([tips, [[2.5, 0.0, 0.0], [1.5, 0.0, 0.0]]])  # in and out of the cut
+    g = grade_figures(path, grade)
+    assert g["over_dig_m"] == pytest.approx(0.008)
+    assert g["under_dig_m"] == pytest.approx(0.02)
+    assert g["cut_length_m"] == pytest.approx(1.0)
+    t = np.arange(len(path)) * 0.01
+    m = session_metrics((t, path), None, None, 3.3, grade=grade)
+    assert m["over_dig_m"] == pytest.approx(0.008)
+    assert session_metrics((t, path), None, None, 3.3)["over_dig_m"] is None

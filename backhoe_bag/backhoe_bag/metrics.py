@@ -9,7 +9,9 @@ observer's minimum (the teleop's /diagnostics), the soil moved (the simulator's
 backhoe/sim/bucket_load).  The tip is the simulator's (backhoe/sim/bucket/state),
 else the kinematics node's joints through the forward kinematics (a real machine's
 bag); in the soil: the simulator's soil force is non-zero, else the tip is below
-``--ground``.  Printed, and written as JSON (``--json``, default <bag>/../<bag>.metrics.json).
+``--ground``.  ``--grade HEIGHT SLOPE`` (m, rad): the cut's floor against that design
+grade, over-dig and under-dig.  Printed, and written as JSON (``--json``, default
+<bag>/../<bag>.metrics.json).
 The figures are :func:`backhoe_teleop.metrics.session_metrics`'s.
 """
 from __future__ import annotations
@@ -27,6 +29,7 @@ from backhoe_teleop.metrics import format_metrics, session_metrics, soil_contact
 import numpy as np
 
 from .bagfile import BagError, topic_messages, typed_reader
+from .plot import add_grade_argument, parsed_grade
 
 TIP, TARGET = '/backhoe/sim/bucket/state', '/backhoe/teleop/target'
 FORCE = '/haptic/force_feedback'
@@ -82,7 +85,8 @@ def read_series(bag: Path) -> dict:
     return out
 
 
-def bag_metrics(bag: Path, teleop: str = 'touch_jd47', ground: float | None = None) -> dict:
+def bag_metrics(bag: Path, teleop: str = 'touch_jd47', ground: float | None = None,
+                grade=None) -> dict:
     """Return the session's figures (session_metrics) of a bag."""
     params = load_teleop_params(teleop)
     s = read_series(bag)
@@ -101,7 +105,7 @@ def bag_metrics(bag: Path, teleop: str = 'touch_jd47', ground: float | None = No
     waypoints = digging_cycle().waypoint_tips() if len(s['intent'][0]) else None
     return session_metrics(tip if len(tip[0]) else None, s['target'], s['force'],
                            params.max_force, in_soil=in_soil, energy=energy, load=s['load'],
-                           intent=s['intent'], waypoints=waypoints)
+                           intent=s['intent'], waypoints=waypoints, grade=grade)
 
 
 def main(argv=None) -> int:
@@ -112,9 +116,11 @@ def main(argv=None) -> int:
     ap.add_argument('--ground', type=float, default=None, metavar='Z',
                     help='ground height (m, base frame) for a bag without the simulator')
     ap.add_argument('--json', type=Path, default=None, help='where to write the figures')
+    add_grade_argument(ap)
     args = ap.parse_args(argv)
+    grade = parsed_grade(ap, args)
     try:
-        m = bag_metrics(args.bag, args.teleop, args.ground)
+        m = bag_metrics(args.bag, args.teleop, args.ground, grade)
     except (BagError, ValueError) as exc:
         print(f'metrics: {exc}', file=sys.stderr)
         return 1

@@ -252,10 +252,10 @@ def _save(fig, path):
 
 
 def add_grade_argument(ap) -> None:
-    """Give an argument parser ``--grade HEIGHT SLOPE``, a design grade to draw."""
+    """Give an argument parser ``--grade HEIGHT SLOPE``, a design grade."""
     ap.add_argument('--grade', type=float, nargs=2, metavar=('HEIGHT', 'SLOPE'),
-                    help="a design grade for the terrain's section: its height at the swing "
-                         'axis (m) and its rise along the reach (rad)')
+                    help='a design grade: its height at the swing axis (m) and its rise '
+                         'along the reach (rad)')
 
 
 def parsed_grade(ap, args):

@@ -12,6 +12,9 @@ import math
 import numpy as np
 
 IN_SOIL = 1.0  # N: a soil force on the bucket above this and the bucket is in the soil
+# The cut along a design grade: where the tip came within CUT_BAND (m) of it, in bins of
+# CUT_BIN (m) of reach (grade_figures).
+CUT_BAND, CUT_BIN = 0.03, 0.05
 
 
 def soil_contact(soil_forces) -> np.ndarray:
@@ -51,8 +54,35 @@ def waypoint_misses(tips, waypoints) -> dict:
     return {name: float(D[k, j]) for k, ((name, _), j) in enumerate(zip(waypoints, i[::-1]))}
 
 
+def grade_figures(tips, grade) -> dict:
+    """
+    Return the cut's floor against a design grade: over-dig, under-dig, the cut's length.
+
+    tips: (n, 3) m, the bucket tip's path; grade: a
+    :class:`backhoe_kinematics.grade.DesignGrade`.  over_dig_m: the most the tip went
+    below the grade anywhere (0: never).  The cut along the grade is the reaches where
+    the tip came within CUT_BAND of it (from the swing axis), in CUT_BIN-long bins; each
+    bin's floor is the lowest the tip went there, and under_dig_m the most a floor stayed
+    above the grade over the cut's length, cut_length_m (None, None: it never came near).
+    """
+    tips = np.asarray(tips, dtype=float).reshape(-1, 3)
+    reach = np.hypot(tips[:, 0], tips[:, 1])
+    above = tips[:, 2] - grade.height_at(reach)
+    out = {'over_dig_m': float(max(-above.min(), 0.0)) if len(tips) else None,
+           'under_dig_m': None, 'cut_length_m': None}
+    near = np.abs(above) <= CUT_BAND
+    if near.any():
+        lo, hi = reach[near].min(), reach[near].max()
+        edges = np.arange(lo, hi + CUT_BIN, CUT_BIN)
+        inside = (reach >= lo) & (reach <= hi)
+        bins = np.digitize(reach[inside], edges)
+        floors = [above[inside][bins == b].min() for b in np.unique(bins)]
+        out.update(under_dig_m=float(max(max(floors), 0.0)), cut_length_m=float(hi - lo))
+    return out
+
+
 def session_metrics(tip, target, force, max_force: float, in_soil=None,
-                    energy=None, load=None, intent=None, waypoints=None) -> dict:
+                    energy=None, load=None, intent=None, waypoints=None, grade=None) -> dict:
     """
     Return the session's figures (a JSON-ready dict; None where a series is missing).
 
@@ -67,7 +97,8 @@ def session_metrics(tip, target, force, max_force: float, in_soil=None,
     time is the span of the targets (the deadman held and the teleop driving).  The
     share at the device limit counts the force samples within 0.1 % of max_force, over
     all and over those in the soil.  Soil moved: what the bucket poured out over the
-    session, per dump (a cycle) and per hour of the load's time span.
+    session, per dump (a cycle) and per hour of the load's time span.  With a design
+    grade (a DesignGrade): the cut's floor against it (:func:`grade_figures`).
     """
     out = {'tip_target_rms_m': None, 'tip_target_max_m': None, 'cycle_time_s': None,
            'force_peak_n': None, 'force_mean_n': None, 'force_at_limit_share': None,
@@ -75,7 +106,10 @@ def session_metrics(tip, target, force, max_force: float, in_soil=None,
            'passivity_energy_min_j': None, 'targets': 0, 'soil_moved_m3': None,
            'soil_moved_per_cycle_m3': None, 'soil_moved_per_hour_m3': None, 'dumps': 0,
            'tip_intent_rms_m': None, 'tip_intent_max_m': None, 'waypoint_miss_m': None,
-           'waypoint_miss_max_m': None}
+           'waypoint_miss_max_m': None, 'over_dig_m': None, 'under_dig_m': None,
+           'cut_length_m': None}
+    if tip is not None and grade is not None and len(tip[0]):
+        out.update(grade_figures(tip[1], grade))
     if tip is not None and target is not None and len(tip[0]) and len(target[0]):
         t_g, g = target
         err = np.linalg.norm(_at(t_g, *tip) - np.asarray(g), axis=1)
@@ -151,4 +185,6 @@ def format_metrics(m: dict) -> str:
         f"soil moved: {litres(m['soil_moved_m3'])} in {m['dumps']} dump(s), "
         f"{litres(m['soil_moved_per_cycle_m3'])} per cycle, "
         f"{num(m['soil_moved_per_hour_m3'], 'm^3/h')}",
-    ])
+    ] + ([] if m.get('over_dig_m') is None else [
+        f"design grade: over-dig {mm(m['over_dig_m'])} at most, under-dig {mm(m['under_dig_m'])} "
+        f"at most over the cut's {mm(m['cut_length_m'])}"]))
