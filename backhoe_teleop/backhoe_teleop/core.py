@@ -493,8 +493,7 @@ class Teleop:
         swing running past its target would be caught late.
         """
         p = self.p
-        age = math.inf if state is None or state_time is None else t - state_time
-        held = self._machine_hold(age, state)
+        age, held = self._machine_hold(t, state, state_time)
         if held is not None:
             return held
         y_meas = state[0]
@@ -603,8 +602,7 @@ class Teleop:
         soil's force mapped as for one, for a pad's rumble.
         """
         p = self.p
-        age = math.inf if state is None or state_time is None else t - state_time
-        held = self._machine_hold(age, state)
+        age, held = self._machine_hold(t, state, state_time)
         if held is not None:
             return held
         y_meas = state[0]
@@ -698,24 +696,25 @@ class Teleop:
                 lo = mid
         return rest + lo * lower
 
-    def _machine_hold(self, age, state):
+    def _machine_hold(self, t, state, state_time):
         """
-        Return the hold of a machine whose readings are lost or too old (age s), or None.
+        Return (the reading's age at t, s; the hold of a machine lost or too old, or None).
 
         Lost (older than state_lost_timeout, or none ever): no setpoints at all, and the
         loop resumes only on the deadman's next press.  Too old: the last setpoints.
         """
+        age = math.inf if state is None or state_time is None else t - state_time
         if age > self.p.state_lost_timeout:  # the machine is gone: command nothing
             self.state_lost = self.state_lost or self.last_y is not None
             self.last_y = None
             self._stalled = None
-            return self._hold(None, 'no cylinder state' if state is None
-                              else 'cylinder state lost')
+            return age, self._hold(None, 'no cylinder state' if state is None
+                                   else 'cylinder state lost')
         if age > self.p.state_timeout:
             if self.anchor is not None:  # the machine's readings stalled while driving
                 self._stalled = (self.anchor, self.last_device)
-            return self._hold(None, 'cylinder state too old')
-        return None
+            return age, self._hold(None, 'cylinder state too old')
+        return age, None
 
     def _operator_hold(self, enable, estop):
         """Return why the operator's side holds (estop, deadman), or None."""
