@@ -32,9 +32,10 @@ soak: $(STAMP)
 dig: $(STAMP)
 	source ./env.sh && python3 bench/dig.py $(if $(GRADE),--grade $(GRADE))
 
-# The simulated operators in every mode (levers iso and sae, position, rate, hybrid):
-# cycle time, soil per hour, tip path, felt force, pump energy; to study_output/
-# (CYCLES=N per mode, default 2; GRADE="HEIGHT SLOPE" adds over-dig).
+# The simulated operators in every mode (levers iso and sae, position, rate, hybrid),
+# without a link and at 100 ms round trip: cycle time, soil per hour, tip path, felt
+# force, pump energy; to study_output/ (CYCLES=N per mode, default 2; GRADE="HEIGHT
+# SLOPE" adds over- and under-dig).
 study: $(STAMP)
 	source ./env.sh && python3 bench/study.py $(if $(CYCLES),--cycles $(CYCLES)) $(if $(GRADE),--grade $(GRADE))
 

@@ -5,11 +5,13 @@ The closed loop of test/lockstep.py (no ROS; the machine's speed plays no part):
 hand on a Touch (backhoe_teleop.hand) in position, rate and hybrid mode, and the
 rule-based lever operator (backhoe_teleop.lever_operator) on a gamepad in the ISO and
 SAE patterns, each through ``--cycles`` cycles (``make study CYCLES=N``), with a design
-grade if one is given (``--grade HEIGHT SLOPE``, ``make study GRADE="H S"``).  Written
-to study_output/ (replacing the last): study.json and study.md (a row per mode),
-cycle_and_soil.png (cycle time and soil per hour per mode) and tip_paths.png (each
-mode's tip in the arm's plane against the cycle's path).  Without a network link in the
-suite yet, all at the loop's own delays (the hand's 2 ms to the device's motor).
+grade if one is given (``--grade HEIGHT SLOPE``, ``make study GRADE="H S"``), and at
+each link delay of ``--links`` (s of round trip, default 0 and 0.1: half of it each way,
+the machine's readings to the operator's side, where the teleop and the operator are,
+and its commands back; the operator sees the bucket as late as the readings).  Written
+to study_output/ (replacing the last): study.json and study.md (a row per mode and
+delay), cycle_and_soil.png (cycle time and soil per hour) and tip_paths.png (each mode's
+tip in the arm's plane against the cycle's path, without a link).
 """
 from __future__ import annotations
 
@@ -29,7 +31,7 @@ from backhoe_bag.plot import add_grade_argument, parsed_grade  # noqa: E402
 from backhoe_kinematics.trajectory import digging_cycle  # noqa: E402
 from backhoe_teleop import load_teleop_params  # noqa: E402
 from backhoe_teleop.metrics import grade_figures  # noqa: E402
-from lockstep import closed_loop, DT  # noqa: E402
+from lockstep import closed_loop, DT, Transport  # noqa: E402
 
 # name -> (the teleop's mode, its lever pattern)
 MODES = {'levers iso': ('levers', 'iso'), 'levers sae': ('levers', 'sae'),
@@ -76,16 +78,18 @@ def figures(run, cycle, grade) -> dict:
 
 def table(results: dict) -> str:
     """Return the Markdown table, a row per mode."""
-    rows = ['| mode | cycle s | soil m^3/h | tip vs path RMS / max mm | felt force peak / mean N '
-            '| pump MJ/m^3 | over / under-dig mm |', '|---|---|---|---|---|---|---|']
-    for name, f in results.items():
+    rows = ['| mode | link ms | cycle s | soil m^3/h | tip vs path RMS / max mm '
+            '| felt force peak / mean N | pump MJ/m^3 | over / under-dig mm |',
+            '|---|---|---|---|---|---|---|---|']
+    for (name, link), f in results.items():
         felt = ('rumble only' if name.startswith('levers')
                 else f"{f['felt_force_peak_n']:.2f} / {f['felt_force_mean_n']:.2f}")
         energy, over, under = f['pump_energy_mj_per_m3'], f['over_dig_mm'], f['under_dig_mm']
         energy = '-' if energy is None else f'{energy:.2f}'
         under = '-' if under is None else f'{under:.0f}'
         over = '-' if over is None else f'{over:.1f} / {under}'
-        rows.append(f"| {name} | {f['cycle_time_mean_s']:.1f} | {f['soil_per_hour_m3']:.2f} | "
+        rows.append(f"| {name} | {link * 1e3:.0f} | {f['cycle_time_mean_s']:.1f} | "
+                    f"{f['soil_per_hour_m3']:.2f} | "
                     f"{f['tip_path_rms_mm']:.0f} / {f['tip_path_max_mm']:.0f} | {felt} | "
                     f'{energy} | {over} |')
     return '\n'.join(rows) + '\n'
@@ -96,16 +100,22 @@ def plots(results: dict, tips: dict, cycle, out: Path) -> None:
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    names = list(results)
+    names = list(MODES)
+    links = sorted({link for _, link in results})
+    x = np.arange(len(names))
+    width = 0.8 / len(links)
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.8))
-    a.bar(names, [results[n]['cycle_time_mean_s'] for n in names], color='tab:blue')
+    for k, link in enumerate(links):
+        at = x + (k - (len(links) - 1) / 2) * width
+        label = f'link {link * 1e3:.0f} ms'
+        a.bar(at, [results[n, link]['cycle_time_mean_s'] for n in names], width, label=label)
+        b.bar(at, [results[n, link]['soil_per_hour_m3'] for n in names], width, label=label)
     a.axhline(cycle.duration, color='k', lw=0.8, ls='--', label='nominal')
     a.set_ylabel('cycle time (s)')
-    a.legend()
-    b.bar(names, [results[n]['soil_per_hour_m3'] for n in names], color='tab:brown')
     b.set_ylabel('soil moved (m$^3$/h)')
     for ax in (a, b):
-        ax.tick_params(axis='x', rotation=30)
+        ax.set_xticks(x, names, rotation=30)
+        ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / 'cycle_and_soil.png', dpi=110)
     plt.close(fig)
@@ -113,7 +123,7 @@ def plots(results: dict, tips: dict, cycle, out: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 4.5))
     ax.plot(np.hypot(path[:, 0], path[:, 1]), path[:, 2], 'k--', lw=1.5, label="the cycle's path")
     for name in names:
-        tip = tips[name]
+        tip = tips[name]  # at the shortest link
         ax.plot(np.hypot(tip[:, 0], tip[:, 1]), tip[:, 2], lw=0.9, label=name)
     ax.set_xlabel('reach from the swing axis (m)')
     ax.set_ylabel('tip height (m)')
@@ -127,34 +137,43 @@ def plots(results: dict, tips: dict, cycle, out: Path) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('--cycles', type=int, default=2, help='cycles per mode (default 2)')
+    ap.add_argument('--links', type=float, nargs='+', default=[0.0, 0.1], metavar='S',
+                    help="the link's round-trip delays to run at (s; default 0 0.1)")
     add_grade_argument(ap)
     args = ap.parse_args(argv)
     grade = parsed_grade(ap, args)
     if args.cycles < 1:
         ap.error('--cycles must be at least 1')
+    if not all(0.0 <= d <= 1.0 for d in args.links):
+        ap.error('--links: each round trip within 0 to 1 s')
     base = load_teleop_params('touch_jd47')
     if grade is not None:
         base = dataclasses.replace(base, grade_enabled=True, grade_height=grade.height,
                                    grade_slope=grade.slope)
     cycle = digging_cycle()
     results, tips = {}, {}
-    for name, (mode, pattern) in MODES.items():
-        tp = base if pattern is None else dataclasses.replace(base, lever_pattern=pattern)
-        run = closed_loop(force_delay=FORCE_DELAY, teleop=tp, mode=mode, cycles=args.cycles,
-                          until_done=True, duration=3.0 * args.cycles * cycle.duration)
-        results[name] = figures(run, cycle, grade)
-        tips[name] = run.tip[::EVERY]
-        f = results[name]
-        print(f"{name:10s}: {f['cycles']} cycles of {f['cycle_time_mean_s']:.1f} s, "
-              f"{f['soil_moved_l']:.0f} L ({f['soil_per_hour_m3']:.2f} m^3/h), tip vs path RMS "
-              f"{f['tip_path_rms_mm']:.0f} mm", flush=True)
+    for link in args.links:
+        way = Transport(state_delay=link / 2, command_delay=link / 2, see_delay=link / 2)
+        for name, (mode, pattern) in MODES.items():
+            tp = base if pattern is None else dataclasses.replace(base, lever_pattern=pattern)
+            run = closed_loop(force_delay=FORCE_DELAY, teleop=tp, mode=mode,
+                              cycles=args.cycles, until_done=True, transport=way,
+                              duration=3.0 * args.cycles * cycle.duration)
+            f = results[name, link] = figures(run, cycle, grade)
+            if link == min(args.links):
+                tips[name] = run.tip[::EVERY]
+            print(f"{name:10s}, link {link * 1e3:3.0f} ms: {f['cycles']} cycles of "
+                  f"{f['cycle_time_mean_s']:.1f} s, {f['soil_moved_l']:.0f} L "
+                  f"({f['soil_per_hour_m3']:.2f} m^3/h), tip vs path RMS "
+                  f"{f['tip_path_rms_mm']:.0f} mm", flush=True)
     out = ROOT / 'study_output'
     shutil.rmtree(out, ignore_errors=True)
     out.mkdir()
-    meta = {'cycles': args.cycles, 'force_delay_s': FORCE_DELAY,
+    meta = {'cycles': args.cycles, 'force_delay_s': FORCE_DELAY, 'links_s': args.links,
             'grade': None if grade is None else grade._asdict(),
             'nominal_cycle_s': cycle.duration}
-    (out / 'study.json').write_text(json.dumps({'study': meta, 'modes': results}, indent=1))
+    rows = [{'mode': name, 'link_s': link, **f} for (name, link), f in results.items()]
+    (out / 'study.json').write_text(json.dumps({'study': meta, 'runs': rows}, indent=1))
     (out / 'study.md').write_text(table(results))
     plots(results, tips, cycle, out)
     print(table(results), end='')
