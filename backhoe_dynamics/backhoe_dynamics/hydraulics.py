@@ -95,6 +95,25 @@ def load_pressure(p_h, p_r, per, i):
 
 
 @njit(cache=True)
+def supply_pressure(p_h, p_r, spool, s):
+    """
+    Return the load-sensing pump's supply pressure (Pa).
+
+    The highest working inlet pressure of an open valve (the head's extending, the rod
+    side's retracting) plus the valves' rated drop (standby when all are closed), never
+    above the relief.  p_h, p_r: chamber pressures (Pa); spool: openings; s: the scalars
+    of :func:`cylinder_constants`.
+    """
+    load = s[P_TANK]
+    for i in range(5):
+        if spool[i] > 0.0:
+            load = max(load, p_h[i])
+        elif spool[i] < 0.0:
+            load = max(load, p_r[i])
+    return min(load + s[DP_VALVE], s[P_RELIEF])
+
+
+@njit(cache=True)
 def cylinder_rates(p_h, p_r, spool, p_f, y, yd, active, y_set, v_ff, per, s, out):
     """
     Rod forces and state rates of the five cylinders.
@@ -117,9 +136,6 @@ def cylinder_rates(p_h, p_r, spool, p_f, y, yd, active, y_set, v_ff, per, s, out
             f -= per[K_STOP, i] * over + s[B_STOP] * max(yd[i], 0.0)
         out[0, i] = f
     # Valves: the servo law commands the spool, which follows with a first-order lag.
-    # Load-sensing pump: supply at the highest working inlet pressure plus the valves'
-    # rated drop (standby when all are closed), never above the relief.
-    load = pt
     for i in range(5):
         u = min(max(spool[i], -1.0), 1.0)
         p_swing = load_pressure(p_h[i], p_r[i], per, i) - p_f[i]
@@ -130,11 +146,7 @@ def cylinder_rates(p_h, p_r, spool, p_f, y, yd, active, y_set, v_ff, per, s, out
                      - per[K_PF, i] * p_swing)
             u_cmd = min(max(u_cmd, -1.0), 1.0)
         out[3, i] = (u_cmd - u) / s[T_SPOOL]
-        if u > 0.0:
-            load = max(load, p_h[i])
-        elif u < 0.0:
-            load = max(load, p_r[i])
-    ps = min(load + s[DP_VALVE], relief)
+    ps = supply_pressure(p_h, p_r, spool, s)
     # Meter-in and meter-out orifices; the outlet is held to the flow of the pump-limited
     # speed |u| v_max, so an overrunning load cannot outrun the pump.  Flows are signed
     # into the head (q_h, held in out[1] until the pressure rates replace them) and into

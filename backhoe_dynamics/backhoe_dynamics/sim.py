@@ -37,7 +37,8 @@ from backhoe_kinematics.rigid_body import BackhoeModel
 import numpy as np
 
 from .compiled import njit, OPS
-from .hydraulics import cylinder_constants, cylinder_rates, load_pressure, N_PER, N_SCALAR
+from .hydraulics import (cylinder_constants, cylinder_rates, load_pressure, N_PER, N_SCALAR,
+                         supply_pressure)
 from .maps import lengths_and_arms, M_SIZE, map_tables, tip_and_jacobian
 from .params import DynamicsParams
 from .soil import C_SIZE, S_SIZE, soil_constants, soil_force_into, step_coefficients
@@ -353,18 +354,15 @@ class Simulator:
         """
         Return the power the pump puts into the oil now (W), at rod speeds yd (m/s).
 
-        The load-sensing pump's supply is the highest inlet pressure of an open valve plus
-        the valves' rated drop, at most the relief (:mod:`.hydraulics`); its flow is what
-        the moving rods take in (the head's area extending, the annulus retracting).
-        Leakage, the relief's flow and the standby flow are not counted.
+        The load-sensing pump's supply (:func:`.hydraulics.supply_pressure`) times what the
+        moving rods take in (the head's area extending, the annulus retracting), while a
+        valve is open.  Leakage, the relief's flow and the standby flow are not counted.
         """
         x = self._x
-        p_head, p_rod, spool = x[8:13], x[13:18], x[18:23]
-        inlet = [p_head[i] if spool[i] > 0.0 else p_rod[i] for i in range(5) if spool[i] != 0.0]
-        if not inlet:
+        spool = x[18:23]
+        if not np.any(spool != 0.0):
             return 0.0
-        supply = min(max(inlet) + self.hyd.valve_pressure_drop,
-                     float(self.geom.cylinders.relief_pressure))
+        supply = supply_pressure(x[8:13], x[13:18], spool, self._p[P_S:P_MAP])
         flow = sum(self.A_h[i] * v if v > 0.0 else self.A_r[i] * -v for i, v in enumerate(yd))
         return supply * float(flow)
 
