@@ -619,12 +619,12 @@ class Teleop:
         if reason is not None:
             return self._hold(y_meas, reason)
         try:
-            st, F_dig, _, target_ahead, _ = self._now(state, state_time, age)
+            st, F_dig, measured_target, target_ahead, _ = self._now(state, state_time, age)
         except SensorError as exc:
             return self._hold(y_meas, f'cylinder state unusable: {exc}')
         dt = 0.0 if self.last_t is None else max(t - self.last_t, 0.0)
         if self.anchor is None:  # leaving a hold: the targets where the machine is
-            self.anchor = ((), self.measured_target(st.theta))
+            self.anchor = ((), measured_target)
             self.last_y = self._levers = self._on_stroke(y_meas)
             self.last_v = np.zeros(5)
             dt = 0.0
@@ -662,8 +662,17 @@ class Teleop:
         """Return how far (m) the tip of cylinder lengths y is below the grade + lift."""
         theta = bk.cylinders_to_joints(self.geom, y, check=False)
         tip, _ = bk.forward_kinematics(self.geom, theta)
-        height, rise = self._grade
-        return height + lift + math.hypot(tip[0], tip[1]) * rise - float(tip[2])
+        return self._grade_gap(math.hypot(tip[0], tip[1]), float(tip[2]), lift)
+
+    def _grade_gap(self, reach, height, lift=0.0):
+        """
+        Return how far (m) a tip at reach and height (m) is below the grade + lift (< 0: above).
+
+        The grade is a plane over the reach (:class:`backhoe_kinematics.grade.DesignGrade`):
+        height + reach tan(slope), here in plain floats (the 1 kHz path).
+        """
+        floor, rise = self._grade
+        return floor + lift + reach * rise - height
 
     def _stop_at_grade(self, y0, y1, lift, brake):
         """
@@ -770,8 +779,7 @@ class Teleop:
         """
         if self._grade is None:
             return 0.0
-        height, rise = self._grade
-        gap = height + float(ahead[2]) * rise - float(ahead[1])  # > 0: below
+        gap = self._grade_gap(float(ahead[2]), float(ahead[1]))
         self._lift = max(self._lift + GRADE_GAIN * gap * dt, 0.0)
         return max(gap, 0.0) + self._lift
 
@@ -779,20 +787,17 @@ class Teleop:
         """
         Return (target, m it was below the grade): raised onto the design grade if below.
 
-        The grade is a plane over the reach (:class:`backhoe_kinematics.grade.DesignGrade`):
-        the tip's height may not be below height + reach tan(slope) (+ lift, m); the
-        target is raised to it, its swing, reach and bucket angle as they were.  No
+        The tip's height may not be below the grade (+ lift, m; :meth:`_grade_gap`); the
+        target is raised onto it, its swing, reach and bucket angle as they were.  No
         grade: as is.
         """
         if self._grade is None:
             return target, 0.0
-        height, rise = self._grade
-        floor = height + lift + float(target[2]) * rise
-        gap = floor - float(target[1])
+        gap = self._grade_gap(float(target[2]), float(target[1]), lift)
         if not gap > 0.0:
             return target, 0.0
         target = target.copy()
-        target[1] = floor
+        target[1] += gap
         return target, gap
 
     def _swing_at_rate(self, offset, dt, measured):
