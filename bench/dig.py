@@ -23,7 +23,7 @@ sys.path.insert(0, str(ROOT / 'test'))
 from backhoe_bag.plot import add_grade_argument, parsed_grade, plot_terrain  # noqa: E402
 from backhoe_dynamics.params import soil_names  # noqa: E402
 from backhoe_kinematics.trajectory import digging_cycle  # noqa: E402
-from lockstep import closed_loop  # noqa: E402
+from lockstep import closed_loop, cycle_spans  # noqa: E402
 
 CYCLES = 3
 
@@ -31,11 +31,8 @@ CYCLES = 3
 def dig(material: str) -> dict:
     nominal = digging_cycle().duration
     run = closed_loop(force_delay=0.002, material=material, cycles=CYCLES, until_done=True)
-    # A cycle ends when the operator's intent has run through it (its phase wraps).
-    ends = list(np.flatnonzero(np.diff(run.phase) < 0) + 1) + [len(run.t)]
-    starts = [0] + ends[:-1]
     cycles = []
-    for a, b in zip(starts, ends):
+    for a, b in cycle_spans(run):
         F = np.linalg.norm(run.soil[a:b], axis=1)
         cycles.append({'time_s': float(run.t[b - 1] - run.t[a]),
                        'moved_m3': float(run.dumped[b - 1] - (run.dumped[a - 1] if a else 0.0)),

@@ -31,7 +31,7 @@ from backhoe_bag.plot import add_grade_argument, parsed_grade  # noqa: E402
 from backhoe_kinematics.trajectory import digging_cycle  # noqa: E402
 from backhoe_teleop import load_teleop_params  # noqa: E402
 from backhoe_teleop.metrics import grade_figures  # noqa: E402
-from lockstep import closed_loop, DT, Transport  # noqa: E402
+from lockstep import closed_loop, cycle_spans, DT, Transport  # noqa: E402
 
 # name -> (the teleop's mode, its lever pattern)
 MODES = {'levers iso': ('levers', 'iso'), 'levers sae': ('levers', 'sae'),
@@ -51,9 +51,7 @@ def path_distance(tips, path) -> np.ndarray:
 
 def figures(run, cycle, grade) -> dict:
     """Return the mode's figures from one run of N cycles."""
-    ends = list(np.flatnonzero(np.diff(run.phase) < 0) + 1) + [len(run.t)]
-    starts = [0] + ends[:-1]
-    times = [float(run.t[b - 1] - run.t[a]) for a, b in zip(starts, ends)]
+    times = [float(run.t[b - 1] - run.t[a]) for a, b in cycle_spans(run)]
     moved = float(run.dumped[-1])
     duration = float(run.t[-1])
     path = cycle.sample(np.arange(0.0, cycle.duration, EVERY * DT))[0]

@@ -202,6 +202,16 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
                **{k: np.array(v) for k, v in rec.items()})
 
 
+def cycle_spans(run: Run) -> list:
+    """
+    Return (start, end) sample indices of each cycle of a run of several.
+
+    A cycle ends when the operator's intent has run through it (its phase wraps).
+    """
+    ends = list(np.flatnonzero(np.diff(run.phase) < 0) + 1) + [len(run.t)]
+    return list(zip([0] + ends[:-1], ends))
+
+
 def goal_figures(run: Run, max_force: float) -> dict:
     """
     Return the session's figures (metrics.session_metrics) of a run of the report's cycle.
