@@ -17,7 +17,7 @@ from backhoe_teleop import load_teleop_params, Teleop
 from backhoe_teleop.core import Output, target_to_pose
 from backhoe_teleop.hand import (HybridIntent, load_operator_params, Operator, PositionIntent,
                                  RateIntent)
-from backhoe_teleop.lever_operator import LeverOperator
+from backhoe_teleop.lever_operator import LeverOperator, N_AXES
 from backhoe_teleop.levers import load_lever_pattern
 from backhoe_teleop.metrics import session_metrics, soil_contact
 
@@ -68,14 +68,14 @@ class _LeverHands:
     """The lever operator as closed_loop steps an operator: no stylus, a pad's axes."""
 
     def __init__(self, operator: LeverOperator):
-        self.operator, self.axes, self.seen = operator, [0.0] * 8, None
+        self.operator, self.axes, self.seen = operator, [0.0] * N_AXES, None
 
     def see(self, seen) -> None:
         self.seen = seen  # (joints, lengths)
 
     def step(self, t, dt):
         if self.seen is not None and round(t / DT) % round(PAD_PERIOD / DT) == 0:
-            self.axes = list(self.operator.step(t, *self.seen))
+            self.axes = self.operator.step(t, *self.seen)
         return np.zeros(3), 0.0
 
     def receive(self, t, wrench):

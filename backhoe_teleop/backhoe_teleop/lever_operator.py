@@ -53,7 +53,6 @@ class LeverOperator:
         self.picked = ()  # the functions' indices whose levers are pushed
         self.next_choice = 0.0
         self.best = None  # (time, |errors|) of the last progress
-        self.axes = [0.0] * N_AXES
 
     @property
     def done(self) -> bool:
@@ -69,16 +68,16 @@ class LeverOperator:
 
         All zero when done.
         """
-        self.axes = [0.0] * N_AXES
+        axes = [0.0] * N_AXES
         if self.done:
-            return self.axes
+            return axes
         now = np.array([theta[0], *np.asarray(y)[list(CYLINDER)]])
         error = self.goals[self.index] - now
         if np.all(np.abs(error) <= TOLERANCE) or self._stalled(t, np.abs(error)):
             self.index += 1
             self.picked, self.best, self.next_choice = (), None, t
             if self.done:
-                return self.axes
+                return axes
             error = self.goals[self.index] - now
         to_go = np.abs(error) / self.full
         to_go[np.abs(error) <= TOLERANCE] = 0.0
@@ -95,8 +94,8 @@ class LeverOperator:
             way = error[f] if f == 0 else error[f] * self.senses[f - 1]
             push = min(abs(way) / (self.full[f] * EASE), 1.0)
             push = max(push, self.dead_band + 0.1)
-            self.axes[self.pattern.axis[f]] = math.copysign(push, way) * self.pattern.sense[f]
-        return self.axes
+            axes[self.pattern.axis[f]] = math.copysign(push, way) * self.pattern.sense[f]
+        return axes
 
     def _stalled(self, t: float, err) -> bool:
         """Whether no function came nearer its goal by STALL_PROGRESS of it in STALL s."""
