@@ -1,18 +1,8 @@
-"""Message types by name: their generated classes, and their definitions for the bag schemas."""
+"""Message types by name: their definitions, for the bag schemas."""
 from __future__ import annotations
 
 from functools import lru_cache
-import importlib
 from pathlib import Path
-
-
-def message_class(type_name: str):
-    """'sensor_msgs/msg/JointState' -> the generated Python class, or None."""
-    try:
-        pkg, kind, name = type_name.split('/')
-        return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
-    except (ValueError, ImportError, AttributeError):
-        return None
 
 
 @lru_cache(maxsize=1)

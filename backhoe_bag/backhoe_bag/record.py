@@ -19,12 +19,12 @@ import re
 import sys
 import time
 
+from backhoe_ros.messages import message_class
 from backhoe_ros.plumbing import declare, polled, queued, spin_node
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from .bagfile import BagError, BagWriter, qos_yaml
-from .msgtypes import message_class
 
 # backhoe/ and haptic/ in the root namespace or in one machine's (/hoe2/backhoe/...).
 DEFAULT_REGEX = r'^(/[^/]+)?/(backhoe|haptic)(/.*)?$|^/diagnostics$'

@@ -16,6 +16,7 @@ from pathlib import Path
 import sys
 import time
 
+from backhoe_ros.messages import message_class
 from backhoe_ros.plumbing import shutdown
 import rclpy
 from rclpy.duration import Duration
@@ -25,7 +26,6 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 import yaml
 
 from .bagfile import bag_messages, bag_topics, BagError
-from .msgtypes import message_class
 
 
 def qos_from_yaml(text: str) -> QoSProfile:
