@@ -21,8 +21,8 @@ import time
 
 from backhoe_ros.messages import message_class
 from backhoe_ros.plumbing import declare, polled, queued, spin_node
+from backhoe_ros.qos import offered_qos
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from .bagfile import BagError, BagWriter, qos_yaml
 
@@ -90,16 +90,8 @@ class Recorder(Node):
                 self.get_logger().warning(f'{topic}: type {types[0]} not known here; not recorded')
                 self.subs[topic] = None
                 continue
-            pubs = self.get_publishers_info_by_topic(topic)
-            profiles = [i.qos_profile for i in pubs]
-            reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in profiles)
-            latched = bool(profiles) and all(
-                q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in profiles)
-            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
-                             reliability=(ReliabilityPolicy.RELIABLE if reliable
-                                          else ReliabilityPolicy.BEST_EFFORT),
-                             durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
-                                         else DurabilityPolicy.VOLATILE))
+            profiles = [i.qos_profile for i in self.get_publishers_info_by_topic(topic)]
+            qos = offered_qos(profiles, DEPTH)
             self.bag.add_topic(topic, types[0], qos_yaml(profiles))
             self.received[topic] = 0
             # One argument: the executor hands it the message alone, as it arrives.
