@@ -20,6 +20,7 @@ from rclpy.serialization import serialize_message
 from backhoe_bag.bagfile import BagWriter
 from backhoe_bag.msgtypes import typestore
 from latency import process_cpu_s
+from backhoe_ros.names import CYLINDER_STATE
 from ros2run import ros2_run, stop
 
 _domain = itertools.count(170 + os.getpid() % 20)
@@ -33,10 +34,10 @@ def writer_throughput(n=100_000) -> dict:
     out = {}
     try:
         bag = BagWriter(tmp / "ours")
-        bag.add_topic("/backhoe/cylinders/state", "backhoe_interfaces/msg/CylinderState", "")
+        bag.add_topic(CYLINDER_STATE.root, "backhoe_interfaces/msg/CylinderState", "")
         t0 = time.perf_counter()
         for k in range(n):
-            bag.write("/backhoe/cylinders/state", data, 1_000_000_000 + k * 1000)
+            bag.write(CYLINDER_STATE.root, data, 1_000_000_000 + k * 1000)
         bag.close()
         dt = time.perf_counter() - t0
         out["ours: BagWriter (flushed every 0.5 s) [msg/s]"] = n / dt
@@ -46,7 +47,7 @@ def writer_throughput(n=100_000) -> dict:
         store = typestore()
         t0 = time.perf_counter()
         with Writer(tmp / "rosbags", version=9, storage_plugin=StoragePlugin.MCAP) as w:
-            conn = w.add_connection("/backhoe/cylinders/state", "backhoe_interfaces/msg/CylinderState",
+            conn = w.add_connection(CYLINDER_STATE.root, "backhoe_interfaces/msg/CylinderState",
                                     typestore=store)
             for k in range(n):
                 w.write(conn, 1_000_000_000 + k * 1000, data)
@@ -67,7 +68,7 @@ def recorder_losses(rate=2000.0, seconds=3.0) -> dict:
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
     node = Node("bag_bench", context=ctx)
-    pub = node.create_publisher(CylinderState, "/backhoe/cylinders/state", 1000)
+    pub = node.create_publisher(CylinderState, CYLINDER_STATE.root, 1000)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     sent = 0

@@ -17,6 +17,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 import backhoe_kinematics as bk
+from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, FORCE_FEEDBACK, HAPTIC_ENABLE,
+                               HAPTIC_POSE, JOINT_STATES)
 from backhoe_ros.plumbing import freeze_garbage_collector, make_executor, queued
 from backhoe_ros.plumbing import read_header_and_doubles
 from ros2run import ros2_run, stop
@@ -58,10 +60,10 @@ class Driver(Node):
         # services, no QoS-event handlers.
         super().__init__("bench_driver", context=context, start_parameter_services=False)
         self.rows = rows
-        self.pub = self.create_publisher(CylinderState, "/backhoe/cylinders/state", 100,
+        self.pub = self.create_publisher(CylinderState, CYLINDER_STATE.root, 100,
                                          event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
         self.back = {}
-        Recorder(self, JointState, "/backhoe/joint_states", self.back)
+        Recorder(self, JointState, JOINT_STATES.root, self.back)
         self.sent = 0
         self.running = False
         self.create_timer(1.0 / rate, self.tick)
@@ -152,7 +154,7 @@ def run_latency(what: str, where: str, seconds: float) -> dict:
         return ros2_run("backhoe_kinematics", "cylinder_to_joint", domain_id=domain)
 
     driver = _session(lambda ctx: Driver(ctx, rows), make_local if where == "one process" else None,
-                      start_proc, lambda d: d.pub.get_subscription_count() and d.count_publishers("/backhoe/joint_states"),
+                      start_proc, lambda d: d.pub.get_subscription_count() and d.count_publishers(JOINT_STATES.root),
                       seconds, settle=0.5)
     lat = np.array(list(driver.back.values())) * 1e-6
     return {"p50_ms": float(np.percentile(lat, 50)), "p99_ms": float(np.percentile(lat, 99)),
@@ -177,14 +179,14 @@ class PoseDriver(Node):
         # As Driver: no QoS-event handlers (in one process they are in the node's wait set).
         quiet = PublisherEventCallbacks(use_default_callbacks=False)
         pub = lambda kind, topic, depth: self.create_publisher(kind, topic, depth, event_callbacks=quiet)  # noqa: E731
-        self.pub_pose = pub(PoseStamped, "/haptic/pose", 100)
-        self.pub_enable = pub(Bool, "/haptic/enable", 10)
-        self.pub_state = pub(CylinderState, "/backhoe/cylinders/state", 10)
+        self.pub_pose = pub(PoseStamped, HAPTIC_POSE.root, 100)
+        self.pub_enable = pub(Bool, HAPTIC_ENABLE.root, 10)
+        self.pub_state = pub(CylinderState, CYLINDER_STATE.root, 10)
         self.state = CylinderState()
         self.state.length = bk.joints_to_cylinders(geom, load_dynamics_params(geom.name).rest_pose).tolist()
         self.sent, self.stamps, self.cmd, self.force = 0, [], {}, {}
-        Recorder(self, CylinderCommand, "/backhoe/cylinders/command", self.cmd)
-        Recorder(self, WrenchStamped, "/haptic/force_feedback", self.force)
+        Recorder(self, CylinderCommand, CYLINDER_COMMAND.root, self.cmd)
+        Recorder(self, WrenchStamped, FORCE_FEEDBACK.root, self.force)
         self.running = False
         self.create_timer(1.0 / rate, self.tick)
         self.create_timer(0.01, self.tick_state)
@@ -218,7 +220,7 @@ def run_teleop_latency(where: str, seconds: float) -> dict:
 
     driver = _session(lambda ctx: PoseDriver(ctx, geom), make_local if where == "one process" else None,
                       lambda domain: ros2_run("backhoe_teleop", "teleop", domain_id=domain),
-                      lambda d: d.pub_pose.get_subscription_count() and d.count_publishers("/backhoe/cylinders/command"),
+                      lambda d: d.pub_pose.get_subscription_count() and d.count_publishers(CYLINDER_COMMAND.root),
                       seconds, settle=1.0)  # cylinder states and the deadman reach it first
     out = {"sent": driver.sent, "cpu_us_per_pose": driver.cpu_s / max(driver.sent, 1) * 1e6}
     for name, got in (("command", driver.cmd), ("force", driver.force)):

@@ -9,6 +9,7 @@ import sys
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 from backhoe_interfaces.msg import CylinderState  # noqa: E402
+from backhoe_ros.names import CYLINDER_STATE, JOINT_STATES
 from backhoe_ros.plumbing import spin_node  # noqa: E402
 from rclpy.event_handler import PublisherEventCallbacks  # noqa: E402
 from rclpy.node import Node  # noqa: E402
@@ -20,9 +21,9 @@ class Relay(Node):
         super().__init__("bare_relay", start_parameter_services=False, **kwargs)
         # Set up as cylinder_to_joint is (no parameter services, no publisher QoS-event
         # handlers; spin_node below), so that only the work differs.
-        self.pub = self.create_publisher(JointState, "/backhoe/joint_states", 100,
+        self.pub = self.create_publisher(JointState, JOINT_STATES.root, 100,
                                          event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
-        self.create_subscription(CylinderState, "/backhoe/cylinders/state", self.on_state, 100)
+        self.create_subscription(CylinderState, CYLINDER_STATE.root, self.on_state, 100)
 
     def on_state(self, msg):
         out = JointState()

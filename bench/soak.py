@@ -39,6 +39,7 @@ from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 import backhoe_kinematics as bk  # noqa: E402
+from backhoe_ros.names import CYLINDER_COMMAND, CYLINDER_STATE, FORCE_FEEDBACK, JOINT_STATES
 from backhoe_teleop import load_teleop_params  # noqa: E402
 from ros2run import ros2_run, stop  # noqa: E402
 
@@ -58,10 +59,10 @@ class Monitor(Node):
         self.kin, self.tel = [], []  # latencies of the window, s
         self.counts = {"commands": 0, "states": 0, "joint_states": 0, "forces": 0}
         self.faults = {"nan": 0, "setpoint_outside_strokes": 0, "force_above_limit": 0}
-        self.create_subscription(CylinderCommand, "/backhoe/cylinders/command", self.on_cmd, 100)
-        self.create_subscription(CylinderState, "/backhoe/cylinders/state", self.on_state, 100)
-        self.create_subscription(JointState, "/backhoe/joint_states", self.on_joints, 100)
-        self.create_subscription(WrenchStamped, "/haptic/force_feedback", self.on_force, 100)
+        self.create_subscription(CylinderCommand, CYLINDER_COMMAND.root, self.on_cmd, 100)
+        self.create_subscription(CylinderState, CYLINDER_STATE.root, self.on_state, 100)
+        self.create_subscription(JointState, JOINT_STATES.root, self.on_joints, 100)
+        self.create_subscription(WrenchStamped, FORCE_FEEDBACK.root, self.on_force, 100)
 
     def on_cmd(self, m):
         y = np.array(m.length)

@@ -21,20 +21,22 @@ from backhoe_bag.bagfile import BagError, BagWriter, read_messages, reindex
 from backhoe_bag.cli import info_text
 from backhoe_bag.record import Recorder
 from backhoe_bag.msgtypes import typestore
+from backhoe_ros.names import (BUCKET_POSE, BUCKET_STATE, CYLINDER_COMMAND, CYLINDER_STATE,
+                               DIAGNOSTICS, FORCE_FEEDBACK, HAPTIC_ENABLE, JOINT_STATES)
 from conftest import REPLAY_WAIT, run_tool, wait_for
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
 from ros2run import ros2_run, stop  # noqa: E402
 
 TOPICS = {
-    "/backhoe/cylinders/state": CylinderState,
-    "/backhoe/cylinders/command": CylinderCommand,
-    "/backhoe/bucket/state": BucketState,
-    "/backhoe/joint_states": JointState,
-    "/backhoe/bucket/pose": PoseStamped,
-    "/haptic/force_feedback": WrenchStamped,
-    "/haptic/enable": Bool,
-    "/diagnostics": DiagnosticArray,
+    CYLINDER_STATE.root: CylinderState,
+    CYLINDER_COMMAND.root: CylinderCommand,
+    BUCKET_STATE.root: BucketState,
+    JOINT_STATES.root: JointState,
+    BUCKET_POSE.root: PoseStamped,
+    FORCE_FEEDBACK.root: WrenchStamped,
+    HAPTIC_ENABLE.root: Bool,
+    DIAGNOSTICS.name: DiagnosticArray,
 }
 
 
@@ -107,7 +109,7 @@ def test_record_reads_back_byte_identical_for_every_type(ros, tmp_path):
     for m in read_ros2_messages(str(out / f"{out.name}_0.mcap")):
         decoded.setdefault(m.channel.topic, []).append(m.ros_msg)
     assert {t: len(v) for t, v in decoded.items()} == {t: n for t in TOPICS}
-    assert [m.length[0] for m in decoded["/backhoe/cylinders/state"]] == pytest.approx(
+    assert [m.length[0] for m in decoded[CYLINDER_STATE.root]] == pytest.approx(
         [0.5 + 0.001 * k for k in range(n)])
     text = info_text(out)
     assert f"Messages:          {n * len(TOPICS)}" in text and "backhoe_interfaces/msg/BucketState" in text
@@ -119,7 +121,7 @@ def test_sigkill_loses_at_most_a_second_and_reindex_mends_the_bag(ros, tmp_path)
     proc = ros2_run("backhoe_bag", "record", "--ros-args", "-p", f"output:={out}",
                     domain_id=ros.domain_id, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     node = ros.add(Node("killer_source", context=ros.context))
-    pub = node.create_publisher(CylinderState, "/backhoe/cylinders/state", 100)
+    pub = node.create_publisher(CylinderState, CYLINDER_STATE.root, 100)
     ros.start()
     try:
         assert wait_for(lambda: pub.get_subscription_count() > 0, timeout=60)
@@ -162,7 +164,7 @@ def test_ctrl_c_mid_stream_closes_a_bag_that_reads_back_whole(ros, tmp_path, exe
     from rosbags.highlevel import AnyReader
 
     node = ros.add(Node("flood_source", context=ros.context))
-    pub = node.create_publisher(CylinderState, "/backhoe/cylinders/state", 1000)
+    pub = node.create_publisher(CylinderState, CYLINDER_STATE.root, 1000)
     ros.start()
     for run in range(3):
         out = tmp_path / f"interrupted{run}"
@@ -200,11 +202,11 @@ def _small_bag(tmp_path, n=300):
     from rclpy.serialization import serialize_message
 
     with BagWriter(tmp_path / "b", flush_period=0.0) as bag:
-        bag.add_topic("/backhoe/cylinders/state", "backhoe_interfaces/msg/CylinderState", "")
+        bag.add_topic(CYLINDER_STATE.root, "backhoe_interfaces/msg/CylinderState", "")
         for k in range(n):
             m = CylinderState()
             m.header.stamp.sec = k
-            bag.write("/backhoe/cylinders/state", serialize_message(m), 1_000_000 + k)
+            bag.write(CYLINDER_STATE.root, serialize_message(m), 1_000_000 + k)
     return tmp_path / "b"
 
 
@@ -213,8 +215,8 @@ def test_leaving_the_writers_block_closes_the_bag_also_on_an_error(tmp_path):
 
     with pytest.raises(ZeroDivisionError):
         with BagWriter(tmp_path / "b", flush_period=3600.0) as bag:
-            bag.add_topic("/backhoe/cylinders/state", "backhoe_interfaces/msg/CylinderState", "")
-            bag.write("/backhoe/cylinders/state", serialize_message(CylinderState()), 1_000)
+            bag.add_topic(CYLINDER_STATE.root, "backhoe_interfaces/msg/CylinderState", "")
+            bag.write(CYLINDER_STATE.root, serialize_message(CylinderState()), 1_000)
             1 / 0
     assert bag.closed and (tmp_path / "b" / "metadata.yaml").exists()
     assert len(list(read_messages(tmp_path / "b" / "b_0.mcap"))) == 1  # indexed and whole
@@ -265,12 +267,12 @@ def test_split_by_size_and_duration_and_every_reader_sees_all_files(tmp_path):
         # (CylinderState: rclpy's serialize_message pads some types, JointState among
         # them, with junk bytes that rosbags rightly refuses; the recorder stores what DDS
         # delivered instead.)
-        bag.add_topic("/backhoe/cylinders/state", "backhoe_interfaces/msg/CylinderState", "")
+        bag.add_topic(CYLINDER_STATE.root, "backhoe_interfaces/msg/CylinderState", "")
         for k in range(400):
             m = CylinderState()
             m.header.stamp.sec = k
             m.length = [float(k)] * 5
-            bag.write("/backhoe/cylinders/state", serialize_message(m), 1_000_000_000 + k * 5_000_000)
+            bag.write(CYLINDER_STATE.root, serialize_message(m), 1_000_000_000 + k * 5_000_000)
         bag.close()
         files = sorted(out.glob("*.mcap"))
         assert len(files) >= 3, kw
@@ -279,7 +281,7 @@ def test_split_by_size_and_duration_and_every_reader_sees_all_files(tmp_path):
         assert secs == list(range(400))
         assert "Messages:          400" in info_text(out)
         (out / "metadata.yaml").unlink()
-        assert reindex(out)["counts"] == {"/backhoe/cylinders/state": 400}
+        assert reindex(out)["counts"] == {CYLINDER_STATE.root: 400}
         assert "Messages:          400" in info_text(out)
 
 
@@ -297,7 +299,7 @@ def test_replay_skips_unknown_types_with_a_warning(ros, tmp_path):
         unknown = w.register_schema("foo_msgs/msg/Bar", "ros2msg", b"int32 x\n")
         known = w.register_schema("std_msgs/msg/Bool", "ros2msg", b"bool data\n")
         cu = w.register_channel("/haptic/bar", "cdr", unknown)
-        ck = w.register_channel("/haptic/enable", "cdr", known)
+        ck = w.register_channel(HAPTIC_ENABLE.root, "cdr", known)
         for k in range(20):
             w.add_message(cu, 1_000_000_000 + k * 10_000_000, b"\x00\x01\x00\x00\x07\x00\x00\x00",
                           1_000_000_000 + k * 10_000_000)
@@ -306,10 +308,10 @@ def test_replay_skips_unknown_types_with_a_warning(ros, tmp_path):
         w.finish()
     fs = FileStats("mixed_0.mcap", 1_000_000_000, 1_190_000_000, 40)
     write_metadata(bag, [fs], {"/haptic/bar": TopicStats("foo_msgs/msg/Bar", "", "", 20),
-                               "/haptic/enable": TopicStats("std_msgs/msg/Bool", "", "", 20)})
+                               HAPTIC_ENABLE.root: TopicStats("std_msgs/msg/Bool", "", "", 20)})
     got = []
     probe = ros.add(Node("replay_probe", context=ros.context))
-    probe.create_subscription(Bool, "/haptic/enable", got.append, 100)
+    probe.create_subscription(Bool, HAPTIC_ENABLE.root, got.append, 100)
     ros.start()
     code, out = run_tool(ros, "backhoe_bag", "replay", str(bag), *REPLAY_WAIT)
     assert code == 0, out
@@ -333,14 +335,15 @@ from pathlib import Path
 from rclpy.serialization import serialize_message
 from backhoe_interfaces.msg import CylinderState
 from backhoe_bag.bagfile import BagError, BagWriter
+from backhoe_ros.names import CYLINDER_STATE
 signal.signal(signal.SIGXFSZ, signal.SIG_IGN)   # EFBIG instead of death, like ENOSPC
 bag = BagWriter(Path(sys.argv[1]), flush_period=0.0)
-bag.add_topic("/backhoe/cylinders/state", "backhoe_interfaces/msg/CylinderState", "")
+bag.add_topic(CYLINDER_STATE.root, "backhoe_interfaces/msg/CylinderState", "")
 resource.setrlimit(resource.RLIMIT_FSIZE, (200_000, 200_000))
 data = serialize_message(CylinderState())
 try:
     for k in range(100_000):
-        bag.write("/backhoe/cylinders/state", data, 1_000_000_000 + k)
+        bag.write(CYLINDER_STATE.root, data, 1_000_000_000 + k)
 except BagError as exc:
     print("BagError:", exc)
     sys.exit(3)
@@ -374,7 +377,7 @@ def test_the_recorder_stops_with_status_1_when_its_disk_fills(ros, tmp_path):
                     preexec_fn=_file_size_limit(300_000), stdout=subprocess.PIPE,
                     stderr=subprocess.STDOUT, text=True)
     node = ros.add(Node("filling_source", context=ros.context))
-    pub = node.create_publisher(CylinderState, "/backhoe/cylinders/state", 100)
+    pub = node.create_publisher(CylinderState, CYLINDER_STATE.root, 100)
     ros.start()
     try:
         assert wait_for(lambda: pub.get_subscription_count() > 0, timeout=60)

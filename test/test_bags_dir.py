@@ -14,6 +14,7 @@ from sensor_msgs.msg import JointState
 
 from backhoe_bag.bagfile import BagWriter
 from backhoe_kinematics.node import CylinderToJoint
+from backhoe_ros.names import CLOCK, CYLINDER_STATE, HAPTIC_ENABLE, JOINT_STATES
 from conftest import REPLAY_WAIT, run_tool, wait_for
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -49,14 +50,14 @@ def test_bag_is_read_by_mcap_ros2_and_rosbags(bag):
 @pytest.mark.parametrize("bag", BAGS, ids=[b.name for b in BAGS])
 def test_replaying_cylinder_states_reproduces_the_recorded_joint_states(ros, bag):
     recorded = {(m.ros_msg.header.stamp.sec, m.ros_msg.header.stamp.nanosec): np.array(m.ros_msg.position)
-                for m in _messages(bag, "/backhoe/joint_states")}
-    states = [m.ros_msg for m in _messages(bag, "/backhoe/cylinders/state")]
+                for m in _messages(bag, JOINT_STATES.root)}
+    states = [m.ros_msg for m in _messages(bag, CYLINDER_STATE.root)]
     assert len(recorded) > 1000 and len(states) > 1000
     node = ros.add(CylinderToJoint(context=ros.context))
     probe = ros.add(Node("bag_probe", context=ros.context))
-    pub = probe.create_publisher(CylinderState, "/backhoe/cylinders/state", 100)
+    pub = probe.create_publisher(CylinderState, CYLINDER_STATE.root, 100)
     got = {}
-    probe.create_subscription(JointState, "/backhoe/joint_states",
+    probe.create_subscription(JointState, JOINT_STATES.root,
                               lambda m: got.__setitem__((m.header.stamp.sec, m.header.stamp.nanosec),
                                                         np.array(m.position)), 100)
     ros.start()
@@ -82,16 +83,16 @@ def test_replay_keeps_the_recorded_timing(ros, tmp_path):
     from rclpy.serialization import serialize_message
 
     bag = BagWriter(tmp_path / "timing", flush_period=0.0)
-    bag.add_topic("/backhoe/cylinders/state", "backhoe_interfaces/msg/CylinderState", "")
+    bag.add_topic(CYLINDER_STATE.root, "backhoe_interfaces/msg/CylinderState", "")
     n, spacing = 150, 10_000_000
     for k in range(n):
         m = CylinderState()
         m.header.stamp.sec = k
-        bag.write("/backhoe/cylinders/state", serialize_message(m), 1_000_000_000 + k * spacing)
+        bag.write(CYLINDER_STATE.root, serialize_message(m), 1_000_000_000 + k * spacing)
     bag.close()
     got = {}
     probe = ros.add(Node("timing_probe", context=ros.context))
-    probe.create_subscription(CylinderState, "/backhoe/cylinders/state",
+    probe.create_subscription(CylinderState, CYLINDER_STATE.root,
                               lambda m: got.__setitem__(m.header.stamp.sec, time.perf_counter()), 200)
     ros.start()
 
@@ -117,25 +118,25 @@ def test_replay_options_rate_filter_remap_offset_and_clock(ros, tmp_path):
     from std_msgs.msg import Bool
 
     bag = BagWriter(tmp_path / "opts", flush_period=0.0)
-    bag.add_topic("/backhoe/cylinders/state", "backhoe_interfaces/msg/CylinderState", "")
-    bag.add_topic("/haptic/enable", "std_msgs/msg/Bool", "")
+    bag.add_topic(CYLINDER_STATE.root, "backhoe_interfaces/msg/CylinderState", "")
+    bag.add_topic(HAPTIC_ENABLE.root, "std_msgs/msg/Bool", "")
     for k in range(100):
         m = CylinderState()
         m.header.stamp.sec = k
         t = 1_000_000_000 + k * 20_000_000
-        bag.write("/backhoe/cylinders/state", serialize_message(m), t)
-        bag.write("/haptic/enable", serialize_message(Bool(data=True)), t + 1)
+        bag.write(CYLINDER_STATE.root, serialize_message(m), t)
+        bag.write(HAPTIC_ENABLE.root, serialize_message(Bool(data=True)), t + 1)
     bag.close()
     got, clock, other = {}, [], []
     probe = ros.add(Node("opts_probe", context=ros.context))
     probe.create_subscription(CylinderState, "/replayed/state",
                               lambda m: got.__setitem__(m.header.stamp.sec, time.perf_counter()), 200)
-    probe.create_subscription(Clock, "/clock", clock.append, 200)
-    probe.create_subscription(Bool, "/haptic/enable", other.append, 200)
+    probe.create_subscription(Clock, CLOCK.name, clock.append, 200)
+    probe.create_subscription(Bool, HAPTIC_ENABLE.root, other.append, 200)
     ros.start()
 
     code, out = run_tool(ros, "backhoe_bag", "replay", str(tmp_path / "opts"), "--rate", "2", *REPLAY_WAIT,
-                    "--topics", "/backhoe/cylinders/state", "--remap", "/backhoe/cylinders/state:=/replayed/state",
+                    "--topics", CYLINDER_STATE.root, "--remap", "/backhoe/cylinders/state:=/replayed/state",
                     "--start-offset", "0.5", "--clock", "100")
     assert code == 0, out
     assert wait_for(lambda: len(got) >= 74, timeout=60), (len(got), out)
@@ -156,7 +157,7 @@ def test_plot_thins_a_long_session_to_a_fixed_number_of_points():
     bag = ROOT / "bags" / "dig_cycle_teleop_jd47"
     counts = {t: n for t, (_, _, n) in bag_topics(bag).items()}
     full, thin = series(bag), series(bag, max_points=100)
-    assert set(series(bag, {'/backhoe/joint_states'})) == {'/backhoe/joint_states'}
+    assert set(series(bag, {JOINT_STATES.root})) == {JOINT_STATES.root}
     assert sum(counts.values()) > 5000
     for topic, n in counts.items():
         if n == 0:

@@ -17,6 +17,8 @@ from sensor_msgs.msg import JointState
 import backhoe_kinematics as bk
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_dynamics.params import load_dynamics_params
+from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, FORCE_FEEDBACK, JOINT_STATES,
+                               OPERATOR_INTENT, SIM_BUCKET_STATE, TELEOP_TARGET)
 from backhoe_teleop import load_teleop_params
 from conftest import wait_for
 
@@ -34,19 +36,19 @@ class Watcher(Node):
         # it published, the stylus pose's for the teleop's outputs), not by when this busy
         # process got round to them: the queues of the topics are not equally late.
         stamp = lambda m: m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec  # noqa: E731
-        self.create_subscription(BucketState, "/backhoe/sim/bucket/state", lambda m: self.truth.append(
+        self.create_subscription(BucketState, SIM_BUCKET_STATE.root, lambda m: self.truth.append(
             (stamp(m), m.tip_position.x, m.tip_position.y, m.tip_position.z, m.tip_force.z)), 100)
-        self.create_subscription(BucketState, "/backhoe/teleop/target", lambda m: self.target.append(
+        self.create_subscription(BucketState, TELEOP_TARGET.root, lambda m: self.target.append(
             (stamp(m), m.tip_position.x, m.tip_position.y, m.tip_position.z)), 100)
-        self.create_subscription(BucketState, "/backhoe/operator/intent", lambda m: self.intent.append(
+        self.create_subscription(BucketState, OPERATOR_INTENT.root, lambda m: self.intent.append(
             (stamp(m), m.tip_position.x, m.tip_position.y, m.tip_position.z)), 100)
-        self.create_subscription(WrenchStamped, "/haptic/force_feedback", lambda m: self.force.append(
+        self.create_subscription(WrenchStamped, FORCE_FEEDBACK.root, lambda m: self.force.append(
             (stamp(m), m.wrench.force.x, m.wrench.force.y, m.wrench.force.z)), 100)
-        self.create_subscription(CylinderCommand, "/backhoe/cylinders/command",
+        self.create_subscription(CylinderCommand, CYLINDER_COMMAND.root,
                                  lambda m: self.cmd.append((now(), list(m.length))), 100)
-        self.create_subscription(CylinderState, "/backhoe/cylinders/state",
+        self.create_subscription(CylinderState, CYLINDER_STATE.root,
                                  lambda m: self.state.append((now(), list(m.length))), 100)
-        self.create_subscription(JointState, "/backhoe/joint_states",
+        self.create_subscription(JointState, JOINT_STATES.root,
                                  lambda m: self.joints.append(now()), 100)
 
 

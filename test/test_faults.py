@@ -25,6 +25,8 @@ from std_msgs.msg import Bool
 import backhoe_kinematics as bk
 from backhoe_dynamics.params import load_dynamics_params
 from backhoe_kinematics.parameters import params_path
+from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, DIAGNOSTICS, FORCE_FEEDBACK,
+                               HAPTIC_ENABLE, HAPTIC_POSE)
 from backhoe_teleop import load_teleop_params
 from conftest import wait_for
 
@@ -54,15 +56,15 @@ class Bench(Node):
         self.lock = threading.Lock()
         self.cmd, self.state, self.force, self.diag = [], [], [], []
         self.cmd_stamp = []  # each command's stamp: the stylus pose's it answers (s)
-        self.create_subscription(CylinderCommand, "/backhoe/cylinders/command", self.on_cmd, 100)
+        self.create_subscription(CylinderCommand, CYLINDER_COMMAND.root, self.on_cmd, 100)
         self.state_stamp = []  # each reading's stamp (s)
-        self.create_subscription(CylinderState, "/backhoe/cylinders/state", self.on_state, 100)
+        self.create_subscription(CylinderState, CYLINDER_STATE.root, self.on_state, 100)
         self.force_stamp = []  # each force's stamp: the stylus pose's it answers (s)
-        self.create_subscription(WrenchStamped, "/haptic/force_feedback", self.on_force, 100)
-        self.create_subscription(DiagnosticArray, "/diagnostics", lambda m: self.diag.extend(
+        self.create_subscription(WrenchStamped, FORCE_FEEDBACK.root, self.on_force, 100)
+        self.create_subscription(DiagnosticArray, DIAGNOSTICS.name, lambda m: self.diag.extend(
             (s.name, s.level, s.message) for s in m.status), 100)
-        self.pub_pose = self.create_publisher(PoseStamped, "/haptic/pose", 10)
-        self.pub_enable = self.create_publisher(Bool, "/haptic/enable", 10)
+        self.pub_pose = self.create_publisher(PoseStamped, HAPTIC_POSE.root, 10)
+        self.pub_enable = self.create_publisher(Bool, HAPTIC_ENABLE.root, 10)
         self.hand = None  # (x, y, z) of the stylus, None: no poses
         self.pressed = False
         self.create_timer(0.005, self.tick)  # a 200 Hz stylus

@@ -167,3 +167,20 @@ def test_no_import_cycles_and_no_private_names_across_modules():
         done.add(name)
     for name in modules:
         visit(name, [name])
+
+
+def test_each_topic_is_named_once_and_its_type_exists():
+    """Topic and status names live in backhoe_ros.names; each topic's type is a message."""
+    from backhoe_ros import names
+
+    topics = {k: v for k, v in vars(names).items() if isinstance(v, names.Topic)}
+    assert topics and all(t.cls is not None for t in topics.values()), \
+        [k for k, t in topics.items() if t.cls is None]
+    literal = re.compile(r"""['"]/?(backhoe|haptic)/[a-z_/]+['"]|['"]/(diagnostics|clock)['"]"""
+                         r"""|['"]backhoe_[a-z]+: [a-z_]+['"]""")
+    found = [f'{path.relative_to(ROOT)}:{k}: {line.strip()}'
+             for pkg in PYTHON_PACKAGES for path in (ROOT / pkg / pkg).glob('*.py')
+             if path.name != 'names.py'
+             for k, line in enumerate(path.read_text().splitlines(), start=1)
+             if literal.search(line.split('#')[0])]
+    assert not found, '\n'.join(found)

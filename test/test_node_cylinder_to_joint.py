@@ -21,6 +21,8 @@ import backhoe_kinematics as bk
 from backhoe_kinematics.figure import stick_figure
 from backhoe_kinematics.node import CylinderToJoint
 from backhoe_kinematics.sensing import arm_state
+from backhoe_ros.names import (BUCKET_POSE, BUCKET_STATE, CYLINDER_STATE, DIAGNOSTICS,
+                               JOINT_STATES, MARKERS)
 from conftest import stroke_samples, wait_for
 
 
@@ -29,16 +31,16 @@ class Probe(Node):
 
     def __init__(self, context):
         super().__init__("probe", context=context)
-        self.pub = self.create_publisher(CylinderState, "/backhoe/cylinders/state", 10)
+        self.pub = self.create_publisher(CylinderState, CYLINDER_STATE.root, 10)
         self.joints, self.bucket, self.pose, self.markers, self.diags = {}, {}, {}, [], []
-        self.create_subscription(JointState, "/backhoe/joint_states",
+        self.create_subscription(JointState, JOINT_STATES.root,
                                  lambda m: self.joints.__setitem__(m.header.stamp.sec, m), 100)
-        self.create_subscription(BucketState, "/backhoe/bucket/state",
+        self.create_subscription(BucketState, BUCKET_STATE.root,
                                  lambda m: self.bucket.__setitem__(m.header.stamp.sec, m), 100)
-        self.create_subscription(PoseStamped, "/backhoe/bucket/pose",
+        self.create_subscription(PoseStamped, BUCKET_POSE.root,
                                  lambda m: self.pose.__setitem__(m.header.stamp.sec, m), 100)
-        self.create_subscription(MarkerArray, "/backhoe/markers", self.markers.append, 10)
-        self.create_subscription(DiagnosticArray, "/diagnostics",
+        self.create_subscription(MarkerArray, MARKERS.root, self.markers.append, 10)
+        self.create_subscription(DiagnosticArray, DIAGNOSTICS.name,
                                  lambda m: self.diags.append(m.status[0]), 100)
 
     def send(self, key, length, velocity=(0.0,) * 5, force=(0.0,) * 5):

@@ -13,21 +13,24 @@ from sensor_msgs.msg import JointState
 
 from backhoe_dynamics.node import DynamicsSim
 from backhoe_kinematics.node import CylinderToJoint
+from backhoe_ros.names import (BUCKET_LOAD, CYLINDER_COMMAND, CYLINDER_STATE, DIAGNOSTICS,
+                               in_namespace, JOINT_STATES, RESET_TERRAIN, SIM_JOINT_STATES,
+                               TERRAIN)
 from conftest import wait_for
 
 
 class Operator(Node):
     def __init__(self, context):
         super().__init__("operator", context=context)
-        self.pub = self.create_publisher(CylinderCommand, "/backhoe/cylinders/command", 10)
+        self.pub = self.create_publisher(CylinderCommand, CYLINDER_COMMAND.root, 10)
         self.states, self.truth, self.measured, self.diags = [], {}, {}, []
-        self.create_subscription(CylinderState, "/backhoe/cylinders/state", self.states.append, 100)
+        self.create_subscription(CylinderState, CYLINDER_STATE.root, self.states.append, 100)
         key = lambda m: (m.header.stamp.sec, m.header.stamp.nanosec)  # noqa: E731
-        self.create_subscription(JointState, "/backhoe/sim/joint_states",
+        self.create_subscription(JointState, SIM_JOINT_STATES.root,
                                  lambda m: self.truth.__setitem__(key(m), m), 100)
-        self.create_subscription(JointState, "/backhoe/joint_states",
+        self.create_subscription(JointState, JOINT_STATES.root,
                                  lambda m: self.measured.__setitem__(key(m), m), 100)
-        self.create_subscription(DiagnosticArray, "/diagnostics",
+        self.create_subscription(DiagnosticArray, DIAGNOSTICS.name,
                                  lambda m: self.diags.extend(m.status), 100)
 
     def command(self, length, velocity=(0.0,) * 5):
@@ -166,8 +169,8 @@ def test_the_terrain_and_the_load_are_published_and_a_reset_starts_over(rig):
 
     sim, _, op = rig
     loads, clouds = [], []
-    op.create_subscription(BucketLoad, "/backhoe/sim/bucket_load", loads.append, 10)
-    op.create_subscription(PointCloud2, "/backhoe/sim/terrain", clouds.append, 2)
+    op.create_subscription(BucketLoad, BUCKET_LOAD.root, loads.append, 10)
+    op.create_subscription(PointCloud2, TERRAIN.root, clouds.append, 2)
     ground = sim.params.soil.ground_height
 
     def heights(cloud):
@@ -185,7 +188,7 @@ def test_the_terrain_and_the_load_are_published_and_a_reset_starts_over(rig):
     n = len(clouds)
     assert wait_for(lambda: len(clouds) > n, timeout=60)
     assert heights(clouds[-1]).min() < ground - 0.01  # the cut shows
-    client = op.create_client(Trigger, "/backhoe/sim/reset_terrain")
+    client = op.create_client(Trigger, in_namespace("", RESET_TERRAIN))
     assert client.wait_for_service(timeout_sec=60)
     op.command(op.states[-1].length)  # hold where it is
     future = client.call_async(Trigger.Request())

@@ -14,6 +14,9 @@ from std_msgs.msg import Bool
 
 import backhoe_kinematics as bk
 from backhoe_dynamics.params import load_dynamics_params
+from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, DIAGNOSTICS, ESTOP,
+                               FORCE_FEEDBACK, GRADE, HAPTIC_ENABLE, HAPTIC_POSE, JOY,
+                               JOY_FEEDBACK, STATUS_TELEOP, TELEOP_TARGET)
 from backhoe_teleop.node import TeleopNode
 from conftest import wait_for
 
@@ -21,14 +24,14 @@ from conftest import wait_for
 class Stylus(Node):
     def __init__(self, context):
         super().__init__("stylus", context=context)
-        self.pose = self.create_publisher(PoseStamped, "/haptic/pose", 10)
-        self.enable = self.create_publisher(Bool, "/haptic/enable", 10)
-        self.estop = self.create_publisher(Bool, "/backhoe/estop", 10)
-        self.state = self.create_publisher(CylinderState, "/backhoe/cylinders/state", 10)
+        self.pose = self.create_publisher(PoseStamped, HAPTIC_POSE.root, 10)
+        self.enable = self.create_publisher(Bool, HAPTIC_ENABLE.root, 10)
+        self.estop = self.create_publisher(Bool, ESTOP.root, 10)
+        self.state = self.create_publisher(CylinderState, CYLINDER_STATE.root, 10)
         self.cmds, self.forces = [], []
-        self.create_subscription(CylinderCommand, "/backhoe/cylinders/command",
+        self.create_subscription(CylinderCommand, CYLINDER_COMMAND.root,
                                  lambda m: self.cmds.append((time.monotonic(), np.array(m.length))), 100)
-        self.create_subscription(WrenchStamped, "/haptic/force_feedback",
+        self.create_subscription(WrenchStamped, FORCE_FEEDBACK.root,
                                  lambda m: self.forces.append(np.array([m.wrench.force.x, m.wrench.force.y,
                                                                         m.wrench.force.z])), 100)
 
@@ -167,8 +170,8 @@ def test_a_pose_in_another_frame_is_refused_and_the_diagnostics_say_which(ros):
 
     node, st, y, msg = _rig(ros)
     said = []
-    st.create_subscription(DiagnosticArray, "/diagnostics", lambda m: said.extend(
-        s.message for s in m.status if s.name == "backhoe_teleop: teleop"), 10)
+    st.create_subscription(DiagnosticArray, DIAGNOSTICS.name, lambda m: said.extend(
+        s.message for s in m.status if s.name == STATUS_TELEOP), 10)
     _drive(st, msg, 0.4)
     assert node.last_hold is None and np.max(np.abs(st.cmds[-1][1] - y)) > 1e-3
     n = len(st.cmds)
@@ -214,9 +217,9 @@ class _Ear(Node):
     def __init__(self, context, name):
         super().__init__(name, context=context)
         self.poses = []
-        self.create_subscription(PoseStamped, "/haptic/pose", lambda m: self.poses.append(
+        self.create_subscription(PoseStamped, HAPTIC_POSE.root, lambda m: self.poses.append(
             (m.pose.position.x, m.pose.position.y, m.pose.position.z)), 100)
-        self.create_subscription(Bool, "/haptic/enable", lambda m: None, 10)
+        self.create_subscription(Bool, HAPTIC_ENABLE.root, lambda m: None, 10)
 
 
 def test_player_holds_the_start_pose_until_the_teleop_engages(ros):
@@ -239,7 +242,7 @@ def test_player_holds_the_start_pose_until_the_teleop_engages(ros):
     assert wait_for(lambda: len(teleop.poses) > 300, timeout=60)
     assert np.ptp(np.array(other.poses + teleop.poses), axis=0).max() < 1e-12
     n = len(teleop.poses)
-    targets = teleop.create_publisher(BucketState, "/backhoe/teleop/target", 10)
+    targets = teleop.create_publisher(BucketState, TELEOP_TARGET.root, 10)
     assert wait_for(lambda: targets.get_subscription_count() > 0, timeout=60)
     targets.publish(BucketState())
     assert wait_for(lambda: len(teleop.poses) > n + 400, timeout=60)  # 2 s of poses
@@ -291,9 +294,9 @@ def test_a_design_grade_set_while_running_floors_the_commands_and_is_drawn(ros):
     node, st, y, msg = _rig(ros)
     geom = node.geom
     markers, targets = [], []
-    st.create_subscription(BucketState, "/backhoe/teleop/target",
+    st.create_subscription(BucketState, TELEOP_TARGET.root,
                            lambda m: targets.append(m.tip_position.z), 100)
-    st.create_subscription(Marker, "/backhoe/teleop/grade", markers.append,
+    st.create_subscription(Marker, GRADE.root, markers.append,
                            QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
     assert wait_for(lambda: markers and markers[-1].action == Marker.DELETE)  # none yet
     tip_h = node.core.measured_target(load_dynamics_params("jd47").rest_pose)[1]
@@ -332,10 +335,10 @@ def test_levers_from_a_joy_with_the_deadman_on_it_and_the_soil_as_rumble(ros):
     gone stale holds, and poses drive nothing."""
     from sensor_msgs.msg import Joy, JoyFeedbackArray
 
-    node, st, y, msg = _rig(ros, mode="levers", deadman_topic="joy")
-    joy = st.create_publisher(Joy, "/joy", 10)
+    node, st, y, msg = _rig(ros, mode="levers", deadman_topic=JOY.name)
+    joy = st.create_publisher(Joy, JOY.root, 10)
     rumbles = []
-    st.create_subscription(JoyFeedbackArray, "/joy/set_feedback", rumbles.append, 10)
+    st.create_subscription(JoyFeedbackArray, JOY_FEEDBACK.root, rumbles.append, 10)
     assert wait_for(lambda: joy.get_subscription_count() > 0, timeout=60)
     assert wait_for(lambda: node.pub_rumble.get_subscription_count() > 0, timeout=60)
     button = node.core.pattern.deadman_button

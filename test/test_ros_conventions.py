@@ -6,6 +6,7 @@ from pathlib import Path
 import subprocess
 import sys
 
+from backhoe_ros.names import CLOCK, DIAGNOSTICS, JOINT_STATES, STATUS_KINEMATICS
 from conftest import wait_for
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
@@ -40,7 +41,7 @@ def test_two_namespaced_machines_side_by_side_without_cross_talk(ros):
     for ns in swing:
         probe.create_subscription(JointState, f'/{ns}/backhoe/joint_states',
                                   lambda m, ns=ns: heard[ns].append(m.position[0]), 100)
-    probe.create_subscription(JointState, '/backhoe/joint_states',
+    probe.create_subscription(JointState, JOINT_STATES.root,
                               lambda m: heard['root'].append(m.position[0]), 100)
     ros.start()
     procs = _start(ros, *commands)
@@ -132,10 +133,10 @@ def test_simulated_time_is_published_and_followed(ros):
     cylinder_to_joint with use_sim_time stamps its diagnostics on that clock."""
     clock, states, diags = [], [], []
     probe = ros.add(Node('probe', context=ros.context))
-    probe.create_subscription(Clock, '/clock', lambda m: clock.append(m.clock.sec + 1e-9 * m.clock.nanosec), 100)
-    probe.create_subscription(JointState, '/backhoe/joint_states',
+    probe.create_subscription(Clock, CLOCK.name, lambda m: clock.append(m.clock.sec + 1e-9 * m.clock.nanosec), 100)
+    probe.create_subscription(JointState, JOINT_STATES.root,
                               lambda m: states.append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec), 100)
-    probe.create_subscription(DiagnosticArray, '/diagnostics', lambda m: diags.append(
+    probe.create_subscription(DiagnosticArray, DIAGNOSTICS.name, lambda m: diags.append(
         (m.status[0].name, m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)), 100)
     ros.start()
     procs = _start(ros, ('backhoe_dynamics', 'dynamics_sim',
@@ -143,7 +144,7 @@ def test_simulated_time_is_published_and_followed(ros):
                    ('backhoe_kinematics', 'cylinder_to_joint',
                     ('--ros-args', '-p', 'use_sim_time:=true')))
     try:
-        kin = 'backhoe_kinematics: cylinder_to_joint'
+        kin = STATUS_KINEMATICS
         assert wait_for(lambda: len(states) > 50 and len(clock) > 50
                         and sum(n == kin for n, _ in diags) >= 2, timeout=90.0), \
             (len(states), len(clock), diags[-3:])

@@ -34,10 +34,11 @@ from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from backhoe_bag.bagfile import BagError, topic_messages, typed_reader  # noqa: E402
+from backhoe_ros.names import (CYLINDER_STATE, JOINT_STATES, SIM_BUCKET_STATE,  # noqa: E402
+                               SIM_JOINT_STATES)
 from ros2run import ros2_run, stop  # noqa: E402
 
-TRUTH, MEASURED = "/backhoe/sim/joint_states", "/backhoe/joint_states"
-BUCKET = "/backhoe/sim/bucket/state"
+TRUTH, MEASURED, BUCKET = SIM_JOINT_STATES.root, JOINT_STATES.root, SIM_BUCKET_STATE.root
 
 
 class Observer(Node):
@@ -113,7 +114,7 @@ def main() -> int:
         # (it looks for topics twice a second); generous limits, for a first start that
         # compiles the simulator's kernels on a busy machine.
         obs.listen({TRUTH: JointState, MEASURED: JointState})
-        recorded = ("/backhoe/cylinders/state", MEASURED)
+        recorded = (CYLINDER_STATE.root, MEASURED)
         if not _wait(lambda: all(obs.heard.values()) and all(
                 any(i.node_name == "backhoe_record" for i in obs.get_subscriptions_info_by_topic(t))
                 for t in recorded), procs, 120, spin):

@@ -24,6 +24,8 @@ import sys
 
 import backhoe_kinematics as bk
 from backhoe_kinematics.trajectory import digging_cycle
+from backhoe_ros.names import (BUCKET_LOAD, DIAGNOSTICS, FORCE_FEEDBACK, JOINT_STATES,
+                               OPERATOR_INTENT, SIM_BUCKET_STATE, STATUS_TELEOP, TELEOP_TARGET)
 from backhoe_teleop import load_teleop_params
 from backhoe_teleop.metrics import format_metrics, session_metrics, soil_contact
 import numpy as np
@@ -31,12 +33,11 @@ import numpy as np
 from .bagfile import BagError, topic_messages, typed_reader
 from .plot import add_grade_argument, parsed_grade
 
-TIP, TARGET = '/backhoe/sim/bucket/state', '/backhoe/teleop/target'
-FORCE = '/haptic/force_feedback'
-JOINTS, DIAG = '/backhoe/joint_states', '/diagnostics'
-LOAD = '/backhoe/sim/bucket_load'
-INTENT = '/backhoe/operator/intent'
-TELEOP_STATUS = 'backhoe_teleop: teleop'
+TIP, TARGET = SIM_BUCKET_STATE.root, TELEOP_TARGET.root
+FORCE = FORCE_FEEDBACK.root
+JOINTS, DIAG = JOINT_STATES.root, DIAGNOSTICS.name
+LOAD = BUCKET_LOAD.root
+INTENT = OPERATOR_INTENT.root
 
 
 def _stamp(m) -> float:
@@ -75,7 +76,7 @@ def read_series(bag: Path) -> dict:
             elif conn.topic == DIAG:
                 for st in m.status:
                     v = {kv.key: kv.value for kv in st.values}
-                    if st.name == TELEOP_STATUS and 'passivity_energy_min' in v:
+                    if st.name == STATUS_TELEOP and 'passivity_energy_min' in v:
                         cols['energy'].extend((_stamp(m), float(v['passivity_energy_min'])))
     out = {}
     for k, a in cols.items():

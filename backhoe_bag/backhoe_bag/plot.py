@@ -16,6 +16,8 @@ import sys
 import backhoe_kinematics as bk
 from backhoe_kinematics.figure import stick_figure
 from backhoe_kinematics.grade import DesignGrade
+from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, FORCE_FEEDBACK, JOINT_STATES,
+                               SIM_JOINT_STATES, TELEOP_TARGET, TERRAIN)
 import numpy as np
 
 from .bagfile import bag_topics, BagError, topic_messages, typed_reader
@@ -26,8 +28,8 @@ MAX_POINTS = 20000
 
 
 # The topics the plots draw; the others (markers, stylus poses, ...) are not decoded.
-PLOTTED = ('/backhoe/cylinders/state', '/backhoe/cylinders/command', '/haptic/force_feedback',
-           '/backhoe/joint_states', '/backhoe/sim/joint_states', '/backhoe/teleop/target')
+PLOTTED = (CYLINDER_STATE.root, CYLINDER_COMMAND.root, FORCE_FEEDBACK.root,
+           JOINT_STATES.root, SIM_JOINT_STATES.root, TELEOP_TARGET.root)
 
 
 def series(bag: Path, topics=None, max_points: int = MAX_POINTS) -> dict:
@@ -59,15 +61,15 @@ def plot(bag: Path, out: Path, geometry: str = 'jd47', ground: float | None = No
     written = []
     names = geom.cylinders.names
 
-    if '/backhoe/cylinders/state' in s:
-        t, ms = s['/backhoe/cylinders/state']
+    if CYLINDER_STATE.root in s:
+        t, ms = s[CYLINDER_STATE.root]
         y = np.array([m.length for m in ms])
         f = np.array([m.force for m in ms])
         fig, axes = plt.subplots(5, 1, sharex=True, figsize=(8, 10))
         for i, ax in enumerate(axes):
             ax.plot(t, y[:, i] * 1000, label='length')
-            if '/backhoe/cylinders/command' in s:
-                tc, mc = s['/backhoe/cylinders/command']
+            if CYLINDER_COMMAND.root in s:
+                tc, mc = s[CYLINDER_COMMAND.root]
                 ax.plot(tc, np.array([m.length for m in mc])[:, i] * 1000, '--', label='setpoint')
             for lim in (geom.cylinders.min_length[i], geom.cylinders.max_length[i]):
                 ax.axhline(lim * 1000, color='r', lw=0.8)
@@ -80,8 +82,8 @@ def plot(bag: Path, out: Path, geometry: str = 'jd47', ground: float | None = No
         fig, ax = plt.subplots(figsize=(8, 4))
         for i in range(5):
             ax.plot(t, f[:, i] / 1000, label=names[i])
-        if '/haptic/force_feedback' in s:
-            th, mh = s['/haptic/force_feedback']
+        if FORCE_FEEDBACK.root in s:
+            th, mh = s[FORCE_FEEDBACK.root]
             ax2 = ax.twinx()
             felt = [np.linalg.norm([m.wrench.force.x, m.wrench.force.y, m.wrench.force.z])
                     for m in mh]
@@ -94,8 +96,8 @@ def plot(bag: Path, out: Path, geometry: str = 'jd47', ground: float | None = No
         ax.set_title('cylinder forces')
         written.append(_save(fig, out / 'forces.png'))
 
-    joints_topic = ('/backhoe/joint_states' if '/backhoe/joint_states' in s
-                    else '/backhoe/sim/joint_states')
+    joints_topic = (JOINT_STATES.root if JOINT_STATES.root in s
+                    else SIM_JOINT_STATES.root)
     if joints_topic in s:
         t, ms = s[joints_topic]
         th = np.array([m.position for m in ms])
@@ -119,8 +121,8 @@ def plot(bag: Path, out: Path, geometry: str = 'jd47', ground: float | None = No
         for k in np.linspace(0, len(th) - 1, 6).astype(int):
             ax.plot(*side(stick_figure(geom, th[k])['joints'], th[k, 0]), 'o-', color='0.5',
                     lw=1, ms=3)
-        if '/backhoe/teleop/target' in s:
-            _, mt = s['/backhoe/teleop/target']
+        if TELEOP_TARGET.root in s:
+            _, mt = s[TELEOP_TARGET.root]
             pts = np.array([[m.tip_position.x, m.tip_position.y, m.tip_position.z] for m in mt])
             ax.plot(np.hypot(pts[:, 0], pts[:, 1]), pts[:, 2], 'g--', label='target')
         if ground is not None:
@@ -137,14 +139,11 @@ def plot(bag: Path, out: Path, geometry: str = 'jd47', ground: float | None = No
     return written
 
 
-TERRAIN = '/backhoe/sim/terrain'
-
-
 def terrain_clouds(bag: Path) -> list:
     """Return the first and the last terrain clouds of a bag, each (n, 3) m; [] if none."""
     with typed_reader(bag) as reader:
         first = last = None
-        for conn, _, raw in topic_messages(reader, (TERRAIN,)):
+        for conn, _, raw in topic_messages(reader, (TERRAIN.root,)):
             last = (conn, raw)
             first = first or last
         if first is None:

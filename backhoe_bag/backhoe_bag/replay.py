@@ -17,6 +17,7 @@ import sys
 import time
 
 from backhoe_ros.messages import message_class
+from backhoe_ros.names import CLOCK
 from backhoe_ros.plumbing import shutdown
 import rclpy
 from rclpy.duration import Duration
@@ -77,7 +78,7 @@ class Player(Node):
         if clock_hz > 0:
             from rosgraph_msgs.msg import Clock
 
-            self.clock_pub = self.create_publisher(Clock, '/clock', 10)
+            self.clock_pub = self.create_publisher(Clock, CLOCK.name, 10)
             self.clock_period = 1e9 / clock_hz
 
     def play(self, rate=1.0, loop=False, progress=False) -> int:

@@ -23,6 +23,9 @@ import time
 
 from backhoe_interfaces.msg import BucketLoad, BucketState, CylinderCommand, CylinderState
 import backhoe_kinematics as bk
+from backhoe_ros.names import (BUCKET_LOAD, CLOCK, CYLINDER_COMMAND, CYLINDER_STATE, DIAGNOSTICS,
+                               RESET_TERRAIN, SIM_BUCKET_STATE, SIM_JOINT_STATES, STATUS_SIM,
+                               TERRAIN)
 from backhoe_ros.plumbing import (declare, diagnostic_array, polled, queued, quiet_publisher,
                                   spin_node)
 from builtin_interfaces.msg import Time
@@ -91,19 +94,19 @@ class DynamicsSim(Node):
         self.rng = np.random.default_rng()
         self.sim_clock = self.time_scale != 1.0
 
-        self.pub_state = quiet_publisher(self, CylinderState, 'backhoe/cylinders/state', 100)
-        self.pub_joints = quiet_publisher(self, JointState, 'backhoe/sim/joint_states', 100)
-        self.pub_bucket = quiet_publisher(self, BucketState, 'backhoe/sim/bucket/state', 100)
-        self.pub_diag = quiet_publisher(self, DiagnosticArray, '/diagnostics', 10)
-        self.pub_clock = quiet_publisher(self, Clock, '/clock', 10) if self.sim_clock else None
-        self.pub_load = quiet_publisher(self, BucketLoad, 'backhoe/sim/bucket_load', 10)
-        self.pub_terrain = quiet_publisher(self, PointCloud2, 'backhoe/sim/terrain', 2)
+        self.pub_state = quiet_publisher(self, CylinderState, CYLINDER_STATE.name, 100)
+        self.pub_joints = quiet_publisher(self, JointState, SIM_JOINT_STATES.name, 100)
+        self.pub_bucket = quiet_publisher(self, BucketState, SIM_BUCKET_STATE.name, 100)
+        self.pub_diag = quiet_publisher(self, DiagnosticArray, DIAGNOSTICS.name, 10)
+        self.pub_clock = quiet_publisher(self, Clock, CLOCK.name, 10) if self.sim_clock else None
+        self.pub_load = quiet_publisher(self, BucketLoad, BUCKET_LOAD.name, 10)
+        self.pub_terrain = quiet_publisher(self, PointCloud2, TERRAIN.name, 2)
         # Taken at each tick, not a wake-up each (plumbing.polled): the physics uses the
         # newest command at a tick either way.
         self.sub_command = self.create_subscription(
-            CylinderCommand, 'backhoe/cylinders/command', self.on_command, COMMAND_DEPTH,
+            CylinderCommand, CYLINDER_COMMAND.name, self.on_command, COMMAND_DEPTH,
             callback_group=polled())
-        self.create_service(Trigger, 'backhoe/sim/reset_terrain', self.on_reset_terrain)
+        self.create_service(Trigger, RESET_TERRAIN, self.on_reset_terrain)
 
         self.sim_time = 0.0
         self.last_command_wall = None
@@ -262,7 +265,7 @@ class DynamicsSim(Node):
                   'refused': self.refused, 'valves': 'open' if active else 'closed',
                   'skipped_s': f'{self.skipped:.3f}', 'coarse_steps': self.coarse}
         self.pub_diag.publish(diagnostic_array(self.now(), level,
-                                               'backhoe_dynamics: dynamics_sim', message,
+                                               STATUS_SIM, message,
                                                f'sim/{self.geom.name}', values))
         self.last_refusal = None
 

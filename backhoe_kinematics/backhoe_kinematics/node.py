@@ -16,6 +16,8 @@ import sys
 import time
 
 from backhoe_interfaces.msg import BucketState, CylinderState
+from backhoe_ros.names import (BUCKET_POSE, BUCKET_STATE, CYLINDER_STATE, DIAGNOSTICS,
+                               JOINT_STATES, MARKERS, STATUS_KINEMATICS)
 from backhoe_ros.plumbing import declare, diagnostic_array, queued, quiet_publisher, spin_node
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Point, PoseStamped
@@ -59,12 +61,12 @@ class CylinderToJoint(Node):
                         '', 1, 10000, read_only=True)
         self.add_post_set_parameters_callback(self.on_parameters)
 
-        self.pub_joints = quiet_publisher(self, JointState, 'backhoe/joint_states', depth)
-        self.pub_bucket = quiet_publisher(self, BucketState, 'backhoe/bucket/state', depth)
-        self.pub_pose = quiet_publisher(self, PoseStamped, 'backhoe/bucket/pose', depth)
-        self.pub_markers = quiet_publisher(self, MarkerArray, 'backhoe/markers', 10)
-        self.pub_diag = quiet_publisher(self, DiagnosticArray, '/diagnostics', 10)
-        self.sub_state = self.create_subscription(CylinderState, 'backhoe/cylinders/state',
+        self.pub_joints = quiet_publisher(self, JointState, JOINT_STATES.name, depth)
+        self.pub_bucket = quiet_publisher(self, BucketState, BUCKET_STATE.name, depth)
+        self.pub_pose = quiet_publisher(self, PoseStamped, BUCKET_POSE.name, depth)
+        self.pub_markers = quiet_publisher(self, MarkerArray, MARKERS.name, 10)
+        self.pub_diag = quiet_publisher(self, DiagnosticArray, DIAGNOSTICS.name, 10)
+        self.sub_state = self.create_subscription(CylinderState, CYLINDER_STATE.name,
                                                   self.on_state, depth)
 
         js, bs, ps = JointState(), BucketState(), PoseStamped()
@@ -212,7 +214,7 @@ class CylinderToJoint(Node):
             if self.last_drop is not None:
                 values['last_drop_reason'] = self.last_drop[1]
             self.pub_diag.publish(diagnostic_array(
-                self.get_clock().now().to_msg(), level, 'backhoe_kinematics: cylinder_to_joint',
+                self.get_clock().now().to_msg(), level, STATUS_KINEMATICS,
                 message, f'backhoe/{self.geom.name}', values))
 
 

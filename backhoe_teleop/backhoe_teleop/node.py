@@ -39,6 +39,9 @@ import time
 from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
 import backhoe_kinematics as bk
 from backhoe_kinematics.grade import DesignGrade, MAX_SLOPE
+from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, DIAGNOSTICS, ESTOP,
+                               FORCE_FEEDBACK, GRADE, HAPTIC_ENABLE, HAPTIC_POSE, JOY,
+                               JOY_FEEDBACK, STATUS_TELEOP, TELEOP_TARGET)
 from backhoe_ros.plumbing import (declare, diagnostic_array, HeaderAndDoubles, queued,
                                   quiet_publisher, read_header_and_doubles, spin_node)
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -79,7 +82,6 @@ TUNABLES = {
 
 
 GRADE_REACH = (0.8, 3.2)  # m from the swing axis: the band of the grade drawn (the arm's reach)
-LEVERS = 'joy'  # the gamepad's topic in levers mode
 RUMBLE_PERIOD = 0.1  # s between two rumbles while driving the levers: a felt cue, not a force
 
 
@@ -120,10 +122,10 @@ class TeleopNode(Node):
             'another is refused (the machine holds)', read_only=True)
         self.refused_frame = None  # the frame of the last pose, if it was refused
         self.deadman_topic = declare(
-            self, 'deadman_topic', 'haptic/enable', 'the deadman: a std_msgs/Bool, or a '
-            f'sensor_msgs/Joy with deadman_button >= 0 or on {LEVERS}', read_only=True)
+            self, 'deadman_topic', HAPTIC_ENABLE.name, 'the deadman: a std_msgs/Bool, or a '
+            f'sensor_msgs/Joy with deadman_button >= 0 or on {JOY.name}', read_only=True)
         self.deadman_button = declare(self, 'deadman_button', -1, 'button of the Joy deadman '
-                                      f'(-1: the deadman is a Bool, on {LEVERS} the lever '
+                                      f'(-1: the deadman is a Bool, on {JOY.name} the lever '
                                       "pattern's button)", '', -1, 127, read_only=True)
         self.sticks = self.sticks_time = None  # levers mode: the last Joy's axes, when
         self.last_rumble = -math.inf
@@ -132,29 +134,29 @@ class TeleopNode(Node):
         # The passivity observer (J) and controller (N s/m), for /diagnostics: the last
         # value, the lowest and the most damping since the start.
         self.energy, self.energy_min, self.damping_max = 0.0, 0.0, 0.0
-        self.pub_cmd = quiet_publisher(self, CylinderCommand, 'backhoe/cylinders/command', 10)
-        self.pub_force = quiet_publisher(self, WrenchStamped, 'haptic/force_feedback', 10)
-        self.pub_target = quiet_publisher(self, BucketState, 'backhoe/teleop/target', 10)
-        self.pub_diag = quiet_publisher(self, DiagnosticArray, '/diagnostics', 10)
-        self.pub_grade = quiet_publisher(self, Marker, 'backhoe/teleop/grade', QoSProfile(
+        self.pub_cmd = quiet_publisher(self, CylinderCommand, CYLINDER_COMMAND.name, 10)
+        self.pub_force = quiet_publisher(self, WrenchStamped, FORCE_FEEDBACK.name, 10)
+        self.pub_target = quiet_publisher(self, BucketState, TELEOP_TARGET.name, 10)
+        self.pub_diag = quiet_publisher(self, DiagnosticArray, DIAGNOSTICS.name, 10)
+        self.pub_grade = quiet_publisher(self, Marker, GRADE.name, QoSProfile(
             depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))  # RViz sees it when it joins
         self.publish_grade()
         # 100 poses (0.1 s at 1 kHz) of queue: a moment's stall delays poses, loses none.
         sub_quiet = SubscriptionEventCallbacks(use_default_callbacks=False)
         sub = lambda kind, topic, cb, depth, raw=False: self.create_subscription(  # noqa: E731
             kind, topic, cb, depth, event_callbacks=sub_quiet, raw=raw)
-        self.sub_pose = sub(PoseStamped, 'haptic/pose', self.on_pose, 100, raw=True)
+        self.sub_pose = sub(PoseStamped, HAPTIC_POSE.name, self.on_pose, 100, raw=True)
         self._sub = sub
         self._joys = {}  # topic -> its Joy subscription
         self.pub_rumble = None
-        if self.deadman_button < 0 and self.deadman_topic != LEVERS:
+        if self.deadman_button < 0 and self.deadman_topic != JOY.name:
             sub(Bool, self.deadman_topic, self.on_enable, 10)
         else:
             self.hear_joy(self.deadman_topic)
         if self.params.mode == 'levers':
-            self.hear_joy(LEVERS)
-        sub(Bool, 'backhoe/estop', self.on_estop, 10)
-        sub(CylinderState, 'backhoe/cylinders/state', self.on_state, 10)
+            self.hear_joy(JOY.name)
+        sub(Bool, ESTOP.name, self.on_estop, 10)
+        sub(CylinderState, CYLINDER_STATE.name, self.on_state, 10)
         # The two 1 kHz outputs go out as bytes; the 100 Hz target as a message.
         self._cmd_bytes, self._force_bytes = HeaderAndDoubles(10), HeaderAndDoubles(6)
         self._target = BucketState()
@@ -194,7 +196,7 @@ class TeleopNode(Node):
             return SetParametersResult(successful=False, reason=str(exc))
         self.params = new
         if new.mode == 'levers':
-            self.hear_joy(LEVERS)
+            self.hear_joy(JOY.name)
         self.get_logger().info(f'parameters set: {values}')
         if any(name.startswith('grade.') for name in values):
             self.publish_grade()
@@ -231,13 +233,13 @@ class TeleopNode(Node):
         if topic in self._joys:
             return
         self._joys[topic] = self._sub(Joy, topic, lambda msg: self.on_joy(topic, msg), 10)
-        if topic == LEVERS:
-            self.pub_rumble = quiet_publisher(self, JoyFeedbackArray, f'{LEVERS}/set_feedback',
+        if topic == JOY.name:
+            self.pub_rumble = quiet_publisher(self, JoyFeedbackArray, JOY_FEEDBACK.name,
                                               10)
 
     def on_joy(self, topic: str, msg: Joy) -> None:
-        """Take a Joy: the levers' axes (on LEVERS), the deadman (on deadman_topic)."""
-        if topic == LEVERS:
+        """Take a Joy: the levers' axes (on JOY), the deadman (on deadman_topic)."""
+        if topic == JOY.name:
             self.sticks, self.sticks_time = list(msg.axes), time.monotonic()
         if topic == self.deadman_topic:
             self.on_deadman_button(msg)
@@ -398,7 +400,7 @@ class TeleopNode(Node):
         self.say_hold()
         level = DiagnosticStatus.OK if self.last_hold is None else DiagnosticStatus.WARN
         self.pub_diag.publish(diagnostic_array(
-            self.get_clock().now().to_msg(), level, 'backhoe_teleop: teleop',
+            self.get_clock().now().to_msg(), level, STATUS_TELEOP,
             'driving' if self.last_hold is None else f'holding: {self.last_hold}',
             f'teleop/{self.geom.name}', {
                 'enable': self.enable, 'estop': self.estop,

@@ -36,6 +36,8 @@ import time
 
 from backhoe_interfaces.msg import BucketState
 from backhoe_kinematics.trajectory import digging_cycle
+from backhoe_ros.names import (BUCKET_STATE, FORCE_FEEDBACK, HAPTIC_ENABLE, HAPTIC_POSE,
+                               OPERATOR_INTENT, TELEOP_TARGET)
 from backhoe_ros.plumbing import declare, polled, queued, spin_node
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 import numpy as np
@@ -99,25 +101,25 @@ class HapticPlayer(Node):
                 watcher = RateIntent if mode == 'rate' else HybridIntent
                 intent = self.watching = watcher(self.params, self.cycle, op)
                 self.sub_bucket = self.create_subscription(
-                    BucketState, 'backhoe/bucket/state', self._on_bucket, DEPTH,
+                    BucketState, BUCKET_STATE.name, self._on_bucket, DEPTH,
                     callback_group=self.polled)
             self.operator = Operator(op, intent, self.cycle.duration,
                                      None if self.watching is None else self.watching.pace)
             self.sub_force = self.create_subscription(
-                WrenchStamped, 'haptic/force_feedback', self._on_force, DEPTH,
+                WrenchStamped, FORCE_FEEDBACK.name, self._on_force, DEPTH,
                 callback_group=self.polled)
         self.last_tick = None
         self.finished_at = None  # when the cycle's end was reached (closed loop)
-        self.pub_pose = self.create_publisher(PoseStamped, 'haptic/pose', 10)
-        self.pub_enable = self.create_publisher(Bool, 'haptic/enable', 10)
+        self.pub_pose = self.create_publisher(PoseStamped, HAPTIC_POSE.name, 10)
+        self.pub_enable = self.create_publisher(Bool, HAPTIC_ENABLE.name, 10)
         # What the operator means the bucket to do, at 100 Hz, for metrics' tip vs intent.
-        self.pub_intent = self.create_publisher(BucketState, 'backhoe/operator/intent', 10)
+        self.pub_intent = self.create_publisher(BucketState, OPERATOR_INTENT.name, 10)
         self._intent = BucketState()
         self._intent.header.frame_id = 'backhoe_base'
         self.next_intent = 0.0
         self.engaged = False  # a target from the teleop heard: it has anchored
         self.sub_target = self.create_subscription(
-            BucketState, 'backhoe/teleop/target', self._on_target, 10, callback_group=self.polled)
+            BucketState, TELEOP_TARGET.name, self._on_target, 10, callback_group=self.polled)
         self.wait_until = time.monotonic() + self.wait_timeout
         self.exit_code = 0
         self.listening = not self.wait_for
