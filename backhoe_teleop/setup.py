@@ -23,6 +23,7 @@ setup(
     entry_points={
         'console_scripts': [
             'teleop = backhoe_teleop.node:main',
+            'link = backhoe_teleop.link_node:main',
             'haptic_player = backhoe_teleop.player:main',
         ],
     },

@@ -72,7 +72,11 @@ OPERATOR_INTENT = Topic('backhoe/operator/intent', 'backhoe_interfaces/msg/Bucke
 DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
 CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock')
 
+# The machine's side of a link (backhoe_teleop link): the namespace its topics are in.
+MACHINE_SIDE = 'machine'
+
 # The names the nodes' statuses carry on /diagnostics.
 STATUS_TELEOP = 'backhoe_teleop: teleop'
+STATUS_LINK = 'backhoe_teleop: link'
 STATUS_SIM = 'backhoe_dynamics: dynamics_sim'
 STATUS_KINEMATICS = 'backhoe_kinematics: cylinder_to_joint'
