@@ -299,6 +299,19 @@ def rendered_magnitude(params: TeleopParams, F: float, Fc: float) -> float:
     return params.digging_scale * Fc * math.log1p(F / Fc)
 
 
+def reading_time(received: float, late: float, horizon: float) -> float:
+    """
+    Return when a reading of the machine was taken (s, in the receiver's clock).
+
+    received: when it came; late: how late its stamp says it is (the receiver's clock
+    less the stamp, s), which counts only up to horizon (prediction_horizon, over which
+    the machine's pose is predicted) and never below 0.  A link's steady delay, or a
+    sender whose clock is off, shifts a reading's age by at most that: what holds the
+    machine is a gap in the readings (state_timeout), not their delay.
+    """
+    return received - min(max(late, 0.0), horizon)
+
+
 def _clip(x: float, lo: float, hi: float) -> float:
     return lo if x < lo else hi if x > hi else x
 

@@ -55,8 +55,8 @@ from sensor_msgs.msg import Joy, JoyFeedback, JoyFeedbackArray
 from std_msgs.msg import Bool
 from visualization_msgs.msg import Marker
 
-from .core import (AXES, load_teleop_params, MODES, stylus_pitch, target_to_pose, Teleop,
-                   to_device, to_driver)
+from .core import (AXES, load_teleop_params, MODES, reading_time, stylus_pitch,
+                   target_to_pose, Teleop, to_device, to_driver)
 
 # The tunables: ROS parameter -> (TeleopParams field, description, unit, range).
 TUNABLES = {
@@ -258,17 +258,11 @@ class TeleopNode(Node):
             self.control()  # hold now, not at the next pose
 
     def on_state(self, msg: CylinderState) -> None:
-        """
-        Take a reading, and when it was taken: received, less how late its stamp says it is.
-
-        The lateness (this node's clock against the stamp) counts at most
-        prediction_horizon and never below 0, so a driver whose clock is not this
-        machine's shifts the reading's age by no more than that.
-        """
+        """Take a reading, and when it was taken (:func:`backhoe_teleop.core.reading_time`)."""
         self.state = (np.array(msg.length), np.array(msg.force), np.array(msg.velocity))
         stamp = msg.header.stamp
         late = self.get_clock().now().nanoseconds * 1e-9 - (stamp.sec + stamp.nanosec * 1e-9)
-        self.state_time = time.monotonic() - min(max(late, 0.0), self.params.prediction_horizon)
+        self.state_time = reading_time(time.monotonic(), late, self.params.prediction_horizon)
 
     def on_pose(self, raw: bytes) -> None:
         """
