@@ -14,11 +14,12 @@ from backhoe_dynamics.params import load_dynamics_params
 from backhoe_dynamics.sim import Command, Simulator
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params, Teleop
-from backhoe_teleop.core import Output, target_to_pose
+from backhoe_teleop.core import Output, reading_time, target_to_pose
 from backhoe_teleop.hand import (HybridIntent, load_operator_params, Operator, PositionIntent,
                                  RateIntent)
 from backhoe_teleop.lever_operator import LeverOperator, N_AXES
 from backhoe_teleop.levers import load_lever_pattern
+from backhoe_teleop.link import DelayLine, LinkSettings, one_way
 from backhoe_teleop.metrics import session_metrics, soil_contact
 
 DT = 1e-3
@@ -35,20 +36,30 @@ LINGER = 1.0
 @dataclasses.dataclass(frozen=True)
 class Transport:
     """
-    Rates and delays between the parts, in s; the default is lockstep (every step, none).
+    Rates and links between the parts, in s; the default is lockstep (every step, none).
 
-    state_period: the simulator's readings (1 / its publish rate); state_delay: a reading
-    reaches the teleop this late; pose_period: the teleop steps, and its force reaches
-    the device, once per stylus pose; command_delay: a command reaches the simulator this
-    late; see_delay: the rate-mode operator sees the bucket this late (one reading in
-    each state_period).
+    state_period: the simulator's readings (1 / its publish rate); to_operator: the link
+    a reading crosses to the teleop (backhoe_teleop.link: delay, jitter, loss, in order);
+    pose_period: the teleop steps, and its force reaches the device, once per stylus
+    pose; to_machine: the link a command crosses to the simulator; see_delay: the
+    operator watching (rate, hybrid and levers) sees the machine this late (one reading
+    in each state_period); outage: the links lose everything sent from and to then.
+    A reading's time is the teleop node's (core.reading_time): when it came, less its
+    lateness up to prediction_horizon.
     """
 
     state_period: float = DT
-    state_delay: float = 0.0
+    to_operator: LinkSettings = LinkSettings()
     pose_period: float = DT
-    command_delay: float = 0.0
+    to_machine: LinkSettings = LinkSettings()
     see_delay: float = 0.0
+    outage: tuple | None = None  # (from, to) s: the link down both ways
+
+    @classmethod
+    def through(cls, round_trip: float) -> 'Transport':
+        """Lockstep rates through a link of that round trip (s; link.one_way each way)."""
+        way = one_way(round_trip)
+        return cls(to_operator=way, to_machine=way, see_delay=way.delay)
 
 
 # The five-process demo's on a loaded 2-core machine (tools/demo.py: readings at 200 Hz,
@@ -56,8 +67,8 @@ class Transport:
 # and the stylus' poses come at half their rate or less, so every message of the loop
 # waits for its process; the kinematics node's bucket state, which the operator sees,
 # takes one process more.
-DEMO = Transport(state_period=0.005, state_delay=0.03, pose_period=0.004,
-                 command_delay=0.02, see_delay=0.1)
+DEMO = Transport(state_period=0.005, to_operator=LinkSettings(delay=0.03), pose_period=0.004,
+                 to_machine=LinkSettings(delay=0.02), see_delay=0.1)
 
 
 PAD_PERIOD = 0.02  # s: a gamepad's Joys (joy_node's autorepeat at 50 Hz)
@@ -108,6 +119,7 @@ class Run:
     phase: np.ndarray  # (n,) s of the cycle's nominal time (levers: the waypoint's index)
     load: np.ndarray  # (n,) kg in the bucket
     dumped: np.ndarray  # (n,) m^3 poured out of the bucket so far
+    hold: np.ndarray  # (n,) str: why the teleop held at that step ('' while driving)
     pump_power: np.ndarray  # (n,) W, the pump's (Simulator.pump_power)
     sim: object = None  # the simulator at the end
 
@@ -145,24 +157,35 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
     n = int(round((duration or cycles * 1.5 * cycle.duration + 1.0) / DT))
     left = cycles
     rec = {k: [] for k in ('tip', 'target', 'stylus', 'force', 'soil', 'rendered_soil',
-                           'energy', 'damping', 'phase', 'load', 'dumped', 'pump_power')}
+                           'energy', 'damping', 'phase', 'load', 'dumped', 'pump_power',
+                           'hold')}
     every = {name: max(1, round(getattr(transport, name) / DT))
              for name in ('state_period', 'pose_period')}
     if levers is not None:
         every['pose_period'] = round(LEVER_PERIOD / DT)
-    readings, seen, commands = deque(), deque(), deque()  # (time sent, what) in flight
+    # In flight: (time sent, what).  The links' draws are seeded: a run repeats.
+    readings = DelayLine(transport.to_operator, seed=1)
+    commands = DelayLine(transport.to_machine, seed=2)
+    seen = deque()
     reading = out = None
     for k in range(n):
         t = k * DT
+        if transport.outage is not None:
+            up = not transport.outage[0] <= t < transport.outage[1]
+            for line in (readings, commands):
+                if line.settings.connected != up:
+                    line.settings = dataclasses.replace(line.settings, connected=up)
         y, yd, f, F_soil = sim.readout()
         if k % every['state_period'] == 0:
-            readings.append((t, (y.copy(), f.copy(), yd.copy())))
+            readings.put(t, (t, (y.copy(), f.copy(), yd.copy())))
             if watching is not None:
                 seen.append((t, core.measured_target(sim.theta)))
             elif levers is not None:
                 seen.append((t, (sim.theta, y.copy())))
-        while readings and readings[0][0] + transport.state_delay <= t + 1e-9:
-            reading = readings.popleft()
+        arrived = readings.due(t + 1e-9)
+        if arrived:
+            sent, what = arrived[-1]
+            reading = (reading_time(t, t - sent, tp.prediction_horizon), what)
         while seen and seen[0][0] + transport.see_delay <= t + 1e-9:
             (watching or levers).see(seen.popleft()[1])
         pos, pitch = hand.step(t, DT)
@@ -172,10 +195,10 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
             else:
                 out = core.step_levers(t, hand.axes, t, True, False, reading[1], reading[0])
             if out.length is not None:
-                commands.append((t, Command(out.length, out.velocity)))
+                commands.put(t, Command(out.length, out.velocity))
             hand.receive(t, out.wrench)
-        while commands and commands[0][0] + transport.command_delay <= t + 1e-9:
-            sim.set_command(commands.popleft()[1])
+        for command in commands.due(t + 1e-9):
+            sim.set_command(command)
         sim.step(DT)
         if out is None:  # the teleop has heard no reading yet: nothing sent
             out = Output(None, np.zeros(5), np.zeros(3), None, 'no cylinder state')
@@ -192,6 +215,7 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
         rec['load'].append(sim.model.payload)
         rec['dumped'].append(sim.terrain.bucket_load().dumped)
         rec['pump_power'].append(sim.pump_power(yd))
+        rec['hold'].append(out.hold or '')
         if hand.done and left > 0:
             left -= 1
             if left:

@@ -155,3 +155,30 @@ def test_a_cycle_along_a_design_grade_leaves_its_floor_on_the_grade():
     assert g['over_dig_m'] <= 0.01
     assert g['under_dig_m'] <= 0.03 and g['cut_length_m'] >= 0.3
     assert run.dumped[-1] > 0.03  # it still dug
+
+
+def test_a_late_link_is_no_fault_and_one_that_drops_holds_then_resumes():
+    """Position mode through the link (link.one_way) of 400 ms round trip, with its jitter
+    and loss: once driving, the teleop never holds, and the cycle ends.  The link down both
+    ways for 0.8 s in the drag: the teleop holds ('cylinder state too old') within
+    state_timeout of the last reading that crossed, and drives on when they come again."""
+    from lockstep import Transport
+
+    slow = Transport.through(0.4)
+    run = closed_loop(force_delay=0.002, transport=slow, until_done=True,
+                      duration=3.0 * CYCLE.duration)
+    driving = np.flatnonzero(run.hold == '')
+    holds = set(run.hold[driving[0]:])
+    print(f'400 ms: holds after the start {holds - {""}}, cycle done at {run.t[-1]:.1f} s, '
+          f'{run.dumped[-1] * 1e3:.0f} L')
+    assert holds == {''} and run.phase[-1] >= CYCLE.duration
+    down = dataclasses.replace(slow, outage=(10.0, 10.8))
+    run = closed_loop(force_delay=0.002, transport=down, duration=13.0)
+    held = np.flatnonzero(run.hold == 'cylinder state too old')
+    last_in = 10.0 + slow.to_operator.delay + slow.to_operator.jitter  # at the latest
+    print(f'0.8 s down: held {run.t[held[0]]:.3f}..{run.t[held[-1]]:.3f} s, other holds '
+          f'{set(run.hold[driving[0]:]) - {"", "cylinder state too old"}}')
+    assert held.size and run.t[held[0]] <= last_in + TELEOP.state_timeout + 2 * DT
+    assert run.t[held[-1]] <= 10.8 + last_in - 10.0 + 2 * DT  # the first reading back
+    assert set(run.hold[driving[0]:]) == {'', 'cylinder state too old'}
+    assert run.t[held[-1]] < run.t[-1] - 1.0  # and drives on
