@@ -115,3 +115,23 @@ def test_the_cut_s_floor_against_a_design_grade():
     m = session_metrics((t, path), None, None, 3.3, grade=grade)
     assert m["over_dig_m"] == pytest.approx(0.008)
     assert session_metrics((t, path), None, None, 3.3)["over_dig_m"] is None
+
+
+def test_a_links_delay_and_loss_from_the_times_on_its_two_sides():
+    from backhoe_teleop.metrics import link_figures
+
+    rng = np.random.default_rng(2)
+    stamps = np.arange(1000) * 0.002
+    sent = stamps + 5.0  # the bag has each on the sending side 5 s after its stamp
+    delay = 0.05 + 0.005 * rng.uniform(-1, 1, 1000)
+    kept = rng.uniform(size=1000) > 0.02
+    kept[[10, 11, 12]] = False
+    f = link_figures((stamps, sent), (stamps[kept], (sent + delay)[kept]))
+    assert f['lost_share'] == pytest.approx(1 - kept.mean())
+    assert f['delay_median_s'] == pytest.approx(np.median(delay[kept]))
+    assert f['delay_max_s'] == pytest.approx(delay[kept].max())
+    assert 0.045 <= f['delay_p99_s'] <= 0.055
+    # A stamp the sending side never had is no delay: all lost, no delay known.
+    f = link_figures((stamps, sent), (np.array([99.0]), np.array([1.0])))
+    assert f['delay_median_s'] is None and f['lost_share'] == 1.0
+    assert link_figures(([], []), ([], []))['lost_share'] is None

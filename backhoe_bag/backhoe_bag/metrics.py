@@ -10,7 +10,9 @@ backhoe/sim/bucket_load).  The tip is the simulator's (backhoe/sim/bucket/state)
 else the kinematics node's joints through the forward kinematics (a real machine's
 bag); in the soil: the simulator's soil force is non-zero, else the tip is below
 ``--ground``.  ``--grade HEIGHT SLOPE`` (m, rad): the cut's floor against that design
-grade, over-dig and under-dig.  Printed, and written as JSON (``--json``, default
+grade, over-dig and under-dig.  A session through ``backhoe_teleop link`` (its default
+topics): each direction's one-way delay and the share it lost, from the messages'
+times in the bag on its two sides.  Printed, and written as JSON (``--json``, default
 <bag>/../<bag>.metrics.json).
 The figures are :func:`backhoe_teleop.metrics.session_metrics`'s.
 """
@@ -24,10 +26,12 @@ import sys
 
 import backhoe_kinematics as bk
 from backhoe_kinematics.trajectory import digging_cycle
-from backhoe_ros.names import (BUCKET_LOAD, DIAGNOSTICS, FORCE_FEEDBACK, JOINT_STATES,
-                               OPERATOR_INTENT, SIM_BUCKET_STATE, STATUS_TELEOP, TELEOP_TARGET)
+from backhoe_ros.names import (BUCKET_LOAD, CYLINDER_COMMAND, CYLINDER_STATE, DIAGNOSTICS,
+                               FORCE_FEEDBACK, JOINT_STATES, MACHINE_SIDE, OPERATOR_INTENT,
+                               SIM_BUCKET_STATE, STATUS_TELEOP, TELEOP_TARGET)
 from backhoe_teleop import load_teleop_params
-from backhoe_teleop.metrics import format_metrics, session_metrics, soil_contact
+from backhoe_teleop.metrics import (format_metrics, link_figures, session_metrics,
+                                    soil_contact)
 import numpy as np
 
 from .bagfile import BagError, topic_messages, typed_reader
@@ -38,6 +42,10 @@ FORCE = FORCE_FEEDBACK.root
 JOINTS, DIAG = JOINT_STATES.root, DIAGNOSTICS.name
 LOAD = BUCKET_LOAD.root
 INTENT = OPERATOR_INTENT.root
+# A link's two sides (ros2 run backhoe_teleop link, its default topics and namespaces):
+# direction -> (the topic it takes, the topic it gives).
+LINKS = {'to_operator': (CYLINDER_STATE.under(MACHINE_SIDE), CYLINDER_STATE.root),
+         'to_machine': (CYLINDER_COMMAND.root, CYLINDER_COMMAND.under(MACHINE_SIDE))}
 
 
 def _stamp(m) -> float:
@@ -53,12 +61,17 @@ def read_series(bag: Path) -> dict:
     """
     widths = {'tip': 3, 'soil': 3, 'target': 3, 'force': 3, 'joints': 4, 'energy': 1,
               'load': 2, 'intent': 3}
+    sides = {topic for ends in LINKS.values() for topic in ends}
+    widths.update(dict.fromkeys(sides, 1))  # (stamp, the time the bag has it)
     cols = {k: array('d') for k in widths}
     with typed_reader(bag) as reader:
-        topics = (TIP, TARGET, FORCE, JOINTS, DIAG, LOAD, INTENT)
-        for conn, _, raw in topic_messages(reader, topics):
+        has_link = any(c.topic == LINKS['to_operator'][0] for c in reader.connections)
+        topics = (TIP, TARGET, FORCE, JOINTS, DIAG, LOAD, INTENT, *(sides if has_link else ()))
+        for conn, time_ns, raw in topic_messages(reader, topics):
             m = reader.deserialize(raw, conn.msgtype)
-            if conn.topic == TIP:
+            if conn.topic in sides:
+                cols[conn.topic].extend((_stamp(m), time_ns * 1e-9))
+            elif conn.topic == TIP:
                 p, f = m.tip_position, m.tip_force
                 cols['tip'].extend((_stamp(m), p.x, p.y, p.z))
                 cols['soil'].extend((_stamp(m), f.x, f.y, f.z))
@@ -104,9 +117,13 @@ def bag_metrics(bag: Path, teleop: str = 'touch_jd47', ground: float | None = No
     energy = (s['energy'][0], s['energy'][1][:, 0]) if len(s['energy'][0]) else None
     # An operator's intent is haptic_player's: it plays the report's digging cycle.
     waypoints = digging_cycle().waypoint_tips() if len(s['intent'][0]) else None
-    return session_metrics(tip if len(tip[0]) else None, s['target'], s['force'],
-                           params.max_force, in_soil=in_soil, energy=energy, load=s['load'],
-                           intent=s['intent'], waypoints=waypoints, grade=grade)
+    m = session_metrics(tip if len(tip[0]) else None, s['target'], s['force'],
+                        params.max_force, in_soil=in_soil, energy=energy, load=s['load'],
+                        intent=s['intent'], waypoints=waypoints, grade=grade)
+    if len(s[LINKS['to_operator'][0]][0]):  # the session ran through a link
+        m['link'] = {way: link_figures(*((s[k][0], s[k][1][:, 0]) for k in ends))
+                     for way, ends in LINKS.items()}
+    return m
 
 
 def main(argv=None) -> int:

@@ -154,6 +154,30 @@ def r_squared(observed, predicted) -> float:
     return 1.0 - float(np.sum((o - p) ** 2)) / spread if spread > 0 else math.nan
 
 
+def link_figures(sent, received) -> dict:
+    """
+    Return one direction of a link's figures: its one-way delay (s) and the share lost.
+
+    sent, received: (stamps, times) of the messages on the two sides, each stamp one
+    message's (the link never changes one), times when each side had it, on one clock.
+    The delay of each message received is its time there less its time sent.
+    """
+    s_stamp, s_time = (np.asarray(a, dtype=float) for a in sent)
+    r_stamp, r_time = (np.asarray(a, dtype=float) for a in received)
+    d = np.zeros(0)
+    if len(s_stamp) and len(r_stamp):
+        order = np.argsort(s_stamp, kind='stable')
+        keys = s_stamp[order]
+        i = np.clip(np.searchsorted(keys, r_stamp), 0, len(keys) - 1)
+        found = keys[i] == r_stamp
+        d = r_time[found] - s_time[order][i[found]]
+    if not len(d):  # nothing came through (1: all lost), or nothing was sent (None)
+        return {'delay_median_s': None, 'delay_p99_s': None, 'delay_max_s': None,
+                'lost_share': 1.0 if len(s_stamp) else None}
+    return {'delay_median_s': float(np.median(d)), 'delay_p99_s': float(np.percentile(d, 99)),
+            'delay_max_s': float(d.max()), 'lost_share': float(1.0 - len(d) / len(s_stamp))}
+
+
 def format_metrics(m: dict) -> str:
     """Return the figures as text, one per line, in mm, s, N and J."""
     def mm(v):
@@ -167,6 +191,9 @@ def format_metrics(m: dict) -> str:
 
     def pct(v):
         return 'n/a' if v is None else f'{v * 100:.1f} %'
+
+    def ms(v):
+        return 'n/a' if v is None else f'{v * 1e3:.1f} ms'
 
     return '\n'.join([
         f"tip vs target: RMS {mm(m['tip_target_rms_m'])}, max {mm(m['tip_target_max_m'])} "
@@ -187,4 +214,7 @@ def format_metrics(m: dict) -> str:
         f"{num(m['soil_moved_per_hour_m3'], 'm^3/h')}",
     ] + ([] if m.get('over_dig_m') is None else [
         f"design grade: over-dig {mm(m['over_dig_m'])} at most, under-dig {mm(m['under_dig_m'])} "
-        f"at most over the cut's {mm(m['cut_length_m'])}"]))
+        f"at most over the cut's {mm(m['cut_length_m'])}"]) + [
+        f"link {way}: one way median {ms(f['delay_median_s'])}, p99 {ms(f['delay_p99_s'])}, "
+        f"max {ms(f['delay_max_s'])}; lost {pct(f['lost_share'])}"
+        for way, f in m.get('link', {}).items()])
