@@ -7,7 +7,8 @@ digs the report's cycle through a simulated hand on the stylus (the loop closed:
 feels the force fed back).  At the end it stops them cleanly, prints the session's
 figures from the bag (``backhoe_bag metrics``: tracking, cycle time, force, passivity)
 and how the kinematics node agreed with the simulator's ground truth, and writes the
-plots next to the bag.
+plots next to the bag.  With ``LINK=s`` (``--link``) a sixth, backhoe_teleop link, puts a
+network of that round trip between the machine's side and the operator's.
 Everything goes under demo_output/ (the bag in demo_output/bag/, the plots beside it),
 replacing the last run's.  Ctrl-C at any moment stops every process cleanly; the bag
 it leaves reads.  Everything on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).
@@ -34,8 +35,9 @@ from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from backhoe_bag.bagfile import BagError, topic_messages, typed_reader  # noqa: E402
-from backhoe_ros.names import (CYLINDER_STATE, JOINT_STATES, SIM_BUCKET_STATE,  # noqa: E402
-                               SIM_JOINT_STATES)
+from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, JOINT_STATES,  # noqa: E402
+                               MACHINE_SIDE, SIM_BUCKET_STATE, SIM_JOINT_STATES)
+from backhoe_teleop.link import one_way  # noqa: E402
 from ros2run import ros2_run, stop  # noqa: E402
 
 TRUTH, MEASURED, BUCKET = SIM_JOINT_STATES.root, JOINT_STATES.root, SIM_BUCKET_STATE.root
@@ -83,6 +85,9 @@ def main() -> int:
                     default=float(os.environ.get("DELAY", "-1")),
                     help="s from the teleop's force to the simulated device's motor, added "
                          "to DDS's (env DELAY; default the operator file's)")
+    ap.add_argument("--link", type=float, default=float(os.environ.get("LINK", "0")),
+                    help="s of round trip through backhoe_teleop link (each way as "
+                         "backhoe_teleop.link.one_way; env LINK; 0: no link node)")
     ap.add_argument("--mode", choices=("position", "rate", "hybrid"),
                     default=os.environ.get("MODE", "position"),
                     help="the teleop's mapping mode, and the operator's (env MODE)")
@@ -91,11 +96,18 @@ def main() -> int:
     args.out.mkdir(parents=True)
     out = args.out / "bag"
     print(f"demo: one digging cycle on the simulated JD 47 through the haptic teleop "
-          f"({args.mode} mode), bag {out}, ROS_DOMAIN_ID {args.domain}")
+          f"({args.mode} mode), bag {out}, ROS_DOMAIN_ID {args.domain}"
+          + (f", through a link of {args.link * 1e3:.0f} ms round trip" if args.link > 0 else ""))
     quiet = dict(domain_id=args.domain, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    # Through a link, the machine's side of it is MACHINE_SIDE: the two topics that cross.
+    # The simulator's ground truth stays in the root, for the figures (nothing of the
+    # machine's would carry it).
+    crossing = [] if args.link <= 0 else [
+        arg for t in (CYLINDER_STATE, CYLINDER_COMMAND)
+        for arg in ("-r", f"{t.name}:={t.under(MACHINE_SIDE)}")]
     procs = {
         "dynamics_sim": ros2_run("backhoe_dynamics", "dynamics_sim", "--ros-args", "-p",
-                                 f"publish_rate:={args.sensor_rate}", **quiet),
+                                 f"publish_rate:={args.sensor_rate}", *crossing, **quiet),
         "cylinder_to_joint": ros2_run("backhoe_kinematics", "cylinder_to_joint", **quiet),
         "teleop": ros2_run("backhoe_teleop", "teleop", "--ros-args", "-p", f"mode:={args.mode}",
                            **quiet),
@@ -103,6 +115,13 @@ def main() -> int:
                            "-p", "compression:=zstd", domain_id=args.domain,
                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True),
     }
+    if args.link > 0:
+        way = one_way(args.link)
+        settings = [arg for d in ("to_operator", "to_machine")
+                    for k in ("delay", "jitter", "loss")
+                    for arg in ("-p", f"{d}.{k}:={getattr(way, k)}")]
+        procs["link"] = ros2_run("backhoe_teleop", "link", "--ros-args", "-p",
+                                 f"machine_namespace:={MACHINE_SIDE}", *settings, **quiet)
     rclpy.init(domain_id=args.domain)
     obs = Observer()
     executor = SingleThreadedExecutor()
@@ -132,7 +151,8 @@ def main() -> int:
     except KeyboardInterrupt:
         interrupted = True
     finally:
-        for name in ("haptic_player", "record", "teleop", "cylinder_to_joint", "dynamics_sim"):
+        for name in ("haptic_player", "record", "teleop", "cylinder_to_joint", "link",
+                     "dynamics_sim"):
             if name in procs:
                 codes[name] = stop(procs[name])
         executor.shutdown()
