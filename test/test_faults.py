@@ -26,7 +26,7 @@ import backhoe_kinematics as bk
 from backhoe_dynamics.params import load_dynamics_params
 from backhoe_kinematics.parameters import params_path
 from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, DIAGNOSTICS, FORCE_FEEDBACK,
-                               HAPTIC_ENABLE, HAPTIC_POSE)
+                               HAPTIC_ENABLE, HAPTIC_POSE, MACHINE_SIDE)
 from backhoe_teleop import load_teleop_params
 from conftest import wait_for
 
@@ -278,6 +278,63 @@ def test_simulator_gone_the_teleop_stops_and_drives_again_on_the_next_press(ros,
         assert wait_for(lambda: len(b.cmd) > n + 50 and b.said("teleop", "driving", d), timeout=60)
         assert np.max(np.abs(b.cmd[-1] - b.state[-1])) < 5e-3  # from where the machine is
         assert _inside_the_strokes(b.cmd)
+
+
+def test_a_link_that_drops_holds_the_machine_and_the_loop_resumes_on_the_next_press(ros):
+    """The machine's side (MACHINE_SIDE) through the link node at 200 ms round trip with
+    jitter and loss: no hold while it is up; down both ways past state_lost_timeout, the
+    teleop stops commanding and the machine's own watchdog closes its valves; up again,
+    the teleop holds the machine where it is until the deadman's next press, and then
+    drives."""
+    from rclpy.parameter import Parameter
+
+    from backhoe_teleop.link import one_way
+    from backhoe_teleop.link_node import Link
+
+    way = one_way(0.2)
+    b = ros.add(Bench(ros.context))
+    link = ros.add(Link(context=ros.context, parameter_overrides=[
+        Parameter(f"{d}.{k}", value=getattr(way, k)) for d in ("to_operator", "to_machine")
+        for k in ("delay", "jitter", "loss")]))
+    ros.start()
+    crossing = [f"{t.name}:={t.under(MACHINE_SIDE)}" for t in (CYLINDER_STATE, CYLINDER_COMMAND)]
+    procs = {"dynamics_sim": ros2_run(
+        "backhoe_dynamics", "dynamics_sim", "--ros-args", "-p", "publish_rate:=200.0",
+        *(a for r in crossing for a in ("-r", r)), domain_id=ros.domain_id,
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)}
+    procs.update(_start(ros, "teleop"))
+    try:
+        b.hand, b.pressed = (0.0, 0.0, 0.0), True
+        assert wait_for(lambda: len(b.cmd) > 50 and b.said("teleop", "driving"), timeout=180)
+        d, k = len(b.diag), len(b.state)
+        assert wait_for(lambda: len(b.state) > k + 400, timeout=120)  # 2 s through it
+        assert not b.said("teleop", "holding", d), [m for _, _, m in b.diag[d:]]
+
+        def connected(up):
+            return all(r.successful for r in link.set_parameters([
+                Parameter(f"{way}.connected", value=up) for way in ("to_operator", "to_machine")]))
+
+        assert connected(False)
+        assert wait_for(lambda: b.said("teleop", "cylinder state lost", d), timeout=60)
+        assert wait_for(lambda: b.said("dynamics_sim", "command timed out: valves closed", d),
+                        timeout=60)
+        assert connected(True)
+        d, k = len(b.diag), len(b.state)
+        assert wait_for(lambda: len(b.state) > k + 100, timeout=60)
+        assert wait_for(lambda: b.said("teleop", "press the deadman again", d), timeout=60)
+        # Held where the machine is until then: what it sends is what the sensors read.
+        assert wait_for(lambda: len(b.state) > k + 200, timeout=60)
+        assert np.max(np.abs(b.cmd[-1] - b.state[-1])) < 5e-3
+        n = len(b.cmd)
+        b.pressed = False
+        assert wait_for(lambda: b.said("teleop", "deadman released", d), timeout=60)
+        b.pressed = True
+        assert wait_for(lambda: len(b.cmd) > n + 50 and b.said("teleop", "driving", d),
+                        timeout=60)
+        assert _inside_the_strokes(b.cmd)
+    finally:
+        for p in procs.values():
+            stop(p)
 
 
 def test_a_stylus_that_stops_sends_nan_or_jumps_holds_the_machine(ros):
