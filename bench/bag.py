@@ -17,7 +17,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
 
-from backhoe_bag.bagfile import BagWriter
+from backhoe_bag.writer import BagWriter
 from backhoe_bag.msgtypes import typestore
 from latency import process_cpu_s
 from backhoe_ros.names import CYLINDER_STATE

@@ -17,7 +17,10 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
-from backhoe_bag.bagfile import BagError, BagWriter, read_messages, reindex
+from backhoe_bag.errors import BagError
+from backhoe_bag.reader import read_messages
+from backhoe_bag.reindex import reindex
+from backhoe_bag.writer import BagWriter
 from backhoe_bag.cli import info_text
 from backhoe_bag.record import Recorder
 from backhoe_bag.msgtypes import typestore
@@ -289,7 +292,7 @@ def test_replay_skips_unknown_types_with_a_warning(ros, tmp_path):
     from mcap.writer import Writer
     from rclpy.serialization import serialize_message
 
-    from backhoe_bag.bagfile import FileStats, TopicStats, write_metadata
+    from backhoe_bag.metadata import FileStats, TopicStats, write_metadata
 
     bag = tmp_path / "mixed"
     bag.mkdir()
@@ -334,7 +337,8 @@ import resource, signal, sys
 from pathlib import Path
 from rclpy.serialization import serialize_message
 from backhoe_interfaces.msg import CylinderState
-from backhoe_bag.bagfile import BagError, BagWriter
+from backhoe_bag.errors import BagError
+from backhoe_bag.writer import BagWriter
 from backhoe_ros.names import CYLINDER_STATE
 signal.signal(signal.SIGXFSZ, signal.SIG_IGN)   # EFBIG instead of death, like ENOSPC
 bag = BagWriter(Path(sys.argv[1]), flush_period=0.0)

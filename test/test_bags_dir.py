@@ -12,7 +12,7 @@ from backhoe_interfaces.msg import CylinderState
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from backhoe_bag.bagfile import BagWriter
+from backhoe_bag.writer import BagWriter
 from backhoe_kinematics.node import CylinderToJoint
 from backhoe_ros.names import CLOCK, CYLINDER_STATE, HAPTIC_ENABLE, JOINT_STATES
 from conftest import REPLAY_WAIT, run_tool, wait_for
@@ -151,7 +151,7 @@ def test_replay_options_rate_filter_remap_offset_and_clock(ros, tmp_path):
 def test_plot_thins_a_long_session_to_a_fixed_number_of_points():
     """An hour's bag is plotted from at most max_points messages a topic (memory bounded),
     spread over the whole session."""
-    from backhoe_bag.bagfile import bag_topics
+    from backhoe_bag.reader import bag_topics
     from backhoe_bag.plot import series
 
     bag = ROOT / "bags" / "dig_cycle_teleop_jd47"

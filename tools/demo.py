@@ -34,7 +34,8 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from backhoe_bag.bagfile import BagError, topic_messages, typed_reader  # noqa: E402
+from backhoe_bag.errors import BagError  # noqa: E402
+from backhoe_bag.reader import topic_messages, typed_reader  # noqa: E402
 from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, JOINT_STATES,  # noqa: E402
                                MACHINE_SIDE, SIM_BUCKET_STATE, SIM_JOINT_STATES)
 from backhoe_teleop.link import one_way  # noqa: E402

@@ -6,7 +6,9 @@ import sys
 
 import yaml
 
-from .bagfile import bag_messages, BagError, mcap_files, reindex
+from .errors import BagError
+from .reader import bag_messages, mcap_files
+from .reindex import reindex
 
 
 def info_text(bag: Path) -> str:

@@ -34,8 +34,9 @@ from backhoe_teleop.metrics import (format_metrics, link_figures, session_metric
                                     soil_contact)
 import numpy as np
 
-from .bagfile import BagError, topic_messages, typed_reader
+from .errors import BagError
 from .plot import add_grade_argument, parsed_grade
+from .reader import topic_messages, typed_reader
 
 TIP, TARGET = SIM_BUCKET_STATE.root, TELEOP_TARGET.root
 FORCE = FORCE_FEEDBACK.root

@@ -20,7 +20,8 @@ from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, FORCE_FEEDBACK,
                                SIM_JOINT_STATES, TELEOP_TARGET, TERRAIN)
 import numpy as np
 
-from .bagfile import bag_topics, BagError, topic_messages, typed_reader
+from .errors import BagError
+from .reader import bag_topics, topic_messages, typed_reader
 
 # Points a plot line holds at most: a long session is thinned to this (every n-th
 # message), so plotting an hour's bag takes the memory of a minute's.

@@ -24,7 +24,9 @@ from backhoe_ros.plumbing import declare, polled, queued, spin_node
 from backhoe_ros.qos import offered_qos
 from rclpy.node import Node
 
-from .bagfile import BagError, BagWriter, qos_yaml
+from .errors import BagError
+from .metadata import qos_yaml
+from .writer import BagWriter
 
 # backhoe/ and haptic/ in the root namespace or in one machine's (/hoe2/backhoe/...).
 DEFAULT_REGEX = r'^(/[^/]+)?/(backhoe|haptic)(/.*)?$|^/diagnostics$'

@@ -26,7 +26,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 import yaml
 
-from .bagfile import bag_messages, bag_topics, BagError
+from .errors import BagError
+from .reader import bag_messages, bag_topics
 
 
 def qos_from_yaml(text: str) -> QoSProfile:
