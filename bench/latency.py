@@ -17,10 +17,11 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 import backhoe_kinematics as bk
+from backhoe_ros.cdr import read_header_and_doubles
+from backhoe_ros.endpoints import queued
 from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, FORCE_FEEDBACK, HAPTIC_ENABLE,
                                HAPTIC_POSE, JOINT_STATES)
-from backhoe_ros.plumbing import freeze_garbage_collector, make_executor, queued
-from backhoe_ros.plumbing import read_header_and_doubles
+from backhoe_ros.spin import freeze_garbage_collector, make_executor
 from ros2run import ros2_run, stop
 
 HERE = Path(__file__).resolve().parent
@@ -29,7 +30,7 @@ _domain = itertools.count(150 + os.getpid() % 20)
 
 class Recorder:
     """A raw subscription's callback: records got[stamp] = arrival - stamp (ns) for its
-    message and for every one queued behind it (plumbing.queued, as the nodes do), so
+    message and for every one queued behind it (endpoints.queued, as the nodes do), so
     that the harness's own backlog does not add to what it measures.  It takes bytes and
     reads only the header: building the Python message would cost its process about
     0.05 ms a message, time the node under test then competes with."""

@@ -10,7 +10,7 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 from backhoe_interfaces.msg import CylinderState  # noqa: E402
 from backhoe_ros.names import CYLINDER_STATE, JOINT_STATES
-from backhoe_ros.plumbing import spin_node  # noqa: E402
+from backhoe_ros.spin import spin_node  # noqa: E402
 from rclpy.event_handler import PublisherEventCallbacks  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402

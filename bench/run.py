@@ -38,7 +38,7 @@ sys.path.insert(0, str(HERE))
 import numpy as np  # noqa: E402
 
 import backhoe_kinematics as bk  # noqa: E402
-from backhoe_ros.plumbing import executor_choice  # noqa: E402
+from backhoe_ros.spin import executor_choice  # noqa: E402
 from timing import per_call_us  # noqa: E402
 
 

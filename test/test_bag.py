@@ -162,7 +162,7 @@ def test_ctrl_c_mid_stream_closes_a_bag_that_reads_back_whole(ros, tmp_path, exe
     """SIGINT while messages pour in, three times: the recorder exits 0, wrote every
     message it counted (lost 0), and the bag reads back, each message whole (a Ctrl-C
     that cut a write in half left an unreadable bag).  Under either executor
-    (plumbing.make_executor): the EventsExecutor hands it each message, the other
+    (spin.make_executor): the EventsExecutor hands it each message, the other
     leaves them for its timer."""
     from rosbags.highlevel import AnyReader
 

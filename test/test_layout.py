@@ -107,7 +107,7 @@ def test_the_teleop_node_runs_without_the_simulator_or_numba():
     imported = {m.group(1) for m in (re.search(r'\|\s+(\S+)\s*$', ln) for ln in lines) if m}
     # (The entry point's own module is loaded through importlib.metadata, which this
     # report does not list; what it imports is listed.)
-    assert {'backhoe_teleop.core', 'backhoe_ros.plumbing', 'rclpy.node', 'pinocchio',
+    assert {'backhoe_teleop.core', 'backhoe_ros.spin', 'rclpy.node', 'pinocchio',
             'backhoe_kinematics.rigid_body'} <= imported
     for heavy in ('backhoe_dynamics', 'backhoe_dynamics.sim', 'backhoe_dynamics.soil',
                   'backhoe_dynamics.terrain', 'backhoe_dynamics.hydraulics', 'numba'):

@@ -245,7 +245,7 @@ def test_malformed_geometry_parameter_is_a_clear_error(ros, tmp_path):
 
 def test_a_backlog_is_handled_in_one_wake_up(ros, geom):
     """Readings queued while the node could not run (a stall) are all handled, in order,
-    by the first callback (plumbing.queued), not one per executor round."""
+    by the first callback (endpoints.queued), not one per executor round."""
     import time
 
     node = ros.add(CylinderToJoint(context=ros.context, parameter_overrides=[Parameter("geometry", value=geom.name)]))

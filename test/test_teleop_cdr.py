@@ -6,7 +6,7 @@ from backhoe_interfaces.msg import CylinderCommand
 from geometry_msgs.msg import WrenchStamped
 from rclpy.serialization import deserialize_message, serialize_message
 
-from backhoe_ros.plumbing import HeaderAndDoubles, read_header_and_doubles
+from backhoe_ros.cdr import HeaderAndDoubles, read_header_and_doubles
 
 
 @pytest.mark.parametrize("frame_id", ["", "a", "haptic", "haptic_device", "touch_7", "ü-frame"])

@@ -5,7 +5,7 @@ Default: every topic under backhoe/ and haptic/ (in the root namespace or one be
 /hoe2/backhoe/...), and /diagnostics, including topics that
 appear after the start (parameter ``topics``: a list of names, or ``regex``).  Messages
 are stored as the bytes received (raw subscriptions: no re-serialisation), taken every
-10 ms (under the EventsExecutor, plumbing.make_executor, each as it arrives) and stamped
+10 ms (under the EventsExecutor, spin.make_executor, each as it arrives) and stamped
 with the time they were received.  Output: the
 parameter ``output`` (a bag directory), default bags/<timestamp>.  SIGINT/SIGTERM close
 the bag; a SIGKILL loses at most about ``flush_period`` seconds (reindex the bag).
@@ -19,9 +19,11 @@ import re
 import sys
 import time
 
+from backhoe_ros.endpoints import polled, queued
 from backhoe_ros.messages import message_class
-from backhoe_ros.plumbing import declare, polled, queued, spin_node
+from backhoe_ros.parameters import declare
 from backhoe_ros.qos import offered_qos
+from backhoe_ros.spin import spin_node
 from rclpy.node import Node
 
 from .errors import BagError
@@ -34,7 +36,7 @@ DEPTH = 1000  # messages each topic keeps waiting: a second of a 1 kHz topic
 # s between two takes of what waits (10 messages of a 1 kHz topic), with the
 # SingleThreadedExecutor: a wake-up of it for each message costs the recorder more than
 # the message, at the thousands a second the loop sends, and that CPU is taken from the
-# nodes it records (plumbing.polled).
+# nodes it records (endpoints.polled).
 POLL_PERIOD = 0.01
 
 

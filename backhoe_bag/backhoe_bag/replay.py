@@ -18,7 +18,7 @@ import time
 
 from backhoe_ros.messages import message_class
 from backhoe_ros.names import CLOCK
-from backhoe_ros.plumbing import shutdown
+from backhoe_ros.spin import shutdown
 import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException

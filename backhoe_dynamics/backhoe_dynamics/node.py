@@ -23,11 +23,13 @@ import time
 
 from backhoe_interfaces.msg import BucketLoad, BucketState, CylinderCommand, CylinderState
 import backhoe_kinematics as bk
+from backhoe_ros.diagnostics import diagnostic_array
+from backhoe_ros.endpoints import polled, queued, quiet_publisher
 from backhoe_ros.names import (BUCKET_LOAD, CLOCK, CYLINDER_COMMAND, CYLINDER_STATE, DIAGNOSTICS,
                                RESET_TERRAIN, SIM_BUCKET_STATE, SIM_JOINT_STATES, STATUS_SIM,
                                TERRAIN)
-from backhoe_ros.plumbing import (declare, diagnostic_array, polled, queued, quiet_publisher,
-                                  spin_node)
+from backhoe_ros.parameters import declare
+from backhoe_ros.spin import spin_node
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
@@ -101,7 +103,7 @@ class DynamicsSim(Node):
         self.pub_clock = quiet_publisher(self, Clock, CLOCK.name, 10) if self.sim_clock else None
         self.pub_load = quiet_publisher(self, BucketLoad, BUCKET_LOAD.name, 10)
         self.pub_terrain = quiet_publisher(self, PointCloud2, TERRAIN.name, 2)
-        # Taken at each tick, not a wake-up each (plumbing.polled): the physics uses the
+        # Taken at each tick, not a wake-up each (endpoints.polled): the physics uses the
         # newest command at a tick either way.
         self.sub_command = self.create_subscription(
             CylinderCommand, CYLINDER_COMMAND.name, self.on_command, COMMAND_DEPTH,

@@ -16,9 +16,12 @@ import sys
 import time
 
 from backhoe_interfaces.msg import BucketState, CylinderState
+from backhoe_ros.diagnostics import diagnostic_array
+from backhoe_ros.endpoints import queued, quiet_publisher
 from backhoe_ros.names import (BUCKET_POSE, BUCKET_STATE, CYLINDER_STATE, DIAGNOSTICS,
                                JOINT_STATES, MARKERS, STATUS_KINEMATICS)
-from backhoe_ros.plumbing import declare, diagnostic_array, queued, quiet_publisher, spin_node
+from backhoe_ros.parameters import declare
+from backhoe_ros.spin import spin_node
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Point, PoseStamped
 from rclpy.node import Node
@@ -100,9 +103,9 @@ class CylinderToJoint(Node):
     # -- input ---------------------------------------------------------------------
     def on_state(self, msg: CylinderState) -> None:
         """
-        Handle this reading, then those queued behind it (plumbing.queued).
+        Handle this reading, then those queued behind it (endpoints.queued).
 
-        At most plumbing.DRAIN_MAX in all.
+        At most endpoints.DRAIN_MAX in all.
         """
         self.handle_reading(msg)
         for m in queued(self.sub_state):

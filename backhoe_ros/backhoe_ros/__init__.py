@@ -1,7 +1,10 @@
 """
 backhoe_ros: what the suite's nodes do the same way, and the only place they do it.
 
-:mod:`.plumbing`: starting and stopping a node, draining a subscription's queue,
-diagnostics, declared parameters with descriptors, quiet publishers, and the CDR codec
-of the 1 kHz messages.  No ROS-free core imports it.
+A module a job: :mod:`.spin` (starting and stopping a node, its executor),
+:mod:`.endpoints` (quiet publishers, draining a subscription's queue, polled
+subscriptions), :mod:`.diagnostics`, :mod:`.parameters` (declared with descriptors),
+:mod:`.cdr` (the codec of the 1 kHz messages), :mod:`.qos` (what publishers offer),
+:mod:`.messages` (types by name) and :mod:`.names` (every topic and status).  No ROS-free
+core imports any but names and messages.
 """

@@ -18,11 +18,14 @@ from dataclasses import replace
 import threading
 import time
 
+from backhoe_ros.diagnostics import diagnostic_array
+from backhoe_ros.endpoints import quiet_publisher
 from backhoe_ros.messages import message_class
 from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, DIAGNOSTICS, in_namespace,
                                MACHINE_SIDE, STATUS_LINK)
-from backhoe_ros.plumbing import declare, diagnostic_array, quiet_publisher, spin_node
+from backhoe_ros.parameters import declare
 from backhoe_ros.qos import offered_qos
+from backhoe_ros.spin import spin_node
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node

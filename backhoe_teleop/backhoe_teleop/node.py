@@ -18,7 +18,7 @@ grade.enabled, grade.height, grade.slope) start from the parameter file and can 
 while it runs; a bad value is refused with its reason and changes nothing.  With a grade
 on, backhoe/teleop/grade (visualization_msgs/Marker, latched) draws it for RViz.  The
 1 kHz messages (the pose in, the command and the force out) are taken and sent as CDR
-bytes (:mod:`backhoe_ros.plumbing`), the rest as messages.
+bytes (:mod:`backhoe_ros.cdr`), the rest as messages.
 
 With ``mode:=levers`` a gamepad drives instead, the way the machine's valve levers do:
 sensor_msgs/Joy on ``joy`` (as joy_node publishes it; remap it for another), one stick
@@ -39,11 +39,14 @@ import time
 from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
 import backhoe_kinematics as bk
 from backhoe_kinematics.grade import DesignGrade, MAX_SLOPE
+from backhoe_ros.cdr import HeaderAndDoubles, read_header_and_doubles
+from backhoe_ros.diagnostics import diagnostic_array
+from backhoe_ros.endpoints import queued, quiet_publisher
 from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, DIAGNOSTICS, ESTOP,
                                FORCE_FEEDBACK, GRADE, HAPTIC_ENABLE, HAPTIC_POSE, JOY,
                                JOY_FEEDBACK, STATUS_TELEOP, TELEOP_TARGET)
-from backhoe_ros.plumbing import (declare, diagnostic_array, HeaderAndDoubles, queued,
-                                  quiet_publisher, read_header_and_doubles, spin_node)
+from backhoe_ros.parameters import declare
+from backhoe_ros.spin import spin_node
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Point, PoseStamped, WrenchStamped
 import numpy as np
@@ -266,10 +269,10 @@ class TeleopNode(Node):
 
     def on_pose(self, raw: bytes) -> None:
         """
-        Answer this pose, then those queued behind it (plumbing.queued).
+        Answer this pose, then those queued behind it (endpoints.queued).
 
         A backlog after a stall drains at the cost of the answers alone, at most
-        plumbing.DRAIN_MAX in all.  In levers mode poses drive nothing.
+        endpoints.DRAIN_MAX in all.  In levers mode poses drive nothing.
         """
         if self.params.mode == 'levers':
             return

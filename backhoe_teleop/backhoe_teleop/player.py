@@ -36,9 +36,11 @@ import time
 
 from backhoe_interfaces.msg import BucketState
 from backhoe_kinematics.trajectory import digging_cycle
+from backhoe_ros.endpoints import polled, queued
 from backhoe_ros.names import (BUCKET_STATE, FORCE_FEEDBACK, HAPTIC_ENABLE, HAPTIC_POSE,
                                OPERATOR_INTENT, TELEOP_TARGET)
-from backhoe_ros.plumbing import declare, polled, queued, spin_node
+from backhoe_ros.parameters import declare
+from backhoe_ros.spin import spin_node
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 import numpy as np
 from rclpy.node import Node
@@ -84,7 +86,7 @@ class HapticPlayer(Node):
             raise ValueError(f'mode {mode} needs an operator: open loop plays positions')
         self.operator = self.watching = None
         # With the SingleThreadedExecutor every subscription is taken at the tick
-        # (plumbing.polled): each message would wake it, hundreds of times a second, for
+        # (endpoints.polled): each message would wake it, hundreds of times a second, for
         # microseconds of work.  The EventsExecutor hands each to its callback at once.
         self.polled = polled()
         self.sub_bucket = self.sub_force = None
