@@ -14,11 +14,13 @@ from backhoe_dynamics.params import load_dynamics_params
 from backhoe_dynamics.sim import Command, Simulator
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params, Teleop
-from backhoe_teleop.core import Output, reading_time, target_to_pose
+from backhoe_teleop.core import Output
 from backhoe_teleop.hand import (HybridIntent, load_operator_params, Operator, PositionIntent,
                                  RateIntent)
+from backhoe_teleop.holds import reading_time
 from backhoe_teleop.lever_operator import LeverOperator, N_AXES
 from backhoe_teleop.levers import load_lever_pattern
+from backhoe_teleop.mapping import target_to_pose
 from backhoe_teleop.link import DelayLine, LinkSettings, one_way
 from backhoe_teleop.metrics import session_metrics, soil_contact
 
@@ -44,7 +46,7 @@ class Transport:
     pose; to_machine: the link a command crosses to the simulator; see_delay: the
     operator watching (rate, hybrid and levers) sees the machine this late (one reading
     in each state_period); outage: the links lose everything sent from and to then.
-    A reading's time is the teleop node's (core.reading_time): when it came, less its
+    A reading's time is the teleop node's (holds.reading_time): when it came, less its
     lateness up to prediction_horizon.
     """
 

@@ -11,9 +11,9 @@ import pytest
 
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params
-from backhoe_teleop.core import compression_force, cycle_in_device_space, rendered_magnitude
+from backhoe_teleop.force import compression_force, rendered_magnitude
 from backhoe_teleop.metrics import r_squared, soil_contact
-from backhoe_teleop.hand import load_operator_params
+from backhoe_teleop.hand import cycle_in_device_space, load_operator_params
 from lockstep import closed_loop, DT, LOOP_GOALS, goal_figures
 
 TELEOP = load_teleop_params('touch_jd47')

@@ -256,7 +256,7 @@ def test_another_drivers_axes_from_the_parameter_file(ros, tmp_path):
     import yaml
 
     from backhoe_kinematics.parameters import params_path
-    from backhoe_teleop.core import to_driver
+    from backhoe_teleop.mapping import to_driver
 
     R = [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]]
     raw = yaml.safe_load(params_path("touch_jd47", "backhoe_teleop").read_text())

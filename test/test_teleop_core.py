@@ -12,9 +12,9 @@ from backhoe_kinematics.rigid_body import BackhoeModel
 from backhoe_kinematics.arm import check_joint_range
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import Teleop, load_teleop_params
-from backhoe_teleop.core import (compression_force, machine_to_device, rendered_magnitude,
-                                 target_to_pose)
-from backhoe_teleop.core import cycle_in_device_space
+from backhoe_teleop.force import compression_force, rendered_magnitude
+from backhoe_teleop.hand import cycle_in_device_space
+from backhoe_teleop.mapping import machine_to_device, target_to_pose
 
 
 @pytest.fixture(scope="module")
@@ -505,7 +505,7 @@ def test_rate_mode_keeps_its_mapping_and_target_when_a_stall_ends(setup, stall):
 
 
 def test_another_drivers_axes_round_trip_through_the_rotation():
-    from backhoe_teleop.core import stylus_orientation, stylus_pitch, to_device, to_driver
+    from backhoe_teleop.mapping import stylus_orientation, stylus_pitch, to_device, to_driver
 
     rng = np.random.default_rng(3)
     identity = np.eye(3).tolist()

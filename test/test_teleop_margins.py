@@ -14,7 +14,7 @@ from backhoe_dynamics.sim import Command, Simulator
 from backhoe_dynamics.soil import cutting_force, soil_constants
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params, Teleop
-from backhoe_teleop.core import cycle_in_device_space
+from backhoe_teleop.hand import cycle_in_device_space
 
 DT = 1e-3
 COMMAND_TIMEOUT = 0.1  # s, dynamics_sim's default: then its valves close

@@ -29,7 +29,20 @@ from pathlib import Path
 from backhoe_kinematics.parameters import ParameterReader, read_parameter_file
 import numpy as np
 
-from .core import AXIS_SIGN, cycle_in_device_space, target_to_pose
+from .mapping import AXIS_SIGN, machine_to_device, pose_to_target, target_to_pose
+
+
+def cycle_in_device_space(params, cycle, t):
+    """
+    Return device positions (…, 3) and pitches (…) that make the teleop follow the cycle.
+
+    When it anchors on the cycle's first waypoint.
+    """
+    target = pose_to_target(*cycle.sample(t)[:2])
+    start = pose_to_target(*cycle.sample(0.0)[:2])
+    start_dev, start_pitch = machine_to_device(params, start - params.centre)
+    pos, pitch = machine_to_device(params, target - start)
+    return pos + start_dev, pitch + start_pitch
 
 
 @dataclass(frozen=True)
@@ -131,7 +144,7 @@ class PositionIntent:
     """
     The operator's intended stylus point in position mode.
 
-    The cycle's, in device space (core.cycle_in_device_space): (position (3,) m, pitch
+    The cycle's, in device space (cycle_in_device_space): (position (3,) m, pitch
     rad) at a phase (s), tabulated every STEP of the phase and interpolated linearly.
     The hand asks for it at 1 kHz, and numpy on one phase at a time costs twenty times
     the rest of the hand, enough to starve the player on a loaded 2-core machine; over

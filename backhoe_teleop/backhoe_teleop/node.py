@@ -58,8 +58,10 @@ from sensor_msgs.msg import Joy, JoyFeedback, JoyFeedbackArray
 from std_msgs.msg import Bool
 from visualization_msgs.msg import Marker
 
-from .core import (AXES, load_teleop_params, MODES, reading_time, stylus_pitch,
-                   target_to_pose, Teleop, to_device, to_driver)
+from .core import Teleop
+from .holds import reading_time
+from .mapping import AXES, stylus_pitch, target_to_pose, to_device, to_driver
+from .params import load_teleop_params, MODES
 
 # The tunables: ROS parameter -> (TeleopParams field, description, unit, range).
 TUNABLES = {
@@ -261,7 +263,7 @@ class TeleopNode(Node):
             self.control()  # hold now, not at the next pose
 
     def on_state(self, msg: CylinderState) -> None:
-        """Take a reading, and when it was taken (:func:`backhoe_teleop.core.reading_time`)."""
+        """Take a reading, and when it was taken (:func:`backhoe_teleop.holds.reading_time`)."""
         self.state = (np.array(msg.length), np.array(msg.force), np.array(msg.velocity))
         stamp = msg.header.stamp
         late = self.get_clock().now().nanoseconds * 1e-9 - (stamp.sec + stamp.nanosec * 1e-9)

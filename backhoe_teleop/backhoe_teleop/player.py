@@ -46,9 +46,10 @@ import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Bool
 
-from .core import (cycle_in_device_space, load_teleop_params, pose_to_target, STYLUS_MODES,
-                   stylus_orientation, to_device, to_driver)
-from .hand import HybridIntent, load_operator_params, Operator, PositionIntent, RateIntent
+from .hand import (cycle_in_device_space, HybridIntent, load_operator_params, Operator,
+                   PositionIntent, RateIntent)
+from .mapping import pose_to_target, stylus_orientation, to_device, to_driver
+from .params import load_teleop_params, STYLUS_MODES
 
 SUBSTEP = 1e-3  # s: the hand and stylus are integrated at 1 kHz whatever the timer does
 DEPTH = 100  # messages of a topic taken between two ticks at most: 0.1 s of forces at 1 kHz

@@ -1,0 +1,114 @@
+"""
+A design grade as a floor under the tip's target: no mode takes the tip below it.
+
+ROS-free.  The grade is a plane over the reach (:class:`backhoe_kinematics.grade.
+DesignGrade`): its height (m) at the swing axis in the base frame, rising by tan(slope)
+per m of reach.  Targets are machine targets (mapping); lengths in m.
+"""
+from __future__ import annotations
+
+import math
+
+import backhoe_kinematics as bk
+import numpy as np
+
+from .levers import CYLINDER
+
+# Levers mode: a lever that lowers the tip onto a grade stops its target as if the
+# setpoints braked at this share of their acceleration limits, so that they slow down
+# over the last centimetres: an arm running down lags its setpoints, and runs on past
+# setpoints that stop at the full limits by more than the centimetre of over-dig allowed
+# (estimate, from full stick of boom down in lockstep: test_teleop_levers).
+GRADE_BRAKE = 0.25
+# 1/s: the integral part of the grade's lift (GradeFloor.lift): a machine held below a
+# target on the grade (a bucket curling in the soil ahead of the boom) has its target
+# raised by this much per second per metre it is below (estimate: in lockstep over the
+# report's cycle with a grade in the drag, more made the over-dig worse, not better).
+GRADE_GAIN = 10.0
+
+
+class GradeFloor:
+    """The design grade under the tip's targets, and the lift that keeps the machine on it."""
+
+    def __init__(self, geom, height: float, slope: float):
+        """geom: the machine's geometry; height (m) at the swing axis; slope (rad)."""
+        self.geom = geom
+        # Plain floats for the 1 kHz path: (height m, rise per m of reach).
+        self._floor, self._rise = float(height), math.tan(slope)
+        self._lift = 0.0  # m: the integral lift (lift)
+
+    def reset(self) -> None:
+        """Start the integral lift again (a new anchor)."""
+        self._lift = 0.0
+
+    def gap(self, reach: float, height: float, lift: float = 0.0) -> float:
+        """
+        Return how far (m) a tip at reach and height (m) is below the grade + lift (< 0: above).
+
+        The grade's height there is height + reach tan(slope).
+        """
+        return self._floor + lift + reach * self._rise - height
+
+    def on(self, target, lift: float = 0.0):
+        """
+        Return (target, m it was below the grade): raised onto the design grade if below.
+
+        The tip's height may not be below the grade (+ lift, m; :meth:`gap`); the
+        target is raised onto it, its swing, reach and bucket angle as they were.
+        """
+        gap = self.gap(float(target[2]), float(target[1]), lift)
+        if not gap > 0.0:
+            return target, 0.0
+        target = target.copy()
+        target[1] += gap
+        return target, gap
+
+    def lift(self, ahead, dt: float) -> float:
+        """
+        Return how far (m) to hold the target above the grade: the machine's lag into it.
+
+        As far as the machine's pose in prediction_horizon (ahead) is below the grade,
+        plus the integral of that (GRADE_GAIN per s), which grows while the machine
+        keeps below a target on the grade (a bucket curling in the soil ahead of the
+        boom) and runs down as the machine rises above it; never below zero.
+        """
+        gap = self.gap(float(ahead[2]), float(ahead[1]))
+        self._lift = max(self._lift + GRADE_GAIN * gap * dt, 0.0)
+        return max(gap, 0.0) + self._lift
+
+    def below(self, y, lift: float) -> float:
+        """Return how far (m) the tip of cylinder lengths y is below the grade + lift."""
+        theta = bk.cylinders_to_joints(self.geom, y, check=False)
+        tip, _ = bk.forward_kinematics(self.geom, theta)
+        return self.gap(math.hypot(tip[0], tip[1]), float(tip[2]), lift)
+
+    def stop_levers(self, y0, y1, lift: float, brake):
+        """
+        Return the lever targets y1, or the step from y0 cut short at the grade.
+
+        The cylinders whose part of the step lowers the tip stop together where it would
+        pass below the grade (lift m above it, as in the other modes) once the setpoints
+        have braked (brake: m each runs on past its target at its acceleration limit);
+        the others go on, so a boom raised while the stick runs in still rises.
+        Bisection, on the tip's height from the forward kinematics (eqs. 1-16).
+        """
+        if self.below(y1 + brake, lift) <= 0.0:
+            return y1
+        step, lower = y1 - y0, np.zeros(5)
+        start = self.below(y0, lift)
+        for i in CYLINDER:
+            one = y0.copy()
+            one[i] += step[i]
+            if self.below(one, lift) > start:
+                lower[i] = step[i]
+        rest = y1 - lower
+        if self.below(rest + brake, lift) > 0.0:
+            return rest
+        lo, hi = 0.0, 1.0
+        for _ in range(12):
+            mid = 0.5 * (lo + hi)
+            if self.below(rest + mid * lower + brake, lift) > 0.0:
+                hi = mid
+            else:
+                lo = mid
+        return rest + lo * lower
