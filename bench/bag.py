@@ -33,27 +33,27 @@ def writer_throughput(n=100_000) -> dict:
     tmp = Path(tempfile.mkdtemp())
     out = {}
     try:
-        bag = BagWriter(tmp / "ours")
-        bag.add_topic(CYLINDER_STATE.root, "backhoe_interfaces/msg/CylinderState", "")
+        bag = BagWriter(tmp / 'ours')
+        bag.add_topic(CYLINDER_STATE.root, 'backhoe_interfaces/msg/CylinderState', '')
         t0 = time.perf_counter()
         for k in range(n):
             bag.write(CYLINDER_STATE.root, data, 1_000_000_000 + k * 1000)
         bag.close()
         dt = time.perf_counter() - t0
-        out["ours: BagWriter (flushed every 0.5 s) [msg/s]"] = n / dt
-        out["ours: BagWriter [MB/s]"] = n * len(data) / dt / 1e6
+        out['ours: BagWriter (flushed every 0.5 s) [msg/s]'] = n / dt
+        out['ours: BagWriter [MB/s]'] = n * len(data) / dt / 1e6
         from rosbags.rosbag2 import StoragePlugin, Writer
 
         store = typestore()
         t0 = time.perf_counter()
-        with Writer(tmp / "rosbags", version=9, storage_plugin=StoragePlugin.MCAP) as w:
-            conn = w.add_connection(CYLINDER_STATE.root, "backhoe_interfaces/msg/CylinderState",
+        with Writer(tmp / 'rosbags', version=9, storage_plugin=StoragePlugin.MCAP) as w:
+            conn = w.add_connection(CYLINDER_STATE.root, 'backhoe_interfaces/msg/CylinderState',
                                     typestore=store)
             for k in range(n):
                 w.write(conn, 1_000_000_000 + k * 1000, data)
         dt = time.perf_counter() - t0
-        out["rosbags Writer (MCAP, v9) [msg/s]"] = n / dt
-        out["rosbags Writer [MB/s]"] = n * len(data) / dt / 1e6
+        out['rosbags Writer (MCAP, v9) [msg/s]'] = n / dt
+        out['rosbags Writer [MB/s]'] = n * len(data) / dt / 1e6
     finally:
         shutil.rmtree(tmp)
     return out
@@ -63,11 +63,11 @@ def recorder_losses(rate=2000.0, seconds=3.0) -> dict:
     """The record node in its own process, fed `rate` CylinderStates per second."""
     domain = next(_domain)
     tmp = Path(tempfile.mkdtemp())
-    proc = ros2_run("backhoe_bag", "record", "--ros-args", "-p", f"output:={tmp / 'b'}",
+    proc = ros2_run('backhoe_bag', 'record', '--ros-args', '-p', f"output:={tmp / 'b'}",
                     domain_id=domain, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
-    node = Node("bag_bench", context=ctx)
+    node = Node('bag_bench', context=ctx)
     pub = node.create_publisher(CylinderState, CYLINDER_STATE.root, 1000)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
@@ -95,8 +95,8 @@ def recorder_losses(rate=2000.0, seconds=3.0) -> dict:
         ex.shutdown()
         ctx.try_shutdown()
         shutil.rmtree(tmp)
-    m = re.search(r"/backhoe/cylinders/state\s+(\d+)\s+(\d+)", report)
+    m = re.search(r'/backhoe/cylinders/state\s+(\d+)\s+(\d+)', report)
     received, written = (int(m.group(1)), int(m.group(2))) if m else (0, 0)
-    return {f"recorder at {rate:g} msg/s: sent": sent, "received": received, "written": written,
-            "lost": sent - written, "exit code": code,
-            "CPU per message [us]": cpu / max(sent, 1) * 1e6}
+    return {f'recorder at {rate:g} msg/s: sent': sent, 'received': received, 'written': written,
+            'lost': sent - written, 'exit code': code,
+            'CPU per message [us]': cpu / max(sent, 1) * 1e6}

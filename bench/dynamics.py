@@ -22,10 +22,10 @@ def _semi_implicit_euler_energy(model, q0, qd0, t_end, dt):
     return np.array(E)
 
 
-ABA_RTF = "real-time factor at 1 kHz: bare Pinocchio aba (RK4, 4 calls/step)"
+ABA_RTF = 'real-time factor at 1 kHz: bare Pinocchio aba (RK4, 4 calls/step)'
 
 
-def run(geometry="jd47") -> dict:
+def run(geometry='jd47') -> dict:
     geom = bk.load_geometry(geometry)
     params = load_dynamics_params(geometry)
     out = {}
@@ -42,11 +42,11 @@ def run(geometry="jd47") -> dict:
     model = BackhoeModel(geom)
     q, qd, tau = sim.theta, sim.theta_dot, np.zeros(4)
     best = interleaved_per_call_us({
-        "step": (sim.step, 500),
-        "aba": (lambda: model.forward_dynamics(q, qd, tau), 2000)})
-    step, aba_step = best["step"] * 1e-6, 4 * best["aba"] * 1e-6
-    out["physics step (hydraulics + linkage + soil, RK4) [us]"] = step * 1e6
-    out["real-time factor at 1 kHz: ours"] = 1e-3 / step
+        'step': (sim.step, 500),
+        'aba': (lambda: model.forward_dynamics(q, qd, tau), 2000)})
+    step, aba_step = best['step'] * 1e-6, 4 * best['aba'] * 1e-6
+    out['physics step (hydraulics + linkage + soil, RK4) [us]'] = step * 1e6
+    out['real-time factor at 1 kHz: ours'] = 1e-3 / step
     out[ABA_RTF] = 1e-3 / aba_step
     try:
         import roboticstoolbox as rtb
@@ -64,19 +64,19 @@ def run(geometry="jd47") -> dict:
             vv = rng.normal(size=4)
             tt = rng.normal(scale=100, size=4)
             err = max(err, float(np.max(np.abs(robot.accel(qq, vv, tt) - model.forward_dynamics(qq, vv, tt)))))
-        out["rtb accel vs pinocchio aba, max |diff| [rad/s^2]"] = err
+        out['rtb accel vs pinocchio aba, max |diff| [rad/s^2]'] = err
         T = 0.2
         t0 = time.perf_counter()
         robot.fdyn(T, q, qd0=qd, dt=1e-3)
-        out["real-time factor at 1 kHz: rtb fdyn (RK45, dt 1 ms)"] = T / (time.perf_counter() - t0)
+        out['real-time factor at 1 kHz: rtb fdyn (RK45, dt 1 ms)'] = T / (time.perf_counter() - t0)
     except ImportError as exc:
-        out["rtb"] = f"not installed ({exc})"
+        out['rtb'] = f'not installed ({exc})'
     # Energy error of the integrator, tau = 0, no damping, 10 s.
     lo, hi = geom.joint_range
     q0, qd0 = 0.5 * (lo + hi), np.array([0.3, 0.5, -0.5, 1.0])
     for dt in (1e-3, 5e-4):
         E = integrate_free(model, q0, qd0, 10.0, dt)
-        out[f"RK4 energy error over 10 s at {dt * 1e3:g} ms [relative]"] = float(np.max(np.abs(E - E[0])) / abs(E[0]))
+        out[f'RK4 energy error over 10 s at {dt * 1e3:g} ms [relative]'] = float(np.max(np.abs(E - E[0])) / abs(E[0]))
     E = _semi_implicit_euler_energy(model, q0, qd0, 10.0, 1e-3)
-    out["semi-implicit Euler energy error over 10 s at 1 ms [relative]"] = float(np.max(np.abs(E - E[0])) / abs(E[0]))
+    out['semi-implicit Euler energy error over 10 s at 1 ms [relative]'] = float(np.max(np.abs(E - E[0])) / abs(E[0]))
     return out

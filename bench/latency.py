@@ -59,7 +59,7 @@ class Driver(Node):
     def __init__(self, context, rows, rate=1000.0):
         # The harness keeps its own footprint in the executor small: no parameter
         # services, no QoS-event handlers.
-        super().__init__("bench_driver", context=context, start_parameter_services=False)
+        super().__init__('bench_driver', context=context, start_parameter_services=False)
         self.rows = rows
         self.pub = self.create_publisher(CylinderState, CYLINDER_STATE.root, 100,
                                          event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
@@ -82,8 +82,8 @@ class Driver(Node):
 
 def process_cpu_s(pid: int) -> float:
     """CPU time (user + system, s) process pid has taken so far, from /proc."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def _session(make_driver, make_local, start_proc, connected, seconds: float, settle: float):
@@ -115,13 +115,13 @@ def _session(make_driver, make_local, start_proc, connected, seconds: float, set
         while not connected(driver):
             executor.spin_once(timeout_sec=0.05)
             if time.monotonic() > end:
-                raise RuntimeError("the node under test never connected")
+                raise RuntimeError('the node under test never connected')
         spin_for(settle)  # let both directions finish matching (and inputs arrive)
-        cpu0 = process_cpu_s(proc.pid) if proc is not None else float("nan")
+        cpu0 = process_cpu_s(proc.pid) if proc is not None else float('nan')
         driver.running = True
         spin_for(seconds)
         driver.running = False
-        driver.cpu_s = process_cpu_s(proc.pid) - cpu0 if proc is not None else float("nan")
+        driver.cpu_s = process_cpu_s(proc.pid) - cpu0 if proc is not None else float('nan')
         spin_for(1.0)  # drain
     finally:
         executor.shutdown()
@@ -136,11 +136,11 @@ def _session(make_driver, make_local, start_proc, connected, seconds: float, set
 
 def run_latency(what: str, where: str, seconds: float) -> dict:
     """cylinder_to_joint or its bare relay (CylinderState in -> JointState out)."""
-    geom = bk.load_geometry("jd47")
+    geom = bk.load_geometry('jd47')
     rows = [list(map(float, y)) for y in bk.random_cylinder_lengths(geom, 1000, np.random.default_rng(0))]
 
     def make_local(ctx):
-        if what == "bare relay":
+        if what == 'bare relay':
             from relay import Relay
 
             return Relay(context=ctx)
@@ -149,18 +149,18 @@ def run_latency(what: str, where: str, seconds: float) -> dict:
         return CylinderToJoint(context=ctx)
 
     def start_proc(domain):
-        if what == "bare relay":
-            env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-            return subprocess.Popen([sys.executable, str(HERE / "relay.py")], env=env, start_new_session=True)
-        return ros2_run("backhoe_kinematics", "cylinder_to_joint", domain_id=domain)
+        if what == 'bare relay':
+            env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+            return subprocess.Popen([sys.executable, str(HERE / 'relay.py')], env=env, start_new_session=True)
+        return ros2_run('backhoe_kinematics', 'cylinder_to_joint', domain_id=domain)
 
-    driver = _session(lambda ctx: Driver(ctx, rows), make_local if where == "one process" else None,
+    driver = _session(lambda ctx: Driver(ctx, rows), make_local if where == 'one process' else None,
                       start_proc, lambda d: d.pub.get_subscription_count() and d.count_publishers(JOINT_STATES.root),
                       seconds, settle=0.5)
     lat = np.array(list(driver.back.values())) * 1e-6
-    return {"p50_ms": float(np.percentile(lat, 50)), "p99_ms": float(np.percentile(lat, 99)),
-            "sent": driver.sent, "lost": driver.sent - len(lat), "rate_hz": driver.sent / seconds,
-            "cpu_us_per_msg": driver.cpu_s / max(driver.sent, 1) * 1e6}
+    return {'p50_ms': float(np.percentile(lat, 50)), 'p99_ms': float(np.percentile(lat, 99)),
+            'sent': driver.sent, 'lost': driver.sent - len(lat), 'rate_hz': driver.sent / seconds,
+            'cpu_us_per_msg': driver.cpu_s / max(driver.sent, 1) * 1e6}
 
 
 class PoseDriver(Node):
@@ -175,7 +175,7 @@ class PoseDriver(Node):
 
         from backhoe_dynamics.params import load_dynamics_params
 
-        super().__init__("pose_driver", context=context, start_parameter_services=False)
+        super().__init__('pose_driver', context=context, start_parameter_services=False)
         self.PoseStamped, self.Bool = PoseStamped, Bool
         # As Driver: no QoS-event handlers (in one process they are in the node's wait set).
         quiet = PublisherEventCallbacks(use_default_callbacks=False)
@@ -200,7 +200,7 @@ class PoseDriver(Node):
         if not self.running:
             return
         msg = self.PoseStamped()
-        msg.header.frame_id = "haptic_device"  # the teleop's device_frame
+        msg.header.frame_id = 'haptic_device'  # the teleop's device_frame
         msg.pose.orientation.w = 1.0
         msg.pose.position.x = 0.01 * np.sin(self.sent * 1e-3)  # a slow sway
         now = time.time_ns()
@@ -212,21 +212,21 @@ class PoseDriver(Node):
 
 def run_teleop_latency(where: str, seconds: float) -> dict:
     """teleop: /haptic/pose in -> /backhoe/cylinders/command and /haptic/force_feedback out."""
-    geom = bk.load_geometry("jd47")
+    geom = bk.load_geometry('jd47')
 
     def make_local(ctx):
         from backhoe_teleop.node import TeleopNode
 
         return TeleopNode(context=ctx)
 
-    driver = _session(lambda ctx: PoseDriver(ctx, geom), make_local if where == "one process" else None,
-                      lambda domain: ros2_run("backhoe_teleop", "teleop", domain_id=domain),
+    driver = _session(lambda ctx: PoseDriver(ctx, geom), make_local if where == 'one process' else None,
+                      lambda domain: ros2_run('backhoe_teleop', 'teleop', domain_id=domain),
                       lambda d: d.pub_pose.get_subscription_count() and d.count_publishers(CYLINDER_COMMAND.root),
                       seconds, settle=1.0)  # cylinder states and the deadman reach it first
-    out = {"sent": driver.sent, "cpu_us_per_pose": driver.cpu_s / max(driver.sent, 1) * 1e6}
-    for name, got in (("command", driver.cmd), ("force", driver.force)):
+    out = {'sent': driver.sent, 'cpu_us_per_pose': driver.cpu_s / max(driver.sent, 1) * 1e6}
+    for name, got in (('command', driver.cmd), ('force', driver.force)):
         lat = np.array([got[s] for s in driver.stamps if s in got]) * 1e-6  # answers to our poses
-        out[f"{name} p50_ms"] = float(np.percentile(lat, 50))
-        out[f"{name} p99_ms"] = float(np.percentile(lat, 99))
-        out[f"{name} lost"] = driver.sent - len(lat)
+        out[f'{name} p50_ms'] = float(np.percentile(lat, 50))
+        out[f'{name} p99_ms'] = float(np.percentile(lat, 99))
+        out[f'{name} lost'] = driver.sent - len(lat)
     return out

@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 import sys
 
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 from backhoe_interfaces.msg import CylinderState  # noqa: E402
 from backhoe_ros.names import CYLINDER_STATE, JOINT_STATES
@@ -18,7 +18,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 
 class Relay(Node):
     def __init__(self, **kwargs):
-        super().__init__("bare_relay", start_parameter_services=False, **kwargs)
+        super().__init__('bare_relay', start_parameter_services=False, **kwargs)
         # Set up as cylinder_to_joint is (no parameter services, no publisher QoS-event
         # handlers; spin_node below), so that only the work differs.
         self.pub = self.create_publisher(JointState, JOINT_STATES.root, 100,
@@ -32,8 +32,8 @@ class Relay(Node):
 
 
 def main() -> int:
-    return spin_node(Relay, "bare_relay")  # as the nodes are run: their executor, their loop
+    return spin_node(Relay, 'bare_relay')  # as the nodes are run: their executor, their loop
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

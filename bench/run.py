@@ -30,9 +30,9 @@ import sys
 import time
 from pathlib import Path
 
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent / "tools"))
+sys.path.insert(0, str(HERE.parent / 'tools'))
 sys.path.insert(0, str(HERE))
 
 import numpy as np  # noqa: E402
@@ -53,8 +53,8 @@ def bench_single(geom):
         th = bk.cylinders_to_joints(geom, y)
         return bk.forward_kinematics(geom, th)
 
-    out = {"ours: cylinders -> joints -> tip pose": per_call_us(ours),
-           "ours: joints -> tip pose (forward_kinematics)": per_call_us(lambda: bk.forward_kinematics(geom, theta))}
+    out = {'ours: cylinders -> joints -> tip pose': per_call_us(ours),
+           'ours: joints -> tip pose (forward_kinematics)': per_call_us(lambda: bk.forward_kinematics(geom, theta))}
     import pinocchio as pin
 
     model, fid = pinocchio_model(geom)
@@ -65,7 +65,7 @@ def bench_single(geom):
         pin.updateFramePlacement(model, data, fid)
         return data.oMf[fid]
 
-    out["pinocchio: forwardKinematics + frame (joints -> tip)"] = per_call_us(pino)
+    out['pinocchio: forwardKinematics + frame (joints -> tip)'] = per_call_us(pino)
     try:
         import roboticstoolbox as rtb
 
@@ -74,111 +74,111 @@ def bench_single(geom):
         robot = rtb.DHRobot(links, name=geom.name)
         T = robot.fkine(theta)
         assert np.allclose(T.t, bk.forward_kinematics(geom, theta)[0], atol=1e-9)
-        out["rtb: DHRobot.fkine (joints -> tip)"] = per_call_us(lambda: robot.fkine(theta), n=2000)
+        out['rtb: DHRobot.fkine (joints -> tip)'] = per_call_us(lambda: robot.fkine(theta), n=2000)
     except ImportError as exc:
-        out["rtb: DHRobot.fkine (joints -> tip)"] = f"not installed ({exc})"
+        out['rtb: DHRobot.fkine (joints -> tip)'] = f'not installed ({exc})'
     return out
 
 
 def bench_batch(geom, n=1_000_000):
     y = bk.random_cylinder_lengths(geom, n, np.random.default_rng(0))
     bk.forward_kinematics(geom, bk.cylinders_to_joints(geom, y[:1000]))  # warm up
-    best = float("inf")
+    best = float('inf')
     for _ in range(3):
         t0 = time.perf_counter()
         th = bk.cylinders_to_joints(geom, y)
         bk.forward_kinematics(geom, th)
         best = min(best, time.perf_counter() - t0)
-    return {"batch samples": n, "batch samples/s": n / best}
+    return {'batch samples': n, 'batch samples/s': n / best}
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=4.0, help="per latency run")
-    ap.add_argument("--runs", type=int, default=3, help="latency runs per case")
-    ap.add_argument("--json", type=Path, help="also write the figures here")
+    ap.add_argument('--seconds', type=float, default=4.0, help='per latency run')
+    ap.add_argument('--runs', type=int, default=3, help='latency runs per case')
+    ap.add_argument('--json', type=Path, help='also write the figures here')
     args = ap.parse_args()
-    geom = bk.load_geometry("jd47")
+    geom = bk.load_geometry('jd47')
     results = {}
-    print("== one sample (best of 5 x 20000 calls)")
+    print('== one sample (best of 5 x 20000 calls)')
     for k, v in bench_single(geom).items():
-        results[k + " [us]"] = v
+        results[k + ' [us]'] = v
         print(f"  {k:55s} {v if isinstance(v, str) else f'{v:8.2f} us'}")
-    print("== batch")
+    print('== batch')
     b = bench_batch(geom)
     results.update(b)
     print(f"  cylinders -> joints -> tip pose, {b['batch samples']} samples: {b['batch samples/s'] / 1e6:.2f} M samples/s")
-    print(f"== latency at 1 kHz (CylinderState in -> JointState out), {args.runs} runs of "
+    print(f'== latency at 1 kHz (CylinderState in -> JointState out), {args.runs} runs of '
           f"{args.seconds:g} s each, interleaved; median of the runs' p50 and p99")
     from latency import run_latency
 
-    cases = [(what, where) for where in ("one process", "across processes")
-             for what in ("bare relay", "cylinder_to_joint")]
+    cases = [(what, where) for where in ('one process', 'across processes')
+             for what in ('bare relay', 'cylinder_to_joint')]
     runs = {case: [] for case in cases}
     for _ in range(args.runs):  # interleaved, so that a noisy spell hits every case
         for case in cases:
             runs[case].append(run_latency(*case, args.seconds))
     for (what, where), rs in runs.items():
-        r = {"p50_ms": float(np.median([x["p50_ms"] for x in rs])),
-             "p99_ms": float(np.median([x["p99_ms"] for x in rs])),
-             "p99_runs_ms": [round(x["p99_ms"], 3) for x in rs],
-             "sent": sum(x["sent"] for x in rs), "lost": sum(x["lost"] for x in rs),
-             "cpu_us_per_msg": float(np.median([x["cpu_us_per_msg"] for x in rs]))}
-        results[f"latency {what}, {where}"] = r
-        cpu = "" if np.isnan(r["cpu_us_per_msg"]) else f"  CPU {r['cpu_us_per_msg']:.0f} us/msg"
+        r = {'p50_ms': float(np.median([x['p50_ms'] for x in rs])),
+             'p99_ms': float(np.median([x['p99_ms'] for x in rs])),
+             'p99_runs_ms': [round(x['p99_ms'], 3) for x in rs],
+             'sent': sum(x['sent'] for x in rs), 'lost': sum(x['lost'] for x in rs),
+             'cpu_us_per_msg': float(np.median([x['cpu_us_per_msg'] for x in rs]))}
+        results[f'latency {what}, {where}'] = r
+        cpu = '' if np.isnan(r['cpu_us_per_msg']) else f"  CPU {r['cpu_us_per_msg']:.0f} us/msg"
         print(f"  {what:18s} {where:17s} p50 {r['p50_ms']:6.3f} ms  p99 {r['p99_ms']:6.3f} ms "
               f"(runs {r['p99_runs_ms']})  sent {r['sent']}  lost {r['lost']}{cpu}")
-    print("== teleop latency at a 1 kHz device pose stream (pose in -> command out, pose in -> force out)")
+    print('== teleop latency at a 1 kHz device pose stream (pose in -> command out, pose in -> force out)')
     from latency import run_teleop_latency
 
     tele = {}
     for _ in range(args.runs):
-        for where in ("one process", "across processes"):
+        for where in ('one process', 'across processes'):
             tele.setdefault(where, []).append(run_teleop_latency(where, args.seconds))
     for where, rs in tele.items():
-        r = {k: float(np.median([x[k] for x in rs])) for k in rs[0] if k != "sent"}
-        r["lost"] = sum(x["command lost"] + x["force lost"] for x in rs)
-        r["command p99_runs_ms"] = [round(x["command p99_ms"], 3) for x in rs]
-        results[f"teleop latency, {where}"] = r
+        r = {k: float(np.median([x[k] for x in rs])) for k in rs[0] if k != 'sent'}
+        r['lost'] = sum(x['command lost'] + x['force lost'] for x in rs)
+        r['command p99_runs_ms'] = [round(x['command p99_ms'], 3) for x in rs]
+        results[f'teleop latency, {where}'] = r
         print(f"  teleop {where:17s} command p50 {r['command p50_ms']:6.3f} p99 {r['command p99_ms']:6.3f} ms "
               f"(runs {r['command p99_runs_ms']}); force p50 {r['force p50_ms']:6.3f} p99 "
               f"{r['force p99_ms']:6.3f} ms; lost {r['lost']:.0f}"
-              + ("" if np.isnan(r["cpu_us_per_pose"]) else f"; CPU {r['cpu_us_per_pose']:.0f} us/pose"))
-    print("== dynamics (jd47)")
+              + ('' if np.isnan(r['cpu_us_per_pose']) else f"; CPU {r['cpu_us_per_pose']:.0f} us/pose"))
+    print('== dynamics (jd47)')
     from dynamics import ABA_RTF, run as run_dynamics
 
     dyn = run_dynamics()
     for k, v in dyn.items():
         print(f"  {k:70s} {v if isinstance(v, str) else f'{v:10.4g}'}")
     results.update(dyn)
-    print("== bags")
+    print('== bags')
     from bag import recorder_losses, writer_throughput
 
     bag = {**writer_throughput(), **recorder_losses(5000.0)}
     for k, v in bag.items():
-        print(f"  {k:70s} {v:10.4g}" if isinstance(v, float) else f"  {k:70s} {v}")
-    results.update({f"bag {k}": v for k, v in bag.items()})
-    one = results["latency cylinder_to_joint, one process"]
-    node = results["latency cylinder_to_joint, across processes"]
-    relay = results["latency bare relay, across processes"]
-    print("== against the goals")
+        print(f'  {k:70s} {v:10.4g}' if isinstance(v, float) else f'  {k:70s} {v}')
+    results.update({f'bag {k}': v for k, v in bag.items()})
+    one = results['latency cylinder_to_joint, one process']
+    node = results['latency cylinder_to_joint, across processes']
+    relay = results['latency bare relay, across processes']
+    print('== against the goals')
     print(f"  one sample {results['ours: cylinders -> joints -> tip pose [us]']:.2f} us (goal <= 20 us)")
     print(f"  batch {b['batch samples/s'] / 1e6:.2f} M samples/s (goal >= 1 M/s)")
     print(f"  one process p99 {one['p99_ms']:.3f} ms (goal <= 2 ms)")
     print(f"  across processes p99 {node['p99_ms']:.3f} ms vs relay {relay['p99_ms']:.3f} ms: "
           f"{node['p99_ms'] / relay['p99_ms']:.2f}x (goal <= 1.5x)")
-    lost = sum(v["lost"] for k, v in results.items() if k.startswith("latency"))
-    print(f"  messages lost {lost} (goal 0)")
-    t1, t2 = results["teleop latency, one process"], results["teleop latency, across processes"]
+    lost = sum(v['lost'] for k, v in results.items() if k.startswith('latency'))
+    print(f'  messages lost {lost} (goal 0)')
+    t1, t2 = results['teleop latency, one process'], results['teleop latency, across processes']
     print(f"  teleop one process p99 command {t1['command p99_ms']:.3f} ms, force {t1['force p99_ms']:.3f} ms (goal <= 2 ms)")
     print(f"  teleop across processes p99 command {t2['command p99_ms']:.3f} ms vs relay {relay['p99_ms']:.3f} ms: "
           f"{t2['command p99_ms'] / relay['p99_ms']:.2f}x (goal <= 1.5x)")
-    print(f"  CPU at 1 kHz ({executor_choice()} executor): teleop "
+    print(f'  CPU at 1 kHz ({executor_choice()} executor): teleop '
           f"{t2['cpu_us_per_pose']:.0f} us a pose (goal <= 150 us), cylinder_to_joint "
           f"{node['cpu_us_per_msg']:.0f} us a reading, bare relay {relay['cpu_us_per_msg']:.0f} us")
-    ours, aba = dyn["real-time factor at 1 kHz: ours"], dyn[ABA_RTF]
-    print(f"  dynamics real-time factor at 1 kHz {ours:.2f}x (goal >= 20x), bare Pinocchio aba "
-          f"{aba:.2f}x: {ours / aba:.2f}x aba (goal >= 0.5x)")
+    ours, aba = dyn['real-time factor at 1 kHz: ours'], dyn[ABA_RTF]
+    print(f'  dynamics real-time factor at 1 kHz {ours:.2f}x (goal >= 20x), bare Pinocchio aba '
+          f'{aba:.2f}x: {ours / aba:.2f}x aba (goal >= 0.5x)')
     print(f"  recorder at 5000 msg/s across processes: lost {bag['lost']} (goal 0), "
           f"CPU {bag['CPU per message [us]']:.0f} us a message")
     if args.json:
@@ -186,5 +186,5 @@ def main() -> int:
     return 0
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

@@ -7,7 +7,7 @@ import time
 def per_call_us(fn, n=20000, repeat=5):
     """Best of `repeat` runs of n calls, us per call: the least disturbed run, as timeit
     does; on this shared 2-core machine other processes only ever add time."""
-    return interleaved_per_call_us({"fn": (fn, n)}, rounds=repeat)["fn"]
+    return interleaved_per_call_us({'fn': (fn, n)}, rounds=repeat)['fn']
 
 
 def interleaved_per_call_us(calls, rounds=6):
@@ -18,7 +18,7 @@ def interleaved_per_call_us(calls, rounds=6):
     round times both within moments of each other, so a busy spell on this shared
     machine slows both, or is left out of both bests.
     """
-    best = {name: float("inf") for name in calls}
+    best = {name: float('inf') for name in calls}
     for _ in range(rounds):
         for name, (fn, n) in calls.items():
             t0 = time.perf_counter()

@@ -10,23 +10,23 @@ import numpy as np
 import pytest
 
 # Before anything starts rclpy: discovery stays on this machine.
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 import backhoe_kinematics as bk  # noqa: E402
 
-MACHINES = ("jd47", "bobcat435")
+MACHINES = ('jd47', 'bobcat435')
 
 
 def pytest_configure(config):
     config.addinivalue_line(
-        "markers", "realtime: the five-process closed loop, which needs the simulator in "
+        'markers', 'realtime: the five-process closed loop, which needs the simulator in '
         "real time beside four other processes (numba; .ci/run's job without it leaves these out)")
 
 
 _domain = itertools.count(1 + (os.getpid() % 40) * 5)
 
 
-@pytest.fixture(scope="session", params=MACHINES)
+@pytest.fixture(scope='session', params=MACHINES)
 def geom(request):
     return bk.load_geometry(request.param)
 
@@ -40,7 +40,7 @@ def stroke_samples(geom, n_grid=7, n_swing=13, n_random=20000, seed=0):
     rng = np.random.default_rng(seed)
     axes = [np.linspace(c.min_length[i], c.max_length[i], n_grid) for i in (2, 3, 4)]
     swing = np.linspace(lo[0], hi[0], n_swing)
-    grid = np.array(np.meshgrid(swing, *axes, indexing="ij")).reshape(4, -1).T
+    grid = np.array(np.meshgrid(swing, *axes, indexing='ij')).reshape(4, -1).T
     theta = np.zeros((len(grid), 4)) + 0.5 * (lo + hi)
     theta[:, 0] = grid[:, 0]
     y_swing = bk.joints_to_cylinders(geom, theta)[:, :2]
@@ -48,7 +48,7 @@ def stroke_samples(geom, n_grid=7, n_swing=13, n_random=20000, seed=0):
                       bk.random_cylinder_lengths(geom, n_random, rng)])
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope='session')
 def samples(geom):
     return stroke_samples(geom)
 
@@ -122,7 +122,7 @@ def wait_for(predicate, timeout=60.0, period=0.005):
 
 # replay's wait for its subscribers (it stops waiting once every topic has one): its
 # default 2 s is shorter than discovery can take on a busy machine.
-REPLAY_WAIT = ("--wait", "20")
+REPLAY_WAIT = ('--wait', '20')
 
 
 def run_tool(ros, pkg, exe, *args, timeout=30):
@@ -132,7 +132,7 @@ def run_tool(ros, pkg, exe, *args, timeout=30):
     import sys
     from pathlib import Path
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tools'))
     from ros2run import ros2_run, stop
 
     proc = ros2_run(pkg, exe, *args, domain_id=ros.domain_id, stdout=subprocess.PIPE,

@@ -28,7 +28,7 @@ from backhoe_ros.names import (BUCKET_POSE, BUCKET_STATE, CYLINDER_COMMAND, CYLI
                                DIAGNOSTICS, FORCE_FEEDBACK, HAPTIC_ENABLE, JOINT_STATES)
 from conftest import REPLAY_WAIT, run_tool, wait_for
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tools'))
 from ros2run import ros2_run, stop  # noqa: E402
 
 TOPICS = {
@@ -45,8 +45,8 @@ TOPICS = {
 
 def _sample(cls, k):
     m = cls()
-    if hasattr(m, "header"):
-        m.header.stamp.sec, m.header.frame_id = k, f"frame{k}"
+    if hasattr(m, 'header'):
+        m.header.stamp.sec, m.header.frame_id = k, f'frame{k}'
     if cls is CylinderState:
         m.length = [0.5 + 0.001 * k] * 5
     elif cls is CylinderCommand:
@@ -54,7 +54,7 @@ def _sample(cls, k):
     elif cls is BucketState:
         m.bucket_angle = 0.1 * k
     elif cls is JointState:
-        m.name = ["swing", "boom", "stick", "bucket"][: k % 5]
+        m.name = ['swing', 'boom', 'stick', 'bucket'][: k % 5]
         m.position = [0.1 * k] * len(m.name)
     elif cls is PoseStamped:
         m.pose.position.x = float(k)
@@ -63,7 +63,7 @@ def _sample(cls, k):
     elif cls is Bool:
         m.data = bool(k % 2)
     elif cls is DiagnosticArray:
-        m.status = [DiagnosticStatus(name=f"s{k}", message="x" * (k % 7))]
+        m.status = [DiagnosticStatus(name=f's{k}', message='x' * (k % 7))]
     return m
 
 
@@ -71,7 +71,7 @@ class Source(Node):
     """Publishes every suite type; a raw subscriber keeps the bytes DDS delivered."""
 
     def __init__(self, context):
-        super().__init__("source", context=context)
+        super().__init__('source', context=context)
         self.pubs = {t: self.create_publisher(c, t, 100) for t, c in TOPICS.items()}
         self.raw = {t: [] for t in TOPICS}
         for t, c in TOPICS.items():
@@ -82,8 +82,8 @@ def test_record_reads_back_byte_identical_for_every_type(ros, tmp_path):
     from mcap_ros2.reader import read_ros2_messages
     from rosbags.highlevel import AnyReader
 
-    out = tmp_path / "session"
-    rec = ros.add(Recorder(context=ros.context, parameter_overrides=[Parameter("output", value=str(out))]))
+    out = tmp_path / 'session'
+    rec = ros.add(Recorder(context=ros.context, parameter_overrides=[Parameter('output', value=str(out))]))
     src = ros.add(Source(ros.context))
     ros.start()
     for t, pub in src.pubs.items():
@@ -109,21 +109,21 @@ def test_record_reads_back_byte_identical_for_every_type(ros, tmp_path):
         assert got[t] == src.raw[t], t
     # A second reader, mcap's own with its ROS 2 support, decodes them too.
     decoded = {}
-    for m in read_ros2_messages(str(out / f"{out.name}_0.mcap")):
+    for m in read_ros2_messages(str(out / f'{out.name}_0.mcap')):
         decoded.setdefault(m.channel.topic, []).append(m.ros_msg)
     assert {t: len(v) for t, v in decoded.items()} == {t: n for t in TOPICS}
     assert [m.length[0] for m in decoded[CYLINDER_STATE.root]] == pytest.approx(
         [0.5 + 0.001 * k for k in range(n)])
     text = info_text(out)
-    assert f"Messages:          {n * len(TOPICS)}" in text and "backhoe_interfaces/msg/BucketState" in text
-    assert rec.report().endswith("lost 0")
+    assert f'Messages:          {n * len(TOPICS)}' in text and 'backhoe_interfaces/msg/BucketState' in text
+    assert rec.report().endswith('lost 0')
 
 
 def test_sigkill_loses_at_most_a_second_and_reindex_mends_the_bag(ros, tmp_path):
-    out = tmp_path / "killed"
-    proc = ros2_run("backhoe_bag", "record", "--ros-args", "-p", f"output:={out}",
+    out = tmp_path / 'killed'
+    proc = ros2_run('backhoe_bag', 'record', '--ros-args', '-p', f'output:={out}',
                     domain_id=ros.domain_id, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    node = ros.add(Node("killer_source", context=ros.context))
+    node = ros.add(Node('killer_source', context=ros.context))
     pub = node.create_publisher(CylinderState, CYLINDER_STATE.root, 100)
     ros.start()
     try:
@@ -144,20 +144,20 @@ def test_sigkill_loses_at_most_a_second_and_reindex_mends_the_bag(ros, tmp_path)
         proc.wait(timeout=5)
     finally:
         stop(proc)
-    assert not (out / "metadata.yaml").exists()  # killed: nothing closed the bag
-    r = subprocess.run([str(Path(_exe("reindex"))), str(out)], capture_output=True, text=True,
+    assert not (out / 'metadata.yaml').exists()  # killed: nothing closed the bag
+    r = subprocess.run([str(Path(_exe('reindex'))), str(out)], capture_output=True, text=True,
                        timeout=60)
     assert r.returncode == 0, r.stderr
-    assert (out / "metadata.yaml").exists()
+    assert (out / 'metadata.yaml').exists()
     from rosbags.highlevel import AnyReader
 
     with AnyReader([out], default_typestore=typestore()) as reader:
         have = {reader.deserialize(raw, c.msgtype).header.stamp.sec for c, _, raw in reader.messages()}
     must = {k for t, k in sent if t < t_kill - 1.0}
-    assert must and must <= have, f"lost {len(must - have)} of the messages older than 1 s"
+    assert must and must <= have, f'lost {len(must - have)} of the messages older than 1 s'
 
 
-@pytest.mark.parametrize("executor", ["single", "events"])
+@pytest.mark.parametrize('executor', ['single', 'events'])
 def test_ctrl_c_mid_stream_closes_a_bag_that_reads_back_whole(ros, tmp_path, executor):
     """SIGINT while messages pour in, three times: the recorder exits 0, wrote every
     message it counted (lost 0), and the bag reads back, each message whole (a Ctrl-C
@@ -166,14 +166,14 @@ def test_ctrl_c_mid_stream_closes_a_bag_that_reads_back_whole(ros, tmp_path, exe
     leaves them for its timer."""
     from rosbags.highlevel import AnyReader
 
-    node = ros.add(Node("flood_source", context=ros.context))
+    node = ros.add(Node('flood_source', context=ros.context))
     pub = node.create_publisher(CylinderState, CYLINDER_STATE.root, 1000)
     ros.start()
     for run in range(3):
-        out = tmp_path / f"interrupted{run}"
-        proc = ros2_run("backhoe_bag", "record", "--ros-args", "-p", f"output:={out}",
+        out = tmp_path / f'interrupted{run}'
+        proc = ros2_run('backhoe_bag', 'record', '--ros-args', '-p', f'output:={out}',
                         domain_id=ros.domain_id, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                        text=True, env_extra={"BACKHOE_EXECUTOR": executor})
+                        text=True, env_extra={'BACKHOE_EXECUTOR': executor})
         try:
             assert wait_for(lambda: pub.get_subscription_count() > 0, timeout=60)
             m = CylinderState()
@@ -188,7 +188,7 @@ def test_ctrl_c_mid_stream_closes_a_bag_that_reads_back_whole(ros, tmp_path, exe
             stop(proc)
         said = proc.stdout.read()
         assert code == 0, said
-        assert said.rstrip().endswith("lost 0"), said
+        assert said.rstrip().endswith('lost 0'), said
         with AnyReader([out], default_typestore=typestore()) as reader:
             n = sum(1 for c, _, raw in reader.messages() if reader.deserialize(raw, c.msgtype))
         assert n > 0, said
@@ -198,65 +198,65 @@ def test_ctrl_c_mid_stream_closes_a_bag_that_reads_back_whole(ros, tmp_path, exe
 def _exe(name):
     from ros2run import executable
 
-    return executable("backhoe_bag", name)
+    return executable('backhoe_bag', name)
 
 
 def _small_bag(tmp_path, n=300):
     from rclpy.serialization import serialize_message
 
-    with BagWriter(tmp_path / "b", flush_period=0.0) as bag:
-        bag.add_topic(CYLINDER_STATE.root, "backhoe_interfaces/msg/CylinderState", "")
+    with BagWriter(tmp_path / 'b', flush_period=0.0) as bag:
+        bag.add_topic(CYLINDER_STATE.root, 'backhoe_interfaces/msg/CylinderState', '')
         for k in range(n):
             m = CylinderState()
             m.header.stamp.sec = k
             bag.write(CYLINDER_STATE.root, serialize_message(m), 1_000_000 + k)
-    return tmp_path / "b"
+    return tmp_path / 'b'
 
 
 def test_leaving_the_writers_block_closes_the_bag_also_on_an_error(tmp_path):
     from rclpy.serialization import serialize_message
 
     with pytest.raises(ZeroDivisionError):
-        with BagWriter(tmp_path / "b", flush_period=3600.0) as bag:
-            bag.add_topic(CYLINDER_STATE.root, "backhoe_interfaces/msg/CylinderState", "")
+        with BagWriter(tmp_path / 'b', flush_period=3600.0) as bag:
+            bag.add_topic(CYLINDER_STATE.root, 'backhoe_interfaces/msg/CylinderState', '')
             bag.write(CYLINDER_STATE.root, serialize_message(CylinderState()), 1_000)
             1 / 0
-    assert bag.closed and (tmp_path / "b" / "metadata.yaml").exists()
-    assert len(list(read_messages(tmp_path / "b" / "b_0.mcap"))) == 1  # indexed and whole
+    assert bag.closed and (tmp_path / 'b' / 'metadata.yaml').exists()
+    assert len(list(read_messages(tmp_path / 'b' / 'b_0.mcap'))) == 1  # indexed and whole
 
 
 def test_damaged_bag_is_a_clear_error_and_reindex_keeps_what_is_readable(tmp_path):
     bag = _small_bag(tmp_path)
-    mcap = bag / "b_0.mcap"
+    mcap = bag / 'b_0.mcap'
     data = bytearray(mcap.read_bytes())
     cut = int(len(data) * 0.6)
     mcap.write_bytes(bytes(data[:cut]))
-    with pytest.raises(BagError, match=r"b_0\.mcap.*byte \d+"):
+    with pytest.raises(BagError, match=r'b_0\.mcap.*byte \d+'):
         list(read_messages(mcap))
     result = reindex(bag)
-    assert result["error"] and 0 < sum(result["counts"].values()) < 300
-    assert len(list(read_messages(mcap))) == sum(result["counts"].values())  # whole again
+    assert result['error'] and 0 < sum(result['counts'].values()) < 300
+    assert len(list(read_messages(mcap))) == sum(result['counts'].values())  # whole again
     # Garbage in the middle of another bag: same, a clear error and a partial recovery.
-    bag2 = _small_bag(tmp_path / "two")
-    mcap2 = bag2 / "b_0.mcap"
+    bag2 = _small_bag(tmp_path / 'two')
+    mcap2 = bag2 / 'b_0.mcap'
     data = bytearray(mcap2.read_bytes())
     mid = len(data) // 2
     data[mid:mid + 64] = os.urandom(64)
     mcap2.write_bytes(bytes(data))
-    with pytest.raises(BagError, match="b_0.mcap"):
+    with pytest.raises(BagError, match='b_0.mcap'):
         list(read_messages(mcap2))
     result = reindex(bag2)
-    assert 0 < sum(result["counts"].values()) < 300
+    assert 0 < sum(result['counts'].values()) < 300
 
 
 def test_unwritable_output_is_a_clear_error(tmp_path):
-    f = tmp_path / "file"
-    f.write_text("x")
-    with pytest.raises(BagError, match="cannot create"):
-        BagWriter(f / "bag")
-    existing = tmp_path / "existing"
+    f = tmp_path / 'file'
+    f.write_text('x')
+    with pytest.raises(BagError, match='cannot create'):
+        BagWriter(f / 'bag')
+    existing = tmp_path / 'existing'
     existing.mkdir()
-    with pytest.raises(BagError, match="already exists"):
+    with pytest.raises(BagError, match='already exists'):
         BagWriter(existing)
 
 
@@ -264,28 +264,28 @@ def test_split_by_size_and_duration_and_every_reader_sees_all_files(tmp_path):
     from rclpy.serialization import serialize_message
     from rosbags.highlevel import AnyReader
 
-    for kw in ({"split_size": 20_000}, {"split_duration": 0.5}):
+    for kw in ({'split_size': 20_000}, {'split_duration': 0.5}):
         out = tmp_path / next(iter(kw))
         bag = BagWriter(out, flush_period=0.0, **kw)
         # (CylinderState: rclpy's serialize_message pads some types, JointState among
         # them, with junk bytes that rosbags rightly refuses; the recorder stores what DDS
         # delivered instead.)
-        bag.add_topic(CYLINDER_STATE.root, "backhoe_interfaces/msg/CylinderState", "")
+        bag.add_topic(CYLINDER_STATE.root, 'backhoe_interfaces/msg/CylinderState', '')
         for k in range(400):
             m = CylinderState()
             m.header.stamp.sec = k
             m.length = [float(k)] * 5
             bag.write(CYLINDER_STATE.root, serialize_message(m), 1_000_000_000 + k * 5_000_000)
         bag.close()
-        files = sorted(out.glob("*.mcap"))
+        files = sorted(out.glob('*.mcap'))
         assert len(files) >= 3, kw
         with AnyReader([out], default_typestore=typestore()) as reader:
             secs = [reader.deserialize(raw, c.msgtype).header.stamp.sec for c, _, raw in reader.messages()]
         assert secs == list(range(400))
-        assert "Messages:          400" in info_text(out)
-        (out / "metadata.yaml").unlink()
-        assert reindex(out)["counts"] == {CYLINDER_STATE.root: 400}
-        assert "Messages:          400" in info_text(out)
+        assert 'Messages:          400' in info_text(out)
+        (out / 'metadata.yaml').unlink()
+        assert reindex(out)['counts'] == {CYLINDER_STATE.root: 400}
+        assert 'Messages:          400' in info_text(out)
 
 
 def test_replay_skips_unknown_types_with_a_warning(ros, tmp_path):
@@ -294,42 +294,42 @@ def test_replay_skips_unknown_types_with_a_warning(ros, tmp_path):
 
     from backhoe_bag.metadata import FileStats, TopicStats, write_metadata
 
-    bag = tmp_path / "mixed"
+    bag = tmp_path / 'mixed'
     bag.mkdir()
-    with open(bag / "mixed_0.mcap", "wb") as f:
+    with open(bag / 'mixed_0.mcap', 'wb') as f:
         w = Writer(f)
-        w.start(profile="ros2", library="test")
-        unknown = w.register_schema("foo_msgs/msg/Bar", "ros2msg", b"int32 x\n")
-        known = w.register_schema("std_msgs/msg/Bool", "ros2msg", b"bool data\n")
-        cu = w.register_channel("/haptic/bar", "cdr", unknown)
-        ck = w.register_channel(HAPTIC_ENABLE.root, "cdr", known)
+        w.start(profile='ros2', library='test')
+        unknown = w.register_schema('foo_msgs/msg/Bar', 'ros2msg', b'int32 x\n')
+        known = w.register_schema('std_msgs/msg/Bool', 'ros2msg', b'bool data\n')
+        cu = w.register_channel('/haptic/bar', 'cdr', unknown)
+        ck = w.register_channel(HAPTIC_ENABLE.root, 'cdr', known)
         for k in range(20):
-            w.add_message(cu, 1_000_000_000 + k * 10_000_000, b"\x00\x01\x00\x00\x07\x00\x00\x00",
+            w.add_message(cu, 1_000_000_000 + k * 10_000_000, b'\x00\x01\x00\x00\x07\x00\x00\x00',
                           1_000_000_000 + k * 10_000_000)
             w.add_message(ck, 1_000_000_000 + k * 10_000_000, serialize_message(Bool(data=True)),
                           1_000_000_000 + k * 10_000_000)
         w.finish()
-    fs = FileStats("mixed_0.mcap", 1_000_000_000, 1_190_000_000, 40)
-    write_metadata(bag, [fs], {"/haptic/bar": TopicStats("foo_msgs/msg/Bar", "", "", 20),
-                               HAPTIC_ENABLE.root: TopicStats("std_msgs/msg/Bool", "", "", 20)})
+    fs = FileStats('mixed_0.mcap', 1_000_000_000, 1_190_000_000, 40)
+    write_metadata(bag, [fs], {'/haptic/bar': TopicStats('foo_msgs/msg/Bar', '', '', 20),
+                               HAPTIC_ENABLE.root: TopicStats('std_msgs/msg/Bool', '', '', 20)})
     got = []
-    probe = ros.add(Node("replay_probe", context=ros.context))
+    probe = ros.add(Node('replay_probe', context=ros.context))
     probe.create_subscription(Bool, HAPTIC_ENABLE.root, got.append, 100)
     ros.start()
-    code, out = run_tool(ros, "backhoe_bag", "replay", str(bag), *REPLAY_WAIT)
+    code, out = run_tool(ros, 'backhoe_bag', 'replay', str(bag), *REPLAY_WAIT)
     assert code == 0, out
-    assert "/haptic/bar" in out and "unknown" in out
+    assert '/haptic/bar' in out and 'unknown' in out
     assert wait_for(lambda: len(got) == 20, timeout=60), (len(got), out)
 
 
 def test_plot_writes_the_report_figures(tmp_path):
     from backhoe_bag.plot import plot
 
-    bag = Path(__file__).resolve().parents[1] / "bags" / "dig_cycle_teleop_jd47"
-    written = plot(bag, tmp_path, "jd47", ground=-0.3556)
-    assert {p.name for p in written} == {"cylinders.png", "forces.png", "joints.png", "tip_path.png"}
+    bag = Path(__file__).resolve().parents[1] / 'bags' / 'dig_cycle_teleop_jd47'
+    written = plot(bag, tmp_path, 'jd47', ground=-0.3556)
+    assert {p.name for p in written} == {'cylinders.png', 'forces.png', 'joints.png', 'tip_path.png'}
     for p in written:
-        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000
+        assert p.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n' and p.stat().st_size > 10_000
 
 
 FULL_DISK = r"""
@@ -357,10 +357,10 @@ sys.exit(0)
 
 def test_a_full_disk_is_a_clear_error_not_a_silent_loss(tmp_path):
     """The file-size limit makes the writes fail as a full disk does (EFBIG for ENOSPC)."""
-    r = subprocess.run([sys.executable, "-c", FULL_DISK, str(tmp_path / "full")],
+    r = subprocess.run([sys.executable, '-c', FULL_DISK, str(tmp_path / 'full')],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 3, r.stdout + r.stderr
-    assert "write failed" in r.stdout and "full_0.mcap" in r.stdout
+    assert 'write failed' in r.stdout and 'full_0.mcap' in r.stdout
 
 
 def _file_size_limit(size):
@@ -374,13 +374,13 @@ def _file_size_limit(size):
 
 
 def test_the_recorder_stops_with_status_1_when_its_disk_fills(ros, tmp_path):
-    out = tmp_path / "full"
-    proc = ros2_run("backhoe_bag", "record", "--ros-args", "-p", f"output:={out}",
-                    "-p", "flush_period:=0.05", domain_id=ros.domain_id,
-                    env_extra={"ROS_LOG_DIR": str(tmp_path / "log")},
+    out = tmp_path / 'full'
+    proc = ros2_run('backhoe_bag', 'record', '--ros-args', '-p', f'output:={out}',
+                    '-p', 'flush_period:=0.05', domain_id=ros.domain_id,
+                    env_extra={'ROS_LOG_DIR': str(tmp_path / 'log')},
                     preexec_fn=_file_size_limit(300_000), stdout=subprocess.PIPE,
                     stderr=subprocess.STDOUT, text=True)
-    node = ros.add(Node("filling_source", context=ros.context))
+    node = ros.add(Node('filling_source', context=ros.context))
     pub = node.create_publisher(CylinderState, CYLINDER_STATE.root, 100)
     ros.start()
     try:
@@ -395,19 +395,19 @@ def test_the_recorder_stops_with_status_1_when_its_disk_fills(ros, tmp_path):
     finally:
         stop(proc)
     assert proc.returncode == 1, out_text
-    assert "recording stopped" in out_text and "lost" in out_text, out_text
-    assert "Traceback" not in out_text, out_text
+    assert 'recording stopped' in out_text and 'lost' in out_text, out_text
+    assert 'Traceback' not in out_text, out_text
 
 
-@pytest.mark.parametrize("param, value, said", [
-    ("regex", "(backhoe", "regex '(backhoe'"),
-    ("output", "FILE", "exists"),
+@pytest.mark.parametrize('param, value, said', [
+    ('regex', '(backhoe', "regex '(backhoe'"),
+    ('output', 'FILE', 'exists'),
 ])
 def test_a_bad_recorder_parameter_is_exit_2_and_one_line(ros, tmp_path, param, value, said):
-    if value == "FILE":  # an output that is already there, and not a bag
-        value = str(tmp_path / "taken")
-        Path(value).write_text("not a bag")
-    code, out = run_tool(ros, "backhoe_bag", "record", "--ros-args", "-p", f"{param}:={value}",
+    if value == 'FILE':  # an output that is already there, and not a bag
+        value = str(tmp_path / 'taken')
+        Path(value).write_text('not a bag')
+    code, out = run_tool(ros, 'backhoe_bag', 'record', '--ros-args', '-p', f'{param}:={value}',
                          timeout=120)
     assert code == 2, out
-    assert "record: " in out and said in out and "Traceback" not in out, out
+    assert 'record: ' in out and said in out and 'Traceback' not in out, out

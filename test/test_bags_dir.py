@@ -18,43 +18,43 @@ from backhoe_ros.names import CLOCK, CYLINDER_STATE, HAPTIC_ENABLE, JOINT_STATES
 from conftest import REPLAY_WAIT, run_tool, wait_for
 
 ROOT = Path(__file__).resolve().parents[1]
-BAGS = sorted(p.parent for p in (ROOT / "bags").glob("*/metadata.yaml"))
-sys.path.insert(0, str(ROOT / "tools"))
+BAGS = sorted(p.parent for p in (ROOT / 'bags').glob('*/metadata.yaml'))
+sys.path.insert(0, str(ROOT / 'tools'))
 
 
 def test_there_is_a_session():
-    assert BAGS, "bags/ holds no recorded session"
+    assert BAGS, 'bags/ holds no recorded session'
 
 
 def _messages(bag, topic):
     from mcap_ros2.reader import read_ros2_messages
 
-    mcap = next(bag.glob("*.mcap"))
+    mcap = next(bag.glob('*.mcap'))
     return [m for m in read_ros2_messages(str(mcap)) if m.channel.topic == topic]
 
 
-@pytest.mark.parametrize("bag", BAGS, ids=[b.name for b in BAGS])
+@pytest.mark.parametrize('bag', BAGS, ids=[b.name for b in BAGS])
 def test_bag_is_read_by_mcap_ros2_and_rosbags(bag):
     from mcap_ros2.reader import read_ros2_messages
     from rosbags.highlevel import AnyReader
 
     from backhoe_bag.msgtypes import typestore
 
-    n_mcap = sum(1 for _ in read_ros2_messages(str(next(bag.glob("*.mcap")))))
+    n_mcap = sum(1 for _ in read_ros2_messages(str(next(bag.glob('*.mcap')))))
     with AnyReader([bag], default_typestore=typestore()) as reader:
         n_rosbags = sum(1 for _ in reader.messages())
         assert reader.message_count == n_rosbags
     assert n_mcap == n_rosbags > 1000
 
 
-@pytest.mark.parametrize("bag", BAGS, ids=[b.name for b in BAGS])
+@pytest.mark.parametrize('bag', BAGS, ids=[b.name for b in BAGS])
 def test_replaying_cylinder_states_reproduces_the_recorded_joint_states(ros, bag):
     recorded = {(m.ros_msg.header.stamp.sec, m.ros_msg.header.stamp.nanosec): np.array(m.ros_msg.position)
                 for m in _messages(bag, JOINT_STATES.root)}
     states = [m.ros_msg for m in _messages(bag, CYLINDER_STATE.root)]
     assert len(recorded) > 1000 and len(states) > 1000
     node = ros.add(CylinderToJoint(context=ros.context))
-    probe = ros.add(Node("bag_probe", context=ros.context))
+    probe = ros.add(Node('bag_probe', context=ros.context))
     pub = probe.create_publisher(CylinderState, CYLINDER_STATE.root, 100)
     got = {}
     probe.create_subscription(JointState, JOINT_STATES.root,
@@ -82,8 +82,8 @@ def test_replay_keeps_the_recorded_timing(ros, tmp_path):
     (how close each message comes to it is make bench's, not a test's)."""
     from rclpy.serialization import serialize_message
 
-    bag = BagWriter(tmp_path / "timing", flush_period=0.0)
-    bag.add_topic(CYLINDER_STATE.root, "backhoe_interfaces/msg/CylinderState", "")
+    bag = BagWriter(tmp_path / 'timing', flush_period=0.0)
+    bag.add_topic(CYLINDER_STATE.root, 'backhoe_interfaces/msg/CylinderState', '')
     n, spacing = 150, 10_000_000
     for k in range(n):
         m = CylinderState()
@@ -91,12 +91,12 @@ def test_replay_keeps_the_recorded_timing(ros, tmp_path):
         bag.write(CYLINDER_STATE.root, serialize_message(m), 1_000_000_000 + k * spacing)
     bag.close()
     got = {}
-    probe = ros.add(Node("timing_probe", context=ros.context))
+    probe = ros.add(Node('timing_probe', context=ros.context))
     probe.create_subscription(CylinderState, CYLINDER_STATE.root,
                               lambda m: got.__setitem__(m.header.stamp.sec, time.perf_counter()), 200)
     ros.start()
 
-    code, out = run_tool(ros, "backhoe_bag", "replay", str(tmp_path / "timing"), *REPLAY_WAIT)
+    code, out = run_tool(ros, 'backhoe_bag', 'replay', str(tmp_path / 'timing'), *REPLAY_WAIT)
     assert code == 0, out
     assert wait_for(lambda: len(got) >= n - 1, timeout=60), (len(got), out)
     ks = sorted(got)
@@ -117,9 +117,9 @@ def test_replay_options_rate_filter_remap_offset_and_clock(ros, tmp_path):
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Bool
 
-    bag = BagWriter(tmp_path / "opts", flush_period=0.0)
-    bag.add_topic(CYLINDER_STATE.root, "backhoe_interfaces/msg/CylinderState", "")
-    bag.add_topic(HAPTIC_ENABLE.root, "std_msgs/msg/Bool", "")
+    bag = BagWriter(tmp_path / 'opts', flush_period=0.0)
+    bag.add_topic(CYLINDER_STATE.root, 'backhoe_interfaces/msg/CylinderState', '')
+    bag.add_topic(HAPTIC_ENABLE.root, 'std_msgs/msg/Bool', '')
     for k in range(100):
         m = CylinderState()
         m.header.stamp.sec = k
@@ -128,16 +128,16 @@ def test_replay_options_rate_filter_remap_offset_and_clock(ros, tmp_path):
         bag.write(HAPTIC_ENABLE.root, serialize_message(Bool(data=True)), t + 1)
     bag.close()
     got, clock, other = {}, [], []
-    probe = ros.add(Node("opts_probe", context=ros.context))
-    probe.create_subscription(CylinderState, "/replayed/state",
+    probe = ros.add(Node('opts_probe', context=ros.context))
+    probe.create_subscription(CylinderState, '/replayed/state',
                               lambda m: got.__setitem__(m.header.stamp.sec, time.perf_counter()), 200)
     probe.create_subscription(Clock, CLOCK.name, clock.append, 200)
     probe.create_subscription(Bool, HAPTIC_ENABLE.root, other.append, 200)
     ros.start()
 
-    code, out = run_tool(ros, "backhoe_bag", "replay", str(tmp_path / "opts"), "--rate", "2", *REPLAY_WAIT,
-                    "--topics", CYLINDER_STATE.root, "--remap", "/backhoe/cylinders/state:=/replayed/state",
-                    "--start-offset", "0.5", "--clock", "100")
+    code, out = run_tool(ros, 'backhoe_bag', 'replay', str(tmp_path / 'opts'), '--rate', '2', *REPLAY_WAIT,
+                    '--topics', CYLINDER_STATE.root, '--remap', '/backhoe/cylinders/state:=/replayed/state',
+                    '--start-offset', '0.5', '--clock', '100')
     assert code == 0, out
     assert wait_for(lambda: len(got) >= 74, timeout=60), (len(got), out)
     assert min(got) == 25  # 0.5 s of 20 ms steps skipped
@@ -154,7 +154,7 @@ def test_plot_thins_a_long_session_to_a_fixed_number_of_points():
     from backhoe_bag.reader import bag_topics
     from backhoe_bag.plot import series
 
-    bag = ROOT / "bags" / "dig_cycle_teleop_jd47"
+    bag = ROOT / 'bags' / 'dig_cycle_teleop_jd47'
     counts = {t: n for t, (_, _, n) in bag_topics(bag).items()}
     full, thin = series(bag), series(bag, max_points=100)
     assert set(series(bag, {JOINT_STATES.root})) == {JOINT_STATES.root}

@@ -22,13 +22,13 @@ from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, FORCE_FEEDBACK,
 from backhoe_teleop import load_teleop_params
 from conftest import wait_for
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tools'))
 from ros2run import ros2_run, stop  # noqa: E402
 
 
 class Watcher(Node):
     def __init__(self, context):
-        super().__init__("watcher", context=context)
+        super().__init__('watcher', context=context)
         self.truth, self.target, self.force, self.cmd, self.state, self.joints = [], [], [], [], [], []
         self.intent = []
         now = time.time
@@ -53,25 +53,25 @@ class Watcher(Node):
 
 
 @pytest.mark.realtime
-@pytest.mark.parametrize("mode", ["position", "rate"])
+@pytest.mark.parametrize('mode', ['position', 'rate'])
 def test_player_teleop_sim_kinematics_dig_a_cycle(ros, mode):
-    geom = bk.load_geometry("jd47")
-    soil = load_dynamics_params("jd47").soil
-    params = load_teleop_params("touch_jd47")
+    geom = bk.load_geometry('jd47')
+    soil = load_dynamics_params('jd47').soil
+    params = load_teleop_params('touch_jd47')
     d = ros.domain_id
     quiet = dict(domain_id=d, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     # 200 Hz of sensor readings and a 250 Hz stylus (the real ones: 500 Hz and 1 kHz) so
     # that five Python processes leave the 1 kHz physics its real time on two cores.
-    procs = [ros2_run("backhoe_dynamics", "dynamics_sim", "--ros-args", "-p", "publish_rate:=200.0", **quiet),
-             ros2_run("backhoe_kinematics", "cylinder_to_joint", **quiet),
-             ros2_run("backhoe_teleop", "teleop", "--ros-args", "-p", f"mode:={mode}", **quiet)]
+    procs = [ros2_run('backhoe_dynamics', 'dynamics_sim', '--ros-args', '-p', 'publish_rate:=200.0', **quiet),
+             ros2_run('backhoe_kinematics', 'cylinder_to_joint', **quiet),
+             ros2_run('backhoe_teleop', 'teleop', '--ros-args', '-p', f'mode:={mode}', **quiet)]
     w = ros.add(Watcher(ros.context))
     ros.start()
     try:
         assert wait_for(lambda: len(w.state) > 20 and len(w.joints) > 20, timeout=60)
         t_start = time.time()
-        player = ros2_run("backhoe_teleop", "haptic_player", "--ros-args", "-p", "rate:=250.0",
-                          "-p", f"mode:={mode}", **quiet)
+        player = ros2_run('backhoe_teleop', 'haptic_player', '--ros-args', '-p', 'rate:=250.0',
+                          '-p', f'mode:={mode}', **quiet)
         player.wait(timeout=180)
         assert player.returncode == 0
         n = len(w.truth)  # the machine's last moves after the deadman's release
@@ -83,7 +83,7 @@ def test_player_teleop_sim_kinematics_dig_a_cycle(ros, mode):
     T = np.array([x for x in w.truth if t_start <= x[0] <= t_end])
     G = np.array([x for x in w.target if t_start <= x[0] <= t_end])
     F = np.array([x for x in w.force if t_start <= x[0] <= t_end])
-    print(f"window {t_end - t_start:.1f} s: {len(G)} targets, {len(T)} truths, {len(F)} forces, {len(w.cmd)} commands")
+    print(f'window {t_end - t_start:.1f} s: {len(G)} targets, {len(T)} truths, {len(F)} forces, {len(w.cmd)} commands')
     # Targets through the whole cycle (how many a second is the machine's speed: the
     # teleop sends one a pose, at most 100 a second).
     assert len(G) > 100 and len(T) > 500 and G[-1, 0] - G[0, 0] > digging_cycle().duration
@@ -91,8 +91,8 @@ def test_player_teleop_sim_kinematics_dig_a_cycle(ros, mode):
     idx = np.clip(np.searchsorted(T[:, 0], G[:, 0]), 0, len(T) - 1)
     err = np.linalg.norm(T[idx, 1:4] - G[:, 1:4], axis=1)
     rms, worst = float(np.sqrt(np.mean(err**2))), float(err.max())
-    print(f"tracking: RMS {rms:.3f} m, max {worst:.3f} m over {len(G)} targets, "
-          f"{len(T)} ground truths in {t_end - t_start:.1f} s")
+    print(f'tracking: RMS {rms:.3f} m, max {worst:.3f} m over {len(G)} targets, '
+          f'{len(T)} ground truths in {t_end - t_start:.1f} s')
     for k in (1, 3):  # x and z of the tip go where the target goes
         assert np.corrcoef(T[idx, k], G[:, k])[0, 1] > 0.8
     # The operator's intent (100 Hz while playing) ran through the cycle.
@@ -105,7 +105,7 @@ def test_player_teleop_sim_kinematics_dig_a_cycle(ros, mode):
     fm = np.linalg.norm(F[:, 1:4], axis=1)
     assert fm.max() <= params.max_force + 1e-9
     in_soil = T[:, 3] < soil.ground_height - 0.05
-    assert in_soil.sum() > 50, "the bucket never dug"
+    assert in_soil.sum() > 50, 'the bucket never dug'
     jdx = np.clip(np.searchsorted(F[:, 0], T[:, 0]), 0, len(F) - 1)
     air_before = T[:, 0] < T[np.argmax(in_soil), 0] - 0.5
     # Over the samples where the teleop drove: a hold's force is exactly zero, and how

@@ -16,7 +16,7 @@ from backhoe_kinematics.rigid_body import BackhoeModel
 from backhoe_kinematics.arm import frames
 
 
-@pytest.fixture(scope="module", params=["jd47", "bobcat435"])
+@pytest.fixture(scope='module', params=['jd47', 'bobcat435'])
 def machine(request):
     geom = bk.load_geometry(request.param)
     return geom, BackhoeModel(geom)
@@ -127,9 +127,9 @@ def test_energy_is_conserved_by_rk4_at_1ms(machine):
     assert np.max(np.abs(E - E[0])) / abs(E[0]) < 1e-4
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def jd47():
-    return bk.load_geometry("jd47"), load_dynamics_params("jd47")
+    return bk.load_geometry('jd47'), load_dynamics_params('jd47')
 
 
 def _run(sim, seconds, record=None):
@@ -141,19 +141,19 @@ def _run(sim, seconds, record=None):
     return np.array(out)
 
 
-@pytest.mark.parametrize("i, end", [(2, "max"), (2, "min"), (3, "max"), (3, "min"), (4, "max"), (4, "min")])
+@pytest.mark.parametrize('i, end', [(2, 'max'), (2, 'min'), (3, 'max'), (3, 'min'), (4, 'max'), (4, 'min')])
 def test_step_reaches_the_setpoint_within_the_speed_limit(jd47, i, end):
     geom, params = jd47
     sim = Simulator(geom, params, soil_enabled=False)
     c = geom.cylinders
     y0 = sim.readout()[0]
     target = y0.copy()
-    target[i] = c.max_length[i] - 0.005 if end == "max" else c.min_length[i] + 0.005
+    target[i] = c.max_length[i] - 0.005 if end == 'max' else c.min_length[i] + 0.005
     sim.set_command(Command(target, np.zeros(5)))
     y = _run(sim, 5.0, lambda s: s.readout()[0][i])
     v = np.abs(np.diff(y)) / 1e-3
     # Pump-limited speed: all the pump's flow into the inlet chamber.
-    area = sim.A_h[i] if end == "max" else sim.A_r[i]
+    area = sim.A_h[i] if end == 'max' else sim.A_r[i]
     v_limit = params.hydraulics.pump_flow / area
     # The oil column's compliance lets an overrunning load run briefly ahead (<= 15 %).
     assert v.max() <= 1.15 * v_limit
@@ -162,8 +162,8 @@ def test_step_reaches_the_setpoint_within_the_speed_limit(jd47, i, end):
     assert np.max(np.abs(np.asarray(sim.readout()[0])[[2, 3, 4]] - target[[2, 3, 4]])) < 2e-3
 
 
-@pytest.mark.parametrize("name, seconds", [("jd47", 8.0), ("bobcat435", 15.0)])
-@pytest.mark.parametrize("swing", [-0.3, 0.05, 0.3])
+@pytest.mark.parametrize('name, seconds', [('jd47', 8.0), ('bobcat435', 15.0)])
+@pytest.mark.parametrize('swing', [-0.3, 0.05, 0.3])
 def test_swing_step_settles_without_hunting(name, seconds, swing):
     """A swing of the arm (both swing cylinders, as joints_to_cylinders gives them): the
     cylinders reach their setpoints and then stay within 1 mm of them, still (the swing
@@ -180,7 +180,7 @@ def test_swing_step_settles_without_hunting(name, seconds, swing):
     assert np.abs(err[-3000:]).max() < 1e-3  # the last 3 s
 
 
-@pytest.mark.parametrize("feedback", [True, False], ids=["pressure-feedback", "none"])
+@pytest.mark.parametrize('feedback', [True, False], ids=['pressure-feedback', 'none'])
 def test_the_loaded_arm_does_not_ring_on_its_oil(jd47, feedback):
     """The arm out, 96 kg in the bucket (a full load of loam), a 5 mm step of the boom's
     setpoint: the tip's vertical speed rings at the oil columns' 6-7 Hz mode.  The servo's
@@ -202,9 +202,9 @@ def test_the_loaded_arm_does_not_ring_on_its_oil(jd47, feedback):
     z = _run(sim, 1.2, lambda s: bk.forward_kinematics(geom, s.theta)[0][2])
     vz = np.diff(z) / 1e-3
     n = 150  # ms: about one period of the mode, so the moving mean keeps what is not ringing
-    ring = vz[n:] - np.convolve(vz, np.ones(n) / n, mode="valid")[:-1]
+    ring = vz[n:] - np.convolve(vz, np.ones(n) / n, mode='valid')[:-1]
     late = float(np.std(ring[500:1000]))  # 0.65-1.15 s after the step
-    assert (late < 1e-3) == feedback, f"{late * 1e3:.2f} mm/s"
+    assert (late < 1e-3) == feedback, f'{late * 1e3:.2f} mm/s'
 
 
 def test_setpoint_past_the_stroke_is_refused(jd47):
@@ -212,7 +212,7 @@ def test_setpoint_past_the_stroke_is_refused(jd47):
     sim = Simulator(geom, params, soil_enabled=False)
     good = Command(sim.readout()[0], np.zeros(5))
     sim.set_command(good)
-    for k, bad in ((3, geom.cylinders.max_length[3] + 0.01), (2, float("nan"))):
+    for k, bad in ((3, geom.cylinders.max_length[3] + 0.01), (2, float('nan'))):
         length = good.length.copy()
         length[k] = bad
         with pytest.raises(bk.StrokeError):
@@ -268,7 +268,7 @@ def test_soil_resists_more_with_depth_and_not_in_the_air(jd47):
     assert soil_force(c, g, [2.0, 0.0, g - 0.3], np.zeros(3), psi)[2] == 0  # never pushed in
     held = soil_force(c, g, [2.0, 0.0, g - 0.3], np.zeros(3), psi, (-0.005, 0.0, 0.0))
     assert 0 < held[0] < deep[0]  # a stalled blade is held: half the travel, part of the force
-    with pytest.raises(ValueError, match="3 values"):  # the compiled kernel does not check
+    with pytest.raises(ValueError, match='3 values'):  # the compiled kernel does not check
         soil_force(c, g, [2.0, 0.0, g - 0.3], v, psi, (-0.005, 0.0))
 
 
@@ -422,7 +422,7 @@ def test_compiled_kernels_equal_the_plain_python_ones(jd47):
     from backhoe_dynamics.hydraulics import cylinder_constants, cylinder_rates
     from backhoe_dynamics.soil import C_SIZE, soil_constants, soil_force_into, step_coefficients
 
-    assert hasattr(cylinder_rates, "py_func"), "numba is not compiling cylinder_rates"
+    assert hasattr(cylinder_rates, 'py_func'), 'numba is not compiling cylinder_rates'
     geom, params = jd47
     per, s = cylinder_constants(geom, params.hydraulics)
     sc = soil_constants(params.soil.material, params.bucket.width, params.soil)
@@ -449,9 +449,9 @@ def test_compiled_kernels_equal_the_plain_python_ones(jd47):
 
 
 def test_malformed_dynamics_file_is_a_clear_error(tmp_path):
-    bad = tmp_path / "d.yaml"
-    bad.write_text("geometry: jd47\nhydraulics: {bulk_modulus: 1.0e9}\nsoil: {}\n")
-    with pytest.raises(bk.ParameterError, match="d.yaml"):
+    bad = tmp_path / 'd.yaml'
+    bad.write_text('geometry: jd47\nhydraulics: {bulk_modulus: 1.0e9}\nsoil: {}\n')
+    with pytest.raises(bk.ParameterError, match='d.yaml'):
         load_dynamics_params(bad)
 
 

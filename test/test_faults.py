@@ -30,16 +30,16 @@ from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, DIAGNOSTICS, FO
 from backhoe_teleop import load_teleop_params
 from conftest import wait_for
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tools'))
 from ros2run import ros2_run, stop  # noqa: E402
 
-GEOM = bk.load_geometry("jd47")
-TELEOP = load_teleop_params("touch_jd47")
+GEOM = bk.load_geometry('jd47')
+TELEOP = load_teleop_params('touch_jd47')
 # The fastest a cylinder with closed valves can sag (m/s): the leakage across its piston
 # at the relief pressure, made up by the smaller (rod-side) area.  With the load held,
 # the chambers' flows balance at |y_dot| = q (A_h / V_h + A_r / V_r) / (A_h^2 / V_h +
 # A_r^2 / V_r), which is below q / A_r.  A valve left open moves it at decimetres per second.
-_HYD = load_dynamics_params("jd47").hydraulics
+_HYD = load_dynamics_params('jd47').hydraulics
 SAG_LIMIT = _HYD.leakage * GEOM.cylinders.relief_pressure / GEOM.cylinders.area_rod
 
 
@@ -52,7 +52,7 @@ class Bench(Node):
     """The test's eyes, and its hand on the stylus when no player runs."""
 
     def __init__(self, context):
-        super().__init__("fault_bench", context=context)
+        super().__init__('fault_bench', context=context)
         self.lock = threading.Lock()
         self.cmd, self.state, self.force, self.diag = [], [], [], []
         self.cmd_stamp = []  # each command's stamp: the stylus pose's it answers (s)
@@ -86,7 +86,7 @@ class Bench(Node):
             return
         m = PoseStamped()
         m.header.stamp = self.get_clock().now().to_msg()
-        m.header.frame_id = "haptic_device"
+        m.header.frame_id = 'haptic_device'
         m.pose.position.x, m.pose.position.y, m.pose.position.z = self.hand
         m.pose.orientation.w = 1.0
         self.pub_enable.publish(Bool(data=self.pressed))
@@ -105,16 +105,16 @@ class Bench(Node):
 
 def _start(ros, *names, logs: Path | None = None, **extra):
     """Start the named nodes; with logs, each one's stderr to logs/<name>.log."""
-    args = {"dynamics_sim": ("backhoe_dynamics", ["-p", "publish_rate:=200.0"]),
-            "cylinder_to_joint": ("backhoe_kinematics", []),
-            "teleop": ("backhoe_teleop", []),
-            "haptic_player": ("backhoe_teleop", ["-p", "rate:=250.0"])}
+    args = {'dynamics_sim': ('backhoe_dynamics', ['-p', 'publish_rate:=200.0']),
+            'cylinder_to_joint': ('backhoe_kinematics', []),
+            'teleop': ('backhoe_teleop', []),
+            'haptic_player': ('backhoe_teleop', ['-p', 'rate:=250.0'])}
     out = dict(stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) | extra
     procs = {}
     for n in names:
         if logs is not None:
-            out["stderr"] = open(logs / f"{n}.log", "w")
-        procs[n] = ros2_run(args[n][0], n, "--ros-args", *args[n][1],
+            out['stderr'] = open(logs / f'{n}.log', 'w')
+        procs[n] = ros2_run(args[n][0], n, '--ros-args', *args[n][1],
                             domain_id=ros.domain_id, **out)
     return procs
 
@@ -140,8 +140,8 @@ def _kill(proc):
 def _driving_since(log: Path):
     """The time (s) at which a teleop's console said "driving", None before."""
     for line in log.read_text().splitlines():
-        time_, _, message = line.partition(" ")
-        if message == "driving":
+        time_, _, message = line.partition(' ')
+        if message == 'driving':
             return float(time_)
     return None
 
@@ -161,14 +161,14 @@ def _mid_dig(b):
 
 
 def test_teleop_killed_mid_dig_the_arm_holds(ros):
-    with _loop(ros, "dynamics_sim", "cylinder_to_joint", "teleop", "haptic_player") as (b, procs):
+    with _loop(ros, 'dynamics_sim', 'cylinder_to_joint', 'teleop', 'haptic_player') as (b, procs):
         _mid_dig(b)
         t_kill = time.time()
-        _kill(procs["teleop"])
+        _kill(procs['teleop'])
         k, d = len(b.state), len(b.diag)
         # The simulator's command timeout closes the valves: the arm comes to rest...
         # (said since the kill: a loaded machine may have timed out mid-dig before)
-        assert wait_for(lambda: b.said("dynamics_sim", "timed out", d), timeout=60)
+        assert wait_for(lambda: b.said('dynamics_sim', 'timed out', d), timeout=60)
         k1 = len(b.state)
         assert wait_for(lambda: len(b.state) > k1 + 100, timeout=60)  # 0.5 s of readings
         y_rest, t_rest = b.state[-1], b.state_stamp[-1]
@@ -187,34 +187,34 @@ def test_teleop_killed_mid_dig_the_arm_holds(ros):
         sag = np.abs(held - y_rest) / (t_held - t_rest)
         assert np.all(sag <= SAG_LIMIT), (sag, SAG_LIMIT)
         assert k < k1 and max(b.cmd_stamp) < t_kill + 0.05  # nobody commanded since
-        print(f"after the kill: {np.round((y_rest - y_last) * 1e3, 1)} mm from the lengths at "
-              f"the last command, {np.round(np.maximum(beyond, 0) * 1e3, 1)} mm beyond them "
-              f"and its setpoints, then sagged at {np.round(sag * 1e3, 2)} mm/s over "
-              f"{t_held - t_rest:.2f} s")
+        print(f'after the kill: {np.round((y_rest - y_last) * 1e3, 1)} mm from the lengths at '
+              f'the last command, {np.round(np.maximum(beyond, 0) * 1e3, 1)} mm beyond them '
+              f'and its setpoints, then sagged at {np.round(sag * 1e3, 2)} mm/s over '
+              f'{t_held - t_rest:.2f} s')
 
 
 def test_teleop_stopped_mid_dig_a_new_teleop_ramps_from_the_held_arm(ros, tmp_path):
     # Stopped as an operator stops it (Ctrl-C), not killed: a participant killed with
     # SIGKILL can leave Fast DDS's shared-memory ports so that a process started after it
     # never hears one of the others (eProsima/Fast-DDS#5469; README, "After a crash").
-    with _loop(ros, "dynamics_sim", "cylinder_to_joint", "teleop", "haptic_player") as (b, procs):
+    with _loop(ros, 'dynamics_sim', 'cylinder_to_joint', 'teleop', 'haptic_player') as (b, procs):
         _mid_dig(b)
         d = len(b.diag)
-        assert stop(procs["teleop"]) == 0
-        assert wait_for(lambda: b.said("dynamics_sim", "timed out", d), timeout=60)
+        assert stop(procs['teleop']) == 0
+        assert wait_for(lambda: b.said('dynamics_sim', 'timed out', d), timeout=60)
         # A new teleop, the player still playing: it anchors where the arm is and ramps.
         t_restart = time.time()
-        log = open(tmp_path / "teleop.log", "w")
-        procs.update(_start(ros, "teleop", stdout=log, stderr=subprocess.STDOUT,
-                            env_extra={"RCUTILS_CONSOLE_OUTPUT_FORMAT": "{time} {message}"}))
+        log = open(tmp_path / 'teleop.log', 'w')
+        procs.update(_start(ros, 'teleop', stdout=log, stderr=subprocess.STDOUT,
+                            env_extra={'RCUTILS_CONSOLE_OUTPUT_FORMAT': '{time} {message}'}))
 
         def new_commands():  # (stamp, command) of the new teleop
             return [(s, c) for c, s in zip(list(b.cmd), list(b.cmd_stamp)) if s >= t_restart]
         assert wait_for(lambda: len(new_commands()) > 50, timeout=180), (
-            f"{len(new_commands())} commands from the new teleop; it said:\n"
+            f'{len(new_commands())} commands from the new teleop; it said:\n'
             f"{(tmp_path / 'teleop.log').read_text()}\ndiagnostics since: {b.diag[d:][-5:]}")
-        assert wait_for(lambda: _driving_since(tmp_path / "teleop.log") is not None, timeout=60)
-        t_drive = _driving_since(tmp_path / "teleop.log")
+        assert wait_for(lambda: _driving_since(tmp_path / 'teleop.log') is not None, timeout=60)
+        t_drive = _driving_since(tmp_path / 'teleop.log')
         assert wait_for(lambda: b.state_stamp[-1] >= t_drive, timeout=60)
         pairs = new_commands()
         s0, new = pairs[0][0], np.array([c for _, c in pairs])
@@ -236,46 +236,46 @@ def test_teleop_stopped_mid_dig_a_new_teleop_ramps_from_the_held_arm(ros, tmp_pa
         worst = np.unravel_index(np.argmax(share), share.shape)
         stamps = np.array([s for s, _ in pairs])
         assert share.max() < 1.0, (
-            f"step {steps[worst] * 1e3:.1f} mm of cylinder {worst[1]} at command {worst[0]} "
-            f"of {len(new)}, {stamps[worst[0] + 1] - stamps[worst[0]]:.3f} s after the one before")
+            f'step {steps[worst] * 1e3:.1f} mm of cylinder {worst[1]} at command {worst[0]} '
+            f'of {len(new)}, {stamps[worst[0] + 1] - stamps[worst[0]]:.3f} s after the one before')
         print(f"new teleop's first command heard {s0 - t_drive:.3f} s after it drove, "
-              f"{np.max(np.abs(new[0] - then)) * 1e3:.1f} mm from the lengths then, "
-              f"largest step {np.max(np.abs(np.diff(new, axis=0))) * 1e3:.2f} mm")
+              f'{np.max(np.abs(new[0] - then)) * 1e3:.1f} mm from the lengths then, '
+              f'largest step {np.max(np.abs(np.diff(new, axis=0))) * 1e3:.2f} mm')
         assert _inside_the_strokes(b.cmd)
 
 
 def test_simulator_gone_the_teleop_stops_and_drives_again_on_the_next_press(ros, tmp_path):
-    with _loop(ros, "dynamics_sim", "cylinder_to_joint", "teleop", logs=tmp_path) as (b, procs):
+    with _loop(ros, 'dynamics_sim', 'cylinder_to_joint', 'teleop', logs=tmp_path) as (b, procs):
         b.hand, b.pressed = (0.0, 0.0, 0.0), True
         assert wait_for(lambda: len(b.cmd) > 50 and len(b.state) > 50, timeout=180)
         d = len(b.diag)
         # Stopped, not killed: to the teleop a crash is the same silence, and a simulator
         # started after a SIGKILL may never be heard (see the teleop's restart above).
-        rc = stop(procs["dynamics_sim"])
-        assert rc == 0, (f"dynamics_sim exited {rc} on Ctrl-C; its stderr ends: "
-                         + (tmp_path / "dynamics_sim.log").read_text()[-3000:])
+        rc = stop(procs['dynamics_sim'])
+        assert rc == 0, (f'dynamics_sim exited {rc} on Ctrl-C; its stderr ends: '
+                         + (tmp_path / 'dynamics_sim.log').read_text()[-3000:])
         # The kinematics node reports stale input; the teleop stops commanding.
-        assert wait_for(lambda: b.said("cylinder_to_joint", "stale", d), timeout=60)
-        assert wait_for(lambda: b.said("teleop", "cylinder state lost", d), timeout=60)
+        assert wait_for(lambda: b.said('cylinder_to_joint', 'stale', d), timeout=60)
+        assert wait_for(lambda: b.said('teleop', 'cylinder state lost', d), timeout=60)
         # What answers a pose sent after this was heard (by the stamps: a starved machine
         # may deliver here, after the diagnostics, what the teleop sent before).
         t_lost, f = time.time(), len(b.force)
         assert wait_for(lambda: len(b.force) > f + 200, timeout=60)  # 1 s of poses
-        assert max(b.cmd_stamp) < t_lost, "the teleop kept commanding a machine it cannot see"
+        assert max(b.cmd_stamp) < t_lost, 'the teleop kept commanding a machine it cannot see'
         after = [x for x, s in zip(list(b.force), list(b.force_stamp)) if s >= t_lost]
         assert after and all(np.all(x == 0) for x in after)
         # The simulator back, the deadman still pressed: held, no command yet.
         d = len(b.diag)
-        procs.update(_start(ros, "dynamics_sim"))
+        procs.update(_start(ros, 'dynamics_sim'))
         k = len(b.state)
         assert wait_for(lambda: len(b.state) > k + 100, timeout=180)
-        assert wait_for(lambda: b.said("teleop", "press the deadman again", d), timeout=60)
+        assert wait_for(lambda: b.said('teleop', 'press the deadman again', d), timeout=60)
         n = len(b.cmd)
         # Released, pressed: the loop resumes.
         b.pressed = False
-        assert wait_for(lambda: b.said("teleop", "deadman released", d), timeout=60)
+        assert wait_for(lambda: b.said('teleop', 'deadman released', d), timeout=60)
         b.pressed = True
-        assert wait_for(lambda: len(b.cmd) > n + 50 and b.said("teleop", "driving", d), timeout=60)
+        assert wait_for(lambda: len(b.cmd) > n + 50 and b.said('teleop', 'driving', d), timeout=60)
         assert np.max(np.abs(b.cmd[-1] - b.state[-1])) < 5e-3  # from where the machine is
         assert _inside_the_strokes(b.cmd)
 
@@ -294,42 +294,42 @@ def test_a_link_that_drops_holds_the_machine_and_the_loop_resumes_on_the_next_pr
     way = one_way(0.2)
     b = ros.add(Bench(ros.context))
     link = ros.add(Link(context=ros.context, parameter_overrides=[
-        Parameter(f"{d}.{k}", value=getattr(way, k)) for d in ("to_operator", "to_machine")
-        for k in ("delay", "jitter", "loss")]))
+        Parameter(f'{d}.{k}', value=getattr(way, k)) for d in ('to_operator', 'to_machine')
+        for k in ('delay', 'jitter', 'loss')]))
     ros.start()
-    crossing = [f"{t.name}:={t.under(MACHINE_SIDE)}" for t in (CYLINDER_STATE, CYLINDER_COMMAND)]
-    procs = {"dynamics_sim": ros2_run(
-        "backhoe_dynamics", "dynamics_sim", "--ros-args", "-p", "publish_rate:=200.0",
-        *(a for r in crossing for a in ("-r", r)), domain_id=ros.domain_id,
+    crossing = [f'{t.name}:={t.under(MACHINE_SIDE)}' for t in (CYLINDER_STATE, CYLINDER_COMMAND)]
+    procs = {'dynamics_sim': ros2_run(
+        'backhoe_dynamics', 'dynamics_sim', '--ros-args', '-p', 'publish_rate:=200.0',
+        *(a for r in crossing for a in ('-r', r)), domain_id=ros.domain_id,
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)}
-    procs.update(_start(ros, "teleop"))
+    procs.update(_start(ros, 'teleop'))
     try:
         b.hand, b.pressed = (0.0, 0.0, 0.0), True
-        assert wait_for(lambda: len(b.cmd) > 50 and b.said("teleop", "driving"), timeout=180)
+        assert wait_for(lambda: len(b.cmd) > 50 and b.said('teleop', 'driving'), timeout=180)
         d, k = len(b.diag), len(b.state)
         assert wait_for(lambda: len(b.state) > k + 400, timeout=120)  # 2 s through it
-        assert not b.said("teleop", "holding", d), [m for _, _, m in b.diag[d:]]
+        assert not b.said('teleop', 'holding', d), [m for _, _, m in b.diag[d:]]
 
         def connected(up):
             return all(r.successful for r in link.set_parameters([
-                Parameter(f"{way}.connected", value=up) for way in ("to_operator", "to_machine")]))
+                Parameter(f'{way}.connected', value=up) for way in ('to_operator', 'to_machine')]))
 
         assert connected(False)
-        assert wait_for(lambda: b.said("teleop", "cylinder state lost", d), timeout=60)
-        assert wait_for(lambda: b.said("dynamics_sim", "command timed out: valves closed", d),
+        assert wait_for(lambda: b.said('teleop', 'cylinder state lost', d), timeout=60)
+        assert wait_for(lambda: b.said('dynamics_sim', 'command timed out: valves closed', d),
                         timeout=60)
         assert connected(True)
         d, k = len(b.diag), len(b.state)
         assert wait_for(lambda: len(b.state) > k + 100, timeout=60)
-        assert wait_for(lambda: b.said("teleop", "press the deadman again", d), timeout=60)
+        assert wait_for(lambda: b.said('teleop', 'press the deadman again', d), timeout=60)
         # Held where the machine is until then: what it sends is what the sensors read.
         assert wait_for(lambda: len(b.state) > k + 200, timeout=60)
         assert np.max(np.abs(b.cmd[-1] - b.state[-1])) < 5e-3
         n = len(b.cmd)
         b.pressed = False
-        assert wait_for(lambda: b.said("teleop", "deadman released", d), timeout=60)
+        assert wait_for(lambda: b.said('teleop', 'deadman released', d), timeout=60)
         b.pressed = True
-        assert wait_for(lambda: len(b.cmd) > n + 50 and b.said("teleop", "driving", d),
+        assert wait_for(lambda: len(b.cmd) > n + 50 and b.said('teleop', 'driving', d),
                         timeout=60)
         assert _inside_the_strokes(b.cmd)
     finally:
@@ -338,15 +338,15 @@ def test_a_link_that_drops_holds_the_machine_and_the_loop_resumes_on_the_next_pr
 
 
 def test_a_stylus_that_stops_sends_nan_or_jumps_holds_the_machine(ros):
-    with _loop(ros, "dynamics_sim", "cylinder_to_joint", "teleop") as (b, procs):
+    with _loop(ros, 'dynamics_sim', 'cylinder_to_joint', 'teleop') as (b, procs):
         b.hand, b.pressed = (0.0, 0.0, 0.0), True
-        assert wait_for(lambda: b.said("teleop", "driving"), timeout=180)
-        for fault, reason in [((float("nan"), 0.0, 0.0), "NaN"),
-                              ((0.0, 1.0, 0.0), "jumped"),  # a metre in one sample
-                              (None, "too old")]:  # the stream stops
+        assert wait_for(lambda: b.said('teleop', 'driving'), timeout=180)
+        for fault, reason in [((float('nan'), 0.0, 0.0), 'NaN'),
+                              ((0.0, 1.0, 0.0), 'jumped'),  # a metre in one sample
+                              (None, 'too old')]:  # the stream stops
             d = len(b.diag)
             b.hand = fault
-            d = wait_for(lambda r=reason: b.said_at("teleop", r, d), timeout=60)
+            d = wait_for(lambda r=reason: b.said_at('teleop', r, d), timeout=60)
             assert d, reason
             n = len(b.force)
             if fault is not None:
@@ -354,8 +354,8 @@ def test_a_stylus_that_stops_sends_nan_or_jumps_holds_the_machine(ros):
             b.hand = (0.0, 0.0, 0.0)  # back to normal: driving again
             # Said after the hold was (a "driving" said before it, on a busy machine,
             # would start the next fault in this hold, whose clutch takes any jump).
-            assert wait_for(lambda: b.said("teleop", "driving", d), timeout=60), (
-                reason, [m for n, _, m in b.diag[d:] if "teleop" in n][-5:])
+            assert wait_for(lambda: b.said('teleop', 'driving', d), timeout=60), (
+                reason, [m for n, _, m in b.diag[d:] if 'teleop' in n][-5:])
         assert _inside_the_strokes(b.cmd)
         assert max(np.linalg.norm(x) for x in b.force) <= TELEOP.max_force + 1e-9
 
@@ -363,41 +363,41 @@ def test_a_stylus_that_stops_sends_nan_or_jumps_holds_the_machine(ros):
 def _bad_file(tmp_path, package, shipped, edit):
     raw = yaml.safe_load(params_path(shipped, package).read_text())
     edit(raw)
-    path = tmp_path / f"bad_{shipped}.yaml"
+    path = tmp_path / f'bad_{shipped}.yaml'
     path.write_text(yaml.safe_dump(raw))
     return path
 
 
 GEOMETRY_FAULTS = {  # name: (edit of jd47.yaml, the key the message must name)
-    "missing_key": (lambda r: r["linkage"]["boom"].pop("r_1A"), "linkage.boom.r_1A"),
-    "wrong_type": (lambda r: r["cylinders"].__setitem__("relief_pressure", "high"),
-                   "cylinders.relief_pressure"),
-    "inches": (lambda r: r["dh"].__setitem__("a", [9.91, 55.31, 38.89, 15.69]), "dh.a"),
-    "cannot_close": (lambda r: r["cylinders"]["max_length"].__setitem__(4, 1.2),
-                     "cylinders.max_length[4]"),
+    'missing_key': (lambda r: r['linkage']['boom'].pop('r_1A'), 'linkage.boom.r_1A'),
+    'wrong_type': (lambda r: r['cylinders'].__setitem__('relief_pressure', 'high'),
+                   'cylinders.relief_pressure'),
+    'inches': (lambda r: r['dh'].__setitem__('a', [9.91, 55.31, 38.89, 15.69]), 'dh.a'),
+    'cannot_close': (lambda r: r['cylinders']['max_length'].__setitem__(4, 1.2),
+                     'cylinders.max_length[4]'),
 }
 CASES = [  # (package, executable, parameter, file's package, shipped file, edit, key)
-    *[("backhoe_kinematics", "cylinder_to_joint", "geometry", "backhoe_kinematics", "jd47", *f)
+    *[('backhoe_kinematics', 'cylinder_to_joint', 'geometry', 'backhoe_kinematics', 'jd47', *f)
       for f in GEOMETRY_FAULTS.values()],
-    ("backhoe_teleop", "teleop", "geometry", "backhoe_kinematics", "jd47",
-     *GEOMETRY_FAULTS["inches"]),
-    ("backhoe_dynamics", "dynamics_sim", "geometry", "backhoe_kinematics", "jd47",
-     *GEOMETRY_FAULTS["cannot_close"]),
-    ("backhoe_teleop", "teleop", "teleop", "backhoe_teleop", "touch_jd47",
-     lambda r: r["safety"].pop("state_lost_timeout"), "safety.state_lost_timeout"),
-    ("backhoe_dynamics", "dynamics_sim", "dynamics", "backhoe_dynamics", "jd47",
-     lambda r: r["hydraulics"].__setitem__("pump_flow", [1.0]), "hydraulics.pump_flow"),
+    ('backhoe_teleop', 'teleop', 'geometry', 'backhoe_kinematics', 'jd47',
+     *GEOMETRY_FAULTS['inches']),
+    ('backhoe_dynamics', 'dynamics_sim', 'geometry', 'backhoe_kinematics', 'jd47',
+     *GEOMETRY_FAULTS['cannot_close']),
+    ('backhoe_teleop', 'teleop', 'teleop', 'backhoe_teleop', 'touch_jd47',
+     lambda r: r['safety'].pop('state_lost_timeout'), 'safety.state_lost_timeout'),
+    ('backhoe_dynamics', 'dynamics_sim', 'dynamics', 'backhoe_dynamics', 'jd47',
+     lambda r: r['hydraulics'].__setitem__('pump_flow', [1.0]), 'hydraulics.pump_flow'),
 ]
 
 
-@pytest.mark.parametrize("pkg, exe, param, file_pkg, shipped, edit, key", CASES,
-                         ids=[f"{c[1]}-{c[2]}-{c[6]}" for c in CASES])
+@pytest.mark.parametrize('pkg, exe, param, file_pkg, shipped, edit, key', CASES,
+                         ids=[f'{c[1]}-{c[2]}-{c[6]}' for c in CASES])
 def test_a_malformed_parameter_file_stops_a_node_with_exit_2_naming_file_and_key(
         tmp_path, ros, pkg, exe, param, file_pkg, shipped, edit, key):
     path = _bad_file(tmp_path, file_pkg, shipped, edit)
-    proc = ros2_run(pkg, exe, "--ros-args", "-p", f"{param}:={path}", domain_id=ros.domain_id,
+    proc = ros2_run(pkg, exe, '--ros-args', '-p', f'{param}:={path}', domain_id=ros.domain_id,
                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     out, err = proc.communicate(timeout=180)
     assert proc.returncode == 2, (out, err)
     assert str(path) in err and key in err, err
-    assert "Traceback" not in err + out
+    assert 'Traceback' not in err + out

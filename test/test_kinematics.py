@@ -93,7 +93,7 @@ def test_power_balance_of_the_force_to_torque_map(geom, samples):
     theta_dot = rng.normal(scale=0.5, size=theta.shape)
     tau = bk.cylinder_forces_to_joint_torques(geom, y, f)
     J = _cylinder_jacobian_fd(geom, theta)
-    y_dot = np.einsum("nij,nj->ni", J, theta_dot)
+    y_dot = np.einsum('nij,nj->ni', J, theta_dot)
     p_cyl = np.sum(f * y_dot, axis=-1)
     p_joint = np.sum(tau * theta_dot, axis=-1)
     scale = np.sum(np.abs(f * y_dot), axis=-1) + 1.0
@@ -188,7 +188,7 @@ def test_out_of_stroke_and_nan_are_clear_errors(geom):
     c = geom.cylinders
     y = 0.5 * (c.min_length + c.max_length)
     for i, name in enumerate(bk.CYLINDER_NAMES):
-        for bad in (c.min_length[i] - 1e-4, c.max_length[i] + 1e-4, float("nan"), float("inf")):
+        for bad in (c.min_length[i] - 1e-4, c.max_length[i] + 1e-4, float('nan'), float('inf')):
             yy = y.copy()
             yy[i] = bad
             with pytest.raises(bk.StrokeError, match=name):
@@ -197,9 +197,9 @@ def test_out_of_stroke_and_nan_are_clear_errors(geom):
                 bk.cylinder_forces_to_joint_torques(geom, yy, np.ones(5))
     batch = np.repeat(y[None], 10, axis=0)
     batch[7, 3] = 10.0
-    with pytest.raises(bk.StrokeError, match=r"stick.*sample \(7,\)"):
+    with pytest.raises(bk.StrokeError, match=r'stick.*sample \(7,\)'):
         bk.cylinders_to_joints(geom, batch)
-    with pytest.raises(ValueError, match="last axis 5"):
+    with pytest.raises(ValueError, match='last axis 5'):
         bk.cylinders_to_joints(geom, y[:4])
 
 
@@ -212,22 +212,22 @@ def test_poses_beyond_the_strokes_are_refused(geom):
         with pytest.raises(bk.StrokeError):
             bk.joints_to_cylinders(geom, th)
     with pytest.raises(bk.StrokeError):
-        bk.joints_to_cylinders(geom, np.array([0.0, float("nan"), 4.0, 6.0]))
+        bk.joints_to_cylinders(geom, np.array([0.0, float('nan'), 4.0, 6.0]))
 
 
 def test_unreachable_targets_are_clear_errors(geom):
     a = geom.dh.a
     far = np.array([a.sum() + 1.0, 0.0, 0.0])
-    with pytest.raises(bk.UnreachableError, match="out of reach"):
+    with pytest.raises(bk.UnreachableError, match='out of reach'):
         bk.reverse_kinematics(geom, far, 1.0)
     # Within the boom and stick's span but needing a stick angle the strokes do not allow:
     # the arm stretched straight out.
     lo, hi = geom.joint_range
     p = np.array([a.sum() - 0.01, 0.0, geom.dh.d[0]])
-    with pytest.raises(bk.UnreachableError, match="stick|boom|bucket"):
+    with pytest.raises(bk.UnreachableError, match='stick|boom|bucket'):
         bk.reverse_kinematics(geom, p, math.pi)
-    with pytest.raises(ValueError, match="not finite"):
-        bk.reverse_kinematics(geom, np.array([1.0, float("nan"), 0.0]), 1.0)
+    with pytest.raises(ValueError, match='not finite'):
+        bk.reverse_kinematics(geom, np.array([1.0, float('nan'), 0.0]), 1.0)
     # Batches say which target failed, and nothing returns NaN quietly.
     theta = 0.5 * (lo + hi)
     pt, ph = bk.forward_kinematics(geom, theta)
@@ -271,8 +271,8 @@ def test_arm_state_against_the_general_formulas(geom, samples):
         np.testing.assert_allclose(st.tip_force, F, rtol=1e-8, atol=1e-6)
         np.testing.assert_allclose(st.R04, frames(geom, theta)[4, :3, :3], atol=1e-14)
     with pytest.raises(SensorError) as err:
-        arm_state(geom, samples[0], [0.0, 0.0, float("nan"), 0.0, 0.0], np.zeros(5))
-    assert err.value.reason == "not_finite"
+        arm_state(geom, samples[0], [0.0, 0.0, float('nan'), 0.0, 0.0], np.zeros(5))
+    assert err.value.reason == 'not_finite'
     with pytest.raises(SensorError) as err:
         arm_state(geom, samples[0][:3], np.zeros(5), np.zeros(5))
-    assert err.value.reason == "not_finite" and "expected 5" in str(err.value)
+    assert err.value.reason == 'not_finite' and 'expected 5' in str(err.value)

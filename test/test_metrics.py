@@ -79,19 +79,19 @@ def test_r_squared():
 
 
 def test_metrics_of_the_session_bag_print_and_write_json(ros, tmp_path):
-    bag = ROOT / "bags" / "dig_cycle_teleop_jd47"
-    out = tmp_path / "m.json"
-    code, text = run_tool(ros, "backhoe_bag", "metrics", str(bag), "--json", str(out), timeout=300)
+    bag = ROOT / 'bags' / 'dig_cycle_teleop_jd47'
+    out = tmp_path / 'm.json'
+    code, text = run_tool(ros, 'backhoe_bag', 'metrics', str(bag), '--json', str(out), timeout=300)
     assert code == 0, text
-    assert "tip vs target: RMS" in text and "cycle time" in text, text
+    assert 'tip vs target: RMS' in text and 'cycle time' in text, text
     m = json.loads(out.read_text())
-    assert m["targets"] > 100 and 0 < m["tip_target_rms_m"] < 1.0
-    assert 0 < m["force_peak_n"] <= 3.3 + 1e-9 and m["cycle_time_s"] > 10
+    assert m['targets'] > 100 and 0 < m['tip_target_rms_m'] < 1.0
+    assert 0 < m['force_peak_n'] <= 3.3 + 1e-9 and m['cycle_time_s'] > 10
 
 
 def test_metrics_of_a_missing_bag_is_one_line_and_status_1(ros, tmp_path):
-    code, text = run_tool(ros, "backhoe_bag", "metrics", str(tmp_path / "nothing"), timeout=120)
-    assert code == 1 and "metrics:" in text and "Traceback" not in text, text
+    code, text = run_tool(ros, 'backhoe_bag', 'metrics', str(tmp_path / 'nothing'), timeout=120)
+    assert code == 1 and 'metrics:' in text and 'Traceback' not in text, text
 
 
 def test_the_cut_s_floor_against_a_design_grade():
@@ -108,13 +108,13 @@ def test_the_cut_s_floor_against_a_design_grade():
     tips = np.column_stack([reach, np.zeros_like(reach), z])
     path = np.vstack([tips, [[2.5, 0.0, 0.0], [1.5, 0.0, 0.0]]])  # in and out of the cut
     g = grade_figures(path, grade)
-    assert g["over_dig_m"] == pytest.approx(0.008)
-    assert g["under_dig_m"] == pytest.approx(0.02)
-    assert g["cut_length_m"] == pytest.approx(1.0)
+    assert g['over_dig_m'] == pytest.approx(0.008)
+    assert g['under_dig_m'] == pytest.approx(0.02)
+    assert g['cut_length_m'] == pytest.approx(1.0)
     t = np.arange(len(path)) * 0.01
     m = session_metrics((t, path), None, None, 3.3, grade=grade)
-    assert m["over_dig_m"] == pytest.approx(0.008)
-    assert session_metrics((t, path), None, None, 3.3)["over_dig_m"] is None
+    assert m['over_dig_m'] == pytest.approx(0.008)
+    assert session_metrics((t, path), None, None, 3.3)['over_dig_m'] is None
 
 
 def test_a_links_delay_and_loss_from_the_times_on_its_two_sides():

@@ -30,7 +30,7 @@ class Probe(Node):
     """Publishes cylinder states; keeps everything the node publishes, by stamp."""
 
     def __init__(self, context):
-        super().__init__("probe", context=context)
+        super().__init__('probe', context=context)
         self.pub = self.create_publisher(CylinderState, CYLINDER_STATE.root, 10)
         self.joints, self.bucket, self.pose, self.markers, self.diags = {}, {}, {}, [], []
         self.create_subscription(JointState, JOINT_STATES.root,
@@ -55,14 +55,14 @@ class Probe(Node):
         return self.pub.get_subscription_count() > 0
 
 
-def _start(ros, geometry="jd47", **params):
-    overrides = [Parameter("geometry", value=geometry)] + [Parameter(k, value=v) for k, v in params.items()]
+def _start(ros, geometry='jd47', **params):
+    overrides = [Parameter('geometry', value=geometry)] + [Parameter(k, value=v) for k, v in params.items()]
     node = ros.add(CylinderToJoint(context=ros.context, parameter_overrides=overrides))
     probe = ros.add(Probe(ros.context))
     ros.start()
     assert wait_for(probe.connected), "probe never matched the node's subscription"
     for pub in (node.pub_joints, node.pub_bucket, node.pub_pose, node.pub_markers, node.pub_diag):
-        assert wait_for(lambda: pub.get_subscription_count() > 0), f"{pub.topic_name} not matched"
+        assert wait_for(lambda: pub.get_subscription_count() > 0), f'{pub.topic_name} not matched'
     return node, probe
 
 
@@ -81,7 +81,7 @@ def _send_and_wait(node, probe, rows, rng):
     return sent
 
 
-@pytest.mark.parametrize("machine", ["jd47", "bobcat435"])
+@pytest.mark.parametrize('machine', ['jd47', 'bobcat435'])
 def test_outputs_equal_the_core(ros, machine):
     geom = bk.load_geometry(machine)
     node, probe = _start(ros, machine)
@@ -102,7 +102,7 @@ def test_outputs_equal_the_core(ros, machine):
                                    ref.tip_velocity, atol=1e-12)
         np.testing.assert_allclose([bs.tip_force.x, bs.tip_force.y, bs.tip_force.z],
                                    ref.tip_force, rtol=1e-9, atol=1e-6)
-        assert ps.header.frame_id == "backhoe_base" == js.header.frame_id
+        assert ps.header.frame_id == 'backhoe_base' == js.header.frame_id
         np.testing.assert_allclose([ps.pose.position.x, ps.pose.position.y, ps.pose.position.z], tip)
         q = np.array([ps.pose.orientation.x, ps.pose.orientation.y, ps.pose.orientation.z,
                       ps.pose.orientation.w])
@@ -121,7 +121,7 @@ def _rotate(q, v):
 def test_velocity_and_tip_force_mean_what_they_say(ros):
     """Joint rates integrate to the next pose; cylinder forces that hold a known force
     at the tip (tau = Jv^T F, eqs. 44-89 inverted by hand) give that force back."""
-    geom = bk.load_geometry("jd47")
+    geom = bk.load_geometry('jd47')
     node, probe = _start(ros)
     lo, hi = geom.joint_range
     th = 0.5 * (lo + hi)
@@ -149,16 +149,16 @@ def _latest_diag(probe):
     return probe.diags[-1] if probe.diags else None
 
 
-@pytest.mark.parametrize("corrupt, reason", [
-    (lambda y, v, f: y.__setitem__(2, float("nan")), "not_finite"),
-    (lambda y, v, f: v.__setitem__(4, float("inf")), "not_finite"),
-    (lambda y, v, f: f.__setitem__(0, float("nan")), "not_finite"),
-    (lambda y, v, f: y.__setitem__(3, 2.0), "out_of_stroke"),
-    (lambda y, v, f: y.__setitem__(4, 0.01), "out_of_stroke"),
-    (lambda y, v, f: y.__setitem__(1, y[1] - 0.03), "swing_disagree"),
+@pytest.mark.parametrize('corrupt, reason', [
+    (lambda y, v, f: y.__setitem__(2, float('nan')), 'not_finite'),
+    (lambda y, v, f: v.__setitem__(4, float('inf')), 'not_finite'),
+    (lambda y, v, f: f.__setitem__(0, float('nan')), 'not_finite'),
+    (lambda y, v, f: y.__setitem__(3, 2.0), 'out_of_stroke'),
+    (lambda y, v, f: y.__setitem__(4, 0.01), 'out_of_stroke'),
+    (lambda y, v, f: y.__setitem__(1, y[1] - 0.03), 'swing_disagree'),
 ])
 def test_bad_message_is_dropped_and_the_node_goes_on(ros, corrupt, reason):
-    geom = bk.load_geometry("jd47")
+    geom = bk.load_geometry('jd47')
     node, probe = _start(ros)
     lo, hi = geom.joint_range
     good = bk.joints_to_cylinders(geom, 0.5 * (lo + hi))
@@ -171,7 +171,7 @@ def test_bad_message_is_dropped_and_the_node_goes_on(ros, corrupt, reason):
     d = wait_for(lambda: next((s for s in reversed(probe.diags) if s.level == DiagnosticStatus.ERROR), None))
     assert d is not None and reason in d.message
     values = {kv.key: kv.value for kv in d.values}
-    assert values[f"dropped_{reason}"] == "1" and values["last_drop_reason"] == reason
+    assert values[f'dropped_{reason}'] == '1' and values['last_drop_reason'] == reason
     probe.send(3, good)  # still alive, still right
     assert wait_for(lambda: 3 in probe.joints)
     assert 2 not in probe.joints and 2 not in probe.bucket and 2 not in probe.pose
@@ -181,7 +181,7 @@ def test_bad_message_is_dropped_and_the_node_goes_on(ros, corrupt, reason):
 
 
 def test_length_just_past_a_stroke_end_is_taken_as_it_reads(ros):
-    geom = bk.load_geometry("jd47")
+    geom = bk.load_geometry('jd47')
     node, probe = _start(ros, sensor_overrange=0.002)
     c = geom.cylinders
     y = 0.5 * (c.min_length + c.max_length)
@@ -194,14 +194,14 @@ def test_length_just_past_a_stroke_end_is_taken_as_it_reads(ros):
     np.testing.assert_allclose(probe.joints[1].position, theta, atol=1e-12)
     y[3] = c.max_length[3] + 0.003  # beyond the tolerance
     probe.send(2, y)
-    assert wait_for(lambda: node.dropped["out_of_stroke"] == 1)
+    assert wait_for(lambda: node.dropped['out_of_stroke'] == 1)
 
 
 def test_stale_and_missing_input_are_reported(ros):
-    geom = bk.load_geometry("jd47")
+    geom = bk.load_geometry('jd47')
     node, probe = _start(ros, stale_timeout=0.1)
     first = wait_for(lambda: _latest_diag(probe))
-    assert first.level == DiagnosticStatus.STALE and "no cylinder state" in first.message
+    assert first.level == DiagnosticStatus.STALE and 'no cylinder state' in first.message
     lo, hi = geom.joint_range
     y = bk.joints_to_cylinders(geom, 0.5 * (lo + hi))
     for k in range(1, 31):
@@ -212,23 +212,23 @@ def test_stale_and_missing_input_are_reported(ros):
     # Stop publishing: STALE within a few timer periods of the timeout.
     d = wait_for(lambda: next((s for s in probe.diags[n:] if s.level == DiagnosticStatus.STALE), None),
                  timeout=1.0)
-    assert d is not None and "stale" in d.message
+    assert d is not None and 'stale' in d.message
 
 
 def test_markers_draw_the_arm(ros):
-    geom = bk.load_geometry("jd47")
+    geom = bk.load_geometry('jd47')
     node, probe = _start(ros, marker_rate=50.0)
     lo, hi = geom.joint_range
     th = lo + 0.3 * (hi - lo)
     probe.send(1, bk.joints_to_cylinders(geom, th))
     assert wait_for(lambda: probe.markers)
     arr = probe.markers[-1]
-    arm = next(m for m in arr.markers if m.ns == "arm")
-    assert arm.header.frame_id == "backhoe_base"
+    arm = next(m for m in arr.markers if m.ns == 'arm')
+    assert arm.header.frame_id == 'backhoe_base'
     pts = np.array([[p.x, p.y, p.z] for p in arm.points])
-    np.testing.assert_allclose(pts, stick_figure(geom, th)["joints"], atol=1e-12)
+    np.testing.assert_allclose(pts, stick_figure(geom, th)['joints'], atol=1e-12)
     np.testing.assert_allclose(pts[-1], bk.forward_kinematics(geom, th)[0], atol=1e-12)
-    cyl = next(m for m in arr.markers if m.ns == "cylinders")
+    cyl = next(m for m in arr.markers if m.ns == 'cylinders')
     ends = np.array([[p.x, p.y, p.z] for p in cyl.points]).reshape(5, 2, 3)
     # Each cylinder drawn pin to pin has the length the sensors read.
     np.testing.assert_allclose(np.linalg.norm(ends[:, 1] - ends[:, 0], axis=-1),
@@ -236,11 +236,11 @@ def test_markers_draw_the_arm(ros):
 
 
 def test_malformed_geometry_parameter_is_a_clear_error(ros, tmp_path):
-    bad = tmp_path / "broken.yaml"
-    bad.write_text("name: broken\ndh: {a: [1, 2]}\n")
-    with pytest.raises(bk.ParameterError, match="broken.yaml"):
+    bad = tmp_path / 'broken.yaml'
+    bad.write_text('name: broken\ndh: {a: [1, 2]}\n')
+    with pytest.raises(bk.ParameterError, match='broken.yaml'):
         CylinderToJoint(context=ros.context,
-                        parameter_overrides=[Parameter("geometry", value=str(bad))])
+                        parameter_overrides=[Parameter('geometry', value=str(bad))])
 
 
 def test_a_backlog_is_handled_in_one_wake_up(ros, geom):
@@ -248,7 +248,7 @@ def test_a_backlog_is_handled_in_one_wake_up(ros, geom):
     by the first callback (endpoints.queued), not one per executor round."""
     import time
 
-    node = ros.add(CylinderToJoint(context=ros.context, parameter_overrides=[Parameter("geometry", value=geom.name)]))
+    node = ros.add(CylinderToJoint(context=ros.context, parameter_overrides=[Parameter('geometry', value=geom.name)]))
     probe = Probe(ros.context)  # not spun: it only publishes
     try:
         assert wait_for(probe.connected)

@@ -21,7 +21,7 @@ from conftest import wait_for
 
 class Operator(Node):
     def __init__(self, context):
-        super().__init__("operator", context=context)
+        super().__init__('operator', context=context)
         self.pub = self.create_publisher(CylinderCommand, CYLINDER_COMMAND.root, 10)
         self.states, self.truth, self.measured, self.diags = [], {}, {}, []
         self.create_subscription(CylinderState, CYLINDER_STATE.root, self.states.append, 100)
@@ -55,7 +55,7 @@ def rig(ros):
     # 100 Hz of sensor readings (not the default 500) so that three nodes and the test in
     # one Python process leave the 1 kHz physics its real time on two cores.
     sim = ros.add(DynamicsSim(context=ros.context, parameter_overrides=[
-        Parameter("geometry", value="jd47"), Parameter("publish_rate", value=100.0)]))
+        Parameter('geometry', value='jd47'), Parameter('publish_rate', value=100.0)]))
     kin = ros.add(CylinderToJoint(context=ros.context))
     op = ros.add(Operator(ros.context))
     ros.start()
@@ -79,11 +79,11 @@ def test_kinematics_node_reproduces_the_sim_ground_truth(rig):
               for k in common)
     assert err < 1e-6
     moving = [k for k in common if abs(op.truth[k].velocity[2]) > 0.05]
-    assert moving, "the stick never moved"
+    assert moving, 'the stick never moved'
     verr = max(np.max(np.abs(np.array(op.truth[k].velocity) - np.array(op.measured[k].velocity)))
                for k in moving)
     assert verr < 1e-6
-    assert geom.name == "jd47"
+    assert geom.name == 'jd47'
 
 
 def test_step_command_is_followed_and_a_bad_one_refused(rig):
@@ -106,7 +106,7 @@ def test_step_command_is_followed_and_a_bad_one_refused(rig):
     n = len(op.diags)
     boom_before = op.states[-1].length[2]
     op.hold_for(0.3, bad)
-    assert wait_for(lambda: any("refused" in d.message for d in op.diags[n:]), timeout=60)
+    assert wait_for(lambda: any('refused' in d.message for d in op.diags[n:]), timeout=60)
     assert sim.refused > 0
     np.testing.assert_allclose(sim.sim.command.length, target)
     # The boom did not go for it (it may settle by a millimetre or two when its valve
@@ -136,17 +136,17 @@ def test_without_commands_the_valves_close_and_the_arm_holds(rig):
         return (before, np.array(op.states[-1].length)) if sim.commands == taken else None
     # The queue holds 10 commands: after as many spoiled windows, none is left.
     window = next((w for w in (held() for _ in range(11)) if w is not None), None)
-    assert window is not None, "commands still coming after 11 windows"
+    assert window is not None, 'commands still coming after 11 windows'
     before, after = window
     assert np.max(np.abs(after - before)) < 1e-3  # holds (leakage sag only)
-    assert wait_for(lambda: any("timed out" in d.message for d in op.diags), timeout=60)
+    assert wait_for(lambda: any('timed out' in d.message for d in op.diags), timeout=60)
 
 
 def test_sensor_noise_and_quantisation(ros):
     """Noise off: the readings are the truth; noise on: spread as asked; quantised: on the grid."""
     sim = ros.add(DynamicsSim(context=ros.context, parameter_overrides=[
-        Parameter("publish_rate", value=100.0), Parameter("noise_length", value=0.001),
-        Parameter("noise_force", value=50.0), Parameter("quantisation_length", value=0.0005)]))
+        Parameter('publish_rate', value=100.0), Parameter('noise_length', value=0.001),
+        Parameter('noise_force', value=50.0), Parameter('quantisation_length', value=0.0005)]))
     op = ros.add(Operator(ros.context))
     ros.start()
     assert wait_for(lambda: len(op.states) > 150, timeout=60)
@@ -174,11 +174,11 @@ def test_the_terrain_and_the_load_are_published_and_a_reset_starts_over(rig):
     ground = sim.params.soil.ground_height
 
     def heights(cloud):
-        return np.frombuffer(bytes(cloud.data), dtype="<f4").reshape(-1, 3)[:, 2]
+        return np.frombuffer(bytes(cloud.data), dtype='<f4').reshape(-1, 3)[:, 2]
 
     assert wait_for(lambda: clouds and loads, timeout=60)
     n_cells = int(sim.sim.terrain.grid[3] * sim.sim.terrain.grid[4])
-    assert clouds[-1].width == n_cells and clouds[-1].header.frame_id == "backhoe_base"
+    assert clouds[-1].width == n_cells and clouds[-1].header.frame_id == 'backhoe_base'
     assert np.allclose(heights(clouds[-1]), ground, atol=1e-6)
     y = np.array(op.states[-1].length)
     y[2] = sim.geom.cylinders.max_length[2] - 0.01  # extending the boom lowers the bucket
@@ -188,7 +188,7 @@ def test_the_terrain_and_the_load_are_published_and_a_reset_starts_over(rig):
     n = len(clouds)
     assert wait_for(lambda: len(clouds) > n, timeout=60)
     assert heights(clouds[-1]).min() < ground - 0.01  # the cut shows
-    client = op.create_client(Trigger, in_namespace("", RESET_TERRAIN))
+    client = op.create_client(Trigger, in_namespace('', RESET_TERRAIN))
     assert client.wait_for_service(timeout_sec=60)
     op.command(op.states[-1].length)  # hold where it is
     future = client.call_async(Trigger.Request())

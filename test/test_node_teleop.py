@@ -23,7 +23,7 @@ from conftest import wait_for
 
 class Stylus(Node):
     def __init__(self, context):
-        super().__init__("stylus", context=context)
+        super().__init__('stylus', context=context)
         self.pose = self.create_publisher(PoseStamped, HAPTIC_POSE.root, 10)
         self.enable = self.create_publisher(Bool, HAPTIC_ENABLE.root, 10)
         self.estop = self.create_publisher(Bool, ESTOP.root, 10)
@@ -35,7 +35,7 @@ class Stylus(Node):
                                  lambda m: self.forces.append(np.array([m.wrench.force.x, m.wrench.force.y,
                                                                         m.wrench.force.z])), 100)
 
-    def send_pose(self, x, y, z, pitch=0.0, frame="haptic_device"):
+    def send_pose(self, x, y, z, pitch=0.0, frame='haptic_device'):
         m = PoseStamped()
         m.header.frame_id = frame
         m.pose.position.x, m.pose.position.y, m.pose.position.z = x, y, z
@@ -46,16 +46,16 @@ class Stylus(Node):
 def _rig(ros, **params):
     from rclpy.parameter import Parameter
 
-    geom = bk.load_geometry("jd47")
+    geom = bk.load_geometry('jd47')
     node = ros.add(TeleopNode(context=ros.context, parameter_overrides=[
         Parameter(k, value=v) for k, v in params.items()]))
     st = ros.add(Stylus(ros.context))
     ros.start()
-    deadman = () if "deadman_topic" in params else (st.enable,)
+    deadman = () if 'deadman_topic' in params else (st.enable,)
     for pub in (st.pose, st.estop, st.state, *deadman):
         assert wait_for(lambda pub=pub: pub.get_subscription_count() > 0)
     assert wait_for(lambda: node.pub_cmd.get_subscription_count() > 0)
-    y = bk.joints_to_cylinders(geom, load_dynamics_params("jd47").rest_pose)
+    y = bk.joints_to_cylinders(geom, load_dynamics_params('jd47').rest_pose)
     msg = CylinderState()
     msg.length = y.tolist()
     return node, st, y, msg
@@ -76,7 +76,7 @@ def test_each_hold_case_holds_within_one_control_period(ros):
     node, st, y, msg = _rig(ros)
     _drive(st, msg, 0.5)
     moving = st.cmds[-1][1]
-    assert np.max(np.abs(moving - y)) > 1e-3, "the stylus did not move the setpoints"
+    assert np.max(np.abs(moving - y)) > 1e-3, 'the stylus did not move the setpoints'
     assert node.last_hold is None
 
     def holds_now(trigger):
@@ -96,13 +96,13 @@ def test_each_hold_case_holds_within_one_control_period(ros):
     assert ok
     _drive(st, msg, 0.3)
     # NaN pose.
-    ok, _ = holds_now(lambda: st.send_pose(0.0, float("nan"), 0.0))
+    ok, _ = holds_now(lambda: st.send_pose(0.0, float('nan'), 0.0))
     assert ok
     _drive(st, msg, 0.3)
     # Poses stop: held once the pose timeout has passed (how soon is make bench's).
     ok, _ = holds_now(lambda: None)
     assert ok
-    assert node.last_hold == "device pose too old"
+    assert node.last_hold == 'device pose too old'
 
 
 def test_clutch_and_no_state(ros):
@@ -112,7 +112,7 @@ def test_clutch_and_no_state(ros):
         st.enable.publish(Bool(data=True))
         st.send_pose(0.0, 0.0, 0.0)
         time.sleep(0.004)
-    assert not st.cmds and node.last_hold == "no cylinder state"
+    assert not st.cmds and node.last_hold == 'no cylinder state'
     # Drive, release, move the hand, press again: the first command is where the machine is.
     _drive(st, msg, 0.4)
     _drive(st, msg, 0.1, enable=False)
@@ -154,14 +154,14 @@ def test_the_console_says_a_hold_reason_that_came_within_the_second(ros, capfd):
     def holding_lines():
         st.state.publish(msg)  # the state kept fresh: the reason stays the deadman's
         st.enable.publish(Bool(data=False))
-        said.extend(line for line in capfd.readouterr().err.splitlines() if "holding: " in line)
+        said.extend(line for line in capfd.readouterr().err.splitlines() if 'holding: ' in line)
         return said
 
     st.estop.publish(Bool(data=True))
-    assert wait_for(lambda: holding_lines() is not None and node.last_hold == "estop")
+    assert wait_for(lambda: holding_lines() is not None and node.last_hold == 'estop')
     st.estop.publish(Bool(data=False))
-    assert wait_for(lambda: holding_lines() and node.last_hold == "deadman released"
-                    and said[-1].endswith("holding: deadman released"), timeout=30), (
+    assert wait_for(lambda: holding_lines() and node.last_hold == 'deadman released'
+                    and said[-1].endswith('holding: deadman released'), timeout=30), (
         node.last_hold, said)
 
 
@@ -178,7 +178,7 @@ def test_a_pose_in_another_frame_is_refused_and_the_diagnostics_say_which(ros):
     for k in range(50):  # the same hand, in another driver's frame
         st.state.publish(msg)
         st.enable.publish(Bool(data=True))
-        st.send_pose(0.0, 0.03, 0.0, frame="phantom")
+        st.send_pose(0.0, 0.03, 0.0, frame='phantom')
         time.sleep(0.004)
     assert wait_for(lambda: any("frame 'phantom'" in m for m in said), timeout=60), said
     assert wait_for(lambda: len(st.cmds) > n + 10, timeout=60)
@@ -190,8 +190,8 @@ def test_a_pose_in_another_frame_is_refused_and_the_diagnostics_say_which(ros):
 def test_the_deadman_as_a_joy_button(ros):
     from sensor_msgs.msg import Joy
 
-    node, st, y, msg = _rig(ros, deadman_topic="phantom/button", deadman_button=1)
-    joy = st.create_publisher(Joy, "/phantom/button", 10)
+    node, st, y, msg = _rig(ros, deadman_topic='phantom/button', deadman_button=1)
+    joy = st.create_publisher(Joy, '/phantom/button', 10)
     assert wait_for(lambda: joy.get_subscription_count() > 0, timeout=60)
 
     def drive(buttons, seconds):
@@ -206,9 +206,9 @@ def test_the_deadman_as_a_joy_button(ros):
     assert wait_for(lambda: node.last_hold is None, timeout=60)
     assert np.max(np.abs(st.cmds[-1][1] - y)) > 1e-4
     drive([1, 0], 0.2)  # button 0 is not the deadman: released
-    assert node.last_hold == "deadman released"
+    assert node.last_hold == 'deadman released'
     drive([1], 0.2)  # a Joy without button 1: released too
-    assert node.last_hold == "deadman released"
+    assert node.last_hold == 'deadman released'
 
 
 class _Ear(Node):
@@ -231,13 +231,13 @@ def test_player_holds_the_start_pose_until_the_teleop_engages(ros):
     from backhoe_teleop.player import HapticPlayer
 
     player = ros.add(HapticPlayer(context=ros.context, parameter_overrides=[
-        Parameter("rate", value=200.0), Parameter("start_delay", value=0.2)]))
-    other = ros.add(_Ear(ros.context, "recorder"))
+        Parameter('rate', value=200.0), Parameter('start_delay', value=0.2)]))
+    other = ros.add(_Ear(ros.context, 'recorder'))
     ros.start()
     # 1.5 s of poses at 200 Hz, well past the start delay: counted, not slept.
     assert wait_for(lambda: len(other.poses) > 300, timeout=30)
     assert np.ptp(np.array(other.poses), axis=0).max() < 1e-12  # all the start pose
-    teleop = ros.add(_Ear(ros.context, "teleop"))  # the executor takes it while spinning
+    teleop = ros.add(_Ear(ros.context, 'teleop'))  # the executor takes it while spinning
     # Subscribed, but no target yet (no machine state, say): still the start pose.
     assert wait_for(lambda: len(teleop.poses) > 300, timeout=60)
     assert np.ptp(np.array(other.poses + teleop.poses), axis=0).max() < 1e-12
@@ -259,9 +259,9 @@ def test_another_drivers_axes_from_the_parameter_file(ros, tmp_path):
     from backhoe_teleop.mapping import to_driver
 
     R = [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]]
-    raw = yaml.safe_load(params_path("touch_jd47", "backhoe_teleop").read_text())
-    raw["device"]["axes"] = dict(zip("xyz", R))
-    path = tmp_path / "z_up.yaml"
+    raw = yaml.safe_load(params_path('touch_jd47', 'backhoe_teleop').read_text())
+    raw['device']['axes'] = dict(zip('xyz', R))
+    path = tmp_path / 'z_up.yaml'
     path.write_text(yaml.safe_dump(raw))
     node, st, y, msg = _rig(ros, teleop=str(path))
     end = time.monotonic() + 0.6
@@ -299,15 +299,15 @@ def test_a_design_grade_set_while_running_floors_the_commands_and_is_drawn(ros):
     st.create_subscription(Marker, GRADE.root, markers.append,
                            QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
     assert wait_for(lambda: markers and markers[-1].action == Marker.DELETE)  # none yet
-    tip_h = node.core.measured_target(load_dynamics_params("jd47").rest_pose)[1]
+    tip_h = node.core.measured_target(load_dynamics_params('jd47').rest_pose)[1]
     height = tip_h - 0.05
-    done = node.set_parameters_atomically([Parameter("grade.enabled", value=True),
-                                           Parameter("grade.height", value=height),
-                                           Parameter("grade.slope", value=0.0)])
+    done = node.set_parameters_atomically([Parameter('grade.enabled', value=True),
+                                           Parameter('grade.height', value=height),
+                                           Parameter('grade.slope', value=0.0)])
     assert done.successful
     assert wait_for(lambda: markers[-1].action == Marker.ADD)
     assert len(markers[-1].points) > 0 and all(p.z == height for p in markers[-1].points)
-    bad = node.set_parameters_atomically([Parameter("grade.slope", value=math.nan)])
+    bad = node.set_parameters_atomically([Parameter('grade.slope', value=math.nan)])
     assert not bad.successful and node.params.grade_slope == 0.0
     end = time.monotonic() + 1.0
     k = 0
@@ -321,8 +321,8 @@ def test_a_design_grade_set_while_running_floors_the_commands_and_is_drawn(ros):
     lowest = min(bk.forward_kinematics(geom, bk.cylinders_to_joints(geom, c))[0][2]
                  for _, c in st.cmds)
     print(f"targets at least {(min(targets) - height) * 1e3:.2f} mm and setpoints' tip "
-          f"{(lowest - height) * 1e3:.2f} mm above the grade; the stylus pushed up by "
-          f"{st.forces[-1][1]:.2f} N")
+          f'{(lowest - height) * 1e3:.2f} mm above the grade; the stylus pushed up by '
+          f'{st.forces[-1][1]:.2f} N')
     assert min(targets) >= height - 1e-9
     assert lowest >= height - 0.01
     assert tip_h - min(targets) > 0.049  # it went down to the grade
@@ -335,7 +335,7 @@ def test_levers_from_a_joy_with_the_deadman_on_it_and_the_soil_as_rumble(ros):
     gone stale holds, and poses drive nothing."""
     from sensor_msgs.msg import Joy, JoyFeedbackArray
 
-    node, st, y, msg = _rig(ros, mode="levers", deadman_topic=JOY.name)
+    node, st, y, msg = _rig(ros, mode='levers', deadman_topic=JOY.name)
     joy = st.create_publisher(Joy, JOY.root, 10)
     rumbles = []
     st.create_subscription(JoyFeedbackArray, JOY_FEEDBACK.root, rumbles.append, 10)
@@ -366,7 +366,7 @@ def test_levers_from_a_joy_with_the_deadman_on_it_and_the_soil_as_rumble(ros):
     assert all(f.type == f.TYPE_RUMBLE and 0.0 <= f.intensity <= 1.0
                for r in rumbles for f in r.array)
     drive(1.0, False, 0.2)
-    assert wait_for(lambda: node.last_hold == "deadman released")
+    assert wait_for(lambda: node.last_hold == 'deadman released')
     assert wait_for(lambda: rumbles[-1].array[0].intensity == 0.0)
     drive(1.0, True, 0.3)
     assert wait_for(lambda: node.last_hold is None, timeout=60)
@@ -374,4 +374,4 @@ def test_levers_from_a_joy_with_the_deadman_on_it_and_the_soil_as_rumble(ros):
     while time.monotonic() < end:
         st.state.publish(msg)
         time.sleep(0.02)
-    assert wait_for(lambda: node.last_hold == "Joy too old")
+    assert wait_for(lambda: node.last_hold == 'Joy too old')

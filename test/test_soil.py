@@ -50,16 +50,16 @@ def test_a_rough_vertical_blade_meets_coulombs_passive_wedge():
 
 
 def test_the_named_soils_resist_in_order_and_more_with_depth():
-    bucket = load_dynamics_params("jd47")
+    bucket = load_dynamics_params('jd47')
     forces = {}
     for name in soil_names():
         c = soil_constants(load_soil_material(name), bucket.bucket.width, bucket.soil)
         H = [cutting_force(c, math.radians(60), d)[0] for d in (0.1, 0.2, 0.4)]
         assert H[0] < H[1] < H[2]
         forces[name] = H[2]
-    print({k: f"{v / 1e3:.1f} kN" for k, v in forces.items()}, "at 0.4 m, rake 60 deg")
-    assert set(forces) == {"loose_sand", "loam", "clay"}
-    assert forces["loose_sand"] < forces["loam"] < forces["clay"]
+    print({k: f'{v / 1e3:.1f} kN' for k, v in forces.items()}, 'at 0.4 m, rake 60 deg')
+    assert set(forces) == {'loose_sand', 'loam', 'clay'}
+    assert forces['loose_sand'] < forces['loam'] < forces['clay']
 
 
 def _dig_and_dump(geom, params, seconds=None):
@@ -84,10 +84,10 @@ def _dig_and_dump(geom, params, seconds=None):
     return sim, np.array(rec)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def dig():
-    geom = bk.load_geometry("jd47")
-    params = load_dynamics_params("jd47")
+    geom = bk.load_geometry('jd47')
+    params = load_dynamics_params('jd47')
     return geom, params, *_dig_and_dump(geom, params)
 
 
@@ -95,9 +95,9 @@ def test_what_leaves_the_terrain_is_in_the_bucket_or_back_on_the_terrain(dig):
     geom, params, sim, rec = dig
     balance, volume, dumped, payload = rec.T
     moved = max(volume.max(), dumped.max())
-    print(f"bucket held up to {volume.max() * 1e3:.1f} L, dumped {dumped.max() * 1e3:.1f} L, "
-          f"{sim.terrain.load[L_DUMPS]:.0f} dump(s); balance off by at most "
-          f"{np.abs(balance).max():.2e} m^3")
+    print(f'bucket held up to {volume.max() * 1e3:.1f} L, dumped {dumped.max() * 1e3:.1f} L, '
+          f'{sim.terrain.load[L_DUMPS]:.0f} dump(s); balance off by at most '
+          f'{np.abs(balance).max():.2e} m^3')
     assert volume.max() > 0.5 * params.bucket.capacity  # it dug
     assert volume.max() <= params.bucket.capacity + 1e-12
     assert dumped[-1] > 0.5 * volume.max() and sim.terrain.load[L_DUMPS] == 1  # and dumped
@@ -199,9 +199,9 @@ def test_the_terrain_settles_to_the_angle_of_repose(dig):
     assert t.active[0] > t.active[1]  # at rest: nothing left to settle
     steep = _steeper_than_repose(t, REPOSE_TOLERANCE)
     slopes = t.slopes()
-    print(f"steepest {math.degrees(math.atan(slopes.max())):.1f} deg (repose "
-          f"{math.degrees(params.soil.material.repose_angle):.1f}); {len(steep)} pairs steeper, "
-          f"intact walls of at most {steep[:, 1].max() if len(steep) else 0:.2f} m")
+    print(f'steepest {math.degrees(math.atan(slopes.max())):.1f} deg (repose '
+          f'{math.degrees(params.soil.material.repose_angle):.1f}); {len(steep)} pairs steeper, '
+          f'intact walls of at most {steep[:, 1].max() if len(steep) else 0:.2f} m')
     assert len(steep) > 0  # the cut's walls stand
     assert np.all(steep[:, 0] == 0.0)  # nothing loose on a too steep slope
     assert np.all(steep[:, 1] <= critical_height(params.soil.material))
@@ -214,16 +214,16 @@ def test_a_cut_in_sand_slumps_to_the_angle_of_repose():
     than the angle of repose, within the stated tolerance; nothing is lost."""
     from backhoe_dynamics.terrain import REPOSE_TOLERANCE
 
-    geom = bk.load_geometry("jd47")
-    params = load_dynamics_params("jd47", material="loose_sand")
+    geom = bk.load_geometry('jd47')
+    params = load_dynamics_params('jd47', material='loose_sand')
     sim, rec = _dig_and_dump(geom, params)
     t, res = sim.terrain, params.soil.resolution
     slopes = t.slopes()
     limit = math.tan(params.soil.material.repose_angle)
     moved = max(rec[:, 1].max(), rec[:, 2].max())
-    print(f"sand: steepest {math.degrees(math.atan(slopes.max())):.2f} deg (repose "
-          f"{math.degrees(params.soil.material.repose_angle):.1f}), trench "
-          f"{params.soil.ground_height - t.heights.min():.2f} m deep")
+    print(f'sand: steepest {math.degrees(math.atan(slopes.max())):.2f} deg (repose '
+          f'{math.degrees(params.soil.material.repose_angle):.1f}), trench '
+          f'{params.soil.ground_height - t.heights.min():.2f} m deep')
     assert t.active[0] > t.active[1]
     assert len(_steeper_than_repose(t, REPOSE_TOLERANCE)) == 0
     assert slopes.max() <= limit + REPOSE_TOLERANCE / res
@@ -236,7 +236,7 @@ def _pour(material, volume=0.06, x=2.0, seconds=3.0, dt=1e-3):
     """Pour volume (m^3) from a bucket held 0.5 m above flat ground at (x, 0)."""
     from backhoe_dynamics.terrain import Terrain
 
-    params = load_dynamics_params("jd47", material=material)
+    params = load_dynamics_params('jd47', material=material)
     t = Terrain(params.soil, params.bucket)
     t.load[L_VOLUME] = volume
     tip = np.array([x, 0.0, params.soil.ground_height + 0.5])
@@ -246,7 +246,7 @@ def _pour(material, volume=0.06, x=2.0, seconds=3.0, dt=1e-3):
     return params, t, v0
 
 
-@pytest.mark.parametrize("material", ["loose_sand", "loam", "clay"])
+@pytest.mark.parametrize('material', ['loose_sand', 'loam', 'clay'])
 def test_a_pour_forms_a_cone_at_the_angle_of_repose(material):
     """60 L poured from one point come to rest as a cone at the soil's angle of repose
     (the height of a cone of that volume, (3 V tan^2 repose / pi)^(1/3), to a cell's
@@ -262,8 +262,8 @@ def test_a_pour_forms_a_cone_at_the_angle_of_repose(material):
     cone = (3 * 0.06 * math.tan(repose) ** 2 / math.pi) ** (1 / 3)
     x, y = t.cell_centres()
     i, j = np.unravel_index(np.argmax(pile), pile.shape)
-    print(f"{material}: peak {pile.max():.3f} m (cone {cone:.3f} m) at "
-          f"({x[i]:.3f}, {y[j]:.3f}); {np.sum(pile > 1e-3)} cells")
+    print(f'{material}: peak {pile.max():.3f} m (cone {cone:.3f} m) at '
+          f'({x[i]:.3f}, {y[j]:.3f}); {np.sum(pile > 1e-3)} cells')
     assert abs(pile.max() - cone) <= res * math.tan(repose)
     assert abs(x[i] - 2.0) <= res and abs(y[j]) <= res
     # Round: as far across as along, and every raised cell within a cone's radius (and a
@@ -316,8 +316,8 @@ def test_the_spill_runs_back_into_the_cut_and_the_rest_stays_in_front(dig):
     hole = np.sum(g0 - before[cut]) * res * res
     left = t.heights - before
     in_cut = left[cut].sum() * res * res
-    print(f"{gathered * 1e3:.0f} L let go into a cut of {hole * 1e3:.0f} L: "
-          f"{in_cut / gathered:.0%} in the cut")
+    print(f'{gathered * 1e3:.0f} L let go into a cut of {hole * 1e3:.0f} L: '
+          f'{in_cut / gathered:.0%} in the cut')
     assert gathered > 0.05 and t.load[L_SURCHARGE] == 0
     assert hole > gathered and in_cut == pytest.approx(gathered, rel=1e-9)  # all of it
     assert t.heights.max() <= g0 + 1e-12  # up to the ground, none above it
@@ -333,8 +333,8 @@ def test_the_spill_runs_back_into_the_cut_and_the_rest_stays_in_front(dig):
     left = t.heights - before
     cut = before < g0 - 1e-3
     ahead = (X < x) & ~cut
-    print(f"{gathered * 1e3:.0f} L let go: {left[cut].sum() * res * res * 1e3:.0f} L in the "
-          f"cut, {left[ahead].sum() * res * res * 1e3:.0f} L in front of it")
+    print(f'{gathered * 1e3:.0f} L let go: {left[cut].sum() * res * res * 1e3:.0f} L in the '
+          f'cut, {left[ahead].sum() * res * res * 1e3:.0f} L in front of it')
     assert np.all(t.heights[cut] >= g0 - 1e-3)
     assert left[ahead].sum() > 0.99 * (gathered - np.sum(g0 - before[cut])) / (res * res)
     # Settled, nothing lost.
@@ -376,8 +376,8 @@ def test_a_uniform_surcharge_is_mckyes_q_term():
     H, _, beta = cutting_force(c, rho, d, heap=h_s)
     ref_beta, ref_H = _least(lambda b: _mckyes_horizontal(
         b, rho, phi, delta, gamma, width, d, lambda top: gamma * h_s * width * top))
-    print(f"H {H:.2f} N (McKyes {ref_H:.2f} N), beta {math.degrees(beta):.3f} deg "
-          f"({math.degrees(ref_beta):.3f})")
+    print(f'H {H:.2f} N (McKyes {ref_H:.2f} N), beta {math.degrees(beta):.3f} deg '
+          f'({math.degrees(ref_beta):.3f})')
     assert H == pytest.approx(ref_H, rel=1e-9)
     assert beta == pytest.approx(ref_beta, abs=1e-5)
     assert beta == pytest.approx(cutting_force(c, rho, d)[2], abs=1e-6)
@@ -391,8 +391,8 @@ def test_a_heap_loads_the_part_of_the_wedge_it_covers():
     from backhoe_dynamics.soil import S_REPOSE, surcharge_load
     from backhoe_dynamics.terrain import heap_length
 
-    params = load_dynamics_params("jd47")
-    c = soil_constants(load_soil_material("loose_sand"), params.bucket.width, params.soil)
+    params = load_dynamics_params('jd47')
+    c = soil_constants(load_soil_material('loose_sand'), params.bucket.width, params.soil)
     gamma, width, slope = c[S_GAMMA], c[S_WIDTH], c[S_REPOSE]
     rho, d, volume = math.radians(70.0), 0.1, 0.1
     h_s = slope * heap_length(slope, width, volume)
@@ -416,10 +416,10 @@ def test_a_heap_loads_the_part_of_the_wedge_it_covers():
     fixed_beta, fixed_H = _least(lambda b: _mckyes_horizontal(
         b, rho, phi, delta, gamma, width, d, lambda top: gamma * volume))
     bare_beta = cutting_force(c, rho, d)[2]
-    print(f"heap {h_s:.3f} m high: beta {math.degrees(beta):.2f} deg "
-          f"(here {math.degrees(ref_beta):.2f}; "
-          f"no heap {math.degrees(bare_beta):.2f}; a fixed load {math.degrees(fixed_beta):.2f}), "
-          f"H {H:.1f} N (here {ref_H:.1f}; a fixed load {fixed_H:.1f})")
+    print(f'heap {h_s:.3f} m high: beta {math.degrees(beta):.2f} deg '
+          f'(here {math.degrees(ref_beta):.2f}; '
+          f'no heap {math.degrees(bare_beta):.2f}; a fixed load {math.degrees(fixed_beta):.2f}), '
+          f'H {H:.1f} N (here {ref_H:.1f}; a fixed load {fixed_H:.1f})')
     assert beta == pytest.approx(ref_beta, abs=1e-4)
     assert H == pytest.approx(ref_H, rel=1e-5)
     assert math.degrees(bare_beta) == pytest.approx(26.0, abs=0.1)
@@ -427,13 +427,13 @@ def test_a_heap_loads_the_part_of_the_wedge_it_covers():
     assert math.degrees(fixed_beta) < 8.0
 
 
-@pytest.mark.skipif(os.environ.get("BACKHOE_PROFILE") == "lab-pc-no-numba",
-                    reason="the profile without numba (tools/setup.sh) has no compiled kernels")
+@pytest.mark.skipif(os.environ.get('BACKHOE_PROFILE') == 'lab-pc-no-numba',
+                    reason='the profile without numba (tools/setup.sh) has no compiled kernels')
 def test_the_compiled_terrain_step_equals_the_plain_python_one():
     from backhoe_dynamics.terrain import Terrain, terrain_step
 
-    params = load_dynamics_params("jd47")
-    assert hasattr(terrain_step, "py_func"), "numba is not compiling terrain_step"
+    params = load_dynamics_params('jd47')
+    assert hasattr(terrain_step, 'py_func'), 'numba is not compiling terrain_step'
     runs = []
     for step in (terrain_step, terrain_step.py_func):
         t = Terrain(params.soil, params.bucket)
@@ -452,16 +452,16 @@ def test_the_compiled_terrain_step_equals_the_plain_python_one():
     np.testing.assert_allclose(la, lb, rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("rake", [[0.1, 4.0], [-0.1, 1.0], [1.0, 0.5]])
+@pytest.mark.parametrize('rake', [[0.1, 4.0], [-0.1, 1.0], [1.0, 0.5]])
 def test_a_rake_range_outside_0_pi_or_reversed_is_refused_naming_the_key(tmp_path, rake):
     import yaml
 
     from backhoe_kinematics.parameters import ParameterError, params_path
 
-    raw = yaml.safe_load(params_path("jd47", "backhoe_dynamics").read_text())
-    raw["soil"]["rake_range"] = rake
-    path = tmp_path / "bad_rake.yaml"
+    raw = yaml.safe_load(params_path('jd47', 'backhoe_dynamics').read_text())
+    raw['soil']['rake_range'] = rake
+    path = tmp_path / 'bad_rake.yaml'
     path.write_text(yaml.safe_dump(raw))
-    with pytest.raises(ParameterError, match="soil.rake_range") as err:
+    with pytest.raises(ParameterError, match='soil.rake_range') as err:
         load_dynamics_params(path)
     assert str(path) in str(err.value)

@@ -16,28 +16,28 @@ from backhoe_teleop import load_teleop_params
 from conftest import wait_for
 from test_closed_loop import Watcher
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tools'))
 from ros2run import ros2_run, stop  # noqa: E402
 
 NODES = {  # executable: (package, node name, arguments)
-    "haptic_player": ("backhoe_teleop", "haptic_player", ["-p", "rate:=250.0"]),
-    "teleop": ("backhoe_teleop", "teleop", []),
-    "cylinder_to_joint": ("backhoe_kinematics", "cylinder_to_joint", []),
-    "dynamics_sim": ("backhoe_dynamics", "dynamics_sim", ["-p", "publish_rate:=200.0"]),
+    'haptic_player': ('backhoe_teleop', 'haptic_player', ['-p', 'rate:=250.0']),
+    'teleop': ('backhoe_teleop', 'teleop', []),
+    'cylinder_to_joint': ('backhoe_kinematics', 'cylinder_to_joint', []),
+    'dynamics_sim': ('backhoe_dynamics', 'dynamics_sim', ['-p', 'publish_rate:=200.0']),
 }
 
 
 @pytest.mark.realtime
-@pytest.mark.parametrize("order, one_by_one", [
-    (["haptic_player", "teleop", "cylinder_to_joint", "dynamics_sim"], True),
-    (["dynamics_sim", "haptic_player", "teleop", "cylinder_to_joint"], False),
-], ids=["worst-order", "all-at-once"])
+@pytest.mark.parametrize('order, one_by_one', [
+    (['haptic_player', 'teleop', 'cylinder_to_joint', 'dynamics_sim'], True),
+    (['dynamics_sim', 'haptic_player', 'teleop', 'cylinder_to_joint'], False),
+], ids=['worst-order', 'all-at-once'])
 def test_the_cycle_reaches_the_machine_whatever_the_start_order(ros, order, one_by_one):
     if one_by_one:  # and the simulator's first start after install: numba compiles it all
         import backhoe_dynamics
 
-        cache = Path(backhoe_dynamics.__file__).parent / "__pycache__"
-        for f in [*cache.glob("*.nbi"), *cache.glob("*.nbc")]:
+        cache = Path(backhoe_dynamics.__file__).parent / '__pycache__'
+        for f in [*cache.glob('*.nbi'), *cache.glob('*.nbc')]:
             f.unlink()
     w = ros.add(Watcher(ros.context))
     ros.start()
@@ -45,11 +45,11 @@ def test_the_cycle_reaches_the_machine_whatever_the_start_order(ros, order, one_
     try:
         for exe in order:
             pkg, name, args = NODES[exe]
-            procs[exe] = ros2_run(pkg, exe, "--ros-args", *args, domain_id=ros.domain_id,
+            procs[exe] = ros2_run(pkg, exe, '--ros-args', *args, domain_id=ros.domain_id,
                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             if one_by_one:  # up before the next one starts
                 assert wait_for(lambda n=name: n in w.get_node_names(), timeout=120), name
-        player = procs["haptic_player"]
+        player = procs['haptic_player']
         player.wait(timeout=600)
         assert player.returncode == 0
     finally:
@@ -65,8 +65,8 @@ def test_the_cycle_reaches_the_machine_whatever_the_start_order(ros, order, one_
     for k in (1, 3):
         assert np.corrcoef(T[idx, k], G[:, k])[0, 1] > 0.8
     F = np.linalg.norm(np.array(w.force)[:, 1:4], axis=1)
-    print(f"{order}: target spans {np.round(np.ptp(G[:, 1:], axis=0), 2)} m, "
-          f"{np.mean(F > 0.99 * 3.3):.0%} of forces at the limit")
-    assert F.max() <= load_teleop_params("touch_jd47").max_force + 1e-9
+    print(f'{order}: target spans {np.round(np.ptp(G[:, 1:], axis=0), 2)} m, '
+          f'{np.mean(F > 0.99 * 3.3):.0%} of forces at the limit')
+    assert F.max() <= load_teleop_params('touch_jd47').max_force + 1e-9
     # Never pinned at the device's limit, as a teleop anchored mid-cycle was.
-    assert np.mean(F > 0.99 * load_teleop_params("touch_jd47").max_force) < 0.5
+    assert np.mean(F > 0.99 * load_teleop_params('touch_jd47').max_force) < 0.5

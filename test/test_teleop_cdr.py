@@ -9,7 +9,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from backhoe_ros.cdr import HeaderAndDoubles, read_header_and_doubles
 
 
-@pytest.mark.parametrize("frame_id", ["", "a", "haptic", "haptic_device", "touch_7", "ü-frame"])
+@pytest.mark.parametrize('frame_id', ['', 'a', 'haptic', 'haptic_device', 'touch_7', 'ü-frame'])
 def test_bytes_read_back_as_the_messages(frame_id):
     values = [0.1 * k - 0.37 for k in range(10)]
     raw = HeaderAndDoubles(10)(1_797_000_123, 999_999_999, frame_id, values)
@@ -38,11 +38,11 @@ def _same_bytes_but_padding(theirs: bytes, ours: bytes, frame_id: str, n: int) -
 
 
 def test_wrong_number_of_values_is_refused():
-    with pytest.raises(ValueError, match="expected 6"):
-        HeaderAndDoubles(6)(0, 0, "", [0.0] * 5)
+    with pytest.raises(ValueError, match='expected 6'):
+        HeaderAndDoubles(6)(0, 0, '', [0.0] * 5)
 
 
-@pytest.mark.parametrize("frame_id", ["", "a", "haptic_device", "touch_7", "ü-frame"])
+@pytest.mark.parametrize('frame_id', ['', 'a', 'haptic_device', 'touch_7', 'ü-frame'])
 def test_poses_read_from_rclpys_bytes(frame_id):
     from geometry_msgs.msg import PoseStamped
 
@@ -59,10 +59,10 @@ def test_big_endian_and_malformed_bytes():
     import struct
 
     # Big endian: stamp 7 s 8 ns, frame "f", 2 bytes of padding, then the float64s.
-    be = (b"\x00\x00\x00\x00" + struct.pack(">iII2s", 7, 8, 2, b"f\x00") + b"\x00" * 2
-          + struct.pack(">2d", 1.5, -2.0))
-    assert read_header_and_doubles(be, 2) == (7, 8, "f", (1.5, -2.0))
-    good = HeaderAndDoubles(7)(1, 2, "dev", [0.0] * 7)
-    for bad in (good[:-1], good[:10], b"", b"\x00\x07" + good[2:], good[:12] + b"\xff\xff\x00\x00" + good[16:]):
+    be = (b'\x00\x00\x00\x00' + struct.pack('>iII2s', 7, 8, 2, b'f\x00') + b'\x00' * 2
+          + struct.pack('>2d', 1.5, -2.0))
+    assert read_header_and_doubles(be, 2) == (7, 8, 'f', (1.5, -2.0))
+    good = HeaderAndDoubles(7)(1, 2, 'dev', [0.0] * 7)
+    for bad in (good[:-1], good[:10], b'', b'\x00\x07' + good[2:], good[:12] + b'\xff\xff\x00\x00' + good[16:]):
         with pytest.raises(ValueError):
             read_header_and_doubles(bad, 7)

@@ -17,10 +17,10 @@ from backhoe_teleop.hand import cycle_in_device_space
 from backhoe_teleop.mapping import machine_to_device, target_to_pose
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def setup():
-    geom = bk.load_geometry("jd47")
-    return geom, load_teleop_params("touch_jd47"), BackhoeModel(geom)
+    geom = bk.load_geometry('jd47')
+    return geom, load_teleop_params('touch_jd47'), BackhoeModel(geom)
 
 
 def _state(geom, model, theta, tip_load=np.zeros(3)):
@@ -70,7 +70,7 @@ def test_default_mapping_puts_the_device_workspace_on_reachable_targets(setup):
     geom, params, model = setup
     tel = Teleop(geom, params)
     w = params.workspace / 2
-    grid = np.array(np.meshgrid(*[np.linspace(-1, 1, 7)] * 3, indexing="ij")).reshape(3, -1).T * w
+    grid = np.array(np.meshgrid(*[np.linspace(-1, 1, 7)] * 3, indexing='ij')).reshape(3, -1).T * w
     centre = params.centre
     pitches = np.linspace(-1.0, 1.0, 81)  # rad of stylus pitch the operator can use
     for d in grid:
@@ -112,11 +112,11 @@ def test_every_hold_case_holds_the_measured_lengths_with_no_force(setup):
     pose = (np.zeros(3), 0.0)
     t = 10.0
     cases = {
-        "estop": dict(pose=pose, pose_time=t, enable=True, estop=True, state=(y, f), state_time=t),
-        "deadman released": dict(pose=pose, pose_time=t, enable=False, state=(y, f), state_time=t),
-        "no device pose": dict(pose=None, pose_time=None, enable=True, state=(y, f), state_time=t),
-        "device pose too old": dict(pose=pose, pose_time=t - 0.06, enable=True, state=(y, f), state_time=t),
-        "device pose is NaN": dict(pose=(np.array([0.0, np.nan, 0.0]), 0.0), pose_time=t, enable=True,
+        'estop': dict(pose=pose, pose_time=t, enable=True, estop=True, state=(y, f), state_time=t),
+        'deadman released': dict(pose=pose, pose_time=t, enable=False, state=(y, f), state_time=t),
+        'no device pose': dict(pose=None, pose_time=None, enable=True, state=(y, f), state_time=t),
+        'device pose too old': dict(pose=pose, pose_time=t - 0.06, enable=True, state=(y, f), state_time=t),
+        'device pose is NaN': dict(pose=(np.array([0.0, np.nan, 0.0]), 0.0), pose_time=t, enable=True,
                                    state=(y, f), state_time=t),
     }
     for reason, kw in cases.items():
@@ -129,7 +129,7 @@ def test_every_hold_case_holds_the_measured_lengths_with_no_force(setup):
     assert fresh.step(t, pose, t, True).length is None
     # A stale cylinder state: the last setpoint stays, the force goes to zero.
     out = tel.step(t, pose, t, True, state=(y, f), state_time=t - 1.5 * params.state_timeout)
-    assert out.hold == "cylinder state too old" and np.all(out.wrench == 0)
+    assert out.hold == 'cylinder state too old' and np.all(out.wrench == 0)
     np.testing.assert_array_equal(out.length, y)
 
 
@@ -142,15 +142,15 @@ def test_a_lost_machine_gets_no_commands_and_the_loop_resumes_on_the_next_press(
     # The simulator dies: after state_lost_timeout, nothing is commanded, no force.
     t = params.state_lost_timeout + 0.01
     out = tel.step(t, pose, t, True, state=(y, f), state_time=0.0)
-    assert out.length is None and out.hold == "cylinder state lost" and np.all(out.wrench == 0)
+    assert out.length is None and out.hold == 'cylinder state lost' and np.all(out.wrench == 0)
     # It comes back, the deadman still pressed: held where it is, not driven.
     y2 = y + 0.01 * np.array([0, 0, 1, -1, 1])
     for k in range(3):
         out = tel.step(t + k, pose, t + k, True, state=(y2, f), state_time=t + k)
-        assert out.hold == "cylinder state was lost: press the deadman again"
+        assert out.hold == 'cylinder state was lost: press the deadman again'
         np.testing.assert_array_equal(out.length, y2)
     # Released, pressed again: driving, from where the machine is.
-    assert tel.step(t + 3, pose, t + 3, False, state=(y2, f), state_time=t + 3).hold == "deadman released"
+    assert tel.step(t + 3, pose, t + 3, False, state=(y2, f), state_time=t + 3).hold == 'deadman released'
     out = tel.step(t + 4, pose, t + 4, True, state=(y2, f), state_time=t + 4)
     assert out.hold is None
     np.testing.assert_allclose(out.length, y2, atol=1e-12)
@@ -167,7 +167,7 @@ def test_a_pose_that_jumps_holds_and_the_machine_does_not_follow(setup):
     jumped = np.array([0.0, 1.0, 0.0])  # a metre in one sample
     t = 0.010
     out = tel.step(t, (jumped, 0.0), t, True, state_time=t, **state)
-    assert out.hold == "device pose jumped" and np.all(out.wrench == 0)
+    assert out.hold == 'device pose jumped' and np.all(out.wrench == 0)
     c = geom.cylinders
     assert np.all(out.length >= c.min_length) and np.all(out.length <= c.max_length)
     # Re-anchored on the jumped pose: the machine's target is where it was.
@@ -251,7 +251,7 @@ def test_unreachable_target_stays_on_the_boundary_with_a_wall_pushing_back(setup
     assert np.dot(out.wrench, back) > 0
 
 
-@pytest.mark.parametrize("end", [1, -1], ids=["curled", "opened"])
+@pytest.mark.parametrize('end', [1, -1], ids=['curled', 'opened'])
 def test_a_bucket_at_its_stop_does_not_hold_the_swing(setup, end):
     """A target whose bucket is past its cylinder's stroke (less the margin), the rest
     reachable: the swing and the tip are the wanted ones, the bucket cylinder at the
@@ -394,7 +394,7 @@ def test_rate_mode_moves_the_target_at_the_offset(setup):
 
     geom, params, model = setup
     # Offsets at once, and no leash: the machine here does not move.
-    tel = Teleop(geom, replace(params, mode="rate", max_pose_step=1.0, leash=10.0))
+    tel = Teleop(geom, replace(params, mode='rate', max_pose_step=1.0, leash=10.0))
     y, f = _state(geom, model, _rest(geom))
     t = 0.0
     tel.step(t, (np.zeros(3), 0.0), t, True, state=(y, f), state_time=t)
@@ -420,7 +420,7 @@ def test_hybrid_mode_swings_at_the_rate_and_places_the_arm_in_its_plane(setup):
     from dataclasses import replace
 
     geom, params, model = setup
-    tel = Teleop(geom, replace(params, mode="hybrid", max_pose_step=1.0, leash=10.0))
+    tel = Teleop(geom, replace(params, mode='hybrid', max_pose_step=1.0, leash=10.0))
     y, f = _state(geom, model, _rest(geom))
     t = 0.0
     tel.step(t, (np.zeros(3), 0.0), t, True, state=(y, f), state_time=t)
@@ -433,7 +433,7 @@ def test_hybrid_mode_swings_at_the_rate_and_places_the_arm_in_its_plane(setup):
                                      rel=0.02)
     assert moved[1] == pytest.approx(params.scale[1] * 0.005, rel=1e-6)
     assert moved[2] == pytest.approx(params.scale[2] * 0.005, rel=1e-6)
-    tel = Teleop(geom, replace(params, mode="hybrid", max_pose_step=1.0))
+    tel = Teleop(geom, replace(params, mode='hybrid', max_pose_step=1.0))
     tel.step(0.0, (np.zeros(3), 0.0), 0.0, True, state=(y, f), state_time=0.0)
     for k in range(2000):  # the machine stays put: the swing target waits at the leash
         t = 1e-3 * (k + 1)
@@ -446,7 +446,7 @@ def test_rate_mode_stops_at_the_leash_and_is_not_dragged_by_the_machine(setup):
     from dataclasses import replace
 
     geom, params, model = setup
-    tel = Teleop(geom, replace(params, mode="rate", max_pose_step=1.0))
+    tel = Teleop(geom, replace(params, mode='rate', max_pose_step=1.0))
     theta = _rest(geom)
     y, f = _state(geom, model, theta)
     t = 0.0
@@ -472,7 +472,7 @@ def test_rate_mode_stops_at_the_leash_and_is_not_dragged_by_the_machine(setup):
     assert tel.last_reachable[0] < moved[0] - 0.03
 
 
-@pytest.mark.parametrize("stall", ["pose", "state"])
+@pytest.mark.parametrize('stall', ['pose', 'state'])
 def test_rate_mode_keeps_its_mapping_and_target_when_a_stall_ends(setup, stall):
     """In rate mode a stall of the pose stream or of the machine's readings, and its end
     with the stylus where it stopped, leave the anchor and the target where they were:
@@ -481,7 +481,7 @@ def test_rate_mode_keeps_its_mapping_and_target_when_a_stall_ends(setup, stall):
     from dataclasses import replace
 
     geom, params, model = setup
-    tel = Teleop(geom, replace(params, mode="rate"))
+    tel = Teleop(geom, replace(params, mode='rate'))
     y, f = _state(geom, model, _rest(geom))
     t = 0.0
     tel.step(t, (np.zeros(3), 0.0), t, True, state=(y, f), state_time=t)
@@ -494,9 +494,9 @@ def test_rate_mode_keeps_its_mapping_and_target_when_a_stall_ends(setup, stall):
     assert before[1] - start[1] > 0.5 * params.leash
     stopped = t
     t += 0.3
-    held = (tel.step(t, up, stopped, True, state=(y, f), state_time=t) if stall == "pose"
+    held = (tel.step(t, up, stopped, True, state=(y, f), state_time=t) if stall == 'pose'
             else tel.step(t, up, t, True, state=(y, f), state_time=stopped))
-    assert held.hold == ("device pose too old" if stall == "pose" else "cylinder state too old")
+    assert held.hold == ('device pose too old' if stall == 'pose' else 'cylinder state too old')
     t += 1e-3
     out = tel.step(t, up, t, True, state=(y, f), state_time=t)
     assert out.hold is None and tel.anchor is anchor
@@ -521,23 +521,23 @@ def test_another_drivers_axes_round_trip_through_the_rotation():
         math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)), abs=1e-12)
 
 
-@pytest.mark.parametrize("axes, why", [
-    ({"x": [1, 0, 0], "y": [0, 1, 0], "z": [0, 0, -1]}, "right-handed"),  # a mirror
-    ({"x": [1, 0, 0], "y": [0, 1, 0.1], "z": [0, 0, 1]}, "orthonormal"),
-    ({"x": [1, 0, 0], "y": [0, 1, 0]}, "missing"),
+@pytest.mark.parametrize('axes, why', [
+    ({'x': [1, 0, 0], 'y': [0, 1, 0], 'z': [0, 0, -1]}, 'right-handed'),  # a mirror
+    ({'x': [1, 0, 0], 'y': [0, 1, 0.1], 'z': [0, 0, 1]}, 'orthonormal'),
+    ({'x': [1, 0, 0], 'y': [0, 1, 0]}, 'missing'),
 ])
 def test_device_axes_that_are_no_rotation_are_refused_naming_the_key(tmp_path, axes, why):
     import yaml
 
     from backhoe_kinematics.parameters import ParameterError, params_path
 
-    raw = yaml.safe_load(params_path("touch_jd47", "backhoe_teleop").read_text())
-    raw["device"]["axes"] = axes
-    path = tmp_path / "rotated.yaml"
+    raw = yaml.safe_load(params_path('touch_jd47', 'backhoe_teleop').read_text())
+    raw['device']['axes'] = axes
+    path = tmp_path / 'rotated.yaml'
     path.write_text(yaml.safe_dump(raw))
     with pytest.raises(ParameterError, match=why) as err:
         load_teleop_params(path)
-    assert "device.axes" in str(err.value) and str(path) in str(err.value)
+    assert 'device.axes' in str(err.value) and str(path) in str(err.value)
 
 
 def test_a_stalled_pose_stream_that_resumes_keeps_its_mapping(setup):
@@ -558,7 +558,7 @@ def test_a_stalled_pose_stream_that_resumes_keeps_its_mapping(setup):
     stopped = t
     t += 0.2  # no pose for 0.2 s
     out = tel.step(t, (pose, 0.0), stopped, True, state=(y, f), state_time=t)
-    assert out.hold == "device pose too old"
+    assert out.hold == 'device pose too old'
     np.testing.assert_allclose(out.length, y, atol=1e-12)  # held where the machine is
     t += 1e-3
     out = tel.step(t, (pose, 0.0), t, True, state=(y, f), state_time=t)  # resumes
@@ -571,14 +571,14 @@ def test_a_stalled_pose_stream_that_resumes_keeps_its_mapping(setup):
     assert tel.anchor is not anchor and tel.anchor[0][:3] == tuple(pose)
 
 
-def _graded(params, height, mode="position"):
+def _graded(params, height, mode='position'):
     from dataclasses import replace
 
     return replace(params, mode=mode, grade_enabled=True, grade_height=height,
                    grade_slope=math.radians(-2.0))
 
 
-@pytest.mark.parametrize("mode", ["position", "rate"])
+@pytest.mark.parametrize('mode', ['position', 'rate'])
 def test_the_target_never_goes_below_a_design_grade_and_the_stylus_meets_a_floor(setup, mode):
     """The machine still, the stylus pushed down far below a grade set under the tip: the
     target stops on the grade (its swing, reach and bucket as asked), and the floor
@@ -594,7 +594,7 @@ def test_the_target_never_goes_below_a_design_grade_and_the_stylus_meets_a_floor
     tel.step(t, (np.zeros(3), 0.0), t, True, state=(y, f), state_time=t)
     # Down by 12 mm of stylus in 1 s: 13 cm of tip, 8 cm below the grade (position mode);
     # rate mode, 15 mm: 0.1 m/s down.
-    down = 0.012 if mode == "position" else 0.015
+    down = 0.012 if mode == 'position' else 0.015
     lowest, ups = math.inf, []
     for k in range(1, 1500):
         t += 1e-3
@@ -604,14 +604,14 @@ def test_the_target_never_goes_below_a_design_grade_and_the_stylus_meets_a_floor
         ups.append(out.wrench[1])
         assert np.linalg.norm(out.wrench) <= params.max_force + 1e-9
     print(f"{mode}: the target at least {lowest * 1e3:.3f} mm above the grade; the floor's "
-          f"push {ups[-1]:.2f} N")
+          f'push {ups[-1]:.2f} N')
     assert lowest >= -1e-12
     assert out.target[1] - floor(out.target) < 1e-3  # on it
     assert tel.setpoints_for(out.target) is not None
     # The floor pushes up as the wall does, wall_stiffness by the stylus' depth below it
     # (position: less the 5 mm to the grade; rate: the offset beyond the dead band), with
     # the pull toward the machine on top, saturated at the device's force.
-    depth = down - (0.05 / params.scale[1] if mode == "position" else params.rate_dead_band)
+    depth = down - (0.05 / params.scale[1] if mode == 'position' else params.rate_dead_band)
     assert 0.9 * params.wall_stiffness * depth <= ups[-1] <= params.max_force + 1e-9
 
 
@@ -622,7 +622,7 @@ def test_a_moving_machine_stops_on_the_grade_when_the_operator_pushes_8_cm_below
     from backhoe_dynamics.sim import Command, Simulator
 
     geom, params, model = setup
-    dyn = load_dynamics_params("jd47")
+    dyn = load_dynamics_params('jd47')
     sim = Simulator(geom, dyn, theta0=_rest(geom))
     tel = Teleop(geom, params)
     tip_h, reach = tel.measured_target(sim.theta)[1:3]
@@ -641,7 +641,7 @@ def test_a_moving_machine_stops_on_the_grade_when_the_operator_pushes_8_cm_below
         tip = bk.forward_kinematics(geom, sim.theta)[0]
         below.append(tel.p.grade_height + math.hypot(tip[0], tip[1]) * rise - tip[2])
     below = np.array(below)
-    print(f"the tip at most {below.max() * 1e3:.1f} mm below the grade; in the last second "
-          f"{-below[-1000:].max() * 1e3:.1f} to {-below[-1000:].min() * 1e3:.1f} mm above it")
+    print(f'the tip at most {below.max() * 1e3:.1f} mm below the grade; in the last second '
+          f'{-below[-1000:].max() * 1e3:.1f} to {-below[-1000:].min() * 1e3:.1f} mm above it')
     assert below.max() <= 0.01
     assert np.all(np.abs(below[-1000:]) <= 0.01)  # it rests on it

@@ -19,23 +19,23 @@ from backhoe_teleop.levers import lever_rates, load_lever_pattern
 # left stick x/y, 3/4 right stick x/y, +1 left or forward): (axis, +1 or -1) -> the
 # function and its way.
 STANDARD = {
-    "iso": {(0, 1): ("swing", "left"), (0, -1): ("swing", "right"),
-            (1, 1): ("stick", "out"), (1, -1): ("stick", "in"),
-            (4, 1): ("boom", "down"), (4, -1): ("boom", "up"),
-            (3, 1): ("bucket", "curl"), (3, -1): ("bucket", "dump")},
-    "sae": {(0, 1): ("swing", "left"), (0, -1): ("swing", "right"),
-            (1, 1): ("boom", "down"), (1, -1): ("boom", "up"),
-            (4, 1): ("stick", "out"), (4, -1): ("stick", "in"),
-            (3, 1): ("bucket", "curl"), (3, -1): ("bucket", "dump")},
+    'iso': {(0, 1): ('swing', 'left'), (0, -1): ('swing', 'right'),
+            (1, 1): ('stick', 'out'), (1, -1): ('stick', 'in'),
+            (4, 1): ('boom', 'down'), (4, -1): ('boom', 'up'),
+            (3, 1): ('bucket', 'curl'), (3, -1): ('bucket', 'dump')},
+    'sae': {(0, 1): ('swing', 'left'), (0, -1): ('swing', 'right'),
+            (1, 1): ('boom', 'down'), (1, -1): ('boom', 'up'),
+            (4, 1): ('stick', 'out'), (4, -1): ('stick', 'in'),
+            (3, 1): ('bucket', 'curl'), (3, -1): ('bucket', 'dump')},
 }
 CASES = [(p, a, v) for p, table in STANDARD.items() for (a, v) in table]
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def setup():
-    geom = bk.load_geometry("jd47")
-    params = dataclasses.replace(load_teleop_params("touch_jd47"), mode="levers")
-    theta = load_dynamics_params("jd47").rest_pose
+    geom = bk.load_geometry('jd47')
+    params = dataclasses.replace(load_teleop_params('touch_jd47'), mode='levers')
+    theta = load_dynamics_params('jd47').rest_pose
     return geom, params, theta, bk.joints_to_cylinders(geom, theta)
 
 
@@ -60,11 +60,11 @@ def _ways(geom, y0, y1):
     """What moved from lengths y0 to y1: swing (rad), tip height and reach (m), phi (rad)."""
     (q0, q1) = (bk.cylinders_to_joints(geom, y) for y in (y0, y1))
     (p0, a0), (p1, a1) = (bk.forward_kinematics(geom, q) for q in (q0, q1))
-    return {"swing": q1[0] - q0[0], "height": p1[2] - p0[2],
-            "reach": math.hypot(*p1[:2]) - math.hypot(*p0[:2]), "phi": a1 - a0}
+    return {'swing': q1[0] - q0[0], 'height': p1[2] - p0[2],
+            'reach': math.hypot(*p1[:2]) - math.hypot(*p0[:2]), 'phi': a1 - a0}
 
 
-@pytest.mark.parametrize("pattern, axis, value", CASES,
+@pytest.mark.parametrize('pattern, axis, value', CASES,
                          ids=[f"{p}-axis{a}-{'+' if v > 0 else '-'}" for p, a, v in CASES])
 def test_each_stick_axis_moves_the_function_its_standard_says(setup, pattern, axis, value):
     geom, params, theta, y = setup
@@ -73,12 +73,12 @@ def test_each_stick_axis_moves_the_function_its_standard_says(setup, pattern, ax
     assert out.hold is None
     function, way = STANDARD[pattern][(axis, value)]
     moved = out.length - y
-    mine = {"swing": (0, 1), "boom": (2,), "stick": (3,), "bucket": (4,)}[function]
+    mine = {'swing': (0, 1), 'boom': (2,), 'stick': (3,), 'bucket': (4,)}[function]
     assert all(abs(moved[i]) > 1e-3 for i in mine)
     assert all(abs(moved[i]) < 1e-12 for i in range(5) if i not in mine)  # no coordination
     d = _ways(geom, y, out.length)
-    sign = 1 if way in ("left", "up", "out", "dump") else -1
-    measure = {"swing": "swing", "boom": "height", "stick": "reach", "bucket": "phi"}[function]
+    sign = 1 if way in ('left', 'up', 'out', 'dump') else -1
+    measure = {'swing': 'swing', 'boom': 'height', 'stick': 'reach', 'bucket': 'phi'}[function]
     assert sign * d[measure] > 0, d  # curl: phi (eq. 16) falls
 
 
@@ -86,7 +86,7 @@ def test_within_the_dead_band_nothing_moves_and_past_it_the_rate_grows(setup):
     geom, params, theta, y = setup
     out = _drive(Teleop(geom, params), y, _sticks(4, 0.9 * params.lever_dead_band), 0.3)
     assert out.hold is None and np.array_equal(out.length, y)
-    pattern = load_lever_pattern("iso")
+    pattern = load_lever_pattern('iso')
     booms = [lever_rates(pattern, params.lever_rate, params.lever_dead_band,
                          _sticks(4, -value))[1] for value in (0.3, 0.6, 1.0, 1.5)]
     assert 0 < booms[0] < booms[1] < booms[2] == booms[3] == params.lever_rate[1]
@@ -94,12 +94,12 @@ def test_within_the_dead_band_nothing_moves_and_past_it_the_rate_grows(setup):
                                      / (1 - params.lever_dead_band))
 
 
-@pytest.mark.parametrize("axes, age, enable, why", [
-    (None, 0.0, True, "no Joy"),
-    (_sticks(4, 1.0), 0.6, True, "Joy too old"),
-    (_sticks(4, math.nan), 0.0, True, "Joy axis 4 is nan"),
-    ([1.0, 1.0, 0.0], 0.0, True, "the Joy has 3 axes, no axis 4"),
-    (_sticks(4, 1.0), 0.0, False, "deadman released"),
+@pytest.mark.parametrize('axes, age, enable, why', [
+    (None, 0.0, True, 'no Joy'),
+    (_sticks(4, 1.0), 0.6, True, 'Joy too old'),
+    (_sticks(4, math.nan), 0.0, True, 'Joy axis 4 is nan'),
+    ([1.0, 1.0, 0.0], 0.0, True, 'the Joy has 3 axes, no axis 4'),
+    (_sticks(4, 1.0), 0.0, False, 'deadman released'),
 ])
 def test_a_bad_or_missing_joy_holds_where_the_machine_is(setup, axes, age, enable, why):
     geom, params, theta, y = setup
@@ -139,7 +139,7 @@ def test_a_lever_that_would_take_the_tip_below_the_grade_stops_at_it(setup):
     from backhoe_dynamics.sim import Command, Simulator
 
     geom, params, theta, y = setup
-    sim = Simulator(geom, load_dynamics_params("jd47"), theta0=theta)
+    sim = Simulator(geom, load_dynamics_params('jd47'), theta0=theta)
     height = Teleop(geom, params).measured_target(theta)[1] - 0.10
     tel = Teleop(geom, dataclasses.replace(params, grade_enabled=True, grade_height=height))
     boom = tel.pattern.axis[1]
@@ -155,9 +155,9 @@ def test_a_lever_that_would_take_the_tip_below_the_grade_stops_at_it(setup):
         sim.step(1e-3)
         below.append(height - bk.forward_kinematics(geom, sim.theta)[0][2])
     below = np.array(below)
-    print(f"the tip at most {below.max() * 1e3:.1f} mm below the grade; from 2 s to 3 s "
-          f"{below[2000:3000].min() * 1e3:.1f} to {below[2000:3000].max() * 1e3:.1f} mm "
-          f"below it; raised {-below[-1] * 1e3:.0f} mm above it at the end")
+    print(f'the tip at most {below.max() * 1e3:.1f} mm below the grade; from 2 s to 3 s '
+          f'{below[2000:3000].min() * 1e3:.1f} to {below[2000:3000].max() * 1e3:.1f} mm '
+          f'below it; raised {-below[-1] * 1e3:.0f} mm above it at the end')
     assert below.max() <= 0.01
     assert np.all(np.abs(below[2000:3000]) <= 0.01)
     assert below[-1] < -0.05
@@ -165,18 +165,18 @@ def test_a_lever_that_would_take_the_tip_below_the_grade_stops_at_it(setup):
 
 def test_a_pattern_with_two_functions_on_one_axis_or_no_name_is_refused(tmp_path, setup):
     geom, params, theta, y = setup
-    raw = yaml.safe_load(params_path("levers_iso", "backhoe_teleop").read_text())
-    raw["levers"]["boom"]["axis"] = raw["levers"]["stick"]["axis"]
-    path = tmp_path / "same_axis.yaml"
+    raw = yaml.safe_load(params_path('levers_iso', 'backhoe_teleop').read_text())
+    raw['levers']['boom']['axis'] = raw['levers']['stick']['axis']
+    path = tmp_path / 'same_axis.yaml'
     path.write_text(yaml.safe_dump(raw))
-    with pytest.raises(ParameterError, match="two functions on one axis"):
+    with pytest.raises(ParameterError, match='two functions on one axis'):
         load_lever_pattern(path)
-    with pytest.raises(ParameterError, match="unknown lever pattern"):
-        load_lever_pattern("din")
+    with pytest.raises(ParameterError, match='unknown lever pattern'):
+        load_lever_pattern('din')
     tel = Teleop(geom, params)
-    with pytest.raises(ValueError, match="levers.pattern"):
+    with pytest.raises(ValueError, match='levers.pattern'):
         tel.set_params(dataclasses.replace(params, lever_pattern=str(path)))
-    assert tel.p.lever_pattern == "iso"
+    assert tel.p.lever_pattern == 'iso'
 
 
 def test_the_lever_operator_pushes_one_or_two_levers_the_same_through_either_pattern(setup):
@@ -187,7 +187,7 @@ def test_the_lever_operator_pushes_one_or_two_levers_the_same_through_either_pat
 
     geom, params, theta, y = setup
     cycle = digging_cycle()
-    ops = {n: LeverOperator(geom, params, load_lever_pattern(n), cycle) for n in ("iso", "sae")}
+    ops = {n: LeverOperator(geom, params, load_lever_pattern(n), cycle) for n in ('iso', 'sae')}
     lo, hi = geom.joint_range
     rng = np.random.default_rng(7)
     pushed = 0
@@ -200,8 +200,8 @@ def test_the_lever_operator_pushes_one_or_two_levers_the_same_through_either_pat
         rates = {n: lever_rates(ops[n].pattern, params.lever_rate, params.lever_dead_band, a)
                  for n, a in axes.items()}
         assert all(sum(1 for x in a if x != 0.0) <= 2 for a in axes.values())
-        assert np.allclose(rates["iso"], rates["sae"], atol=1e-12)
-        pushed += any(x != 0.0 for x in axes["iso"])
+        assert np.allclose(rates['iso'], rates['sae'], atol=1e-12)
+        pushed += any(x != 0.0 for x in axes['iso'])
     assert pushed > 30
 
 
@@ -212,8 +212,8 @@ def test_the_lever_operator_digs_the_cycle_in_lockstep():
     from lockstep import closed_loop
 
     cycle = digging_cycle()
-    run = closed_loop(mode="levers", until_done=True, duration=2.0 * cycle.duration)
-    print(f"levers: the cycle in {run.t[-1]:.1f} s, {run.dumped[-1] * 1e3:.0f} L poured, "
-          f"peak load {run.load.max():.0f} kg")
+    run = closed_loop(mode='levers', until_done=True, duration=2.0 * cycle.duration)
+    print(f'levers: the cycle in {run.t[-1]:.1f} s, {run.dumped[-1] * 1e3:.0f} L poured, '
+          f'peak load {run.load.max():.0f} kg')
     assert run.phase[-1] == len(cycle.waypoints)  # every waypoint, the last included
     assert run.dumped[-1] > 0.03 and run.load.max() > 50.0

@@ -8,7 +8,7 @@ from backhoe_kinematics.trajectory import DIGGING_CYCLE, digging_cycle
 
 
 def test_cycle_stays_inside_the_strokes(geom):
-    scale = geom.dh.a.sum() / bk.load_geometry("jd47").dh.a.sum()
+    scale = geom.dh.a.sum() / bk.load_geometry('jd47').dh.a.sum()
     cycle = digging_cycle(scale)
     t = np.arange(0.0, cycle.duration, 0.002)
     p, phi, v = cycle.sample(t)
@@ -30,7 +30,7 @@ def test_waypoints_are_hit_at_their_times():
         assert abs(np.hypot(p[0], p[1]) - w.r) < 1e-12
         assert abs(p[2] - w.z) < 1e-12 and abs(phi - w.phi) < 1e-12
         assert np.linalg.norm(v) < 1e-12
-    assert cycle.phase(0.5) == "reach out"
+    assert cycle.phase(0.5) == 'reach out'
 
 
 def test_waypoint_tips_are_the_waypoints_scaled():
@@ -50,8 +50,8 @@ def test_the_jd47_can_follow_the_cycle():
     the boundary."""
     from backhoe_teleop import Teleop, load_teleop_params
 
-    geom = bk.load_geometry("jd47")
-    params = load_teleop_params("touch_jd47")
+    geom = bk.load_geometry('jd47')
+    params = load_teleop_params('touch_jd47')
     limit = np.asarray(params.speed_limit)
     cycle = digging_cycle()
     t = np.arange(0.0, cycle.duration, 0.005)

@@ -23,9 +23,9 @@ import sys
 import time
 from pathlib import Path
 
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tools"))
+sys.path.insert(0, str(ROOT / 'tools'))
 
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
@@ -54,7 +54,7 @@ class Observer(Node):
     """
 
     def __init__(self):
-        super().__init__("demo_observer")
+        super().__init__('demo_observer')
         self.heard, self.subs = {}, []
 
     def listen(self, topics: dict) -> None:
@@ -74,55 +74,55 @@ class Observer(Node):
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=ROOT / "demo_output",
-                    help="output directory, replaced (default demo_output/)")
-    ap.add_argument("--domain", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "77")))
-    ap.add_argument("--stylus-rate", type=float, default=250.0,
+    ap.add_argument('--out', type=Path, default=ROOT / 'demo_output',
+                    help='output directory, replaced (default demo_output/)')
+    ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '77')))
+    ap.add_argument('--stylus-rate', type=float, default=250.0,
                     help="haptic_player rate, Hz (the device's is 1 kHz; 250 leaves a 2-core "
-                         "machine enough for the 1 kHz physics)")
-    ap.add_argument("--sensor-rate", type=float, default=200.0,
-                    help="dynamics_sim publish rate, Hz (its default is 500)")
-    ap.add_argument("--force-delay", type=float,
-                    default=float(os.environ.get("DELAY", "-1")),
+                         'machine enough for the 1 kHz physics)')
+    ap.add_argument('--sensor-rate', type=float, default=200.0,
+                    help='dynamics_sim publish rate, Hz (its default is 500)')
+    ap.add_argument('--force-delay', type=float,
+                    default=float(os.environ.get('DELAY', '-1')),
                     help="s from the teleop's force to the simulated device's motor, added "
                          "to DDS's (env DELAY; default the operator file's)")
-    ap.add_argument("--link", type=float, default=float(os.environ.get("LINK", "0")),
-                    help="s of round trip through backhoe_teleop link (each way as "
-                         "backhoe_teleop.link.one_way; env LINK; 0: no link node)")
-    ap.add_argument("--mode", choices=("position", "rate", "hybrid"),
-                    default=os.environ.get("MODE", "position"),
+    ap.add_argument('--link', type=float, default=float(os.environ.get('LINK', '0')),
+                    help='s of round trip through backhoe_teleop link (each way as '
+                         'backhoe_teleop.link.one_way; env LINK; 0: no link node)')
+    ap.add_argument('--mode', choices=('position', 'rate', 'hybrid'),
+                    default=os.environ.get('MODE', 'position'),
                     help="the teleop's mapping mode, and the operator's (env MODE)")
     args = ap.parse_args()
     shutil.rmtree(args.out, ignore_errors=True)
     args.out.mkdir(parents=True)
-    out = args.out / "bag"
-    print(f"demo: one digging cycle on the simulated JD 47 through the haptic teleop "
-          f"({args.mode} mode), bag {out}, ROS_DOMAIN_ID {args.domain}"
-          + (f", through a link of {args.link * 1e3:.0f} ms round trip" if args.link > 0 else ""))
+    out = args.out / 'bag'
+    print(f'demo: one digging cycle on the simulated JD 47 through the haptic teleop '
+          f'({args.mode} mode), bag {out}, ROS_DOMAIN_ID {args.domain}'
+          + (f', through a link of {args.link * 1e3:.0f} ms round trip' if args.link > 0 else ''))
     quiet = dict(domain_id=args.domain, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     # Through a link, the machine's side of it is MACHINE_SIDE: the two topics that cross.
     # The simulator's ground truth stays in the root, for the figures (nothing of the
     # machine's would carry it).
     crossing = [] if args.link <= 0 else [
         arg for t in (CYLINDER_STATE, CYLINDER_COMMAND)
-        for arg in ("-r", f"{t.name}:={t.under(MACHINE_SIDE)}")]
+        for arg in ('-r', f'{t.name}:={t.under(MACHINE_SIDE)}')]
     procs = {
-        "dynamics_sim": ros2_run("backhoe_dynamics", "dynamics_sim", "--ros-args", "-p",
-                                 f"publish_rate:={args.sensor_rate}", *crossing, **quiet),
-        "cylinder_to_joint": ros2_run("backhoe_kinematics", "cylinder_to_joint", **quiet),
-        "teleop": ros2_run("backhoe_teleop", "teleop", "--ros-args", "-p", f"mode:={args.mode}",
+        'dynamics_sim': ros2_run('backhoe_dynamics', 'dynamics_sim', '--ros-args', '-p',
+                                 f'publish_rate:={args.sensor_rate}', *crossing, **quiet),
+        'cylinder_to_joint': ros2_run('backhoe_kinematics', 'cylinder_to_joint', **quiet),
+        'teleop': ros2_run('backhoe_teleop', 'teleop', '--ros-args', '-p', f'mode:={args.mode}',
                            **quiet),
-        "record": ros2_run("backhoe_bag", "record", "--ros-args", "-p", f"output:={out}",
-                           "-p", "compression:=zstd", domain_id=args.domain,
+        'record': ros2_run('backhoe_bag', 'record', '--ros-args', '-p', f'output:={out}',
+                           '-p', 'compression:=zstd', domain_id=args.domain,
                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True),
     }
     if args.link > 0:
         way = one_way(args.link)
-        settings = [arg for d in ("to_operator", "to_machine")
-                    for k in ("delay", "jitter", "loss")
-                    for arg in ("-p", f"{d}.{k}:={getattr(way, k)}")]
-        procs["link"] = ros2_run("backhoe_teleop", "link", "--ros-args", "-p",
-                                 f"machine_namespace:={MACHINE_SIDE}", *settings, **quiet)
+        settings = [arg for d in ('to_operator', 'to_machine')
+                    for k in ('delay', 'jitter', 'loss')
+                    for arg in ('-p', f'{d}.{k}:={getattr(way, k)}')]
+        procs['link'] = ros2_run('backhoe_teleop', 'link', '--ros-args', '-p',
+                                 f'machine_namespace:={MACHINE_SIDE}', *settings, **quiet)
     rclpy.init(domain_id=args.domain)
     obs = Observer()
     executor = SingleThreadedExecutor()
@@ -136,44 +136,44 @@ def main() -> int:
         obs.listen({TRUTH: JointState, MEASURED: JointState})
         recorded = (CYLINDER_STATE.root, MEASURED)
         if not _wait(lambda: all(obs.heard.values()) and all(
-                any(i.node_name == "backhoe_record" for i in obs.get_subscriptions_info_by_topic(t))
+                any(i.node_name == 'backhoe_record' for i in obs.get_subscriptions_info_by_topic(t))
                 for t in recorded), procs, 120, spin):
-            print("demo: the nodes did not come up", file=sys.stderr)
+            print('demo: the nodes did not come up', file=sys.stderr)
             return 1
         obs.deafen()
-        procs["haptic_player"] = ros2_run("backhoe_teleop", "haptic_player", "--ros-args", "-p",
-                                          f"rate:={args.stylus_rate}", "-p",
-                                          f"mode:={args.mode}", "-p",
-                                          f"force_delay:={args.force_delay}", **quiet)
-        codes["haptic_player"] = procs["haptic_player"].wait(timeout=300)
+        procs['haptic_player'] = ros2_run('backhoe_teleop', 'haptic_player', '--ros-args', '-p',
+                                          f'rate:={args.stylus_rate}', '-p',
+                                          f'mode:={args.mode}', '-p',
+                                          f'force_delay:={args.force_delay}', **quiet)
+        codes['haptic_player'] = procs['haptic_player'].wait(timeout=300)
         obs.listen({BUCKET: BucketState})  # the machine's last moves, then stop
-        nodes = {k: v for k, v in procs.items() if k != "haptic_player"}
+        nodes = {k: v for k, v in procs.items() if k != 'haptic_player'}
         _wait(lambda: obs.heard[BUCKET] > 50, nodes, 30, spin)
     except KeyboardInterrupt:
         interrupted = True
     finally:
-        for name in ("haptic_player", "record", "teleop", "cylinder_to_joint", "link",
-                     "dynamics_sim"):
+        for name in ('haptic_player', 'record', 'teleop', 'cylinder_to_joint', 'link',
+                     'dynamics_sim'):
             if name in procs:
                 codes[name] = stop(procs[name])
         executor.shutdown()
         obs.destroy_node()
         rclpy.try_shutdown()
 
-    rec_out = procs["record"].stdout.read() if procs["record"].stdout else ""
+    rec_out = procs['record'].stdout.read() if procs['record'].stdout else ''
     agree, common = _agreement(out)
-    print(f"demo: cylinder_to_joint vs simulator ground truth: max |dtheta| {agree:.2e} rad "
-          f"over {common} readings")
-    print("demo: " + rec_out.strip().replace("\n", "\ndemo: "))
-    print(f"demo: exit codes {codes}")
-    r = subprocess.run([sys.executable, "-m", "backhoe_bag.plot", str(out), "--out", str(args.out)],
+    print(f'demo: cylinder_to_joint vs simulator ground truth: max |dtheta| {agree:.2e} rad '
+          f'over {common} readings')
+    print('demo: ' + rec_out.strip().replace('\n', '\ndemo: '))
+    print(f'demo: exit codes {codes}')
+    r = subprocess.run([sys.executable, '-m', 'backhoe_bag.plot', str(out), '--out', str(args.out)],
                        capture_output=True, text=True)
-    print("demo: plots:", " ".join(Path(x).name for x in r.stdout.split()) or r.stderr.strip())
-    m = subprocess.run([sys.executable, "-m", "backhoe_bag.metrics", str(out), "--json",
-                        str(args.out / "metrics.json")], capture_output=True, text=True)
-    print("demo: " + (m.stdout.strip() or m.stderr.strip()).replace("\n", "\ndemo: "))
+    print('demo: plots:', ' '.join(Path(x).name for x in r.stdout.split()) or r.stderr.strip())
+    m = subprocess.run([sys.executable, '-m', 'backhoe_bag.metrics', str(out), '--json',
+                        str(args.out / 'metrics.json')], capture_output=True, text=True)
+    print('demo: ' + (m.stdout.strip() or m.stderr.strip()).replace('\n', '\ndemo: '))
     if interrupted:
-        print("demo: interrupted; every process stopped, the bag is closed")
+        print('demo: interrupted; every process stopped, the bag is closed')
         return 130
     ok = all(c == 0 for c in codes.values()) and agree < 1e-6 and r.returncode == 0 and m.returncode == 0
     return 0 if ok else 1
@@ -193,10 +193,10 @@ def _agreement(bag: Path) -> tuple:
                 m = reader.deserialize(raw, conn.msgtype)
                 joints[conn.topic][(m.header.stamp.sec, m.header.stamp.nanosec)] = m.position
     except BagError as exc:
-        print(f"demo: {exc}", file=sys.stderr)
+        print(f'demo: {exc}', file=sys.stderr)
     common = set(joints[TRUTH]) & set(joints[MEASURED])
     if not common:
-        return float("nan"), 0
+        return float('nan'), 0
     return max(float(np.max(np.abs(np.subtract(joints[TRUTH][k], joints[MEASURED][k]))))
                for k in common), len(common)
 
@@ -211,5 +211,5 @@ def _wait(condition, procs, timeout: float, spin) -> bool:
     return True
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

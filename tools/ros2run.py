@@ -15,20 +15,20 @@ from pathlib import Path
 def executable(pkg: str, exe: str) -> Path:
     from ament_index_python.packages import get_package_prefix
 
-    return Path(get_package_prefix(pkg)) / "lib" / pkg / exe
+    return Path(get_package_prefix(pkg)) / 'lib' / pkg / exe
 
 
 def ros2_run(pkg: str, exe: str, *args: str, domain_id: int | None = None,
              env_extra: dict | None = None, **popen) -> subprocess.Popen:
     """Popen of `ros2 run pkg exe args...`, on loopback only, in its own process group,
     with the environment's variables and env_extra's."""
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1",
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1',
                **(env_extra or {}))
     if domain_id is not None:
-        env["ROS_DOMAIN_ID"] = str(domain_id)
+        env['ROS_DOMAIN_ID'] = str(domain_id)
     path = executable(pkg, exe)
     if not os.access(path, os.X_OK):
-        raise FileNotFoundError(f"ros2 run {pkg} {exe}: {path} is not an executable")
+        raise FileNotFoundError(f'ros2 run {pkg} {exe}: {path} is not an executable')
     return subprocess.Popen([str(path), *args], env=env, start_new_session=True, **popen)
 
 
