@@ -4,23 +4,22 @@ from __future__ import annotations
 
 import itertools
 import os
+from pathlib import Path
 import re
 import shutil
 import subprocess
 import tempfile
 import time
-from pathlib import Path
 
-import rclpy
+from backhoe_bag.msgtypes import typestore
+from backhoe_bag.writer import BagWriter
 from backhoe_interfaces.msg import CylinderState
+from backhoe_ros.names import CYLINDER_STATE
+from latency import process_cpu_s
+import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
-
-from backhoe_bag.writer import BagWriter
-from backhoe_bag.msgtypes import typestore
-from latency import process_cpu_s
-from backhoe_ros.names import CYLINDER_STATE
 from ros2run import ros2_run, stop
 
 _domain = itertools.count(170 + os.getpid() % 20)

@@ -3,12 +3,11 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
-
-import backhoe_kinematics as bk
 from backhoe_dynamics.params import load_dynamics_params
 from backhoe_dynamics.sim import Command, integrate_free, Simulator
+import backhoe_kinematics as bk
 from backhoe_kinematics.rigid_body import BackhoeModel
+import numpy as np
 from timing import interleaved_per_call_us
 
 

@@ -4,25 +4,24 @@ from __future__ import annotations
 
 import itertools
 import os
+from pathlib import Path
 import subprocess
 import sys
 import time
-from pathlib import Path
 
-import numpy as np
-import rclpy
 from backhoe_interfaces.msg import CylinderState
-from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
-from rclpy.node import Node
-from sensor_msgs.msg import JointState
-
 import backhoe_kinematics as bk
 from backhoe_ros.cdr import read_header_and_doubles
 from backhoe_ros.endpoints import queued
 from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, FORCE_FEEDBACK, HAPTIC_ENABLE,
                                HAPTIC_POSE, JOINT_STATES)
 from backhoe_ros.spin import freeze_garbage_collector, make_executor
+import numpy as np
+import rclpy
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.node import Node
 from ros2run import ros2_run, stop
+from sensor_msgs.msg import JointState
 
 HERE = Path(__file__).resolve().parent
 _domain = itertools.count(150 + os.getpid() % 20)
@@ -169,11 +168,10 @@ class PoseDriver(Node):
     answering each pose come back."""
 
     def __init__(self, context, geom, rate=1000.0):
+        from backhoe_dynamics.params import load_dynamics_params
         from backhoe_interfaces.msg import CylinderCommand
         from geometry_msgs.msg import PoseStamped, WrenchStamped
         from std_msgs.msg import Bool
-
-        from backhoe_dynamics.params import load_dynamics_params
 
         super().__init__('pose_driver', context=context, start_parameter_services=False)
         self.PoseStamped, self.Bool = PoseStamped, Bool

@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'test'))
 
 from backhoe_teleop import load_teleop_params  # noqa: E402
-from lockstep import closed_loop, DEMO, LOOP_GOALS, goal_figures, Transport  # noqa: E402
+from lockstep import closed_loop, DEMO, goal_figures, LOOP_GOALS, Transport  # noqa: E402
 
 FORCE_DELAY = 0.02  # s added on the force path: the loop is to stay stable with it
 RUNS = [(mode, name) for mode in ('position', 'rate') for name in ('lockstep', 'demo')]

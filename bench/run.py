@@ -26,19 +26,18 @@ from __future__ import annotations
 import argparse
 import json
 import os
+from pathlib import Path
 import sys
 import time
-from pathlib import Path
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / 'tools'))
 sys.path.insert(0, str(HERE))
 
-import numpy as np  # noqa: E402
-
 import backhoe_kinematics as bk  # noqa: E402
 from backhoe_ros.spin import executor_choice  # noqa: E402
+import numpy as np  # noqa: E402
 from timing import per_call_us  # noqa: E402
 
 

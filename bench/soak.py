@@ -19,29 +19,28 @@ import argparse
 import json
 import math
 import os
+from pathlib import Path
 import shutil
 import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'tools'))
 
-import numpy as np  # noqa: E402
-import rclpy  # noqa: E402
 from backhoe_interfaces.msg import CylinderCommand, CylinderState  # noqa: E402
-from geometry_msgs.msg import WrenchStamped  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-
 import backhoe_kinematics as bk  # noqa: E402
 from backhoe_ros.names import CYLINDER_COMMAND, CYLINDER_STATE, FORCE_FEEDBACK, JOINT_STATES
 from backhoe_teleop import load_teleop_params  # noqa: E402
+from geometry_msgs.msg import WrenchStamped  # noqa: E402
+import numpy as np  # noqa: E402
+import rclpy  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
 from ros2run import ros2_run, stop  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
 
 
 def _stamp(m) -> float:

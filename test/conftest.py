@@ -128,9 +128,9 @@ REPLAY_WAIT = ('--wait', '20')
 def run_tool(ros, pkg, exe, *args, timeout=30):
     """Run a command-line tool (`ros2 run pkg exe args`) on the test's domain to its end:
     (exit status, everything it printed)."""
+    from pathlib import Path
     import subprocess
     import sys
-    from pathlib import Path
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tools'))
     from ros2run import ros2_run, stop

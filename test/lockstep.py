@@ -7,11 +7,9 @@ from __future__ import annotations
 from collections import deque
 import dataclasses
 
-import numpy as np
-
-import backhoe_kinematics as bk
 from backhoe_dynamics.params import load_dynamics_params
 from backhoe_dynamics.sim import Command, Simulator
+import backhoe_kinematics as bk
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params, Teleop
 from backhoe_teleop.core import Output
@@ -20,9 +18,10 @@ from backhoe_teleop.hand import (HybridIntent, load_operator_params, Operator, P
 from backhoe_teleop.holds import reading_time
 from backhoe_teleop.lever_operator import LeverOperator, N_AXES
 from backhoe_teleop.levers import load_lever_pattern
-from backhoe_teleop.mapping import target_to_pose
 from backhoe_teleop.link import DelayLine, LinkSettings, one_way
+from backhoe_teleop.mapping import target_to_pose
 from backhoe_teleop.metrics import session_metrics, soil_contact
+import numpy as np
 
 DT = 1e-3
 # The closed loop's goals, each figure of goal_figures at most this: tip vs target RMS

@@ -2,31 +2,30 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
-import pytest
+from backhoe_bag.cli import info_text
+from backhoe_bag.errors import BagError
+from backhoe_bag.msgtypes import typestore
+from backhoe_bag.reader import read_messages
+from backhoe_bag.record import Recorder
+from backhoe_bag.reindex import reindex
+from backhoe_bag.writer import BagWriter
 from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
+from backhoe_ros.names import (BUCKET_POSE, BUCKET_STATE, CYLINDER_COMMAND, CYLINDER_STATE,
+                               DIAGNOSTICS, FORCE_FEEDBACK, HAPTIC_ENABLE, JOINT_STATES)
+from conftest import REPLAY_WAIT, run_tool, wait_for
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, WrenchStamped
+import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
-
-from backhoe_bag.errors import BagError
-from backhoe_bag.reader import read_messages
-from backhoe_bag.reindex import reindex
-from backhoe_bag.writer import BagWriter
-from backhoe_bag.cli import info_text
-from backhoe_bag.record import Recorder
-from backhoe_bag.msgtypes import typestore
-from backhoe_ros.names import (BUCKET_POSE, BUCKET_STATE, CYLINDER_COMMAND, CYLINDER_STATE,
-                               DIAGNOSTICS, FORCE_FEEDBACK, HAPTIC_ENABLE, JOINT_STATES)
-from conftest import REPLAY_WAIT, run_tool, wait_for
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tools'))
 from ros2run import ros2_run, stop  # noqa: E402
@@ -289,10 +288,9 @@ def test_split_by_size_and_duration_and_every_reader_sees_all_files(tmp_path):
 
 
 def test_replay_skips_unknown_types_with_a_warning(ros, tmp_path):
+    from backhoe_bag.metadata import FileStats, TopicStats, write_metadata
     from mcap.writer import Writer
     from rclpy.serialization import serialize_message
-
-    from backhoe_bag.metadata import FileStats, TopicStats, write_metadata
 
     bag = tmp_path / 'mixed'
     bag.mkdir()

@@ -2,20 +2,19 @@
 cylinder states gives back the joint states they recorded."""
 from __future__ import annotations
 
+from pathlib import Path
 import sys
 import time
-from pathlib import Path
-
-import numpy as np
-import pytest
-from backhoe_interfaces.msg import CylinderState
-from rclpy.node import Node
-from sensor_msgs.msg import JointState
 
 from backhoe_bag.writer import BagWriter
+from backhoe_interfaces.msg import CylinderState
 from backhoe_kinematics.node import CylinderToJoint
 from backhoe_ros.names import CLOCK, CYLINDER_STATE, HAPTIC_ENABLE, JOINT_STATES
 from conftest import REPLAY_WAIT, run_tool, wait_for
+import numpy as np
+import pytest
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
 
 ROOT = Path(__file__).resolve().parents[1]
 BAGS = sorted(p.parent for p in (ROOT / 'bags').glob('*/metadata.yaml'))
@@ -35,10 +34,9 @@ def _messages(bag, topic):
 
 @pytest.mark.parametrize('bag', BAGS, ids=[b.name for b in BAGS])
 def test_bag_is_read_by_mcap_ros2_and_rosbags(bag):
+    from backhoe_bag.msgtypes import typestore
     from mcap_ros2.reader import read_ros2_messages
     from rosbags.highlevel import AnyReader
-
-    from backhoe_bag.msgtypes import typestore
 
     n_mcap = sum(1 for _ in read_ros2_messages(str(next(bag.glob('*.mcap')))))
     with AnyReader([bag], default_typestore=typestore()) as reader:
@@ -151,8 +149,8 @@ def test_replay_options_rate_filter_remap_offset_and_clock(ros, tmp_path):
 def test_plot_thins_a_long_session_to_a_fixed_number_of_points():
     """An hour's bag is plotted from at most max_points messages a topic (memory bounded),
     spread over the whole session."""
-    from backhoe_bag.reader import bag_topics
     from backhoe_bag.plot import series
+    from backhoe_bag.reader import bag_topics
 
     bag = ROOT / 'bags' / 'dig_cycle_teleop_jd47'
     counts = {t: n for t, (_, _, n) in bag_topics(bag).items()}

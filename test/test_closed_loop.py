@@ -2,25 +2,24 @@
 the way `ros2 run` starts them; this test watches the topics."""
 from __future__ import annotations
 
+from pathlib import Path
 import subprocess
 import sys
 import time
-from pathlib import Path
 
-import numpy as np
-import pytest
+from backhoe_dynamics.params import load_dynamics_params
 from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
-from geometry_msgs.msg import WrenchStamped
-from rclpy.node import Node
-from sensor_msgs.msg import JointState
-
 import backhoe_kinematics as bk
 from backhoe_kinematics.trajectory import digging_cycle
-from backhoe_dynamics.params import load_dynamics_params
 from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, FORCE_FEEDBACK, JOINT_STATES,
                                OPERATOR_INTENT, SIM_BUCKET_STATE, TELEOP_TARGET)
 from backhoe_teleop import load_teleop_params
 from conftest import wait_for
+from geometry_msgs.msg import WrenchStamped
+import numpy as np
+import pytest
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tools'))
 from ros2run import ros2_run, stop  # noqa: E402

@@ -5,15 +5,14 @@ import dataclasses
 import math
 import os
 
-import numpy as np
-import pytest
-
-import backhoe_kinematics as bk
 from backhoe_dynamics.params import load_dynamics_params
 from backhoe_dynamics.sim import Command, integrate_free, Simulator
 from backhoe_dynamics.soil import soil_constants, soil_force
-from backhoe_kinematics.rigid_body import BackhoeModel
+import backhoe_kinematics as bk
 from backhoe_kinematics.arm import frames
+from backhoe_kinematics.rigid_body import BackhoeModel
+import numpy as np
+import pytest
 
 
 @pytest.fixture(scope='module', params=['jd47', 'bobcat435'])

@@ -6,29 +6,28 @@ from __future__ import annotations
 
 from contextlib import contextmanager
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
-import numpy as np
-import pytest
-import yaml
-from backhoe_interfaces.msg import CylinderCommand, CylinderState
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped, WrenchStamped
-from rclpy.node import Node
-from std_msgs.msg import Bool
-
-import backhoe_kinematics as bk
 from backhoe_dynamics.params import load_dynamics_params
+from backhoe_interfaces.msg import CylinderCommand, CylinderState
+import backhoe_kinematics as bk
 from backhoe_kinematics.parameters import params_path
 from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, DIAGNOSTICS, FORCE_FEEDBACK,
                                HAPTIC_ENABLE, HAPTIC_POSE, MACHINE_SIDE)
 from backhoe_teleop import load_teleop_params
 from conftest import wait_for
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+import numpy as np
+import pytest
+from rclpy.node import Node
+from std_msgs.msg import Bool
+import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tools'))
 from ros2run import ros2_run, stop  # noqa: E402
@@ -286,10 +285,9 @@ def test_a_link_that_drops_holds_the_machine_and_the_loop_resumes_on_the_next_pr
     teleop stops commanding and the machine's own watchdog closes its valves; up again,
     the teleop holds the machine where it is until the deadman's next press, and then
     drives."""
-    from rclpy.parameter import Parameter
-
     from backhoe_teleop.link import one_way
     from backhoe_teleop.link_node import Link
+    from rclpy.parameter import Parameter
 
     way = one_way(0.2)
     b = ros.add(Bench(ros.context))

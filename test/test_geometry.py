@@ -2,16 +2,15 @@
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
-
-import numpy as np
-import pytest
-import yaml
+import sys
 
 import backhoe_kinematics as bk
 from backhoe_kinematics.loader import geometry_from_dict
 from backhoe_kinematics.parameters import params_path
+import numpy as np
+import pytest
+import yaml
 
 SCRIPTS = Path(__file__).resolve().parents[1] / 'backhoe_kinematics' / 'scripts'
 IN = 0.0254

@@ -6,15 +6,14 @@ from __future__ import annotations
 
 import dataclasses
 
-import numpy as np
-import pytest
-
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params
 from backhoe_teleop.force import compression_force, rendered_magnitude
-from backhoe_teleop.metrics import r_squared, soil_contact
 from backhoe_teleop.hand import cycle_in_device_space, load_operator_params
-from lockstep import closed_loop, DT, LOOP_GOALS, goal_figures
+from backhoe_teleop.metrics import r_squared, soil_contact
+from lockstep import closed_loop, DT, goal_figures, LOOP_GOALS
+import numpy as np
+import pytest
 
 TELEOP = load_teleop_params('touch_jd47')
 CYCLE = digging_cycle()

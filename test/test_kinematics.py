@@ -3,15 +3,14 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-import pytest
-
 import backhoe_kinematics as bk
 from backhoe_kinematics.arm import frames
 from backhoe_kinematics.backend import cosine_angle, MATH
 from backhoe_kinematics.linkage import pose_lengths_and_arms
 from backhoe_kinematics.rigid_body import pinocchio_model
 from conftest import stroke_samples
+import numpy as np
+import pytest
 
 TOL = 1e-9
 
@@ -254,7 +253,7 @@ def test_samples_cover_the_box(geom):
 def test_arm_state_against_the_general_formulas(geom, samples):
     """The node's per-message core (plain floats, Jv taken apart by hand) against the
     numpy Jacobian, least squares and the DH frame product."""
-    from backhoe_kinematics.sensing import SensorError, arm_state
+    from backhoe_kinematics.sensing import arm_state, SensorError
 
     rng = np.random.default_rng(5)
     for y in samples[::1500]:

@@ -6,16 +6,15 @@ import math
 import time
 
 from backhoe_interfaces.msg import CylinderCommand, CylinderState
+from backhoe_ros.names import CYLINDER_COMMAND, CYLINDER_STATE, DIAGNOSTICS, MACHINE_SIDE
+from backhoe_teleop.link import DelayLine, JITTER_PERIOD, LinkError, LinkSettings
+from backhoe_teleop.link_node import Link
+from conftest import wait_for
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-
-from backhoe_ros.names import CYLINDER_COMMAND, CYLINDER_STATE, DIAGNOSTICS, MACHINE_SIDE
-from backhoe_teleop.link import DelayLine, JITTER_PERIOD, LinkError, LinkSettings
-from backhoe_teleop.link_node import Link
-from conftest import wait_for
 
 
 def _through(line, times):

@@ -6,11 +6,10 @@ import json
 import math
 from pathlib import Path
 
-import numpy as np
-import pytest
-
 from backhoe_teleop.metrics import format_metrics, r_squared, session_metrics
 from conftest import run_tool
+import numpy as np
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -7,16 +7,7 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-import pytest
 from backhoe_interfaces.msg import BucketState, CylinderState
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PoseStamped
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
-from visualization_msgs.msg import MarkerArray
-
 import backhoe_kinematics as bk
 from backhoe_kinematics.figure import stick_figure
 from backhoe_kinematics.node import CylinderToJoint
@@ -24,6 +15,14 @@ from backhoe_kinematics.sensing import arm_state
 from backhoe_ros.names import (BUCKET_POSE, BUCKET_STATE, CYLINDER_STATE, DIAGNOSTICS,
                                JOINT_STATES, MARKERS)
 from conftest import stroke_samples, wait_for
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+import numpy as np
+import pytest
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import MarkerArray
 
 
 class Probe(Node):

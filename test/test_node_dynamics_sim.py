@@ -3,20 +3,19 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
-import pytest
-from backhoe_interfaces.msg import CylinderCommand, CylinderState
-from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
-
 from backhoe_dynamics.node import DynamicsSim
+from backhoe_interfaces.msg import CylinderCommand, CylinderState
 from backhoe_kinematics.node import CylinderToJoint
 from backhoe_ros.names import (BUCKET_LOAD, CYLINDER_COMMAND, CYLINDER_STATE, DIAGNOSTICS,
                                in_namespace, JOINT_STATES, RESET_TERRAIN, SIM_JOINT_STATES,
                                TERRAIN)
 from conftest import wait_for
+from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
+import pytest
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
 
 
 class Operator(Node):

@@ -5,20 +5,19 @@ from __future__ import annotations
 import math
 import time
 
-import numpy as np
-from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
-from geometry_msgs.msg import PoseStamped, WrenchStamped
-from rclpy.duration import Duration
-from rclpy.node import Node
-from std_msgs.msg import Bool
-
-import backhoe_kinematics as bk
 from backhoe_dynamics.params import load_dynamics_params
+from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
+import backhoe_kinematics as bk
 from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, DIAGNOSTICS, ESTOP,
                                FORCE_FEEDBACK, GRADE, HAPTIC_ENABLE, HAPTIC_POSE, JOY,
                                JOY_FEEDBACK, STATUS_TELEOP, TELEOP_TARGET)
 from backhoe_teleop.node import TeleopNode
 from conftest import wait_for
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+import numpy as np
+from rclpy.duration import Duration
+from rclpy.node import Node
+from std_msgs.msg import Bool
 
 
 class Stylus(Node):
@@ -226,9 +225,8 @@ def test_player_holds_the_start_pose_until_the_teleop_engages(ros):
     """haptic_player does not start its cycle before a node named teleop subscribes its
     topics and sends targets (it has the machine's state and has anchored): a teleop
     that anchored mid-cycle would follow it offset."""
-    from rclpy.parameter import Parameter
-
     from backhoe_teleop.player import HapticPlayer
+    from rclpy.parameter import Parameter
 
     player = ros.add(HapticPlayer(context=ros.context, parameter_overrides=[
         Parameter('rate', value=200.0), Parameter('start_delay', value=0.2)]))
@@ -253,10 +251,9 @@ def test_player_holds_the_start_pose_until_the_teleop_engages(ros):
 def test_another_drivers_axes_from_the_parameter_file(ros, tmp_path):
     """A driver with z up and y away from the operator: its poses are turned into the
     device frame, and the force goes back in its axes."""
-    import yaml
-
     from backhoe_kinematics.parameters import params_path
     from backhoe_teleop.mapping import to_driver
+    import yaml
 
     R = [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]]
     raw = yaml.safe_load(params_path('touch_jd47', 'backhoe_teleop').read_text())

@@ -161,13 +161,12 @@ def test_simulated_time_is_published_and_followed(ros):
 
 def test_every_parameter_of_every_node_is_described(ros, tmp_path):
     """`ros2 param describe` tells what each parameter is, on every node the suite runs."""
-    from rclpy.parameter import Parameter as RclpyParameter
-
     from backhoe_bag.record import Recorder
     from backhoe_dynamics.node import DynamicsSim
     from backhoe_kinematics.node import CylinderToJoint
     from backhoe_teleop.node import TeleopNode
     from backhoe_teleop.player import HapticPlayer
+    from rclpy.parameter import Parameter as RclpyParameter
 
     bag = RclpyParameter('output', value=str(tmp_path / 'bag'))
     for kind, extra in ((DynamicsSim, []), (CylinderToJoint, []), (TeleopNode, []),

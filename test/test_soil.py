@@ -5,16 +5,15 @@ from __future__ import annotations
 import math
 import os
 
-import numpy as np
-import pytest
-
-import backhoe_kinematics as bk
 from backhoe_dynamics.params import load_dynamics_params, load_soil_material, soil_names
 from backhoe_dynamics.sim import Command, Simulator
 from backhoe_dynamics.soil import (cutting_force, S_COHESION, S_DELTA, S_GAMMA, S_PHI, S_SIZE,
                                    S_WIDTH, soil_constants)
 from backhoe_dynamics.terrain import L_DUMPED, L_DUMPS, L_SURCHARGE, L_VOLUME
+import backhoe_kinematics as bk
 from backhoe_kinematics.grade import DesignGrade
+import numpy as np
+import pytest
 
 
 def _blade(gamma, phi_deg, delta_deg=0.0, cohesion=0.0, width=1.0):
@@ -454,9 +453,8 @@ def test_the_compiled_terrain_step_equals_the_plain_python_one():
 
 @pytest.mark.parametrize('rake', [[0.1, 4.0], [-0.1, 1.0], [1.0, 0.5]])
 def test_a_rake_range_outside_0_pi_or_reversed_is_refused_naming_the_key(tmp_path, rake):
-    import yaml
-
     from backhoe_kinematics.parameters import ParameterError, params_path
+    import yaml
 
     raw = yaml.safe_load(params_path('jd47', 'backhoe_dynamics').read_text())
     raw['soil']['rake_range'] = rake

@@ -5,15 +5,14 @@ state); the test only waits for each to show up in the graph before starting the
 In the worst order the simulator starts as after install, its numba cache empty."""
 from __future__ import annotations
 
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
-
-import numpy as np
-import pytest
 
 from backhoe_teleop import load_teleop_params
 from conftest import wait_for
+import numpy as np
+import pytest
 from test_closed_loop import Watcher
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tools'))

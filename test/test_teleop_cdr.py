@@ -1,12 +1,11 @@
 """The teleop's hand-written CDR: what it writes rclpy reads back, what rclpy writes it reads."""
 from __future__ import annotations
 
-import pytest
 from backhoe_interfaces.msg import CylinderCommand
-from geometry_msgs.msg import WrenchStamped
-from rclpy.serialization import deserialize_message, serialize_message
-
 from backhoe_ros.cdr import HeaderAndDoubles, read_header_and_doubles
+from geometry_msgs.msg import WrenchStamped
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
 
 
 @pytest.mark.parametrize('frame_id', ['', 'a', 'haptic', 'haptic_device', 'touch_7', 'ü-frame'])

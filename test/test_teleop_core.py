@@ -3,18 +3,17 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-import pytest
-
-import backhoe_kinematics as bk
 from backhoe_dynamics.params import load_dynamics_params
-from backhoe_kinematics.rigid_body import BackhoeModel
+import backhoe_kinematics as bk
 from backhoe_kinematics.arm import check_joint_range
+from backhoe_kinematics.rigid_body import BackhoeModel
 from backhoe_kinematics.trajectory import digging_cycle
-from backhoe_teleop import Teleop, load_teleop_params
+from backhoe_teleop import load_teleop_params, Teleop
 from backhoe_teleop.force import compression_force, rendered_magnitude
 from backhoe_teleop.hand import cycle_in_device_space
 from backhoe_teleop.mapping import machine_to_device, target_to_pose
+import numpy as np
+import pytest
 
 
 @pytest.fixture(scope='module')
@@ -527,9 +526,8 @@ def test_another_drivers_axes_round_trip_through_the_rotation():
     ({'x': [1, 0, 0], 'y': [0, 1, 0]}, 'missing'),
 ])
 def test_device_axes_that_are_no_rotation_are_refused_naming_the_key(tmp_path, axes, why):
-    import yaml
-
     from backhoe_kinematics.parameters import ParameterError, params_path
+    import yaml
 
     raw = yaml.safe_load(params_path('touch_jd47', 'backhoe_teleop').read_text())
     raw['device']['axes'] = axes

@@ -5,15 +5,14 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from backhoe_dynamics.params import load_dynamics_params
+import backhoe_kinematics as bk
+from backhoe_kinematics.parameters import ParameterError, params_path
+from backhoe_teleop import load_teleop_params, Teleop
+from backhoe_teleop.levers import lever_rates, load_lever_pattern
 import numpy as np
 import pytest
 import yaml
-
-import backhoe_kinematics as bk
-from backhoe_dynamics.params import load_dynamics_params
-from backhoe_kinematics.parameters import ParameterError, params_path
-from backhoe_teleop import Teleop, load_teleop_params
-from backhoe_teleop.levers import lever_rates, load_lever_pattern
 
 # The patterns as the standards lay them out, on the Xbox layout of joy_linux (axes 0/1
 # left stick x/y, 3/4 right stick x/y, +1 left or forward): (axis, +1 or -1) -> the

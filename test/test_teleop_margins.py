@@ -5,16 +5,15 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-import pytest
-
-import backhoe_kinematics as bk
 from backhoe_dynamics.params import load_dynamics_params, load_soil_material, soil_names
 from backhoe_dynamics.sim import Command, Simulator
 from backhoe_dynamics.soil import cutting_force, soil_constants
+import backhoe_kinematics as bk
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params, Teleop
 from backhoe_teleop.hand import cycle_in_device_space
+import numpy as np
+import pytest
 
 DT = 1e-3
 COMMAND_TIMEOUT = 0.1  # s, dynamics_sim's default: then its valves close

@@ -1,10 +1,9 @@
 """The digging cycle: reachable inside the strokes all the way round, and smooth."""
 from __future__ import annotations
 
-import numpy as np
-
 import backhoe_kinematics as bk
 from backhoe_kinematics.trajectory import DIGGING_CYCLE, digging_cycle
+import numpy as np
 
 
 def test_cycle_stays_inside_the_strokes(geom):
@@ -48,7 +47,7 @@ def test_the_jd47_can_follow_the_cycle():
     and no segment asks a cylinder for more than 0.85 of its teleop speed limit: the
     machine follows the desired trajectory instead of lagging behind it or stopping on
     the boundary."""
-    from backhoe_teleop import Teleop, load_teleop_params
+    from backhoe_teleop import load_teleop_params, Teleop
 
     geom = bk.load_geometry('jd47')
     params = load_teleop_params('touch_jd47')

@@ -17,29 +17,28 @@ from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 import shutil
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'tools'))
 
-import numpy as np  # noqa: E402
-import rclpy  # noqa: E402
-from backhoe_interfaces.msg import BucketState  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-
 from backhoe_bag.errors import BagError  # noqa: E402
 from backhoe_bag.reader import topic_messages, typed_reader  # noqa: E402
+from backhoe_interfaces.msg import BucketState  # noqa: E402
 from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, JOINT_STATES,  # noqa: E402
                                MACHINE_SIDE, SIM_BUCKET_STATE, SIM_JOINT_STATES)
 from backhoe_teleop.link import one_way  # noqa: E402
+import numpy as np  # noqa: E402
+import rclpy  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
 from ros2run import ros2_run, stop  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
 
 TRUTH, MEASURED, BUCKET = SIM_JOINT_STATES.root, JOINT_STATES.root, SIM_BUCKET_STATE.root
 

@@ -7,9 +7,9 @@ the benchmarks start is exactly what `ros2 run` would start on the lab PC.
 from __future__ import annotations
 
 import os
+from pathlib import Path
 import signal
 import subprocess
-from pathlib import Path
 
 
 def executable(pkg: str, exe: str) -> Path:
