@@ -1,5 +1,9 @@
-"""Bag benchmarks: writer throughput against rosbags' Writer, and the recorder node's
-losses at a high message rate across processes."""
+"""
+Bag benchmarks.
+
+Writer throughput against rosbags' Writer, and the recorder node's losses at a high message
+rate across processes.
+"""
 from __future__ import annotations
 
 import itertools
@@ -59,7 +63,7 @@ def writer_throughput(n=100_000) -> dict:
 
 
 def recorder_losses(rate=2000.0, seconds=3.0) -> dict:
-    """The record node in its own process, fed `rate` CylinderStates per second."""
+    """Run the record node in its own process, fed `rate` CylinderStates per second."""
     domain = next(_domain)
     tmp = Path(tempfile.mkdtemp())
     proc = ros2_run('backhoe_bag', 'record', '--ros-args', '-p', f"output:={tmp / 'b'}",

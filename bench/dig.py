@@ -1,12 +1,13 @@
 #!/usr/bin/env python3
-"""make dig: the report's digging cycle, three times, in each named soil.
+"""
+make dig: the report's digging cycle, three times, in each named soil.
 
-The closed loop of test/lockstep.py (operator on a Touch, teleop core, simulator at
-1 kHz, no ROS; the machine's speed plays no part): per soil, the soil moved per cycle
-(what the bucket poured out), each cycle's time, the peak soil force on the bucket, and
-a picture of the terrain after the three cycles.  Figures to build/dig/dig.json, the
-pictures to build/dig/terrain_<soil>.png (with a design grade in the cut's section:
-``--grade HEIGHT SLOPE``, m and rad, or ``make dig GRADE="HEIGHT SLOPE"``).
+The closed loop of test/lockstep.py (operator on a Touch, teleop core, simulator at 1 kHz,
+no ROS; the machine's speed plays no part): per soil, the soil moved per cycle (what the
+bucket poured out), each cycle's time, the peak soil force on the bucket, and a picture of
+the terrain after the three cycles.  Figures to build/dig/dig.json, the pictures to
+build/dig/terrain_<soil>.png (with a design grade in the cut's section: ``--grade HEIGHT
+SLOPE``, m and rad, or ``make dig GRADE="HEIGHT SLOPE"``).
 """
 from __future__ import annotations
 

@@ -1,5 +1,9 @@
-"""Latency at 1 kHz, for the bench: cylinder_to_joint and its bare relay (CylinderState
-in -> JointState out), and the teleop (pose in -> command out, pose in -> force out)."""
+"""
+Latency at 1 kHz, for the bench.
+
+cylinder_to_joint and its bare relay (CylinderState in -> JointState out), and the teleop
+(pose in -> command out, pose in -> force out).
+"""
 from __future__ import annotations
 
 import itertools
@@ -28,11 +32,15 @@ _domain = itertools.count(150 + os.getpid() % 20)
 
 
 class Recorder:
-    """A raw subscription's callback: records got[stamp] = arrival - stamp (ns) for its
-    message and for every one queued behind it (endpoints.queued, as the nodes do), so
-    that the harness's own backlog does not add to what it measures.  It takes bytes and
-    reads only the header: building the Python message would cost its process about
-    0.05 ms a message, time the node under test then competes with."""
+    """
+    A raw subscription's callback.
+
+    Records got[stamp] = arrival - stamp (ns) for its message and for every one queued
+    behind it (endpoints.queued, as the nodes do), so that the harness's own backlog does
+    not add to what it measures.  It takes bytes and reads only the header: building the
+    Python message would cost its process about 0.05 ms a message, time the node under test
+    then competes with.
+    """
 
     def __init__(self, node, kind, topic: str, got: dict):
         self.got = got
@@ -52,8 +60,11 @@ class Recorder:
 
 
 class Driver(Node):
-    """Publishes cylinder states at `rate` Hz from a timer, stamped with the wall
-    clock; records when each JointState with that stamp comes back."""
+    """
+    Publishes cylinder states at `rate` Hz from a timer, stamped with the wall clock.
+
+    Records when each JointState with that stamp comes back.
+    """
 
     def __init__(self, context, rows, rate=1000.0):
         # The harness keeps its own footprint in the executor small: no parameter
@@ -86,10 +97,13 @@ def process_cpu_s(pid: int) -> float:
 
 
 def _session(make_driver, make_local, start_proc, connected, seconds: float, settle: float):
-    """Run a driver node against the node under test (in this process when make_local is
-    given, else the process start_proc(domain) starts) for `seconds` once connected;
-    returns the driver with what it recorded, and in `cpu_s` the CPU the node's process
-    took over those seconds (NaN in one process)."""
+    """
+    Run a driver node against the node under test for `seconds` once connected.
+
+    The node runs in this process when make_local is given, else in the process
+    start_proc(domain) starts.  Return the driver with what it recorded, and in `cpu_s`
+    the CPU the node's process took over those seconds (NaN in one process).
+    """
     domain = next(_domain)
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
@@ -163,9 +177,12 @@ def run_latency(what: str, where: str, seconds: float) -> dict:
 
 
 class PoseDriver(Node):
-    """The stylus at `rate` Hz (poses stamped with the wall clock), the deadman held, and
-    a still machine's cylinder state at 100 Hz; records when the command and the force
-    answering each pose come back."""
+    """
+    The stylus at `rate` Hz (poses stamped with the wall clock).
+
+    The deadman held, and a still machine's cylinder state at 100 Hz; records when the
+    command and the force answering each pose come back.
+    """
 
     def __init__(self, context, geom, rate=1000.0):
         from backhoe_dynamics.params import load_dynamics_params

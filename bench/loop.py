@@ -1,15 +1,15 @@
 #!/usr/bin/env python3
-"""make loop: the closed loop's goals in lockstep, with and without the demo's timing.
+"""
+make loop: the closed loop's goals in lockstep, with and without the demo's timing.
 
 The closed loop of test/lockstep.py (operator on a Touch, teleop core, simulator at 1 kHz,
-no ROS) on the report's cycle, 20 ms added on the force path, in position and in rate
-mode: once in lockstep (what test_haptic_loop asserts), once with lockstep.DEMO's rates
-and delays between the parts (the demo's readings and poses, estimates of its delays).
-The machine's speed plays no part, so a run says what the timing alone does to the loop.
-Per run: tip vs target RMS and max, the cycle's time against its nominal, every
-waypoint's miss, the share of in-soil time at the device limit, each against its goal
-(lockstep.LOOP_GOALS).
-Figures to build/loop/loop.json.
+no ROS) on the report's cycle, 20 ms added on the force path, in position and in rate mode:
+once in lockstep (what test_haptic_loop asserts), once with lockstep.DEMO's rates and delays
+between the parts (the demo's readings and poses, estimates of its delays).  The machine's
+speed plays no part, so a run says what the timing alone does to the loop.  Per run: tip vs
+target RMS and max, the cycle's time against its nominal, every waypoint's miss, the share
+of in-soil time at the device limit, each against its goal (lockstep.LOOP_GOALS).  Figures to
+build/loop/loop.json.
 """
 from __future__ import annotations
 

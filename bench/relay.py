@@ -1,6 +1,10 @@
 #!/usr/bin/env python3
-"""The floor a node of ours is measured against: a bare rclpy relay that takes a
-CylinderState and publishes a JointState with the same stamp, computing nothing."""
+"""
+The floor a node of ours is measured against.
+
+A bare rclpy relay that takes a CylinderState and publishes a JointState with the same
+stamp, computing nothing.
+"""
 from __future__ import annotations
 
 import os

@@ -1,23 +1,22 @@
 #!/usr/bin/env python3
-"""make bench: every benchmark of the suite, side by side in one run.
+"""
+make bench: every benchmark of the suite, side by side in one run.
 
 1. One sample cylinders -> joints -> tip pose (us; goal <= 20 us), beside Pinocchio's
-   forwardKinematics and the Robotics Toolbox for Python's fkine on the same arm
-   (those two start from joint angles: they have no linkage).
-2. Batch throughput of cylinders -> joints -> tip pose (goal >= 1 M samples/s).
-3. The cylinder_to_joint node's latency CylinderState in -> JointState out at 1 kHz,
-   p50 and p99, in one process and across processes, beside a bare rclpy relay
-   measured the same way in the same run (goals: p99 <= 2 ms in one process; across
-   processes within 1.5x of the relay), and messages lost (goal 0).
-4. The teleop's latency at a 1 kHz pose stream, pose in -> command out and pose in ->
-   force out, against the same goals and the same relay (latency.py).
-5. The dynamics: one physics step, the real-time factor at 1 kHz (goal >= 20x) beside
-   bare Pinocchio aba's (goal >= 0.5x of it, timed in turn) and RTB fdyn, the
-   integrator's energy error (dynamics.py).
-6. The bags: writer throughput, and the recorder's losses at 5000 msg/s (bag.py).
+forwardKinematics and the Robotics Toolbox for Python's fkine on the same arm (those two
+start from joint angles: they have no linkage). 2.  Batch throughput of cylinders -> joints
+-> tip pose (goal >= 1 M samples/s). 3.  The cylinder_to_joint node's latency CylinderState
+in -> JointState out at 1 kHz, p50 and p99, in one process and across processes, beside a
+bare rclpy relay measured the same way in the same run (goals: p99 <= 2 ms in one process;
+across processes within 1.5x of the relay), and messages lost (goal 0). 4.  The teleop's
+latency at a 1 kHz pose stream, pose in -> command out and pose in -> force out, against the
+same goals and the same relay (latency.py). 5.  The dynamics: one physics step, the real-time
+factor at 1 kHz (goal >= 20x) beside bare Pinocchio aba's (goal >= 0.5x of it, timed in
+turn) and RTB fdyn, the integrator's energy error (dynamics.py). 6.  The bags: writer
+throughput, and the recorder's losses at 5000 msg/s (bag.py).
 
-The machine's speed can drift (by a third to a half on a shared 2-core VM): the bare
-relay and the bare aba of the same run say how fast it was.
+The machine's speed can drift (by a third to a half on a shared 2-core VM): the bare relay
+and the bare aba of the same run say how fast it was.
 
 Everything on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).
 """

@@ -1,17 +1,18 @@
 #!/usr/bin/env python3
-"""make soak: the closed loop for an hour, recorded, then the bag replayed and plotted.
+"""
+make soak: the closed loop for an hour, recorded, then the bag replayed and plotted.
 
 dynamics_sim, cylinder_to_joint, teleop, record and haptic_player (the digging cycle on
-repeat), each as `ros2 run` starts it, for --minutes of wall time (60).  The loop runs
-in real time: the teleop and the player keep the wall clock, so the simulator cannot
-run faster than they do.  A monitor in this process checks every message -- no NaN,
-every setpoint inside the strokes, no force above the device's -- and reports, for the
-first, middle and last window of --window s, the latencies (cylinder state stamp ->
-joint state heard here, stylus pose stamp -> command heard here, p50 and p99) and the
-resident memory of every process.  At the end: the recorder's losses, then the hour's
-bag replayed (--replay-rate times real time) and plotted, with the peak resident
-memory of each.  Figures to build/soak/soak.json; the bag and plots in build/soak/.
-Everything on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).
+repeat), each as `ros2 run` starts it, for --minutes of wall time (60).  The loop runs in
+real time: the teleop and the player keep the wall clock, so the simulator cannot run faster
+than they do.  A monitor in this process checks every message -- no NaN, every setpoint
+inside the strokes, no force above the device's -- and reports, for the first, middle and
+last window of --window s, the latencies (cylinder state stamp -> joint state heard here,
+stylus pose stamp -> command heard here, p50 and p99) and the resident memory of every
+process.  At the end: the recorder's losses, then the hour's bag replayed (--replay-rate
+times real time) and plotted, with the peak resident memory of each.  Figures to
+build/soak/soak.json; the bag and plots in build/soak/. Everything on loopback
+(ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).
 """
 from __future__ import annotations
 
@@ -96,7 +97,7 @@ class Monitor(Node):
                 self.faults['force_above_limit'] += 1
 
     def window(self) -> dict:
-        """The window's latency figures (ms), and a fresh window."""
+        """Return the window's latency figures (ms), and start a fresh window."""
         with self.lock:
             kin, tel, self.kin, self.tel = self.kin, self.tel, [], []
 

@@ -1,19 +1,19 @@
 #!/usr/bin/env python3
-"""make study: the simulated operators dig the report's cycle in every mode, compared.
+"""
+make study: the simulated operators dig the report's cycle in every mode, compared.
 
-The closed loop of test/lockstep.py (no ROS; the machine's speed plays no part): the
-hand on a Touch (backhoe_teleop.hand) in position, rate and hybrid mode, and the
-rule-based lever operator (backhoe_teleop.lever_operator) on a gamepad in the ISO and
-SAE patterns, each through ``--cycles`` cycles (``make study CYCLES=N``), with a design
-grade if one is given (``--grade HEIGHT SLOPE``, ``make study GRADE="H S"``), and at
-each link delay of ``--links`` (s of round trip, default 0 and 0.1), through the link's
-delay line (backhoe_teleop.link.one_way each way: half the round trip, with a jitter
-and a loss): the machine's readings to the operator's side, where the teleop and the
-operator are, and its commands back; the operator sees the bucket as late as the
-readings, without the jitter).  Written
-to study_output/ (replacing the last): study.json and study.md (a row per mode and
-delay), cycle_and_soil.png (cycle time and soil per hour) and tip_paths.png (each mode's
-tip in the arm's plane against the cycle's path, without a link).
+The closed loop of test/lockstep.py (no ROS; the machine's speed plays no part): the hand on
+a Touch (backhoe_teleop.hand) in position, rate and hybrid mode, and the rule-based lever
+operator (backhoe_teleop.lever_operator) on a gamepad in the ISO and SAE patterns, each
+through ``--cycles`` cycles (``make study CYCLES=N``), with a design grade if one is given
+(``--grade HEIGHT SLOPE``, ``make study GRADE="H S"``), and at each link delay of
+``--links`` (s of round trip, default 0 and 0.1), through the link's delay line
+(backhoe_teleop.link.one_way each way: half the round trip, with a jitter and a loss): the
+machine's readings to the operator's side, where the teleop and the operator are, and its
+commands back; the operator sees the bucket as late as the readings, without the jitter).
+Written to study_output/ (replacing the last): study.json and study.md (a row per mode and
+delay), cycle_and_soil.png (cycle time and soil per hour) and tip_paths.png (each mode's tip
+in the arm's plane against the cycle's path, without a link).
 """
 from __future__ import annotations
 

@@ -5,8 +5,12 @@ import time
 
 
 def per_call_us(fn, n=20000, repeat=5):
-    """Best of `repeat` runs of n calls, us per call: the least disturbed run, as timeit
-    does; on this shared 2-core machine other processes only ever add time."""
+    """
+    Best of `repeat` runs of n calls, us per call.
+
+    The least disturbed run, as timeit does; on this shared 2-core machine other processes
+    only ever add time.
+    """
     return interleaved_per_call_us({'fn': (fn, n)}, rounds=repeat)['fn']
 
 

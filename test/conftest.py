@@ -1,5 +1,9 @@
-"""Shared fixtures: machines, sample sets over the stroke box, and a real rclpy context
-on a domain of its own for each test (no DDS traffic leaves loopback)."""
+"""
+Shared fixtures.
+
+machines, sample sets over the stroke box, and a real rclpy context on a domain of its own
+for each test (no DDS traffic leaves loopback).
+"""
 from __future__ import annotations
 
 import itertools
@@ -32,9 +36,13 @@ def geom(request):
 
 
 def stroke_samples(geom, n_grid=7, n_swing=13, n_random=20000, seed=0):
-    """Cylinder lengths over the whole stroke box: a grid of the boom, stick and bucket
-    strokes (ends included) at swing angles across the arc, plus uniform random samples.
-    The swing cylinders are one degree of freedom: their lengths come from theta_1."""
+    """
+    Cylinder lengths over the whole stroke box.
+
+    A grid of the boom, stick and bucket strokes (ends included) at swing angles across the
+    arc, plus uniform random samples.  The swing cylinders are one degree of freedom: their
+    lengths come from theta_1.
+    """
     lo, hi = geom.joint_range
     c = geom.cylinders
     rng = np.random.default_rng(seed)
@@ -126,8 +134,11 @@ REPLAY_WAIT = ('--wait', '20')
 
 
 def run_tool(ros, pkg, exe, *args, timeout=30):
-    """Run a command-line tool (`ros2 run pkg exe args`) on the test's domain to its end:
-    (exit status, everything it printed)."""
+    """
+    Run a command-line tool (`ros2 run pkg exe args`) on the test's domain to its end.
+
+    (exit status, everything it printed).
+    """
     from pathlib import Path
     import subprocess
     import sys

@@ -1,7 +1,10 @@
-"""The closed haptic loop in lockstep at 1 kHz, without ROS: operator -> teleop core ->
-simulator -> teleop core -> operator, with a delay on the force path.  The machine's
-speed plays no part, so tests can put numbers on tracking, rendering and stability.
-A Transport puts the rates and delays of processes and DDS between them."""
+"""
+The closed haptic loop in lockstep at 1 kHz, without ROS.
+
+Operator -> teleop core -> simulator -> teleop core -> operator, with a delay on the force
+path.  The machine's speed plays no part, so tests can put numbers on tracking, rendering
+and stability.  A Transport puts the rates and delays of processes and DDS between them.
+"""
 from __future__ import annotations
 
 from collections import deque

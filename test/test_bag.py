@@ -158,11 +158,14 @@ def test_sigkill_loses_at_most_a_second_and_reindex_mends_the_bag(ros, tmp_path)
 
 @pytest.mark.parametrize('executor', ['single', 'events'])
 def test_ctrl_c_mid_stream_closes_a_bag_that_reads_back_whole(ros, tmp_path, executor):
-    """SIGINT while messages pour in, three times: the recorder exits 0, wrote every
-    message it counted (lost 0), and the bag reads back, each message whole (a Ctrl-C
-    that cut a write in half left an unreadable bag).  Under either executor
-    (spin.make_executor): the EventsExecutor hands it each message, the other
-    leaves them for its timer."""
+    """
+    SIGINT while messages pour in, three times.
+
+    The recorder exits 0, wrote every message it counted (lost 0), and the bag reads back,
+    each message whole (a Ctrl-C that cut a write in half left an unreadable bag).  Under
+    either executor (spin.make_executor): the EventsExecutor hands it each message, the
+    other leaves them for its timer.
+    """
     from rosbags.highlevel import AnyReader
 
     node = ros.add(Node('flood_source', context=ros.context))

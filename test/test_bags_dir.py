@@ -1,5 +1,9 @@
-"""The sessions in bags/: a second reader accepts them, and the kinematics node fed their
-cylinder states gives back the joint states they recorded."""
+"""
+The sessions in bags/.
+
+A second reader accepts them, and the kinematics node fed their cylinder states gives back
+the joint states they recorded.
+"""
 from __future__ import annotations
 
 from pathlib import Path
@@ -76,8 +80,12 @@ def test_replaying_cylinder_states_reproduces_the_recorded_joint_states(ros, bag
 
 
 def test_replay_keeps_the_recorded_timing(ros, tmp_path):
-    """10 ms apart in the bag, 10 ms apart again when replayed: the schedule is the bag's
-    (how close each message comes to it is make bench's, not a test's)."""
+    """
+    10 ms apart in the bag, 10 ms apart again when replayed.
+
+    The schedule is the bag's (how close each message comes to it is make bench's, not a
+    test's).
+    """
     from rclpy.serialization import serialize_message
 
     bag = BagWriter(tmp_path / 'timing', flush_period=0.0)
@@ -109,8 +117,12 @@ def test_replay_keeps_the_recorded_timing(ros, tmp_path):
 
 
 def test_replay_options_rate_filter_remap_offset_and_clock(ros, tmp_path):
-    """--rate 2 halves the spacing; --topics keeps one topic; --remap renames it;
-    --start-offset skips the start; --clock publishes the bag's time."""
+    """
+    --rate 2 halves the spacing.
+
+    --topics keeps one topic; --remap renames it; --start-offset skips the start; --clock
+    publishes the bag's time.
+    """
     from rclpy.serialization import serialize_message
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Bool
@@ -147,8 +159,11 @@ def test_replay_options_rate_filter_remap_offset_and_clock(ros, tmp_path):
 
 
 def test_plot_thins_a_long_session_to_a_fixed_number_of_points():
-    """An hour's bag is plotted from at most max_points messages a topic (memory bounded),
-    spread over the whole session."""
+    """
+    An hour's bag is plotted from at most max_points messages a topic (memory bounded).
+
+    Spread over the whole session.
+    """
     from backhoe_bag.plot import series
     from backhoe_bag.reader import bag_topics
 

@@ -1,5 +1,8 @@
-"""haptic_player -> teleop -> dynamics_sim -> cylinder_to_joint, as four processes started
-the way `ros2 run` starts them; this test watches the topics."""
+"""
+haptic_player -> teleop -> dynamics_sim -> cylinder_to_joint.
+
+As four processes started the way `ros2 run` starts them; this test watches the topics.
+"""
 from __future__ import annotations
 
 from pathlib import Path

@@ -27,8 +27,11 @@ def _poses(geom, n=40, seed=0):
 
 
 def _appendix_planar(geom, q):
-    """M(2..4, 2..4) and G(2..4) as printed in the report's appendix (Matlab output),
-    with p_i the COM of link i from joint axis i (frame-i axes) and I_i33 about it."""
+    """
+    M(2..4, 2..4) and G(2..4) as printed in the report's appendix (Matlab output).
+
+    With p_i the COM of link i from joint axis i (frame-i axes) and I_i33 about it.
+    """
     a, L, g = geom.dh.a, geom.links, geom.gravity
     p = {i: L[i - 1].com + np.array([a[i - 1], 0.0, 0.0]) for i in (2, 3, 4)}
     m2, m3, m4 = L[1].mass, L[2].mass, L[3].mass
@@ -109,8 +112,11 @@ def test_mass_matrix_spd_and_mdot_minus_2c_skew(machine):
 
 
 def test_tip_and_jacobian_are_the_kinematics_ones(machine):
-    """Pinocchio's tip frame (what the simulator uses for the soil) is the kinematics'
-    forward_kinematics tip and the top rows of its jacobian (eqs. 13-25)."""
+    """
+    Pinocchio's tip frame is the kinematics' forward_kinematics tip and jacobian.
+
+    The simulator uses that frame for the soil; the jacobian's top rows, eqs. 13-25.
+    """
     geom, model = machine
     for q in _poses(geom, 15):
         tip, J = model.tip_and_jacobian(q)
@@ -164,11 +170,14 @@ def test_step_reaches_the_setpoint_within_the_speed_limit(jd47, i, end):
 @pytest.mark.parametrize('name, seconds', [('jd47', 8.0), ('bobcat435', 15.0)])
 @pytest.mark.parametrize('swing', [-0.3, 0.05, 0.3])
 def test_swing_step_settles_without_hunting(name, seconds, swing):
-    """A swing of the arm (both swing cylinders, as joints_to_cylinders gives them): the
-    cylinders reach their setpoints and then stay within 1 mm of them, still (the swing
+    """
+    A swing of the arm (both swing cylinders, as joints_to_cylinders gives them).
+
+    The cylinders reach their setpoints and then stay within 1 mm of them, still (the swing
     carries the whole arm's inertia on the oil's spring; a too high valve gain hunts).
     bobcat435's borrowed swing carries 43 times the inertia on the same cylinders, at a
-    lower gain: it gets longer (its parameter file)."""
+    lower gain: it gets longer (its parameter file).
+    """
     geom, params = bk.load_geometry(name), load_dynamics_params(name)
     sim = Simulator(geom, params, soil_enabled=False)
     theta = sim.theta.copy()
@@ -181,11 +190,14 @@ def test_swing_step_settles_without_hunting(name, seconds, swing):
 
 @pytest.mark.parametrize('feedback', [True, False], ids=['pressure-feedback', 'none'])
 def test_the_loaded_arm_does_not_ring_on_its_oil(jd47, feedback):
-    """The arm out, 96 kg in the bucket (a full load of loam), a 5 mm step of the boom's
-    setpoint: the tip's vertical speed rings at the oil columns' 6-7 Hz mode.  The servo's
-    dynamic pressure feedback (hydraulics.py) damps it to under 1 mm/s RMS half a second
-    after the step; without it the ring is still 3-5 mm/s there (measured), and what a
-    stylus coupled to the tip would feel."""
+    """
+    The arm out, 96 kg in the bucket (a full load of loam), a 5 mm step of the boom's setpoint.
+
+    The tip's vertical speed rings at the oil columns' 6-7 Hz mode.  The servo's dynamic
+    pressure feedback (hydraulics.py) damps it to under 1 mm/s RMS half a second after the
+    step; without it the ring is still 3-5 mm/s there (measured), and what a stylus coupled
+    to the tip would feel.
+    """
     geom, params = jd47
     if not feedback:
         params = dataclasses.replace(params, hydraulics=dataclasses.replace(
@@ -220,9 +232,12 @@ def test_setpoint_past_the_stroke_is_refused(jd47):
 
 
 def test_holding_a_loaded_pose_sags_no_more_than_the_oil_compresses(jd47):
-    """Valves closed, 200 kg more in the bucket (at its centre of mass): each cylinder
-    gives by what the oil's bulk modulus allows for the added force (plus the leakage over
-    the time)."""
+    """
+    Valves closed, 200 kg more in the bucket (at its centre of mass).
+
+    Each cylinder gives by what the oil's bulk modulus allows for the added force (plus the
+    leakage over the time).
+    """
     geom, params = jd47
     hyd = params.hydraulics
     sim = Simulator(geom, params, soil_enabled=False)
@@ -272,8 +287,12 @@ def test_soil_resists_more_with_depth_and_not_in_the_air(jd47):
 
 
 def test_bucket_driven_into_the_soil_feels_it(jd47):
-    """Plunge the tip below the ground with the boom: the soil's force on the tip grows
-    with its depth below the terrain on the way down; lifted out again, it is zero."""
+    """
+    Plunge the tip below the ground with the boom.
+
+    The soil's force on the tip grows with its depth below the terrain on the way down;
+    lifted out again, it is zero.
+    """
     from backhoe_dynamics.terrain import surface_at
 
     geom, params = jd47
@@ -299,8 +318,11 @@ def test_bucket_driven_into_the_soil_feels_it(jd47):
 
 
 def _random_states(geom, n, rng):
-    """Simulator states spread over the stroke box: poses, speeds, pressures, spools, the
-    load pressures' low-pass, the soil's deflection."""
+    """
+    Return simulator states spread over the stroke box.
+
+    poses, speeds, pressures, spools, the load pressures' low-pass, the soil's deflection.
+    """
     for _ in range(n):
         q = bk.cylinders_to_joints(geom, bk.random_cylinder_lengths(geom, 1, rng)[0])
         x = np.concatenate([q, rng.normal(0, 0.3, 4), rng.uniform(0.2e6, 25e6, 10), rng.uniform(-1, 1, 5),
@@ -310,10 +332,13 @@ def _random_states(geom, n, rng):
 
 
 def test_the_stages_maps_are_the_kinematics(machine):
-    """The simulator's compiled maps (maps.py) against the kinematics' equations over
-    each joint's range and the margin beyond it: lengths within 1e-12 m, moment arms
-    1e-11 m/rad, the tip and J_v as forward_kinematics and jacobian; beyond the table
-    they go on linearly."""
+    """
+    The simulator's compiled maps (maps.py) against the kinematics' equations.
+
+    Over each joint's range and the margin beyond it: lengths within 1e-12 m, moment
+    arms 1e-11 m/rad, the tip and J_v as forward_kinematics and jacobian; beyond the
+    table they go on linearly.
+    """
     from backhoe_dynamics.maps import lengths_and_arms, map_tables, MARGIN, tip_and_jacobian
     from backhoe_kinematics.linkage import pose_lengths_and_arms
 
@@ -340,9 +365,13 @@ def test_the_stages_maps_are_the_kinematics(machine):
 
 
 def test_derivative_goes_through_the_force_to_torque_map(jd47):
-    """qdd of the simulator = Pinocchio's forward dynamics under the kinematics' own
-    cylinder_forces_to_joint_torques (eqs. 44-89) of its rod forces, plus J^T of the
-    soil force, at states with the tip in the air and in the soil."""
+    """
+    The simulator's qdd is Pinocchio's forward dynamics under its own torques.
+
+    The torques: the kinematics' cylinder_forces_to_joint_torques (eqs. 44-89) of the
+    rod forces, plus J^T of the soil force; at states with the tip in the air and in
+    the soil.
+    """
     geom, params = jd47
     sim = Simulator(geom, params)
     model = BackhoeModel(geom)
@@ -362,8 +391,11 @@ def test_derivative_goes_through_the_force_to_torque_map(jd47):
 
 
 def test_1ms_steps_are_as_accurate_as_finer_ones(jd47):
-    """RK4 with the tabulated maps at every stage (see sim.py): 1 ms steps stay within
-    1e-5 rad of 0.125 ms steps over a 3 s boom and bucket move."""
+    """
+    RK4 with the tabulated maps at every stage (see sim.py).
+
+    1 ms steps stay within 1e-5 rad of 0.125 ms steps over a 3 s boom and bucket move.
+    """
     geom, params = jd47
 
     def run(dt):
@@ -386,9 +418,12 @@ def test_1ms_steps_are_as_accurate_as_finer_ones(jd47):
 
 
 def test_the_nodes_catch_up_steps_are_as_accurate_as_its_own(jd47):
-    """dynamics_sim, behind wall time, steps COARSE times its dt: over a 3 s stroke of
-    the boom into the soil and the swing, 2 ms steps stay within 0.5 mm of the cylinder
-    lengths 1 ms steps give (0.12 mm when measured)."""
+    """
+    dynamics_sim, behind wall time, steps COARSE times its dt.
+
+    Over a 3 s stroke of the boom into the soil and the swing, 2 ms steps stay within 0.5 mm
+    of the cylinder lengths 1 ms steps give (0.12 mm when measured).
+    """
     from backhoe_dynamics.node import COARSE
 
     geom, params = jd47
@@ -416,8 +451,11 @@ def test_the_nodes_catch_up_steps_are_as_accurate_as_its_own(jd47):
 @pytest.mark.skipif(os.environ.get('BACKHOE_PROFILE') == 'lab-pc-no-numba',
                     reason='the profile without numba (tools/setup.sh) has no compiled kernels')
 def test_compiled_kernels_equal_the_plain_python_ones(jd47):
-    """numba compiles the simulator's inner loops (make setup installs it); the compiled
-    and the plain-Python versions of each agree."""
+    """
+    Numba compiles the simulator's inner loops (make setup installs it).
+
+    The compiled and the plain-Python versions of each agree.
+    """
     from backhoe_dynamics.hydraulics import cylinder_constants, cylinder_rates
     from backhoe_dynamics.soil import C_SIZE, soil_constants, soil_force_into, step_coefficients
 
@@ -455,9 +493,13 @@ def test_malformed_dynamics_file_is_a_clear_error(tmp_path):
 
 
 def test_an_end_stop_is_the_cylinders_steel_and_the_sensor_reads_past_it(jd47):
-    """Pushed 1 mm into its end stop, a rod is held by the stop's steel (E x rod section /
-    max length); the simulated sensor reads the rod's true length there, and the
-    kinematics of that reading is the simulator's joint angle."""
+    """
+    Pushed 1 mm into its end stop.
+
+    A rod is held by the stop's steel (E x rod section / max length); the simulated sensor
+    reads the rod's true length there, and the kinematics of that reading is the simulator's
+    joint angle.
+    """
     from backhoe_dynamics.hydraulics import cylinder_constants, cylinder_rates, end_stop_stiffness
     from backhoe_kinematics.sensing import arm_state
 

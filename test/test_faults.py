@@ -1,7 +1,10 @@
-"""Faults survived, with real processes: the teleop killed, or stopped and restarted,
-the simulator stopped and restarted, a stylus stream that stops, sends NaN or jumps,
-malformed parameter files.
-(The recorder killed with SIGKILL is test_bag's.)  Every wait is on a condition."""
+"""
+Faults survived, with real processes.
+
+The teleop killed, or stopped and restarted, the simulator stopped and restarted, a stylus
+stream that stops, sends NaN or jumps, malformed parameter files.  (The recorder killed with
+SIGKILL is test_bag's.) Every wait is on a condition.
+"""
 from __future__ import annotations
 
 from contextlib import contextmanager
@@ -43,7 +46,7 @@ SAG_LIMIT = _HYD.leakage * GEOM.cylinders.relief_pressure / GEOM.cylinders.area_
 
 
 def _stamp(m) -> float:
-    """A message's header stamp (s)."""
+    """Return a message's header stamp (s)."""
     return m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
 
 
@@ -95,7 +98,7 @@ class Bench(Node):
         return self.said_at(who, text, since) is not None
 
     def said_at(self, who, text, since=0):
-        """The index just after the first status of who saying text from since on, or None."""
+        """Return the index just after the first status of who saying text from since on, or None."""
         for i, (n, _, msg) in enumerate(self.diag[since:], start=since):
             if who in n and text in msg:
                 return i + 1
@@ -120,7 +123,7 @@ def _start(ros, *names, logs: Path | None = None, **extra):
 
 @contextmanager
 def _loop(ros, *names, logs: Path | None = None):
-    """The bench and the named processes, all stopped at the end: (bench, processes)."""
+    """Yield the bench and the named processes, all stopped at the end: (bench, processes)."""
     b = ros.add(Bench(ros.context))
     ros.start()
     procs = _start(ros, *names, logs=logs)
@@ -137,7 +140,7 @@ def _kill(proc):
 
 
 def _driving_since(log: Path):
-    """The time (s) at which a teleop's console said "driving", None before."""
+    """Return the time (s) at which a teleop's console said "driving", None before."""
     for line in log.read_text().splitlines():
         time_, _, message = line.partition(' ')
         if message == 'driving':
@@ -280,11 +283,14 @@ def test_simulator_gone_the_teleop_stops_and_drives_again_on_the_next_press(ros,
 
 
 def test_a_link_that_drops_holds_the_machine_and_the_loop_resumes_on_the_next_press(ros):
-    """The machine's side (MACHINE_SIDE) through the link node at 200 ms round trip with
-    jitter and loss: no hold while it is up; down both ways past state_lost_timeout, the
-    teleop stops commanding and the machine's own watchdog closes its valves; up again,
-    the teleop holds the machine where it is until the deadman's next press, and then
-    drives."""
+    """
+    The machine's side (MACHINE_SIDE) through the link node at 200 ms round trip.
+
+    With jitter and loss: no hold while it is up; down both ways past
+    state_lost_timeout, the teleop stops commanding and the machine's own watchdog
+    closes its valves; up again, the teleop holds the machine where it is until the
+    deadman's next press, and then drives.
+    """
     from backhoe_teleop.link import one_way
     from backhoe_teleop.link_node import Link
     from rclpy.parameter import Parameter

@@ -44,8 +44,11 @@ def test_jd47_numbers_from_the_report():
 
 
 def test_bobcat_strokes_give_its_published_joint_limits():
-    """The conversion of that file's angles to the report's form is right if the
-    strokes reproduce the joint limits it states (theta_2..4)."""
+    """
+    The file's angles are converted to the report's form right.
+
+    Right if the strokes reproduce the joint limits the file states (theta_2..4).
+    """
     g = bk.load_geometry('bobcat435')
     lo, hi = g.joint_range
     np.testing.assert_allclose(np.degrees(lo[1:]), np.degrees(g.joint_limits_min[1:]), atol=0.35)

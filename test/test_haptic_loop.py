@@ -1,7 +1,11 @@
-"""The closed haptic loop in lockstep (test/lockstep.py: operator, teleop core and
-simulator at 1 kHz, no ROS, the machine's speed plays no part): the digging cycle's
-goals, the force map carrying the dig, the rates scaled together, and stability with
-delay on the force path over the hand's stiffness range."""
+"""
+The closed haptic loop in lockstep.
+
+Operator, teleop core and simulator at 1 kHz (tools/lockstep.py), no ROS, the
+machine's speed plays no part: the digging cycle's goals, the force map carrying the
+dig, the rates scaled together, and stability with delay on the force path over the
+hand's stiffness range.
+"""
 from __future__ import annotations
 
 import dataclasses
@@ -62,8 +66,12 @@ def test_the_rendered_force_follows_the_soil_through_the_map(dig):
 
 
 def _stroke(tp):
-    """A fast straight stroke in the air: the stylus from the cycle's start 3 cm out and
-    2 cm down in 0.3 s (the tip about 0.6 m out and 0.2 m down: more than the pump gives)."""
+    """
+    Return a fast straight stroke in the air.
+
+    The stylus from the cycle's start 3 cm out and 2 cm down in 0.3 s (the tip about 0.6 m
+    out and 0.2 m down: more than the pump gives).
+    """
     p0, pitch0 = cycle_in_device_space(tp, CYCLE, 0.0)
     d = np.array([0.0, -0.02, -0.03])
 
@@ -74,7 +82,7 @@ def _stroke(tp):
 
 
 def _stroke_deviation(scaling):
-    """The tip's largest distance (m) from the straight line of a fast stroke, and its length."""
+    """Return the tip's largest distance (m) from a fast stroke's straight line, and its length."""
     # No leash and no tracking force: the setpoints' rates alone shape the path.
     tp = dataclasses.replace(TELEOP, rate_scaling=scaling, tracking_stiffness=0.0, leash=10.0)
     op = dataclasses.replace(load_operator_params('operator_touch'), stiffness=1000.0)
@@ -139,9 +147,12 @@ def test_a_step_settles_with_delay_over_the_hands_stiffness_range(delay, stiffne
 
 
 def test_a_cycle_along_a_design_grade_leaves_its_floor_on_the_grade():
-    """Position mode, a level grade 5 cm above the cycle's drag (whose intent runs 5 cm
-    below it): the cut's floor within 1 cm below the grade anywhere (over-dig) and 3 cm
-    above it over the cut's length (under-dig), in the session's metrics."""
+    """
+    Position mode, a level grade 5 cm above the cycle's drag (whose intent runs 5 cm below it).
+
+    The cut's floor within 1 cm below the grade anywhere (over-dig) and 3 cm above it over
+    the cut's length (under-dig), in the session's metrics.
+    """
     from backhoe_kinematics.grade import DesignGrade
     from backhoe_teleop.metrics import grade_figures
 
@@ -157,10 +168,13 @@ def test_a_cycle_along_a_design_grade_leaves_its_floor_on_the_grade():
 
 
 def test_a_late_link_is_no_fault_and_one_that_drops_holds_then_resumes():
-    """Position mode through the link (link.one_way) of 400 ms round trip, with its jitter
-    and loss: once driving, the teleop never holds, and the cycle ends.  The link down both
-    ways for 0.8 s in the drag: the teleop holds ('cylinder state too old') within
-    state_timeout of the last reading that crossed, and drives on when they come again."""
+    """
+    Position mode through the link (link.one_way) of 400 ms round trip, with its jitter and loss.
+
+    Once driving, the teleop never holds, and the cycle ends.  The link down both ways for
+    0.8 s in the drag: the teleop holds ('cylinder state too old') within state_timeout of
+    the last reading that crossed, and drives on when they come again.
+    """
     from lockstep import Transport
 
     slow = Transport.through(0.4)

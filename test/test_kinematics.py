@@ -61,8 +61,11 @@ def test_single_sample_path_matches_batch(geom, samples):
 
 
 def test_pose_lengths_and_arms_match_the_two_maps(geom, samples):
-    """The simulator's one-pass kinematics equals joints_to_cylinders and
-    cylinder_moment_arms over the stroke box."""
+    """
+    The simulator's one-pass kinematics equals the kinematics package's.
+
+    joints_to_cylinders and cylinder_moment_arms, over the stroke box.
+    """
     few = samples[::97]
     theta = bk.cylinders_to_joints(geom, few)
     arms = bk.cylinder_moment_arms(geom, few)
@@ -83,8 +86,12 @@ def _cylinder_jacobian_fd(geom, theta, h=1e-6):
 
 
 def test_power_balance_of_the_force_to_torque_map(geom, samples):
-    """sum f y_dot = tau theta_dot for any forces and motions: tau = (dy/dtheta)^T f,
-    with dy/dtheta by central differences of the independent joints -> cylinders map."""
+    """
+    The power balances: sum f y_dot = tau theta_dot for any forces and motions.
+
+    Tau = (dy/dtheta)^T f, with dy/dtheta by central differences of the independent joints
+    -> cylinders map.
+    """
     rng = np.random.default_rng(1)
     y = samples[::4]
     theta = bk.cylinders_to_joints(geom, y)
@@ -121,8 +128,12 @@ def test_jacobian_against_finite_differences(geom, samples):
 
 
 def test_fk_against_the_dh_product_and_pinocchio(geom, samples):
-    """Eqs. 13-14 multiplied out (forward_kinematics) against the 4x4 product and an
-    independent implementation, Pinocchio, built joint by joint from Table 1."""
+    """
+    Eqs. 13-14 multiplied out (forward_kinematics) against two others.
+
+    The 4x4 product, and an independent implementation, Pinocchio, built joint by joint
+    from Table 1.
+    """
     import pinocchio as pin
 
     theta = bk.cylinders_to_joints(geom, samples[::50])
@@ -166,8 +177,11 @@ def test_curled_bucket_branch(geom, samples):
 
 
 def test_swing_past_the_dead_point_needs_both_cylinders(geom):
-    """At the ends of the 180 deg arc, theta_K0J (or theta_J'0K') exceeds 180 deg: the
-    folded arccos of eq. 1 alone would give the wrong swing."""
+    """
+    At the ends of the 180 deg arc, theta_K0J (or theta_J'0K') exceeds 180 deg.
+
+    The folded arccos of eq.  1 alone would give the wrong swing.
+    """
     lo, hi = geom.joint_range
     lk = geom.linkage
     t1 = np.linspace(lo[0], hi[0], 721)
@@ -251,8 +265,11 @@ def test_samples_cover_the_box(geom):
 
 
 def test_arm_state_against_the_general_formulas(geom, samples):
-    """The node's per-message core (plain floats, Jv taken apart by hand) against the
-    numpy Jacobian, least squares and the DH frame product."""
+    """
+    The node's per-message core (plain floats, Jv taken apart by hand) against the numpy Jacobian.
+
+    Least squares and the DH frame product.
+    """
     from backhoe_kinematics.sensing import arm_state, SensorError
 
     rng = np.random.default_rng(5)

@@ -60,8 +60,11 @@ def test_every_package_declares_what_it_imports_and_nothing_else():
 
 
 def test_every_import_is_a_ros_package_or_has_a_known_rosdep_key():
-    """The table above is the only way from an import to a key: a new dependency gets
-    its key there (from rosdep) before a manifest can be right."""
+    """
+    The table above is the only way from an import to a key.
+
+    A new dependency gets its key there (from rosdep) before a manifest can be right.
+    """
     from ament_index_python.packages import get_package_prefix, PackageNotFoundError
 
     unknown = []
@@ -115,7 +118,7 @@ def test_the_teleop_node_runs_without_the_simulator_or_numba():
 
 
 def _private_imports(tree) -> list:
-    """The private names (``_x``) a module imports from the suite's modules."""
+    """Return the private names (``_x``) a module imports from the suite's modules."""
     return [a.name for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)
             and (node.level or (node.module or '').startswith('backhoe_'))
             for a in node.names if a.name.startswith('_') and not a.name.startswith('__')]

@@ -1,5 +1,9 @@
-"""The link between the machine's side and the operator's: its delay line (ROS-free), and
-the link node, real rclpy over Fast DDS in this process (conftest.RosEnv)."""
+"""
+The link between the machine's side and the operator's.
+
+Its delay line (ROS-free), and the link node, real rclpy over Fast DDS in this process
+(conftest.RosEnv).
+"""
 from __future__ import annotations
 
 import math

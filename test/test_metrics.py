@@ -1,5 +1,9 @@
-"""Session figures: session_metrics on series with known answers, and
-``ros2 run backhoe_bag metrics`` on the session bag in bags/."""
+"""
+Session figures.
+
+session_metrics on series with known answers, and ``ros2 run backhoe_bag metrics`` on the
+session bag in bags/.
+"""
 from __future__ import annotations
 
 import json
@@ -94,8 +98,12 @@ def test_metrics_of_a_missing_bag_is_one_line_and_status_1(ros, tmp_path):
 
 
 def test_the_cut_s_floor_against_a_design_grade():
-    """A tip that dips 8 mm below a level grade once, and rides 2 cm above it over one
-    10 cm stretch of a 1 m cut: over-dig 8 mm, under-dig 2 cm over 1 m."""
+    """
+    A tip that dips 8 mm below a level grade once.
+
+    And rides 2 cm above it over one 10 cm stretch of a 1 m cut: over-dig 8 mm, under-dig 2
+    cm over 1 m.
+    """
     from backhoe_kinematics.grade import DesignGrade
     from backhoe_teleop.metrics import grade_figures
 

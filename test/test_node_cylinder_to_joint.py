@@ -1,4 +1,5 @@
-"""The cylinder_to_joint node, real rclpy over Fast DDS in this process, no launch files.
+"""
+The cylinder_to_joint node, real rclpy over Fast DDS in this process, no launch files.
 
 Each test has its own context on its own ROS_DOMAIN_ID (conftest.RosEnv); a test node
 publishes CylinderState and checks what comes back against the ROS-free core.
@@ -118,8 +119,12 @@ def _rotate(q, v):
 
 
 def test_velocity_and_tip_force_mean_what_they_say(ros):
-    """Joint rates integrate to the next pose; cylinder forces that hold a known force
-    at the tip (tau = Jv^T F, eqs. 44-89 inverted by hand) give that force back."""
+    """
+    Joint rates integrate to the next pose.
+
+    Cylinder forces that hold a known force at the tip (tau = Jv^T F, eqs.  44-89 inverted
+    by hand) give that force back.
+    """
     geom = bk.load_geometry('jd47')
     node, probe = _start(ros)
     lo, hi = geom.joint_range
@@ -243,8 +248,11 @@ def test_malformed_geometry_parameter_is_a_clear_error(ros, tmp_path):
 
 
 def test_a_backlog_is_handled_in_one_wake_up(ros, geom):
-    """Readings queued while the node could not run (a stall) are all handled, in order,
-    by the first callback (endpoints.queued), not one per executor round."""
+    """
+    Readings queued while the node could not run (a stall) are all handled.
+
+    In order, by the first callback (endpoints.queued), not one per executor round.
+    """
     import time
 
     node = ros.add(CylinderToJoint(context=ros.context, parameter_overrides=[Parameter('geometry', value=geom.name)]))

@@ -159,9 +159,12 @@ def test_sensor_noise_and_quantisation(ros):
 
 
 def test_the_terrain_and_the_load_are_published_and_a_reset_starts_over(rig):
-    """Push the bucket into the ground with the boom: the published load fills and the
-    terrain cloud shows the cut; backhoe/sim/reset_terrain (a real service call) flattens
-    it and empties the bucket."""
+    """
+    Push the bucket into the ground with the boom.
+
+    The published load fills and the terrain cloud shows the cut; backhoe/sim/reset_terrain
+    (a real service call) flattens it and empties the bucket.
+    """
     from backhoe_interfaces.msg import BucketLoad
     from sensor_msgs.msg import PointCloud2
     from std_srvs.srv import Trigger

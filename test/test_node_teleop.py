@@ -1,5 +1,8 @@
-"""The teleop node in this process (real rclpy): each hold case within one control
-period, the clutch, and the force topic."""
+"""
+The teleop node in this process (real rclpy).
+
+Each hold case within one control period, the clutch, and the force topic.
+"""
 from __future__ import annotations
 
 import math
@@ -126,9 +129,12 @@ def test_clutch_and_no_state(ros):
 
 
 def test_a_reading_is_dated_by_its_stamp_up_to_the_prediction_horizon(ros):
-    """A reading stamped 30 ms ago was taken 30 ms before it came; one stamped long ago
-    (a driver whose clock is not this machine's) or in the future, at most the
-    prediction horizon before, and never after it came."""
+    """
+    A reading stamped 30 ms ago was taken 30 ms before it came.
+
+    One stamped long ago (a driver whose clock is not this machine's) or in the future, at
+    most the prediction horizon before, and never after it came.
+    """
     node, st, y, msg = _rig(ros)
     horizon = node.params.prediction_horizon
     for late, counted in ((0.03, 0.03), (1e4, horizon), (-5.0, 0.0)):
@@ -144,8 +150,12 @@ def test_a_reading_is_dated_by_its_stamp_up_to_the_prediction_horizon(ros):
 
 
 def test_the_console_says_a_hold_reason_that_came_within_the_second(ros, capfd):
-    """The console says a hold's reason at most once a second; one that came sooner
-    after another is said late, not dropped (it would show a reason the teleop left)."""
+    """
+    The console says a hold's reason at most once a second.
+
+    One that came sooner after another is said late, not dropped (it would show a reason the
+    teleop left).
+    """
     node, st, y, msg = _rig(ros)
     _drive(st, msg, 0.3)
     said = []
@@ -222,9 +232,13 @@ class _Ear(Node):
 
 
 def test_player_holds_the_start_pose_until_the_teleop_engages(ros):
-    """haptic_player does not start its cycle before a node named teleop subscribes its
-    topics and sends targets (it has the machine's state and has anchored): a teleop
-    that anchored mid-cycle would follow it offset."""
+    """
+    The player starts its cycle once a teleop subscribes and sends targets.
+
+    haptic_player waits for a node named teleop to subscribe its topics and send
+    targets (it has the machine's state and has anchored): a teleop that anchored
+    mid-cycle would follow it offset.
+    """
     from backhoe_teleop.player import HapticPlayer
     from rclpy.parameter import Parameter
 
@@ -249,8 +263,11 @@ def test_player_holds_the_start_pose_until_the_teleop_engages(ros):
 
 
 def test_another_drivers_axes_from_the_parameter_file(ros, tmp_path):
-    """A driver with z up and y away from the operator: its poses are turned into the
-    device frame, and the force goes back in its axes."""
+    """
+    A driver with z up and y away from the operator.
+
+    Its poses are turned into the device frame, and the force goes back in its axes.
+    """
     from backhoe_kinematics.parameters import params_path
     from backhoe_teleop.mapping import to_driver
     import yaml
@@ -280,10 +297,14 @@ def test_another_drivers_axes_from_the_parameter_file(ros, tmp_path):
 
 
 def test_a_design_grade_set_while_running_floors_the_commands_and_is_drawn(ros):
-    """grade.* set on the running node: the marker for RViz appears at the grade, a bad
-    slope is refused and changes nothing, and the stylus pushed below the grade sends no
-    target below it, no setpoint more than the over-dig bound (1 cm) below it (the
-    setpoints ramp to a stop at their acceleration limits), and feels the floor push up."""
+    """
+    grade.* set on the running node.
+
+    The marker for RViz appears at the grade, a bad slope is refused and changes nothing,
+    and the stylus pushed below the grade sends no target below it, no setpoint more than
+    the over-dig bound (1 cm) below it (the setpoints ramp to a stop at their acceleration
+    limits), and feels the floor push up.
+    """
     from rclpy.parameter import Parameter
     from rclpy.qos import DurabilityPolicy, QoSProfile
     from visualization_msgs.msg import Marker
@@ -327,9 +348,12 @@ def test_a_design_grade_set_while_running_floors_the_commands_and_is_drawn(ros):
 
 
 def test_levers_from_a_joy_with_the_deadman_on_it_and_the_soil_as_rumble(ros):
-    """mode levers, the deadman the pattern's button of the same Joy: a boom stick drives
-    the boom's cylinder alone, the pad rumbles (0..1), releasing the button holds, a Joy
-    gone stale holds, and poses drive nothing."""
+    """
+    Mode levers, the deadman the pattern's button of the same Joy.
+
+    A boom stick drives the boom's cylinder alone, the pad rumbles (0..1), releasing the
+    button holds, a Joy gone stale holds, and poses drive nothing.
+    """
     from sensor_msgs.msg import Joy, JoyFeedbackArray
 
     node, st, y, msg = _rig(ros, mode='levers', deadman_topic=JOY.name)

@@ -1,5 +1,8 @@
-"""The conventions the lab's ROS tools expect: namespaces, parameter services with
-descriptors and run-time changes, and simulated time."""
+"""
+The conventions the lab's ROS tools expect.
+
+namespaces, parameter services with descriptors and run-time changes, and simulated time.
+"""
 from __future__ import annotations
 
 from pathlib import Path
@@ -129,8 +132,11 @@ def test_teleop_parameters_are_described_and_tunable_while_it_runs(ros):
 
 
 def test_simulated_time_is_published_and_followed(ros):
-    """dynamics_sim at half speed stamps its simulated time and publishes /clock; a
-    cylinder_to_joint with use_sim_time stamps its diagnostics on that clock."""
+    """
+    dynamics_sim at half speed stamps its simulated time and publishes /clock.
+
+    A cylinder_to_joint with use_sim_time stamps its diagnostics on that clock.
+    """
     clock, states, diags = [], [], []
     probe = ros.add(Node('probe', context=ros.context))
     probe.create_subscription(Clock, CLOCK.name, lambda m: clock.append(m.clock.sec + 1e-9 * m.clock.nanosec), 100)

@@ -1,5 +1,9 @@
-"""The soil: the fundamental earthmoving equation against the textbook passive wedges, the
-named soils, and a terrain that the bucket cuts, fills from and dumps on, with nothing lost."""
+"""
+The soil.
+
+The fundamental earthmoving equation against the textbook passive wedges, the named soils,
+and a terrain that the bucket cuts, fills from and dumps on, with nothing lost.
+"""
 from __future__ import annotations
 
 import math
@@ -24,10 +28,14 @@ def _blade(gamma, phi_deg, delta_deg=0.0, cohesion=0.0, width=1.0):
 
 
 def test_a_smooth_vertical_blade_meets_rankines_passive_pressure():
-    """Rankine's passive earth pressure on a smooth vertical wall (any soil-mechanics text,
-    e.g. Craig's Soil Mechanics, ch. 11): K_p = tan^2(45 + phi/2) = 3 for phi = 30 deg, so
-    1/2 gamma d^2 K_p = 2430 N per metre for gamma = 18 kN/m^3 and d = 0.3 m, on a failure
-    plane at 45 - phi/2 = 30 deg; a cohesion c adds 2 c d sqrt(K_p) (10.392 kN for 10 kPa)."""
+    """
+    Rankine's passive earth pressure on a smooth vertical wall.
+
+    Any soil-mechanics text, e.g. Craig's Soil Mechanics, ch. 11: K_p = tan^2(45 + phi/2)
+    = 3 for phi = 30 deg, so 1/2 gamma d^2 K_p = 2430 N per metre for gamma = 18 kN/m^3 and
+    d = 0.3 m, on a failure plane at 45 - phi/2 = 30 deg; a cohesion c adds 2 c d sqrt(K_p)
+    (10.392 kN for 10 kPa).
+    """
     H, V, beta = cutting_force(_blade(18e3, 30.0), math.pi / 2, 0.3)
     assert H == pytest.approx(2430.0, abs=1e-6)
     assert V == pytest.approx(0.0, abs=1e-6)
@@ -37,10 +45,14 @@ def test_a_smooth_vertical_blade_meets_rankines_passive_pressure():
 
 
 def test_a_rough_vertical_blade_meets_coulombs_passive_wedge():
-    """Coulomb's passive wedge with wall friction delta (Das, Principles of Geotechnical
-    Engineering, the table of Coulomb's K_p for a vertical wall and a level backfill):
-    phi = 30 deg, delta = 20 deg: K_p = 6.105; the resultant 1/2 gamma d^2 K_p at delta to
-    the wall's normal, its horizontal part cos(delta) of it."""
+    """
+    Coulomb's passive wedge with wall friction delta.
+
+    Das, Principles of Geotechnical Engineering, the table of Coulomb's K_p for a
+    vertical wall and a level backfill: phi = 30 deg, delta = 20 deg: K_p = 6.105; the
+    resultant 1/2 gamma d^2 K_p at delta to the wall's normal, its horizontal part
+    cos(delta) of it.
+    """
     gamma, d = 18e3, 0.3
     H, V, _ = cutting_force(_blade(gamma, 30.0, 20.0), math.pi / 2, d)
     P = math.hypot(H, V)
@@ -62,8 +74,11 @@ def test_the_named_soils_resist_in_order_and_more_with_depth():
 
 
 def _dig_and_dump(geom, params, seconds=None):
-    """The report's digging cycle as setpoints (reverse kinematics, no teleop): reach out,
-    plunge, drag, curl, lift, swing, dump (phi 100 deg above the ground), return."""
+    """
+    Run the report's digging cycle as setpoints (reverse kinematics, no teleop).
+
+    Reach out, plunge, drag, curl, lift, swing, dump (phi 100 deg above the ground), return.
+    """
     from backhoe_kinematics.trajectory import digging_cycle
 
     cycle = digging_cycle()
@@ -108,8 +123,12 @@ def test_what_leaves_the_terrain_is_in_the_bucket_or_back_on_the_terrain(dig):
 
 
 def test_the_terrain_picture_shows_the_cut_and_its_section(dig, tmp_path):
-    """backhoe_bag's terrain picture of the dig: the section runs from the swing axis
-    through the deepest cell, flat before and as deep as the cut after; the PNG is drawn."""
+    """
+    backhoe_bag's terrain picture of the dig.
+
+    The section runs from the swing axis through the deepest cell, flat before and as deep
+    as the cut after; the PNG is drawn.
+    """
     from backhoe_bag.plot import cut_section, plot_terrain
 
     geom, params, sim, _ = dig
@@ -172,9 +191,12 @@ def test_the_terrain_changes_only_under_the_bucket(dig):
 
 
 def _steeper_than_repose(t, tolerance):
-    """The pairs of neighbouring cells steeper than the angle of repose by more than
-    tolerance (m of height): for each, the higher cell's loose soil (m) and its intact
-    soil's height above the lower cell (m)."""
+    """
+    Return the pairs of neighbouring cells steeper than the angle of repose.
+
+    Steeper by more than tolerance (m of height): for each, the higher cell's loose soil
+    (m) and its intact soil's height above the lower cell (m).
+    """
     from backhoe_dynamics.terrain import G_REPOSE, G_RES, neighbour_pairs
 
     res, slope = t.grid[G_RES], t.grid[G_REPOSE]
@@ -187,9 +209,12 @@ def _steeper_than_repose(t, tolerance):
 
 
 def test_the_terrain_settles_to_the_angle_of_repose(dig):
-    """After the cycle in loam (the walls cut, the spill left, the load poured), nothing
-    loose stands steeper than the angle of repose (within the stated tolerance): only the
-    intact walls of the cut do, lower than the loam's critical height."""
+    """
+    After the cycle in loam (the walls cut, the spill left, the load poured).
+
+    Nothing loose stands steeper than the angle of repose (within the stated tolerance):
+    only the intact walls of the cut do, lower than the loam's critical height.
+    """
     from backhoe_dynamics.soil import critical_height
     from backhoe_dynamics.terrain import REPOSE_TOLERANCE
 
@@ -208,9 +233,12 @@ def test_the_terrain_settles_to_the_angle_of_repose(dig):
 
 
 def test_a_cut_in_sand_slumps_to_the_angle_of_repose():
-    """The same cycle in dry sand, which has no cohesion (critical height 0): the cut's
-    walls slump as they are cut, and after the cycle no two neighbouring cells are steeper
-    than the angle of repose, within the stated tolerance; nothing is lost."""
+    """
+    The same cycle in dry sand, which has no cohesion (critical height 0).
+
+    The cut's walls slump as they are cut, and after the cycle no two neighbouring cells are
+    steeper than the angle of repose, within the stated tolerance; nothing is lost.
+    """
     from backhoe_dynamics.terrain import REPOSE_TOLERANCE
 
     geom = bk.load_geometry('jd47')
@@ -247,9 +275,12 @@ def _pour(material, volume=0.06, x=2.0, seconds=3.0, dt=1e-3):
 
 @pytest.mark.parametrize('material', ['loose_sand', 'loam', 'clay'])
 def test_a_pour_forms_a_cone_at_the_angle_of_repose(material):
-    """60 L poured from one point come to rest as a cone at the soil's angle of repose
-    (the height of a cone of that volume, (3 V tan^2 repose / pi)^(1/3), to a cell's
-    worth), round, under the tip; the volume is conserved."""
+    """
+    60 L poured from one point come to rest as a cone at the soil's angle of repose.
+
+    The height of a cone of that volume, (3 V tan^2 repose / pi)^(1/3), to a cell's
+    worth; round, under the tip; the volume is conserved.
+    """
     from backhoe_dynamics.terrain import REPOSE_TOLERANCE
 
     params, t, v0 = _pour(material)
@@ -275,11 +306,15 @@ def test_a_pour_forms_a_cone_at_the_angle_of_repose(material):
 
 
 def _drag_and_lift(params, room=0.0, extra=0.0, settle=3000):
-    """A bucket with room m^3 left (what it cuts beyond is pushed ahead) dragged toward the
-    machine at 0.25 m from x 2.6 to 1.8 m, held while the trench's walls settle, raised
-    out of its cut, given extra m^3 of surcharge, then lifted clear of the ground and left
-    settle steps.  Returns the terrain, the edge's x, the surcharge let go, the heights
-    before the lift and the terrain's volume at the start."""
+    """
+    Drag a bucket with room m^3 left toward the machine, then lift it.
+
+    What it cuts beyond is pushed ahead.  At 0.25 m from x 2.6 to 1.8 m, held while the
+    trench's walls settle, raised out of its cut, given extra m^3 of surcharge, then
+    lifted clear of the ground and left settle steps.  Return the terrain, the edge's x,
+    the surcharge let go, the heights before the lift and the terrain's volume at the
+    start.
+    """
     from backhoe_dynamics.terrain import Terrain
 
     t = Terrain(params.soil, params.bucket)
@@ -302,11 +337,14 @@ def _drag_and_lift(params, room=0.0, extra=0.0, settle=3000):
 
 
 def test_the_spill_runs_back_into_the_cut_and_the_rest_stays_in_front(dig):
-    """A bucket nearly full dragged toward the machine pushes a heap ahead; it holds it
-    while its teeth are in their cut, and lifted clear of the ground lets it go: the heap
-    runs back into the cut, nearest the edge first, up to the ground, and what the cut
-    cannot take stays in front of the edge (toward the machine); then it settles, nothing
-    lost."""
+    """
+    A bucket nearly full dragged toward the machine pushes a heap ahead.
+
+    It holds it while its teeth are in their cut, and lifted clear of the ground lets it go:
+    the heap runs back into the cut, nearest the edge first, up to the ground, and what the
+    cut cannot take stays in front of the edge (toward the machine); then it settles,
+    nothing lost.
+    """
     params = dig[1]
     res, g0 = params.soil.resolution, params.soil.ground_height
     t, x, gathered, before, v0 = _drag_and_lift(params, room=0.04, settle=0)
@@ -344,9 +382,13 @@ def test_the_spill_runs_back_into_the_cut_and_the_rest_stays_in_front(dig):
 
 
 def _mckyes_horizontal(beta, rho, phi, delta, gamma, width, d, load):
-    """McKyes' blade force for a cohesionless soil, its horizontal part (N): the wedge's
-    weight W and a surcharge Q(beta) (N) on its top, P = (W + Q) / (cos(rho + delta) +
-    sin(rho + delta) cot(beta + phi)), H = P sin(rho + delta) (McKyes 1985, ch. 4)."""
+    """
+    Return McKyes' blade force for a cohesionless soil, its horizontal part (N).
+
+    The wedge's weight W and a surcharge Q(beta) (N) on its top, P = (W + Q) / (cos(rho +
+    delta) + sin(rho + delta) cot(beta + phi)), H = P sin(rho + delta) (McKyes 1985, ch.
+    4).
+    """
     top = d * (1 / np.tan(rho) + 1 / np.tan(beta))
     W = 0.5 * gamma * width * d * top
     den = np.cos(rho + delta) + np.sin(rho + delta) / np.tan(beta + phi)
@@ -355,8 +397,12 @@ def _mckyes_horizontal(beta, rho, phi, delta, gamma, width, d, load):
 
 
 def _least(f, n=2001, rounds=4):
-    """The beta (rad) of 1e-3 .. pi/2 - 1e-3 where f is least, and f there: a scan of n
-    angles, then again between the best one's neighbours, rounds times (to 1e-11 rad)."""
+    """
+    Return the beta (rad) of 1e-3 .. pi/2 - 1e-3 where f is least, and f there.
+
+    A scan of n angles, then again between the best one's neighbours, rounds times (to 1e-11
+    rad).
+    """
     lo, hi = 1e-3, 0.5 * math.pi - 1e-3
     for _ in range(rounds):
         beta = np.linspace(lo, hi, n)
@@ -366,9 +412,12 @@ def _least(f, n=2001, rounds=4):
 
 
 def test_a_uniform_surcharge_is_mckyes_q_term():
-    """With a uniform pressure q on the wedge's top (a heap of repose 0, h_s = q / gamma)
-    the wedge gives McKyes' closed form: q d N_q w beside gamma d^2 N_gamma w, and in a
-    cohesionless soil the failure plane of no surcharge (both terms share beta)."""
+    """
+    With a uniform pressure q on its top the wedge gives McKyes' closed form.
+
+    q as a heap of repose 0, h_s = q / gamma: q d N_q w beside gamma d^2 N_gamma w, and in
+    a cohesionless soil the failure plane of no surcharge (both terms share beta).
+    """
     gamma, rho, d, width, h_s = 14.7e3, math.radians(70.0), 0.1, 0.4, 0.2
     c = _blade(gamma, 30.0, 20.0, width=width)
     phi, delta = c[S_PHI], c[S_DELTA]
@@ -383,10 +432,13 @@ def test_a_uniform_surcharge_is_mckyes_q_term():
 
 
 def test_a_heap_loads_the_part_of_the_wedge_it_covers():
-    """Loose sand, a 0.1 m^3 heap pushed ahead of a 0.4 m blade at rake 70 deg, 0.1 m deep:
-    the heap stands at the angle of repose against the blade, so a longer wedge carries
-    more of it, up to all of it; the least-force wedge is then near McKyes' 26 deg, where
-    a fixed load (the heap's whole weight on any wedge) would pick a long, shallow one."""
+    """
+    Loose sand, a 0.1 m^3 heap pushed ahead of a 0.4 m blade at rake 70 deg, 0.1 m deep.
+
+    The heap stands at the angle of repose against the blade, so a longer wedge carries more
+    of it, up to all of it; the least-force wedge is then near McKyes' 26 deg, where a fixed
+    load (the heap's whole weight on any wedge) would pick a long, shallow one.
+    """
     from backhoe_dynamics.soil import S_REPOSE, surcharge_load
     from backhoe_dynamics.terrain import heap_length
 

@@ -1,8 +1,12 @@
-"""The closed loop started in any order: the player first and the simulator last, or
-all four at once as a person typing in four terminals might.  Each process waits on
-the others by itself (the player until the teleop engages, the teleop until it has a
-state); the test only waits for each to show up in the graph before starting the next.
-In the worst order the simulator starts as after install, its numba cache empty."""
+"""
+The closed loop started in any order.
+
+The player first and the simulator last, or all four at once as a person typing in four
+terminals might.  Each process waits on the others by itself (the player until the teleop
+engages, the teleop until it has a state); the test only waits for each to show up in the
+graph before starting the next.  In the worst order the simulator starts as after install,
+its numba cache empty.
+"""
 from __future__ import annotations
 
 from pathlib import Path

@@ -27,8 +27,12 @@ def test_bytes_read_back_as_the_messages(frame_id):
 
 
 def _same_bytes_but_padding(theirs: bytes, ours: bytes, frame_id: str, n: int) -> None:
-    """rclpy's bytes equal ours but for the alignment padding (which it leaves
-    uninitialised) and what it may append after the message."""
+    """
+    Tell whether rclpy's bytes equal ours but for padding and a tail.
+
+    The alignment padding rclpy leaves uninitialised, and what it may append after the
+    message.
+    """
     head = 16 + len(frame_id.encode()) + 1  # encapsulation, stamp, string length, string
     tail = len(ours) - 8 * n
     assert 0 <= tail - head < 8 and (tail - 4) % 8 == 0  # the float64s 8-aligned after the encapsulation

@@ -23,8 +23,12 @@ def setup():
 
 
 def _state(geom, model, theta, tip_load=np.zeros(3)):
-    """Cylinder lengths and the rod forces that hold theta against gravity and against
-    an outside force tip_load (N, base frame) acting on the bucket tip."""
+    """
+    Return cylinder lengths and the rod forces that hold theta.
+
+    Against gravity and against an outside force tip_load (N, base frame) acting on the
+    bucket tip.
+    """
     y = bk.joints_to_cylinders(geom, theta)
     arm = np.asarray(bk.cylinder_moment_arms(geom, y))
     tau = model.gravity(theta) - bk.jacobian(geom, theta)[:3].T @ tip_load
@@ -37,9 +41,13 @@ def _rest(geom):
 
 
 def test_setpoints_are_the_checked_kinematics(setup):
-    """setpoints_for (plain floats, no exceptions) gives exactly what the checked
-    reverse_kinematics and joints_to_cylinders give, and None where they refuse or the
-    lengths fall in the stroke margins: over targets in and well beyond the device box."""
+    """
+    Teleop.setpoints_for gives exactly what the checked kinematics give.
+
+    In plain floats, with no exceptions: what reverse_kinematics and joints_to_cylinders
+    give, and None where they refuse or the lengths fall in the stroke margins; over
+    targets in and well beyond the device box.
+    """
     geom, params, model = setup
     tel = Teleop(geom, params)
     rng = np.random.default_rng(11)
@@ -79,8 +87,12 @@ def test_default_mapping_puts_the_device_workspace_on_reachable_targets(setup):
 
 
 def test_the_player_stays_inside_the_device_workspace(setup):
-    """haptic_player's stylus, the digging cycle through the inverse mapping, never
-    leaves the Touch's box nor the +-1 rad of pitch the mapping assumes."""
+    """
+    haptic_player's stylus.
+
+    The digging cycle through the inverse mapping, never leaves the Touch's box nor the +-1
+    rad of pitch the mapping assumes.
+    """
     _, params, _ = setup
     cycle = digging_cycle()
     pos, pitch = cycle_in_device_space(params, cycle, np.linspace(0.0, cycle.duration, 4000))
@@ -90,8 +102,11 @@ def test_the_player_stays_inside_the_device_workspace(setup):
 
 
 def test_the_hands_tabulated_intent_is_the_cycles_to_a_micrometre(setup):
-    """PositionIntent reads the cycle from a table: at phases between the table's
-    points, and past its ends, it gives the cycle's own."""
+    """
+    The position intent reads the cycle from a table.
+
+    At phases between the table's points, and past its ends, it gives the cycle's own.
+    """
     from backhoe_teleop.hand import PositionIntent
 
     _, params, _ = setup
@@ -252,9 +267,12 @@ def test_unreachable_target_stays_on_the_boundary_with_a_wall_pushing_back(setup
 
 @pytest.mark.parametrize('end', [1, -1], ids=['curled', 'opened'])
 def test_a_bucket_at_its_stop_does_not_hold_the_swing(setup, end):
-    """A target whose bucket is past its cylinder's stroke (less the margin), the rest
-    reachable: the swing and the tip are the wanted ones, the bucket cylinder at the
-    stroke's end, not the whole target held at the last reachable one."""
+    """
+    A target whose bucket is past its cylinder's stroke (less the margin), the rest reachable.
+
+    The swing and the tip are the wanted ones, the bucket cylinder at the stroke's end, not
+    the whole target held at the last reachable one.
+    """
     geom, params, _ = setup
     c = geom.cylinders
     tel = Teleop(geom, params)
@@ -318,9 +336,12 @@ def test_the_target_leads_a_machine_that_does_not_follow_by_the_leash_and_pulls_
 
 
 def test_a_late_reading_places_the_machine_where_it_is_now(setup):
-    """A reading of the swing turning at 0.5 rad/s, taken age s ago: the clutch anchors
-    on the pose predicted to now, swing + 0.5 * age, the age counted up to the
-    prediction horizon (a reading past it is trusted no further)."""
+    """
+    A reading of the swing turning at 0.5 rad/s, taken age s ago.
+
+    The clutch anchors on the pose predicted to now, swing + 0.5 * age, the age counted up
+    to the prediction horizon (a reading past it is trusted no further).
+    """
     geom, params, model = setup
     theta = _rest(geom)
     y, f = _state(geom, model, theta)
@@ -337,10 +358,13 @@ def test_a_late_reading_places_the_machine_where_it_is_now(setup):
 
 
 def test_setpoints_close_on_a_still_target_without_running_past_it(setup):
-    """The stylus lifted 1 cm in a moment (11 cm of tip height asked, no leash) over a
-    machine that stays put: every cylinder's setpoint ramps to its target and stops on
-    it (at its acceleration limit alone it would run past by a third of the way); then
-    the stylus moving steadily, the setpoints keep up with the target."""
+    """
+    The stylus lifted 1 cm in a moment over a machine that stays put.
+
+    11 cm of tip height asked, no leash: every cylinder's setpoint ramps to its target
+    and stops on it (at its acceleration limit alone it would run past by a third of the
+    way); then the stylus moving steadily, the setpoints keep up with the target.
+    """
     from dataclasses import replace
 
     geom, params, model = setup
@@ -413,9 +437,13 @@ def test_rate_mode_moves_the_target_at_the_offset(setup):
 
 
 def test_hybrid_mode_swings_at_the_rate_and_places_the_arm_in_its_plane(setup):
-    """Hybrid: the stylus' x offset moves the swing at rate_gain beyond the dead band,
-    its y and z place the tip's height and reach as position mode does, at once; a swing
-    the machine does not follow stops at the leash (no windup)."""
+    """
+    Hybrid.
+
+    The stylus' x offset moves the swing at rate_gain beyond the dead band, its y and z
+    place the tip's height and reach as position mode does, at once; a swing the machine
+    does not follow stops at the leash (no windup).
+    """
     from dataclasses import replace
 
     geom, params, model = setup
@@ -473,10 +501,13 @@ def test_rate_mode_stops_at_the_leash_and_is_not_dragged_by_the_machine(setup):
 
 @pytest.mark.parametrize('stall', ['pose', 'state'])
 def test_rate_mode_keeps_its_mapping_and_target_when_a_stall_ends(setup, stall):
-    """In rate mode a stall of the pose stream or of the machine's readings, and its end
-    with the stylus where it stopped, leave the anchor and the target where they were:
-    not re-anchored on the displaced stylus (its offset would no longer ask a rate), nor
-    back at where the stylus was first pressed."""
+    """
+    In rate mode a stall of the pose stream or of the machine's readings.
+
+    And its end with the stylus where it stopped, leave the anchor and the target where they
+    were: not re-anchored on the displaced stylus (its offset would no longer ask a rate),
+    nor back at where the stylus was first pressed.
+    """
     from dataclasses import replace
 
     geom, params, model = setup
@@ -539,9 +570,13 @@ def test_device_axes_that_are_no_rotation_are_refused_naming_the_key(tmp_path, a
 
 
 def test_a_stalled_pose_stream_that_resumes_keeps_its_mapping(setup):
-    """A loaded machine's pose stream can stall past pose_timeout: the machine holds, and
-    when the poses resume where they stopped the mapping is the one it had (not a clutch
-    on wherever the lagging machine was); after a deadman release it is a clutch."""
+    """
+    A loaded machine's pose stream can stall past pose_timeout.
+
+    The machine holds, and when the poses resume where they stopped the mapping is the one
+    it had (not a clutch on wherever the lagging machine was); after a deadman release it is
+    a clutch.
+    """
     geom, params, model = setup
     tel = Teleop(geom, params)
     y, f = _state(geom, model, _rest(geom))
@@ -578,9 +613,12 @@ def _graded(params, height, mode='position'):
 
 @pytest.mark.parametrize('mode', ['position', 'rate'])
 def test_the_target_never_goes_below_a_design_grade_and_the_stylus_meets_a_floor(setup, mode):
-    """The machine still, the stylus pushed down far below a grade set under the tip: the
-    target stops on the grade (its swing, reach and bucket as asked), and the floor
-    pushes the stylus up (within the device's force)."""
+    """
+    The machine still, the stylus pushed down far below a grade set under the tip.
+
+    The target stops on the grade (its swing, reach and bucket as asked), and the floor
+    pushes the stylus up (within the device's force).
+    """
     geom, params, model = setup
     y, f = _state(geom, model, _rest(geom))
     tel = Teleop(geom, params)
@@ -614,9 +652,12 @@ def test_the_target_never_goes_below_a_design_grade_and_the_stylus_meets_a_floor
 
 
 def test_a_moving_machine_stops_on_the_grade_when_the_operator_pushes_8_cm_below(setup):
-    """Lockstep, the simulated machine at 1 kHz: the stylus drives the tip down to 8 cm
-    below a grade (in the air, 10 cm under the tip) and holds there; the tip stops on the
-    grade, over-dig at most 1 cm."""
+    """
+    Lockstep, the simulated machine at 1 kHz.
+
+    The stylus drives the tip down to 8 cm below a grade (in the air, 10 cm under the tip)
+    and holds there; the tip stops on the grade, over-dig at most 1 cm.
+    """
     from backhoe_dynamics.sim import Command, Simulator
 
     geom, params, model = setup

@@ -1,5 +1,9 @@
-"""The teleop core in levers mode: a gamepad's sticks as the valve levers, the ISO and
-SAE patterns axis by axis, the dead band, the holds, the pump's share, the grade."""
+"""
+The teleop core in levers mode.
+
+A gamepad's sticks as the valve levers, the ISO and SAE patterns axis by axis, the dead
+band, the holds, the pump's share, the grade.
+"""
 from __future__ import annotations
 
 import dataclasses
@@ -56,7 +60,7 @@ def _drive(tel, y, axes, seconds, enable=True, axes_age=0.0):
 
 
 def _ways(geom, y0, y1):
-    """What moved from lengths y0 to y1: swing (rad), tip height and reach (m), phi (rad)."""
+    """Return what moved from lengths y0 to y1: swing (rad), tip height and reach (m), phi (rad)."""
     (q0, q1) = (bk.cylinders_to_joints(geom, y) for y in (y0, y1))
     (p0, a0), (p1, a1) = (bk.forward_kinematics(geom, q) for q in (q0, q1))
     return {'swing': q1[0] - q0[0], 'height': p1[2] - p0[2],
@@ -108,9 +112,12 @@ def test_a_bad_or_missing_joy_holds_where_the_machine_is(setup, axes, age, enabl
 
 
 def test_all_levers_at_full_share_the_pump_and_stay_inside_the_strokes(setup):
-    """Six seconds of all four sticks at full, the machine following its setpoints: the
-    flows they ask are the pump's, but for a cylinder braking at its acceleration limit
-    (at its stroke's margin, a swing cylinder through its dead point) for a few steps."""
+    """
+    Six seconds of all four sticks at full, the machine following its setpoints.
+
+    The flows they ask are the pump's, but for a cylinder braking at its acceleration limit
+    (at its stroke's margin, a swing cylinder through its dead point) for a few steps.
+    """
     geom, params, theta, y = setup
     tel = Teleop(geom, params)
     c = geom.cylinders
@@ -132,9 +139,13 @@ def test_all_levers_at_full_share_the_pump_and_stay_inside_the_strokes(setup):
 
 
 def test_a_lever_that_would_take_the_tip_below_the_grade_stops_at_it(setup):
-    """Lockstep, the simulated machine at 1 kHz, the levers stepped at 100 Hz: boom down at
-    full stick toward a grade 10 cm under the tip, held there 2 s; the tip stops on it
-    (over-dig at most 1 cm, resting within 1 cm), and raising the boom still works."""
+    """
+    Lockstep, the simulated machine at 1 kHz, the levers stepped at 100 Hz.
+
+    Boom down at full stick toward a grade 10 cm under the tip, held there 2 s; the tip
+    stops on it (over-dig at most 1 cm, resting within 1 cm), and raising the boom still
+    works.
+    """
     from backhoe_dynamics.sim import Command, Simulator
 
     geom, params, theta, y = setup
@@ -179,8 +190,12 @@ def test_a_pattern_with_two_functions_on_one_axis_or_no_name_is_refused(tmp_path
 
 
 def test_the_lever_operator_pushes_one_or_two_levers_the_same_through_either_pattern(setup):
-    """Wherever the machine is, the rule-based operator pushes at most two sticks, and the
-    ISO and SAE pads it holds ask the machine the same rates (the patterns round-trip)."""
+    """
+    Wherever the machine is.
+
+    The rule-based operator pushes at most two sticks, and the ISO and SAE pads it holds ask
+    the machine the same rates (the patterns round-trip).
+    """
     from backhoe_kinematics.trajectory import digging_cycle
     from backhoe_teleop.lever_operator import LeverOperator
 
@@ -205,8 +220,11 @@ def test_the_lever_operator_pushes_one_or_two_levers_the_same_through_either_pat
 
 
 def test_the_lever_operator_digs_the_cycle_in_lockstep():
-    """The lever operator on the ISO pad walks every waypoint of the report's cycle in the
-    simulated soil, and fills and empties the bucket."""
+    """
+    The lever operator on the ISO pad walks every waypoint of the report's cycle.
+
+    In the simulated soil, and fills and empties the bucket.
+    """
     from backhoe_kinematics.trajectory import digging_cycle
     from lockstep import closed_loop
 

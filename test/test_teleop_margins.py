@@ -1,6 +1,9 @@
-"""The teleop keeps the rods off their end stops while digging, in lockstep with the
-simulator (1 kHz, the machine's speed plays no part): the report's cycle dug in the
-strongest of the named soils, with and without commands that stall."""
+"""
+The teleop keeps the rods off their end stops while digging.
+
+In lockstep with the simulator (1 kHz, the machine's speed plays no part): the report's
+cycle dug in the strongest of the named soils, with and without commands that stall.
+"""
 from __future__ import annotations
 
 import math
@@ -20,7 +23,7 @@ COMMAND_TIMEOUT = 0.1  # s, dynamics_sim's default: then its valves close
 
 
 def strongest_soil() -> str:
-    """The named soil (soils.yaml) that resists a 0.4 m cut at 60 deg of rake the most."""
+    """Return the named soil (soils.yaml) that resists a 0.4 m cut at 60 deg of rake the most."""
     p = load_dynamics_params('jd47')
 
     def force(name):

@@ -43,10 +43,12 @@ def test_waypoint_tips_are_the_waypoints_scaled():
 
 
 def test_the_jd47_can_follow_the_cycle():
-    """Every pose is a target the teleop reaches (inside the strokes less its margins),
-    and no segment asks a cylinder for more than 0.85 of its teleop speed limit: the
-    machine follows the desired trajectory instead of lagging behind it or stopping on
-    the boundary."""
+    """
+    Every pose is a target the teleop reaches (inside the strokes less its margins).
+
+    And no segment asks a cylinder for more than 0.85 of its teleop speed limit: the machine
+    follows the desired trajectory instead of lagging behind it or stopping on the boundary.
+    """
     from backhoe_teleop import load_teleop_params, Teleop
 
     geom = bk.load_geometry('jd47')

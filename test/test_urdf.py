@@ -21,8 +21,12 @@ NUMBER = re.compile(r'-?\d+\.\d+(?:e[-+]?\d+)?')
 
 
 def same_urdf(a: str, b: str) -> bool:
-    """The same text, numbers equal to 1e-12 relative (NumPy versions round the joint
-    range's last digit differently)."""
+    """
+    Return the same text.
+
+    Numbers equal to 1e-12 relative (NumPy versions round the joint range's last digit
+    differently).
+    """
     if NUMBER.sub('#', a) != NUMBER.sub('#', b):
         return False
     x, y = (np.array([float(v) for v in NUMBER.findall(t)]) for t in (a, b))

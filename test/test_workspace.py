@@ -22,8 +22,11 @@ TOOLS = {'info', 'plot', 'reindex', 'metrics'}
 
 
 def readme_commands():
-    """Every `ros2 run PKG EXE ARGS...` line of the README for this suite's packages, as
-    written (the lab PC's robot_state_publisher is not on these machines)."""
+    """
+    Every `ros2 run PKG EXE ARGS...` line of the README for this suite's packages.
+
+    As written (the lab PC's robot_state_publisher is not on these machines).
+    """
     found = []
     for line in (ROOT / 'README.md').read_text().splitlines():
         m = re.match(r'\s*ros2 run (backhoe_\w+) (\w+)(.*)$', line)
@@ -36,8 +39,12 @@ def readme_commands():
 
 @pytest.fixture(scope='module')
 def workdir(tmp_path_factory):
-    """A folder where the README's relative paths work (bags/<session> of the
-    repository) without writing into the repository (record's output)."""
+    """
+    Return a folder where the README's relative paths work.
+
+    bags/<session> of the repository, without writing into the repository (record's
+    output).
+    """
     d = tmp_path_factory.mktemp('readme')
     (d / 'bags').mkdir()
     for bag in (ROOT / 'bags').iterdir():
@@ -47,15 +54,19 @@ def workdir(tmp_path_factory):
 
 
 def _its_own(exe: str, line: str) -> bool:
-    """A line the program wrote: an rclpy log line, or one that starts with its name."""
+    """Tell whether the program wrote line: an rclpy log line, or one starting with its name."""
     return bool(re.search(r'\[(INFO|WARN|ERROR)\] \[', line)) or line.startswith(f'{exe}:')
 
 
 @pytest.mark.parametrize('pkg, exe, args', readme_commands(),
                          ids=[f"{p}-{e}{'-' + '_'.join(a)[:20] if a else ''}" for p, e, a in readme_commands()])
 def test_readme_ros2_run_lines_resolve_and_work(pkg, exe, args, workdir):
-    """What `ros2 run` resolves exists; a node runs (it logs that it is up) until SIGINT
-    and then exits cleanly; a tool finishes by itself with status 0."""
+    """
+    What `ros2 run` resolves exists.
+
+    A node runs (it logs that it is up) until SIGINT and then exits cleanly; a tool finishes
+    by itself with status 0.
+    """
     path = executable(pkg, exe)
     assert path.is_file() and os.access(path, os.X_OK), path
     proc = ros2_run(pkg, exe, *args, domain_id=200 + os.getpid() % 20, stdout=subprocess.PIPE,

@@ -1,17 +1,18 @@
-"""make demo: the suite end to end, as far as it goes today.
+"""
+make demo: the suite end to end, as far as it goes today.
 
-Five processes, each started as `ros2 run` starts it: backhoe_dynamics dynamics_sim
-(the simulated machine), backhoe_kinematics cylinder_to_joint, backhoe_teleop teleop,
-backhoe_bag record, and backhoe_teleop haptic_player, the operator stand-in that
-digs the report's cycle through a simulated hand on the stylus (the loop closed: it
-feels the force fed back).  At the end it stops them cleanly, prints the session's
-figures from the bag (``backhoe_bag metrics``: tracking, cycle time, force, passivity)
-and how the kinematics node agreed with the simulator's ground truth, and writes the
-plots next to the bag.  With ``LINK=s`` (``--link``) a sixth, backhoe_teleop link, puts a
-network of that round trip between the machine's side and the operator's.
-Everything goes under demo_output/ (the bag in demo_output/bag/, the plots beside it),
-replacing the last run's.  Ctrl-C at any moment stops every process cleanly; the bag
-it leaves reads.  Everything on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).
+Five processes, each started as `ros2 run` starts it: backhoe_dynamics dynamics_sim (the
+simulated machine), backhoe_kinematics cylinder_to_joint, backhoe_teleop teleop, backhoe_bag
+record, and backhoe_teleop haptic_player, the operator stand-in that digs the report's cycle
+through a simulated hand on the stylus (the loop closed: it feels the force fed back).  At
+the end it stops them cleanly, prints the session's figures from the bag (``backhoe_bag
+metrics``: tracking, cycle time, force, passivity) and how the kinematics node agreed with
+the simulator's ground truth, and writes the plots next to the bag.  With ``LINK=s``
+(``--link``) a sixth, backhoe_teleop link, puts a network of that round trip between the
+machine's side and the operator's.  Everything goes under demo_output/ (the bag in
+demo_output/bag/, the plots beside it), replacing the last run's.  Ctrl-C at any moment
+stops every process cleanly; the bag it leaves reads.  Everything on loopback
+(ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).
 """
 from __future__ import annotations
 

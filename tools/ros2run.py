@@ -1,8 +1,9 @@
-"""Start an executable the way `ros2 run PKG EXE` resolves it, and stop it cleanly.
+"""
+Start an executable the way `ros2 run PKG EXE` resolves it, and stop it cleanly.
 
-There is no ros2cli on the PyPI machines; `ros2 run` only looks up
-<ament prefix of PKG>/lib/PKG/EXE, which this does too, so what the tests, the demo and
-the benchmarks start is exactly what `ros2 run` would start on the lab PC.
+There is no ros2cli on the PyPI machines; `ros2 run` only looks up <ament prefix of
+PKG>/lib/PKG/EXE, which this does too, so what the tests, the demo and the benchmarks start
+is exactly what `ros2 run` would start on the lab PC.
 """
 from __future__ import annotations
 
@@ -20,8 +21,12 @@ def executable(pkg: str, exe: str) -> Path:
 
 def ros2_run(pkg: str, exe: str, *args: str, domain_id: int | None = None,
              env_extra: dict | None = None, **popen) -> subprocess.Popen:
-    """Popen of `ros2 run pkg exe args...`, on loopback only, in its own process group,
-    with the environment's variables and env_extra's."""
+    """
+    Popen of `ros2 run pkg exe args...`.
+
+    On loopback only, in its own process group, with the environment's variables and
+    env_extra's.
+    """
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1',
                **(env_extra or {}))
     if domain_id is not None:
