@@ -2,7 +2,7 @@
 """
 make dig: the report's digging cycle, three times, in each named soil.
 
-The closed loop of test/lockstep.py (operator on a Touch, teleop core, simulator at 1 kHz,
+The closed loop of tools/lockstep.py (operator on a Touch, teleop core, simulator at 1 kHz,
 no ROS; the machine's speed plays no part): per soil, the soil moved per cycle (what the
 bucket poured out), each cycle's time, the peak soil force on the bucket, and a picture of
 the terrain after the three cycles.  Figures to build/dig/dig.json, the pictures to
@@ -16,15 +16,14 @@ import json
 from pathlib import Path
 import sys
 
-import numpy as np
-
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / 'test'))
+sys.path.insert(0, str(ROOT / 'tools'))  # lockstep
 
 from backhoe_bag.plot import add_grade_argument, parsed_grade, plot_terrain  # noqa: E402
 from backhoe_dynamics.params import soil_names  # noqa: E402
 from backhoe_kinematics.trajectory import digging_cycle  # noqa: E402
 from lockstep import closed_loop, cycle_spans  # noqa: E402
+import numpy as np  # noqa: E402
 
 CYCLES = 3
 

@@ -2,7 +2,7 @@
 """
 make loop: the closed loop's goals in lockstep, with and without the demo's timing.
 
-The closed loop of test/lockstep.py (operator on a Touch, teleop core, simulator at 1 kHz,
+The closed loop of tools/lockstep.py (operator on a Touch, teleop core, simulator at 1 kHz,
 no ROS) on the report's cycle, 20 ms added on the force path, in position and in rate mode:
 once in lockstep (what test_haptic_loop asserts), once with lockstep.DEMO's rates and delays
 between the parts (the demo's readings and poses, estimates of its delays).  The machine's
@@ -21,7 +21,7 @@ from pathlib import Path
 import sys
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / 'test'))
+sys.path.insert(0, str(ROOT / 'tools'))  # lockstep
 
 from backhoe_teleop import load_teleop_params  # noqa: E402
 from lockstep import closed_loop, DEMO, goal_figures, LOOP_GOALS, Transport  # noqa: E402

@@ -31,8 +31,7 @@ import time
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent / 'tools'))
-sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parent / 'tools'))  # ros2run
 
 import backhoe_kinematics as bk  # noqa: E402
 from backhoe_ros.spin import executor_choice  # noqa: E402

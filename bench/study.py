@@ -2,7 +2,7 @@
 """
 make study: the simulated operators dig the report's cycle in every mode, compared.
 
-The closed loop of test/lockstep.py (no ROS; the machine's speed plays no part): the hand on
+The closed loop of tools/lockstep.py (no ROS; the machine's speed plays no part): the hand on
 a Touch (backhoe_teleop.hand) in position, rate and hybrid mode, and the rule-based lever
 operator (backhoe_teleop.lever_operator) on a gamepad in the ISO and SAE patterns, each
 through ``--cycles`` cycles (``make study CYCLES=N``), with a design grade if one is given
@@ -24,16 +24,15 @@ from pathlib import Path
 import shutil
 import sys
 
-import numpy as np
-
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / 'test'))
+sys.path.insert(0, str(ROOT / 'tools'))  # lockstep
 
 from backhoe_bag.plot import add_grade_argument, parsed_grade  # noqa: E402
 from backhoe_kinematics.trajectory import digging_cycle  # noqa: E402
 from backhoe_teleop import load_teleop_params  # noqa: E402
 from backhoe_teleop.metrics import grade_figures  # noqa: E402
 from lockstep import closed_loop, cycle_spans, DT, Transport  # noqa: E402
+import numpy as np  # noqa: E402
 
 # name -> (the teleop's mode, its lever pattern)
 MODES = {'levers iso': ('levers', 'iso'), 'levers sae': ('levers', 'sae'),

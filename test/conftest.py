@@ -1,7 +1,7 @@
 """
 Shared fixtures.
 
-machines, sample sets over the stroke box, and a real rclpy context on a domain of its own
+Machines, sample sets over the stroke box, and a real rclpy context on a domain of its own
 for each test (no DDS traffic leaves loopback).
 """
 from __future__ import annotations
@@ -10,13 +10,12 @@ import itertools
 import os
 import threading
 
+import backhoe_kinematics as bk
 import numpy as np
 import pytest
 
 # Before anything starts rclpy: discovery stays on this machine.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-
-import backhoe_kinematics as bk  # noqa: E402
 
 MACHINES = ('jd47', 'bobcat435')
 

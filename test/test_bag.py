@@ -24,11 +24,9 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from ros2run import ros2_run, stop
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tools'))
-from ros2run import ros2_run, stop  # noqa: E402
 
 TOPICS = {
     CYLINDER_STATE.root: CylinderState,

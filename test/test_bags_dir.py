@@ -7,7 +7,6 @@ the joint states they recorded.
 from __future__ import annotations
 
 from pathlib import Path
-import sys
 import time
 
 from backhoe_bag.writer import BagWriter
@@ -22,7 +21,6 @@ from sensor_msgs.msg import JointState
 
 ROOT = Path(__file__).resolve().parents[1]
 BAGS = sorted(p.parent for p in (ROOT / 'bags').glob('*/metadata.yaml'))
-sys.path.insert(0, str(ROOT / 'tools'))
 
 
 def test_there_is_a_session():

@@ -5,9 +5,7 @@ As four processes started the way `ros2 run` starts them; this test watches the 
 """
 from __future__ import annotations
 
-from pathlib import Path
 import subprocess
-import sys
 import time
 
 from backhoe_dynamics.params import load_dynamics_params
@@ -22,10 +20,8 @@ from geometry_msgs.msg import WrenchStamped
 import numpy as np
 import pytest
 from rclpy.node import Node
+from ros2run import ros2_run, stop
 from sensor_msgs.msg import JointState
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tools'))
-from ros2run import ros2_run, stop  # noqa: E402
 
 
 class Watcher(Node):

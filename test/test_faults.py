@@ -12,7 +12,6 @@ import os
 from pathlib import Path
 import signal
 import subprocess
-import sys
 import threading
 import time
 
@@ -29,11 +28,9 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 import numpy as np
 import pytest
 from rclpy.node import Node
+from ros2run import ros2_run, stop
 from std_msgs.msg import Bool
 import yaml
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tools'))
-from ros2run import ros2_run, stop  # noqa: E402
 
 GEOM = bk.load_geometry('jd47')
 TELEOP = load_teleop_params('touch_jd47')

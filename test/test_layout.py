@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import ast
-import os
 from pathlib import Path
 import re
 import subprocess
@@ -10,11 +9,10 @@ import sys
 import xml.etree.ElementTree as ET
 
 from conftest import wait_for
+from ros2run import ros2_run, stop
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / 'tools'))
 
-from ros2run import ros2_run, stop  # noqa: E402
 
 PYTHON_PACKAGES = ('backhoe_ros', 'backhoe_kinematics', 'backhoe_dynamics', 'backhoe_teleop',
                    'backhoe_bag')

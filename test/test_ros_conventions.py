@@ -1,13 +1,11 @@
 """
 The conventions the lab's ROS tools expect.
 
-namespaces, parameter services with descriptors and run-time changes, and simulated time.
+Namespaces, parameter services with descriptors and run-time changes, and simulated time.
 """
 from __future__ import annotations
 
-from pathlib import Path
 import subprocess
-import sys
 
 from backhoe_ros.names import CLOCK, DIAGNOSTICS, JOINT_STATES, STATUS_KINEMATICS
 from conftest import wait_for
@@ -16,11 +14,9 @@ import numpy as np
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
 from rclpy.node import Node
+from ros2run import ros2_run, stop
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tools'))
-from ros2run import ros2_run, stop  # noqa: E402
 
 REST = [0.0, 0.63223, 4.958062, 4.358085]  # jd47's rest pose (backhoe_dynamics params)
 

@@ -11,16 +11,13 @@ from __future__ import annotations
 
 from pathlib import Path
 import subprocess
-import sys
 
 from backhoe_teleop import load_teleop_params
 from conftest import wait_for
 import numpy as np
 import pytest
+from ros2run import ros2_run, stop
 from test_closed_loop import Watcher
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tools'))
-from ros2run import ros2_run, stop  # noqa: E402
 
 NODES = {  # executable: (package, node name, arguments)
     'haptic_player': ('backhoe_teleop', 'haptic_player', ['-p', 'rate:=250.0']),

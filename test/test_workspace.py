@@ -6,16 +6,14 @@ from pathlib import Path
 import re
 import signal
 import subprocess
-import sys
 import threading
 
+from conftest import wait_for
 import pytest
+from ros2run import executable, ros2_run, stop
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / 'tools'))
 
-from conftest import wait_for  # noqa: E402
-from ros2run import executable, ros2_run, stop  # noqa: E402
 
 # The README's tools, which finish by themselves; everything else is a node.
 TOOLS = {'info', 'plot', 'reindex', 'metrics'}

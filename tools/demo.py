@@ -26,7 +26,6 @@ import time
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / 'tools'))
 
 from backhoe_bag.errors import BagError  # noqa: E402
 from backhoe_bag.reader import topic_messages, typed_reader  # noqa: E402

@@ -32,7 +32,7 @@ setpoints:
   speed_limit: [0.20, 0.20, 0.12, 0.15, 0.15]  # m/s per cylinder: below the pump-limited speeds of the simulated machine
   # m/s^2: a setpoint ramp a valve with a 50 ms spool follows without overshoot; the
   # swing's less: the whole arm's inertia on two 2 in cylinders overshoots a faster ramp
-  # by decimetres at the tip (estimate, from the closed loop in lockstep, test/lockstep.py).
+  # by decimetres at the tip (estimate, from the closed loop in lockstep, tools/lockstep.py).
   acceleration_limit: [0.5, 0.5, 1.0, 1.0, 1.0]
   # m^3/s: the machine's one pump (30 L/min, the same estimate as backhoe_dynamics'
   # jd47.yaml for the JD 4200-4410 tractors); the setpoint rates of all cylinders are
@@ -47,7 +47,7 @@ setpoints:
   # s: the machine's pose is predicted from a reading this old at most (its joint
   # velocities times the reading's age) for the leash and the lag force: the readings
   # of a loaded 2-core machine reach the teleop 20-40 ms late (estimate, lockstep.DEMO
-  # in test/lockstep.py); past this the prediction is not trusted further.
+  # in tools/lockstep.py); past this the prediction is not trusted further.
   prediction_horizon: 0.05
 force:
   # The soil's force on the bucket (the statics of the measured cylinder forces less the
