@@ -24,6 +24,11 @@ def _semi_implicit_euler_energy(model, q0, qd0, t_end, dt):
 ABA_RTF = 'real-time factor at 1 kHz: bare Pinocchio aba (RK4, 4 calls/step)'
 
 
+def _drift(E) -> float:
+    """Return an energy series' largest drift from its start, relative to it."""
+    return float(np.max(np.abs(E - E[0])) / abs(E[0]))
+
+
 def run(geometry='jd47') -> dict:
     geom = bk.load_geometry(geometry)
     params = load_dynamics_params(geometry)
@@ -62,7 +67,8 @@ def run(geometry='jd47') -> dict:
             qq = lo + (hi - lo) * rng.random(4)
             vv = rng.normal(size=4)
             tt = rng.normal(scale=100, size=4)
-            err = max(err, float(np.max(np.abs(robot.accel(qq, vv, tt) - model.forward_dynamics(qq, vv, tt)))))
+            diff = robot.accel(qq, vv, tt) - model.forward_dynamics(qq, vv, tt)
+            err = max(err, float(np.max(np.abs(diff))))
         out['rtb accel vs pinocchio aba, max |diff| [rad/s^2]'] = err
         T = 0.2
         t0 = time.perf_counter()
@@ -75,7 +81,7 @@ def run(geometry='jd47') -> dict:
     q0, qd0 = 0.5 * (lo + hi), np.array([0.3, 0.5, -0.5, 1.0])
     for dt in (1e-3, 5e-4):
         E = integrate_free(model, q0, qd0, 10.0, dt)
-        out[f'RK4 energy error over 10 s at {dt * 1e3:g} ms [relative]'] = float(np.max(np.abs(E - E[0])) / abs(E[0]))
+        out[f'RK4 energy error over 10 s at {dt * 1e3:g} ms [relative]'] = _drift(E)
     E = _semi_implicit_euler_energy(model, q0, qd0, 10.0, 1e-3)
-    out['semi-implicit Euler energy error over 10 s at 1 ms [relative]'] = float(np.max(np.abs(E - E[0])) / abs(E[0]))
+    out['semi-implicit Euler energy error over 10 s at 1 ms [relative]'] = _drift(E)
     return out

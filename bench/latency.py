@@ -44,8 +44,9 @@ class Recorder:
 
     def __init__(self, node, kind, topic: str, got: dict):
         self.got = got
+        quiet = SubscriptionEventCallbacks(use_default_callbacks=False)
         self.sub = node.create_subscription(kind, topic, self, 100, raw=True,
-                                            event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+                                            event_callbacks=quiet)
 
     def __call__(self, raw: bytes) -> None:
         self.record(raw)
@@ -71,8 +72,9 @@ class Driver(Node):
         # services, no QoS-event handlers.
         super().__init__('bench_driver', context=context, start_parameter_services=False)
         self.rows = rows
+        quiet = PublisherEventCallbacks(use_default_callbacks=False)
         self.pub = self.create_publisher(CylinderState, CYLINDER_STATE.root, 100,
-                                         event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+                                         event_callbacks=quiet)
         self.back = {}
         Recorder(self, JointState, JOINT_STATES.root, self.back)
         self.sent = 0
@@ -150,7 +152,8 @@ def _session(make_driver, make_local, start_proc, connected, seconds: float, set
 def run_latency(what: str, where: str, seconds: float) -> dict:
     """cylinder_to_joint or its bare relay (CylinderState in -> JointState out)."""
     geom = bk.load_geometry('jd47')
-    rows = [list(map(float, y)) for y in bk.random_cylinder_lengths(geom, 1000, np.random.default_rng(0))]
+    rows = [list(map(float, y))
+            for y in bk.random_cylinder_lengths(geom, 1000, np.random.default_rng(0))]
 
     def make_local(ctx):
         if what == 'bare relay':
@@ -163,12 +166,16 @@ def run_latency(what: str, where: str, seconds: float) -> dict:
 
     def start_proc(domain):
         if what == 'bare relay':
-            env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-            return subprocess.Popen([sys.executable, str(HERE / 'relay.py')], env=env, start_new_session=True)
+            env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
+                       ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+            return subprocess.Popen([sys.executable, str(HERE / 'relay.py')], env=env,
+                                    start_new_session=True)
         return ros2_run('backhoe_kinematics', 'cylinder_to_joint', domain_id=domain)
 
-    driver = _session(lambda ctx: Driver(ctx, rows), make_local if where == 'one process' else None,
-                      start_proc, lambda d: d.pub.get_subscription_count() and d.count_publishers(JOINT_STATES.root),
+    driver = _session(lambda ctx: Driver(ctx, rows),
+                      make_local if where == 'one process' else None, start_proc,
+                      lambda d: (d.pub.get_subscription_count()
+                                 and d.count_publishers(JOINT_STATES.root)),
                       seconds, settle=0.5)
     lat = np.array(list(driver.back.values())) * 1e-6
     return {'p50_ms': float(np.percentile(lat, 50)), 'p99_ms': float(np.percentile(lat, 99)),
@@ -194,12 +201,16 @@ class PoseDriver(Node):
         self.PoseStamped, self.Bool = PoseStamped, Bool
         # As Driver: no QoS-event handlers (in one process they are in the node's wait set).
         quiet = PublisherEventCallbacks(use_default_callbacks=False)
-        pub = lambda kind, topic, depth: self.create_publisher(kind, topic, depth, event_callbacks=quiet)  # noqa: E731
+
+        def pub(kind, topic, depth):
+            return self.create_publisher(kind, topic, depth, event_callbacks=quiet)
+
         self.pub_pose = pub(PoseStamped, HAPTIC_POSE.root, 100)
         self.pub_enable = pub(Bool, HAPTIC_ENABLE.root, 10)
         self.pub_state = pub(CylinderState, CYLINDER_STATE.root, 10)
         self.state = CylinderState()
-        self.state.length = bk.joints_to_cylinders(geom, load_dynamics_params(geom.name).rest_pose).tolist()
+        rest = load_dynamics_params(geom.name).rest_pose
+        self.state.length = bk.joints_to_cylinders(geom, rest).tolist()
         self.sent, self.stamps, self.cmd, self.force = 0, [], {}, {}
         Recorder(self, CylinderCommand, CYLINDER_COMMAND.root, self.cmd)
         Recorder(self, WrenchStamped, FORCE_FEEDBACK.root, self.force)
@@ -234,9 +245,11 @@ def run_teleop_latency(where: str, seconds: float) -> dict:
 
         return TeleopNode(context=ctx)
 
-    driver = _session(lambda ctx: PoseDriver(ctx, geom), make_local if where == 'one process' else None,
+    driver = _session(lambda ctx: PoseDriver(ctx, geom),
+                      make_local if where == 'one process' else None,
                       lambda domain: ros2_run('backhoe_teleop', 'teleop', domain_id=domain),
-                      lambda d: d.pub_pose.get_subscription_count() and d.count_publishers(CYLINDER_COMMAND.root),
+                      lambda d: (d.pub_pose.get_subscription_count()
+                                 and d.count_publishers(CYLINDER_COMMAND.root)),
                       seconds, settle=1.0)  # cylinder states and the deadman reach it first
     out = {'sent': driver.sent, 'cpu_us_per_pose': driver.cpu_s / max(driver.sent, 1) * 1e6}
     for name, got in (('command', driver.cmd), ('force', driver.force)):

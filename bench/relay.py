@@ -13,7 +13,7 @@ import sys
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 from backhoe_interfaces.msg import CylinderState  # noqa: E402
-from backhoe_ros.names import CYLINDER_STATE, JOINT_STATES
+from backhoe_ros.names import CYLINDER_STATE, JOINT_STATES  # noqa: E402
 from backhoe_ros.spin import spin_node  # noqa: E402
 from rclpy.event_handler import PublisherEventCallbacks  # noqa: E402
 from rclpy.node import Node  # noqa: E402
@@ -25,8 +25,9 @@ class Relay(Node):
         super().__init__('bare_relay', start_parameter_services=False, **kwargs)
         # Set up as cylinder_to_joint is (no parameter services, no publisher QoS-event
         # handlers; spin_node below), so that only the work differs.
+        quiet = PublisherEventCallbacks(use_default_callbacks=False)
         self.pub = self.create_publisher(JointState, JOINT_STATES.root, 100,
-                                         event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+                                         event_callbacks=quiet)
         self.create_subscription(CylinderState, CYLINDER_STATE.root, self.on_state, 100)
 
     def on_state(self, msg):

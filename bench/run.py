@@ -51,7 +51,8 @@ def bench_single(geom):
         return bk.forward_kinematics(geom, th)
 
     out = {'ours: cylinders -> joints -> tip pose': per_call_us(ours),
-           'ours: joints -> tip pose (forward_kinematics)': per_call_us(lambda: bk.forward_kinematics(geom, theta))}
+           'ours: joints -> tip pose (forward_kinematics)':
+               per_call_us(lambda: bk.forward_kinematics(geom, theta))}
     import pinocchio as pin
 
     model, fid = pinocchio_model(geom)
@@ -66,7 +67,8 @@ def bench_single(geom):
     try:
         import roboticstoolbox as rtb
 
-        links = [rtb.RevoluteDH(a=float(geom.dh.a[i]), alpha=float(geom.dh.alpha[i]), d=float(geom.dh.d[i]))
+        dh = geom.dh
+        links = [rtb.RevoluteDH(a=float(dh.a[i]), alpha=float(dh.alpha[i]), d=float(dh.d[i]))
                  for i in range(4)]
         robot = rtb.DHRobot(links, name=geom.name)
         T = robot.fkine(theta)
@@ -104,7 +106,8 @@ def main() -> int:
     print('== batch')
     b = bench_batch(geom)
     results.update(b)
-    print(f"  cylinders -> joints -> tip pose, {b['batch samples']} samples: {b['batch samples/s'] / 1e6:.2f} M samples/s")
+    print(f"  cylinders -> joints -> tip pose, {b['batch samples']} samples: "
+          f"{b['batch samples/s'] / 1e6:.2f} M samples/s")
     print(f'== latency at 1 kHz (CylinderState in -> JointState out), {args.runs} runs of '
           f"{args.seconds:g} s each, interleaved; median of the runs' p50 and p99")
     from latency import run_latency
@@ -125,7 +128,8 @@ def main() -> int:
         cpu = '' if np.isnan(r['cpu_us_per_msg']) else f"  CPU {r['cpu_us_per_msg']:.0f} us/msg"
         print(f"  {what:18s} {where:17s} p50 {r['p50_ms']:6.3f} ms  p99 {r['p99_ms']:6.3f} ms "
               f"(runs {r['p99_runs_ms']})  sent {r['sent']}  lost {r['lost']}{cpu}")
-    print('== teleop latency at a 1 kHz device pose stream (pose in -> command out, pose in -> force out)')
+    print('== teleop latency at a 1 kHz device pose stream '
+          '(pose in -> command out, pose in -> force out)')
     from latency import run_teleop_latency
 
     tele = {}
@@ -137,10 +141,11 @@ def main() -> int:
         r['lost'] = sum(x['command lost'] + x['force lost'] for x in rs)
         r['command p99_runs_ms'] = [round(x['command p99_ms'], 3) for x in rs]
         results[f'teleop latency, {where}'] = r
-        print(f"  teleop {where:17s} command p50 {r['command p50_ms']:6.3f} p99 {r['command p99_ms']:6.3f} ms "
-              f"(runs {r['command p99_runs_ms']}); force p50 {r['force p50_ms']:6.3f} p99 "
-              f"{r['force p99_ms']:6.3f} ms; lost {r['lost']:.0f}"
-              + ('' if np.isnan(r['cpu_us_per_pose']) else f"; CPU {r['cpu_us_per_pose']:.0f} us/pose"))
+        cpu = r['cpu_us_per_pose']
+        print(f"  teleop {where:17s} command p50 {r['command p50_ms']:6.3f} "
+              f"p99 {r['command p99_ms']:6.3f} ms (runs {r['command p99_runs_ms']}); "
+              f"force p50 {r['force p50_ms']:6.3f} p99 {r['force p99_ms']:6.3f} ms; "
+              f"lost {r['lost']:.0f}" + ('' if np.isnan(cpu) else f'; CPU {cpu:.0f} us/pose'))
     print('== dynamics (jd47)')
     from dynamics import ABA_RTF, run as run_dynamics
 
@@ -159,7 +164,8 @@ def main() -> int:
     node = results['latency cylinder_to_joint, across processes']
     relay = results['latency bare relay, across processes']
     print('== against the goals')
-    print(f"  one sample {results['ours: cylinders -> joints -> tip pose [us]']:.2f} us (goal <= 20 us)")
+    one_sample = results['ours: cylinders -> joints -> tip pose [us]']
+    print(f'  one sample {one_sample:.2f} us (goal <= 20 us)')
     print(f"  batch {b['batch samples/s'] / 1e6:.2f} M samples/s (goal >= 1 M/s)")
     print(f"  one process p99 {one['p99_ms']:.3f} ms (goal <= 2 ms)")
     print(f"  across processes p99 {node['p99_ms']:.3f} ms vs relay {relay['p99_ms']:.3f} ms: "
@@ -167,12 +173,15 @@ def main() -> int:
     lost = sum(v['lost'] for k, v in results.items() if k.startswith('latency'))
     print(f'  messages lost {lost} (goal 0)')
     t1, t2 = results['teleop latency, one process'], results['teleop latency, across processes']
-    print(f"  teleop one process p99 command {t1['command p99_ms']:.3f} ms, force {t1['force p99_ms']:.3f} ms (goal <= 2 ms)")
-    print(f"  teleop across processes p99 command {t2['command p99_ms']:.3f} ms vs relay {relay['p99_ms']:.3f} ms: "
+    print(f"  teleop one process p99 command {t1['command p99_ms']:.3f} ms, "
+          f"force {t1['force p99_ms']:.3f} ms (goal <= 2 ms)")
+    print(f"  teleop across processes p99 command {t2['command p99_ms']:.3f} ms "
+          f"vs relay {relay['p99_ms']:.3f} ms: "
           f"{t2['command p99_ms'] / relay['p99_ms']:.2f}x (goal <= 1.5x)")
     print(f'  CPU at 1 kHz ({executor_choice()} executor): teleop '
           f"{t2['cpu_us_per_pose']:.0f} us a pose (goal <= 150 us), cylinder_to_joint "
-          f"{node['cpu_us_per_msg']:.0f} us a reading, bare relay {relay['cpu_us_per_msg']:.0f} us")
+          f"{node['cpu_us_per_msg']:.0f} us a reading, "
+          f"bare relay {relay['cpu_us_per_msg']:.0f} us")
     ours, aba = dyn['real-time factor at 1 kHz: ours'], dyn[ABA_RTF]
     print(f'  dynamics real-time factor at 1 kHz {ours:.2f}x (goal >= 20x), bare Pinocchio aba '
           f'{aba:.2f}x: {ours / aba:.2f}x aba (goal >= 0.5x)')

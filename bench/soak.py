@@ -33,7 +33,8 @@ sys.path.insert(0, str(ROOT / 'tools'))
 
 from backhoe_interfaces.msg import CylinderCommand, CylinderState  # noqa: E402
 import backhoe_kinematics as bk  # noqa: E402
-from backhoe_ros.names import CYLINDER_COMMAND, CYLINDER_STATE, FORCE_FEEDBACK, JOINT_STATES
+from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, FORCE_FEEDBACK,  # noqa: E402
+                               JOINT_STATES)
 from backhoe_teleop import load_teleop_params  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
 import numpy as np  # noqa: E402
@@ -141,7 +142,7 @@ def main() -> int:
     args.out.mkdir(parents=True)
     bag = args.out / 'bag'
     geom = bk.load_geometry('jd47')
-    quiet = dict(domain_id=args.domain, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    quiet = {'domain_id': args.domain, 'stdout': subprocess.DEVNULL, 'stderr': subprocess.DEVNULL}
     procs = {
         'dynamics_sim': ros2_run('backhoe_dynamics', 'dynamics_sim', '--ros-args', '-p',
                                  'publish_rate:=200.0', **quiet),
@@ -183,8 +184,10 @@ def main() -> int:
                 w['rss_mb'] = {n: rss_mb(p.pid) for n, p in procs.items()}
                 windows.append(w)
                 next_window += args.window
-                print(f"soak: {w['minute']:5.1f} min  kin p99 {w['state_to_joints_ms']['p99']} ms  "
-                      f"teleop p99 {w['pose_to_command_ms']['p99']} ms  rss {w['rss_mb']}", flush=True)
+                print(f"soak: {w['minute']:5.1f} min  "
+                      f"kin p99 {w['state_to_joints_ms']['p99']} ms  "
+                      f"teleop p99 {w['pose_to_command_ms']['p99']} ms  rss {w['rss_mb']}",
+                      flush=True)
     except KeyboardInterrupt:
         print('soak: interrupted', file=sys.stderr)
     finally:
@@ -201,9 +204,11 @@ def main() -> int:
     plot = run_measured([sys.executable, '-m', 'backhoe_bag.plot', str(bag), '--out',
                          str(args.out / 'plots')], args.domain)
     bag_mb = round(sum(f.stat().st_size for f in bag.glob('*.mcap')) / 2**20, 1)
-    picked = [windows[i] for i in sorted({0, len(windows) // 2, len(windows) - 1})] if windows else []
+    ends = sorted({0, len(windows) // 2, len(windows) - 1}) if windows else []
+    picked = [windows[i] for i in ends]
     report = {'minutes': args.minutes, 'windows': windows, 'start_middle_end': picked,
-              'counts': mon.counts, 'faults': mon.faults, 'recorder_lost': lost[0] if lost else None,
+              'counts': mon.counts, 'faults': mon.faults,
+              'recorder_lost': lost[0] if lost else None,
               'exit_codes': codes, 'bag_mb': bag_mb,
               'replay': {'status': replay[0], 'peak_rss_mb': replay[1], 'seconds': replay[2]},
               'plot': {'status': plot[0], 'peak_rss_mb': plot[1], 'seconds': plot[2]}}

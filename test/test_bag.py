@@ -72,7 +72,8 @@ class Source(Node):
         self.pubs = {t: self.create_publisher(c, t, 100) for t, c in TOPICS.items()}
         self.raw = {t: [] for t in TOPICS}
         for t, c in TOPICS.items():
-            self.create_subscription(c, t, lambda d, t=t: self.raw[t].append(bytes(d)), 100, raw=True)
+            self.create_subscription(c, t, lambda d, t=t: self.raw[t].append(bytes(d)), 100,
+                                     raw=True)
 
 
 def test_record_reads_back_byte_identical_for_every_type(ros, tmp_path):
@@ -80,7 +81,8 @@ def test_record_reads_back_byte_identical_for_every_type(ros, tmp_path):
     from rosbags.highlevel import AnyReader
 
     out = tmp_path / 'session'
-    rec = ros.add(Recorder(context=ros.context, parameter_overrides=[Parameter('output', value=str(out))]))
+    rec = ros.add(Recorder(context=ros.context,
+                           parameter_overrides=[Parameter('output', value=str(out))]))
     src = ros.add(Source(ros.context))
     ros.start()
     for t, pub in src.pubs.items():
@@ -112,7 +114,8 @@ def test_record_reads_back_byte_identical_for_every_type(ros, tmp_path):
     assert [m.length[0] for m in decoded[CYLINDER_STATE.root]] == pytest.approx(
         [0.5 + 0.001 * k for k in range(n)])
     text = info_text(out)
-    assert f'Messages:          {n * len(TOPICS)}' in text and 'backhoe_interfaces/msg/BucketState' in text
+    assert f'Messages:          {n * len(TOPICS)}' in text
+    assert 'backhoe_interfaces/msg/BucketState' in text
     assert rec.report().endswith('lost 0')
 
 
@@ -149,7 +152,8 @@ def test_sigkill_loses_at_most_a_second_and_reindex_mends_the_bag(ros, tmp_path)
     from rosbags.highlevel import AnyReader
 
     with AnyReader([out], default_typestore=typestore()) as reader:
-        have = {reader.deserialize(raw, c.msgtype).header.stamp.sec for c, _, raw in reader.messages()}
+        have = {reader.deserialize(raw, c.msgtype).header.stamp.sec
+                for c, _, raw in reader.messages()}
     must = {k for t, k in sent if t < t_kill - 1.0}
     assert must and must <= have, f'lost {len(must - have)} of the messages older than 1 s'
 
@@ -280,7 +284,8 @@ def test_split_by_size_and_duration_and_every_reader_sees_all_files(tmp_path):
         files = sorted(out.glob('*.mcap'))
         assert len(files) >= 3, kw
         with AnyReader([out], default_typestore=typestore()) as reader:
-            secs = [reader.deserialize(raw, c.msgtype).header.stamp.sec for c, _, raw in reader.messages()]
+            secs = [reader.deserialize(raw, c.msgtype).header.stamp.sec
+                    for c, _, raw in reader.messages()]
         assert secs == list(range(400))
         assert 'Messages:          400' in info_text(out)
         (out / 'metadata.yaml').unlink()
@@ -326,7 +331,8 @@ def test_plot_writes_the_report_figures(tmp_path):
 
     bag = Path(__file__).resolve().parents[1] / 'bags' / 'dig_cycle_teleop_jd47'
     written = plot(bag, tmp_path, 'jd47', ground=-0.3556)
-    assert {p.name for p in written} == {'cylinders.png', 'forces.png', 'joints.png', 'tip_path.png'}
+    assert {p.name for p in written} == {'cylinders.png', 'forces.png', 'joints.png',
+                                         'tip_path.png'}
     for p in written:
         assert p.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n' and p.stat().st_size > 10_000
 

@@ -27,6 +27,11 @@ def test_there_is_a_session():
     assert BAGS, 'bags/ holds no recorded session'
 
 
+def _key(m) -> tuple:
+    """Return a message's header stamp as (sec, nanosec)."""
+    return m.header.stamp.sec, m.header.stamp.nanosec
+
+
 def _messages(bag, topic):
     from mcap_ros2.reader import read_ros2_messages
 
@@ -49,7 +54,7 @@ def test_bag_is_read_by_mcap_ros2_and_rosbags(bag):
 
 @pytest.mark.parametrize('bag', BAGS, ids=[b.name for b in BAGS])
 def test_replaying_cylinder_states_reproduces_the_recorded_joint_states(ros, bag):
-    recorded = {(m.ros_msg.header.stamp.sec, m.ros_msg.header.stamp.nanosec): np.array(m.ros_msg.position)
+    recorded = {_key(m.ros_msg): np.array(m.ros_msg.position)
                 for m in _messages(bag, JOINT_STATES.root)}
     states = [m.ros_msg for m in _messages(bag, CYLINDER_STATE.root)]
     assert len(recorded) > 1000 and len(states) > 1000
@@ -58,10 +63,10 @@ def test_replaying_cylinder_states_reproduces_the_recorded_joint_states(ros, bag
     pub = probe.create_publisher(CylinderState, CYLINDER_STATE.root, 100)
     got = {}
     probe.create_subscription(JointState, JOINT_STATES.root,
-                              lambda m: got.__setitem__((m.header.stamp.sec, m.header.stamp.nanosec),
-                                                        np.array(m.position)), 100)
+                              lambda m: got.__setitem__(_key(m), np.array(m.position)), 100)
     ros.start()
-    assert wait_for(lambda: pub.get_subscription_count() > 0 and node.pub_joints.get_subscription_count() > 0)
+    assert wait_for(lambda: pub.get_subscription_count() > 0
+                    and node.pub_joints.get_subscription_count() > 0)
     keys = [(s.header.stamp.sec, s.header.stamp.nanosec) for s in states if
             (s.header.stamp.sec, s.header.stamp.nanosec) in recorded][::4]
     by_key = {(s.header.stamp.sec, s.header.stamp.nanosec): s for s in states}
@@ -97,7 +102,8 @@ def test_replay_keeps_the_recorded_timing(ros, tmp_path):
     got = {}
     probe = ros.add(Node('timing_probe', context=ros.context))
     probe.create_subscription(CylinderState, CYLINDER_STATE.root,
-                              lambda m: got.__setitem__(m.header.stamp.sec, time.perf_counter()), 200)
+                              lambda m: got.__setitem__(m.header.stamp.sec, time.perf_counter()),
+                              200)
     ros.start()
 
     code, out = run_tool(ros, 'backhoe_bag', 'replay', str(tmp_path / 'timing'), *REPLAY_WAIT)
@@ -138,14 +144,16 @@ def test_replay_options_rate_filter_remap_offset_and_clock(ros, tmp_path):
     got, clock, other = {}, [], []
     probe = ros.add(Node('opts_probe', context=ros.context))
     probe.create_subscription(CylinderState, '/replayed/state',
-                              lambda m: got.__setitem__(m.header.stamp.sec, time.perf_counter()), 200)
+                              lambda m: got.__setitem__(m.header.stamp.sec, time.perf_counter()),
+                              200)
     probe.create_subscription(Clock, CLOCK.name, clock.append, 200)
     probe.create_subscription(Bool, HAPTIC_ENABLE.root, other.append, 200)
     ros.start()
 
-    code, out = run_tool(ros, 'backhoe_bag', 'replay', str(tmp_path / 'opts'), '--rate', '2', *REPLAY_WAIT,
-                    '--topics', CYLINDER_STATE.root, '--remap', '/backhoe/cylinders/state:=/replayed/state',
-                    '--start-offset', '0.5', '--clock', '100')
+    code, out = run_tool(ros, 'backhoe_bag', 'replay', str(tmp_path / 'opts'), '--rate', '2',
+                         *REPLAY_WAIT, '--topics', CYLINDER_STATE.root,
+                         '--remap', f'{CYLINDER_STATE.root}:=/replayed/state',
+                         '--start-offset', '0.5', '--clock', '100')
     assert code == 0, out
     assert wait_for(lambda: len(got) >= 74, timeout=60), (len(got), out)
     assert min(got) == 25  # 0.5 s of 20 ms steps skipped

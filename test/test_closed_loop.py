@@ -27,7 +27,8 @@ from sensor_msgs.msg import JointState
 class Watcher(Node):
     def __init__(self, context):
         super().__init__('watcher', context=context)
-        self.truth, self.target, self.force, self.cmd, self.state, self.joints = [], [], [], [], [], []
+        self.truth, self.target, self.force = [], [], []
+        self.cmd, self.state, self.joints = [], [], []
         self.intent = []
         now = time.time
         # The tip, the target and the force are timed by their stamps (the sim's clock when
@@ -57,10 +58,11 @@ def test_player_teleop_sim_kinematics_dig_a_cycle(ros, mode):
     soil = load_dynamics_params('jd47').soil
     params = load_teleop_params('touch_jd47')
     d = ros.domain_id
-    quiet = dict(domain_id=d, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    quiet = {'domain_id': d, 'stdout': subprocess.DEVNULL, 'stderr': subprocess.DEVNULL}
     # 200 Hz of sensor readings and a 250 Hz stylus (the real ones: 500 Hz and 1 kHz) so
     # that five Python processes leave the 1 kHz physics its real time on two cores.
-    procs = [ros2_run('backhoe_dynamics', 'dynamics_sim', '--ros-args', '-p', 'publish_rate:=200.0', **quiet),
+    procs = [ros2_run('backhoe_dynamics', 'dynamics_sim', '--ros-args', '-p',
+                      'publish_rate:=200.0', **quiet),
              ros2_run('backhoe_kinematics', 'cylinder_to_joint', **quiet),
              ros2_run('backhoe_teleop', 'teleop', '--ros-args', '-p', f'mode:={mode}', **quiet)]
     w = ros.add(Watcher(ros.context))
@@ -81,7 +83,8 @@ def test_player_teleop_sim_kinematics_dig_a_cycle(ros, mode):
     T = np.array([x for x in w.truth if t_start <= x[0] <= t_end])
     G = np.array([x for x in w.target if t_start <= x[0] <= t_end])
     F = np.array([x for x in w.force if t_start <= x[0] <= t_end])
-    print(f'window {t_end - t_start:.1f} s: {len(G)} targets, {len(T)} truths, {len(F)} forces, {len(w.cmd)} commands')
+    print(f'window {t_end - t_start:.1f} s: {len(G)} targets, {len(T)} truths, '
+          f'{len(F)} forces, {len(w.cmd)} commands')
     # Targets through the whole cycle (how many a second is the machine's speed: the
     # teleop sends one a pose, at most 100 a second).
     assert len(G) > 100 and len(T) > 500 and G[-1, 0] - G[0, 0] > digging_cycle().duration

@@ -146,7 +146,8 @@ def _run(sim, seconds, record=None):
     return np.array(out)
 
 
-@pytest.mark.parametrize('i, end', [(2, 'max'), (2, 'min'), (3, 'max'), (3, 'min'), (4, 'max'), (4, 'min')])
+@pytest.mark.parametrize('i, end',
+                         [(2, 'max'), (2, 'min'), (3, 'max'), (3, 'min'), (4, 'max'), (4, 'min')])
 def test_step_reaches_the_setpoint_within_the_speed_limit(jd47, i, end):
     geom, params = jd47
     sim = Simulator(geom, params, soil_enabled=False)
@@ -244,7 +245,8 @@ def test_holding_a_loaded_pose_sags_no_more_than_the_oil_compresses(jd47):
     _run(sim, 0.2)
     y_before, _, f_before, _ = sim.readout()
     bucket = geom.links[3]
-    loaded = dataclasses.replace(geom, links=(*geom.links[:3], dataclasses.replace(bucket, mass=bucket.mass + 200.0)))
+    heavier = dataclasses.replace(bucket, mass=bucket.mass + 200.0)
+    loaded = dataclasses.replace(geom, links=(*geom.links[:3], heavier))
     sim.model = BackhoeModel(loaded)  # the arm the hydraulics now hold
     _run(sim, 3.0)
     y_after, yd, f_after, _ = sim.readout()
@@ -325,8 +327,9 @@ def _random_states(geom, n, rng):
     """
     for _ in range(n):
         q = bk.cylinders_to_joints(geom, bk.random_cylinder_lengths(geom, 1, rng)[0])
-        x = np.concatenate([q, rng.normal(0, 0.3, 4), rng.uniform(0.2e6, 25e6, 10), rng.uniform(-1, 1, 5),
-                            rng.uniform(-10e6, 25e6, 5), rng.uniform(-0.01, 0.01, 2),
+        x = np.concatenate([q, rng.normal(0, 0.3, 4), rng.uniform(0.2e6, 25e6, 10),
+                            rng.uniform(-1, 1, 5), rng.uniform(-10e6, 25e6, 5),
+                            rng.uniform(-0.01, 0.01, 2),
                             rng.uniform(0.0, 0.02, 1)])
         yield x
 
@@ -378,7 +381,8 @@ def test_derivative_goes_through_the_force_to_torque_map(jd47):
     rng = np.random.default_rng(3)
     in_soil = 0
     for x in _random_states(geom, 200, rng):
-        dx, f, y, yd, F = sim.derivative(x, Command(bk.joints_to_cylinders(geom, x[:4]), np.zeros(5)))
+        dx, f, y, yd, F = sim.derivative(x, Command(bk.joints_to_cylinders(geom, x[:4]),
+                                                    np.zeros(5)))
         q, qd = x[:4], x[4:8]
         assert np.allclose(y, bk.joints_to_cylinders(geom, q), atol=1e-12)
         tau = bk.cylinder_forces_to_joint_torques(geom, y, f) + bk.jacobian(geom, q)[:3].T @ F
@@ -480,7 +484,8 @@ def test_compiled_kernels_equal_the_plain_python_ones(jd47):
         assert np.allclose(sa, sb, rtol=1e-9, atol=1e-9)
         Fa, Fb, za, zb = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
         z = np.append(rng.uniform(-0.01, 0.01, 2), rng.uniform(0.0, 0.02))
-        assert soil_force_into(sa, tip, v, z, Fa, za) == soil_force_into.py_func(sa, tip, v, z, Fb, zb)
+        compiled = soil_force_into(sa, tip, v, z, Fa, za)
+        assert compiled == soil_force_into.py_func(sa, tip, v, z, Fb, zb)
         assert np.allclose(za, zb, rtol=1e-12)
         assert np.allclose(Fa, Fb, rtol=1e-12)
 

@@ -95,7 +95,7 @@ class Bench(Node):
         return self.said_at(who, text, since) is not None
 
     def said_at(self, who, text, since=0):
-        """Return the index just after the first status of who saying text from since on, or None."""
+        """Return the index after the first status of who saying text, from since on; or None."""
         for i, (n, _, msg) in enumerate(self.diag[since:], start=since):
             if who in n and text in msg:
                 return i + 1
@@ -108,7 +108,7 @@ def _start(ros, *names, logs: Path | None = None, **extra):
             'cylinder_to_joint': ('backhoe_kinematics', []),
             'teleop': ('backhoe_teleop', []),
             'haptic_player': ('backhoe_teleop', ['-p', 'rate:=250.0'])}
-    out = dict(stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) | extra
+    out = {'stdout': subprocess.DEVNULL, 'stderr': subprocess.DEVNULL} | extra
     procs = {}
     for n in names:
         if logs is not None:

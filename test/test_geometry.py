@@ -34,7 +34,7 @@ def test_lab_api(geom):
 def test_jd47_numbers_from_the_report():
     g = bk.load_geometry()  # the default is the JD 47
     assert g.name == 'jd47'
-    masses_lb = np.array([l.mass for l in g.links]) / 0.45359237
+    masses_lb = np.array([link.mass for link in g.links]) / 0.45359237
     np.testing.assert_allclose(masses_lb, [74.799154, 108.92037, 95.274297, 64.423099], rtol=1e-7)
     # Boom Izz: 16083.935 lb in^2, about its COM.
     assert g.links[1].inertia[2, 2] == pytest.approx(16083.935 * 0.45359237 * IN**2, rel=1e-7)
@@ -95,7 +95,8 @@ def _raw(name='jd47'):
     (lambda r: r['cylinders'].__setitem__('relief_pressure', 'high'), 'relief_pressure'),
     (lambda r: r['linkage']['stick'].__setitem__('sense', 0), 'linkage.stick.sense'),
     (lambda r: r['cylinders']['max_length'].__setitem__(3, 0.5), 'stick'),
-    (lambda r: r['links'][2].__setitem__('inertia', [1, 0, 0, 0, 1, 0, 0, 0, 5]), 'links[2].inertia'),
+    (lambda r: r['links'][2].__setitem__('inertia', [1, 0, 0, 0, 1, 0, 0, 0, 5]),
+     'links[2].inertia'),
     (lambda r: r['dh'].__setitem__('alpha', [0.0, 0.0, 0.0, 0.0]), 'dh.alpha'),
     # A bucket stroke so long the four-bar passes a dead point.
     (lambda r: r['cylinders']['max_length'].__setitem__(4, 1.2), 'dead point'),

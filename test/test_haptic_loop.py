@@ -36,10 +36,12 @@ def test_the_closed_loop_digs_the_cycle_on_its_targets(dig):
     m = goal_figures(run, TELEOP.max_force)
     done = m['cycle_s']
     misses = np.array(list(m['waypoint_miss_m'].values()))
-    print(f'{mode} mode, delay {delay * 1e3:.0f} ms: tip vs target RMS {m["tip_target_rms_m"] * 1e3:.0f} mm, '
-          f'max {m["tip_target_max_m"] * 1e3:.0f} mm; cycle {done:.1f} s '
-          f'({done / CYCLE.duration:.2f}x); waypoints missed by at most {misses.max() * 1e3:.0f} mm; '
-          f'at the limit in the soil {m["force_at_limit_share_in_soil"] * 100:.1f} %')
+    print(f'{mode} mode, delay {delay * 1e3:.0f} ms: '
+          f"tip vs target RMS {m['tip_target_rms_m'] * 1e3:.0f} mm, "
+          f"max {m['tip_target_max_m'] * 1e3:.0f} mm; cycle {done:.1f} s "
+          f'({done / CYCLE.duration:.2f}x); '
+          f'waypoints missed by at most {misses.max() * 1e3:.0f} mm; '
+          f"at the limit in the soil {m['force_at_limit_share_in_soil'] * 100:.1f} %")
     assert run.phase[-1] >= CYCLE.duration and m['cycle_x'] <= LOOP_GOALS['cycle_x']
     assert m['tip_target_rms_m'] <= LOOP_GOALS['tip_target_rms_m']
     assert m['tip_target_max_m'] <= LOOP_GOALS['tip_target_max_m']
@@ -58,7 +60,7 @@ def test_the_rendered_force_follows_the_soil_through_the_map(dig):
     predicted = np.array([rendered_magnitude(TELEOP, f, Fc) for f in soil[inside]])
     rendered = np.linalg.norm(run.rendered_soil[inside], axis=1)
     r2 = r_squared(rendered, predicted)
-    print(f'rendered soil force against the map of the simulator\'s: R^2 {r2:.3f} over '
+    print(f"rendered soil force against the map of the simulator's: R^2 {r2:.3f} over "
           f'{inside.sum()} samples, soil peak {soil.max() / 1e3:.1f} kN')
     assert r2 >= 0.9
     # Distinct forces through the dig: the map is not saturated where the soil is.

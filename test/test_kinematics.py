@@ -155,7 +155,8 @@ def test_fk_against_the_dh_product_and_pinocchio(geom, samples):
         ref = math.atan2(y1 @ x4, x1 @ x4) + math.pi
         if x1 @ x4 < 0 and y1 @ x4 > 0:  # curled up tight next to the stick
             ref = math.atan2(y1 @ x4, x1 @ x4) - math.pi
-        assert math.isclose(ph, ref, abs_tol=1e-12) or math.isclose(abs(ph - ref), 2 * math.pi, abs_tol=1e-12) and abs(ph) < 1e-9
+        assert (math.isclose(ph, ref, abs_tol=1e-12)
+                or math.isclose(abs(ph - ref), 2 * math.pi, abs_tol=1e-12) and abs(ph) < 1e-9)
 
 
 def test_curled_bucket_branch(geom, samples):
@@ -261,7 +262,8 @@ def test_swing_disagreement_is_measured(geom):
 def test_samples_cover_the_box(geom):
     s = stroke_samples(geom, n_random=1000)
     c = geom.cylinders
-    assert np.allclose(s.min(0)[2:], c.min_length[2:]) and np.allclose(s.max(0)[2:], c.max_length[2:])
+    assert np.allclose(s.min(0)[2:], c.min_length[2:])
+    assert np.allclose(s.max(0)[2:], c.max_length[2:])
 
 
 def test_arm_state_against_the_general_formulas(geom, samples):
@@ -279,8 +281,10 @@ def test_arm_state_against_the_general_formulas(geom, samples):
         st = arm_state(geom, y, yd, f)
         theta = bk.cylinders_to_joints(geom, y)
         np.testing.assert_allclose(st.theta, theta, atol=1e-14)
-        np.testing.assert_allclose(st.theta_dot, bk.cylinder_rates_to_joint_rates(geom, y, yd), atol=1e-12)
-        np.testing.assert_allclose(st.tau, bk.cylinder_forces_to_joint_torques(geom, y, f), atol=1e-8)
+        np.testing.assert_allclose(st.theta_dot, bk.cylinder_rates_to_joint_rates(geom, y, yd),
+                                   atol=1e-12)
+        np.testing.assert_allclose(st.tau, bk.cylinder_forces_to_joint_torques(geom, y, f),
+                                   atol=1e-8)
         Jv = bk.jacobian(geom, theta)[:3]
         np.testing.assert_allclose(st.tip_velocity, Jv @ st.theta_dot, atol=1e-12)
         F = np.linalg.lstsq(Jv.T, st.tau, rcond=None)[0]

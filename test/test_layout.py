@@ -76,7 +76,8 @@ def test_every_import_is_a_ros_package_or_has_a_known_rosdep_key():
 
 
 def _loaded_by(code: str) -> set:
-    out = subprocess.run([sys.executable, '-c', code + '\nimport sys; print(" ".join(sys.modules))'],
+    listed = '\nimport sys; print(" ".join(sys.modules))'
+    out = subprocess.run([sys.executable, '-c', code + listed],
                          capture_output=True, text=True, timeout=120, check=True)
     return set(out.stdout.split())
 

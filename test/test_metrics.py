@@ -28,7 +28,8 @@ def test_session_metrics_on_series_with_known_answers():
     soil = t > 6.0  # in the soil for the last 4 s, at the limit for the last 2 of them
     energy = (t, -0.01 * np.sin(t))
     m = session_metrics((t, tip), (t, target), (t, force), 3.3, in_soil=(t, soil), energy=energy)
-    assert m['tip_target_rms_m'] == pytest.approx(0.03) and m['tip_target_max_m'] == pytest.approx(0.03)
+    assert m['tip_target_rms_m'] == pytest.approx(0.03)
+    assert m['tip_target_max_m'] == pytest.approx(0.03)
     assert m['cycle_time_s'] == pytest.approx(t[-1])
     assert m['force_peak_n'] == pytest.approx(3.3)
     assert m['force_at_limit_share'] == pytest.approx(0.2, abs=0.002)
@@ -38,7 +39,8 @@ def test_session_metrics_on_series_with_known_answers():
     # The operator meant the tip 4 cm higher all along.
     intent = (t, tip + np.array([0.0, 0.0, 0.04]))
     m = session_metrics((t, tip), (t, target), (t, force), 3.3, intent=intent)
-    assert m['tip_intent_rms_m'] == pytest.approx(0.04) and m['tip_intent_max_m'] == pytest.approx(0.04)
+    assert m['tip_intent_rms_m'] == pytest.approx(0.04)
+    assert m['tip_intent_max_m'] == pytest.approx(0.04)
     # The tip swings through x = -1..1 on y = z = 0: it passes through the first
     # waypoint, comes within 5 cm of the second after it, and 2 m off the third's x = 3.
     waypoints = [('on', (0.5, 0.0, 0.0)), ('near', (0.0, 0.05, 0.0)), ('off', (3.0, 0.0, 0.0))]

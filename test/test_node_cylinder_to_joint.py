@@ -56,7 +56,8 @@ class Probe(Node):
 
 
 def _start(ros, geometry='jd47', **params):
-    overrides = [Parameter('geometry', value=geometry)] + [Parameter(k, value=v) for k, v in params.items()]
+    overrides = [Parameter('geometry', value=geometry)]
+    overrides += [Parameter(k, value=v) for k, v in params.items()]
     node = ros.add(CylinderToJoint(context=ros.context, parameter_overrides=overrides))
     probe = ros.add(Probe(ros.context))
     ros.start()
@@ -77,7 +78,8 @@ def _send_and_wait(node, probe, rows, rng):
         wait_for(lambda: len(probe.joints) >= k - 4, timeout=60)
     ok = wait_for(lambda: len(probe.joints) == len(rows) and len(probe.bucket) == len(rows)
                   and len(probe.pose) == len(rows), timeout=5)
-    assert ok, (len(rows), len(probe.joints), len(probe.bucket), len(probe.pose), node.received, node.dropped, node.last_drop)
+    assert ok, (len(rows), len(probe.joints), len(probe.bucket), len(probe.pose), node.received,
+                node.dropped, node.last_drop)
     return sent
 
 
@@ -103,7 +105,8 @@ def test_outputs_equal_the_core(ros, machine):
         np.testing.assert_allclose([bs.tip_force.x, bs.tip_force.y, bs.tip_force.z],
                                    ref.tip_force, rtol=1e-9, atol=1e-6)
         assert ps.header.frame_id == 'backhoe_base' == js.header.frame_id
-        np.testing.assert_allclose([ps.pose.position.x, ps.pose.position.y, ps.pose.position.z], tip)
+        np.testing.assert_allclose([ps.pose.position.x, ps.pose.position.y, ps.pose.position.z],
+                                   tip)
         q = np.array([ps.pose.orientation.x, ps.pose.orientation.y, ps.pose.orientation.z,
                       ps.pose.orientation.w])
         assert np.linalg.norm(q) == pytest.approx(1.0, abs=1e-12)
@@ -172,14 +175,16 @@ def test_bad_message_is_dropped_and_the_node_goes_on(ros, corrupt, reason):
     corrupt(y, v, f)
     probe.send(2, y, v, f)
     assert wait_for(lambda: node.dropped[reason] == 1)
-    d = wait_for(lambda: next((s for s in reversed(probe.diags) if s.level == DiagnosticStatus.ERROR), None))
+    d = wait_for(lambda: next((s for s in reversed(probe.diags)
+                               if s.level == DiagnosticStatus.ERROR), None))
     assert d is not None and reason in d.message
     values = {kv.key: kv.value for kv in d.values}
     assert values[f'dropped_{reason}'] == '1' and values['last_drop_reason'] == reason
     probe.send(3, good)  # still alive, still right
     assert wait_for(lambda: 3 in probe.joints)
     assert 2 not in probe.joints and 2 not in probe.bucket and 2 not in probe.pose
-    np.testing.assert_allclose(probe.joints[3].position, bk.cylinders_to_joints(geom, good), atol=1e-12)
+    np.testing.assert_allclose(probe.joints[3].position, bk.cylinders_to_joints(geom, good),
+                               atol=1e-12)
     for m in list(probe.joints.values()):
         assert all(map(math.isfinite, [*m.position, *m.velocity, *m.effort]))
 
@@ -214,8 +219,8 @@ def test_stale_and_missing_input_are_reported(ros):
     assert wait_for(lambda: _latest_diag(probe).level == DiagnosticStatus.OK, timeout=60)
     n = len(probe.diags)
     # Stop publishing: STALE within a few timer periods of the timeout.
-    d = wait_for(lambda: next((s for s in probe.diags[n:] if s.level == DiagnosticStatus.STALE), None),
-                 timeout=1.0)
+    d = wait_for(lambda: next((s for s in probe.diags[n:]
+                               if s.level == DiagnosticStatus.STALE), None), timeout=1.0)
     assert d is not None and 'stale' in d.message
 
 
@@ -255,7 +260,8 @@ def test_a_backlog_is_handled_in_one_wake_up(ros, geom):
     """
     import time
 
-    node = ros.add(CylinderToJoint(context=ros.context, parameter_overrides=[Parameter('geometry', value=geom.name)]))
+    node = ros.add(CylinderToJoint(context=ros.context,
+                                   parameter_overrides=[Parameter('geometry', value=geom.name)]))
     probe = Probe(ros.context)  # not spun: it only publishes
     try:
         assert wait_for(probe.connected)
@@ -267,6 +273,7 @@ def test_a_backlog_is_handled_in_one_wake_up(ros, geom):
         while node.received == 0 and time.monotonic() < end:
             ros.executor.spin_once(timeout_sec=0.1)  # timers may come first
         assert node.received == 5 and node.published == 5
-        np.testing.assert_allclose(node.last_pose[1], bk.cylinders_to_joints(geom, ys[-1]), atol=1e-12)
+        np.testing.assert_allclose(node.last_pose[1], bk.cylinders_to_joints(geom, ys[-1]),
+                                   atol=1e-12)
     finally:
         probe.destroy_node()

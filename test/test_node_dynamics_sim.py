@@ -92,7 +92,8 @@ def test_step_command_is_followed_and_a_bad_one_refused(rig):
     target = y0.copy()
     target[4] = y0[4] - 0.1  # bucket
     t0 = sim.sim.t
-    assert op.hold_for(120.0, target, until=lambda: abs(op.states[-1].length[4] - target[4]) < 1e-3)
+    assert op.hold_for(120.0, target,
+                       until=lambda: abs(op.states[-1].length[4] - target[4]) < 1e-3)
     # 0.1 m at the pump-limited 0.21 m/s, then the servo law's approach: about 2 s of the
     # simulator's time (its own clock: a loaded machine slows the wall's, not this).
     assert sim.sim.t - t0 < 5.0

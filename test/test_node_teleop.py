@@ -31,11 +31,13 @@ class Stylus(Node):
         self.estop = self.create_publisher(Bool, ESTOP.root, 10)
         self.state = self.create_publisher(CylinderState, CYLINDER_STATE.root, 10)
         self.cmds, self.forces = [], []
-        self.create_subscription(CylinderCommand, CYLINDER_COMMAND.root,
-                                 lambda m: self.cmds.append((time.monotonic(), np.array(m.length))), 100)
-        self.create_subscription(WrenchStamped, FORCE_FEEDBACK.root,
-                                 lambda m: self.forces.append(np.array([m.wrench.force.x, m.wrench.force.y,
-                                                                        m.wrench.force.z])), 100)
+        self.create_subscription(
+            CylinderCommand, CYLINDER_COMMAND.root,
+            lambda m: self.cmds.append((time.monotonic(), np.array(m.length))), 100)
+        self.create_subscription(
+            WrenchStamped, FORCE_FEEDBACK.root,
+            lambda m: self.forces.append(np.array([m.wrench.force.x, m.wrench.force.y,
+                                                   m.wrench.force.z])), 100)
 
     def send_pose(self, x, y, z, pitch=0.0, frame='haptic_device'):
         m = PoseStamped()
@@ -85,7 +87,8 @@ def test_each_hold_case_holds_within_one_control_period(ros):
         n = len(st.cmds)
         t0 = time.monotonic()
         trigger()
-        ok = wait_for(lambda: len(st.cmds) > n and np.allclose(st.cmds[-1][1], y, atol=1e-12), timeout=60)
+        ok = wait_for(lambda: len(st.cmds) > n and np.allclose(st.cmds[-1][1], y, atol=1e-12),
+                      timeout=60)
         return ok, st.cmds[-1][0] - t0
 
     # E-stop: the very next command holds the measured lengths (and the force is zero).

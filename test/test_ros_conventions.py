@@ -72,7 +72,7 @@ class ParamClient(Node):
         assert wait_for(future.done, timeout=30.0), name
         return future.result()
 
-    def set(self, name, value):
+    def set_parameter(self, name, value):
         response = self.call('set_parameters',
                              parameters=[Parameter(name=name, value=_value(value))])
         return response.results[0]
@@ -104,12 +104,12 @@ def test_teleop_parameters_are_described_and_tunable_while_it_runs(ros):
     assert '[m/s]' in desc['speed_limit'].description
 
     # Good values are taken by the core at once.
-    assert client.set('wall_stiffness', 250.0).successful
+    assert client.set_parameter('wall_stiffness', 250.0).successful
     assert node.core.p.wall_stiffness == 250.0
     limits = [0.1, 0.1, 0.1, 0.1, 0.1]
-    assert client.set('speed_limit', limits).successful
+    assert client.set_parameter('speed_limit', limits).successful
     assert node.core.p.speed_limit.tolist() == limits
-    assert client.set('mode', 'rate').successful and node.core.p.mode == 'rate'
+    assert client.set_parameter('mode', 'rate').successful and node.core.p.mode == 'rate'
 
     # Bad ones are refused with a reason, and change nothing.
     before = node.core.p
@@ -119,7 +119,7 @@ def test_teleop_parameters_are_described_and_tunable_while_it_runs(ros):
                              ('scale', [18.5, 0.0, 18.6, 1.5], 'scale'),
                              ('wall_stiffness', 1e9, ''),
                              ('geometry', 'bobcat435', '')):
-        result = client.set(name, value)
+        result = client.set_parameter(name, value)
         assert not result.successful, (name, value)
         assert why in result.reason, result.reason
         assert node.core.p is before
@@ -135,9 +135,11 @@ def test_simulated_time_is_published_and_followed(ros):
     """
     clock, states, diags = [], [], []
     probe = ros.add(Node('probe', context=ros.context))
-    probe.create_subscription(Clock, CLOCK.name, lambda m: clock.append(m.clock.sec + 1e-9 * m.clock.nanosec), 100)
-    probe.create_subscription(JointState, JOINT_STATES.root,
-                              lambda m: states.append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec), 100)
+    probe.create_subscription(Clock, CLOCK.name,
+                              lambda m: clock.append(m.clock.sec + 1e-9 * m.clock.nanosec), 100)
+    probe.create_subscription(
+        JointState, JOINT_STATES.root,
+        lambda m: states.append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec), 100)
     probe.create_subscription(DiagnosticArray, DIAGNOSTICS.name, lambda m: diags.append(
         (m.status[0].name, m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)), 100)
     ros.start()

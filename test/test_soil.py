@@ -136,8 +136,8 @@ def test_the_terrain_picture_shows_the_cut_and_its_section(dig, tmp_path):
     before = after.copy()
     before[:, 2] = params.soil.ground_height
     x, y = sim.terrain.cell_centres()
-    r, angle, h0, h1 = cut_section(x, y, np.full_like(sim.terrain.heights,
-                                                  params.soil.ground_height), sim.terrain.heights)
+    ground = np.full_like(sim.terrain.heights, params.soil.ground_height)
+    r, angle, h0, h1 = cut_section(x, y, ground, sim.terrain.heights)
     assert abs(angle) < 0.1  # the arm dug at swing 0
     assert np.all(h0 == params.soil.ground_height)
     assert h1.min() == sim.terrain.heights.min()  # through the deepest cell
@@ -449,6 +449,7 @@ def test_a_heap_loads_the_part_of_the_wedge_it_covers():
     h_s = slope * heap_length(slope, width, volume)
     assert width * h_s * h_s / (2 * slope) == pytest.approx(volume, rel=1e-12)
     # The load on the wedge's top, integrated here from the heap's pressure profile.
+
     def load(top):
         x = np.linspace(0.0, 1.0, 2001)[:, None] * np.atleast_1d(top)[None, :]
         q = gamma * np.clip(h_s - slope * x, 0.0, None)
@@ -462,8 +463,8 @@ def test_a_heap_loads_the_part_of_the_wedge_it_covers():
     assert Q[4] == pytest.approx(gamma * volume, rel=1e-12)  # all of the heap
     H, _, beta = cutting_force(c, rho, d, heap=h_s)
     phi, delta = c[S_PHI], c[S_DELTA]
-    ref_beta, ref_H = _least(lambda b: _mckyes_horizontal(b, rho, phi, delta, gamma, width,
-                                                         d, lambda top: load(top)))
+    ref_beta, ref_H = _least(lambda b: _mckyes_horizontal(b, rho, phi, delta, gamma, width, d,
+                                                          lambda top: load(top)))
     fixed_beta, fixed_H = _least(lambda b: _mckyes_horizontal(
         b, rho, phi, delta, gamma, width, d, lambda top: gamma * volume))
     bare_beta = cutting_force(c, rho, d)[2]

@@ -35,7 +35,8 @@ def _same_bytes_but_padding(theirs: bytes, ours: bytes, frame_id: str, n: int) -
     """
     head = 16 + len(frame_id.encode()) + 1  # encapsulation, stamp, string length, string
     tail = len(ours) - 8 * n
-    assert 0 <= tail - head < 8 and (tail - 4) % 8 == 0  # the float64s 8-aligned after the encapsulation
+    # The float64s 8-aligned, counted from the end of the encapsulation.
+    assert 0 <= tail - head < 8 and (tail - 4) % 8 == 0
     assert theirs[:head] == ours[:head]
     assert theirs[tail:len(ours)] == ours[tail:]
 
@@ -66,6 +67,7 @@ def test_big_endian_and_malformed_bytes():
           + struct.pack('>2d', 1.5, -2.0))
     assert read_header_and_doubles(be, 2) == (7, 8, 'f', (1.5, -2.0))
     good = HeaderAndDoubles(7)(1, 2, 'dev', [0.0] * 7)
-    for bad in (good[:-1], good[:10], b'', b'\x00\x07' + good[2:], good[:12] + b'\xff\xff\x00\x00' + good[16:]):
+    for bad in (good[:-1], good[:10], b'', b'\x00\x07' + good[2:],
+                good[:12] + b'\xff\xff\x00\x00' + good[16:]):
         with pytest.raises(ValueError):
             read_header_and_doubles(bad, 7)

@@ -32,7 +32,8 @@ def _state(geom, model, theta, tip_load=np.zeros(3)):
     y = bk.joints_to_cylinders(geom, theta)
     arm = np.asarray(bk.cylinder_moment_arms(geom, y))
     tau = model.gravity(theta) - bk.jacobian(geom, theta)[:3].T @ tip_load
-    f = np.array([tau[0] / (2 * arm[0]), tau[0] / (2 * arm[1]), tau[1] / arm[2], tau[2] / arm[3], tau[3] / arm[4]])
+    f = np.array([tau[0] / (2 * arm[0]), tau[0] / (2 * arm[1]), tau[1] / arm[2], tau[2] / arm[3],
+                  tau[3] / arm[4]])
     return y, f
 
 
@@ -115,7 +116,8 @@ def test_the_hands_tabulated_intent_is_the_cycles_to_a_micrometre(setup):
     rng = np.random.default_rng(3)
     for phase in [-1.0, 0.0, *rng.uniform(0.0, cycle.duration, 300), cycle.duration, 99.0]:
         pos, pitch = position(phase)
-        want_pos, want_pitch = cycle_in_device_space(params, cycle, min(max(phase, 0.0), cycle.duration))
+        want_pos, want_pitch = cycle_in_device_space(params, cycle,
+                                                     min(max(phase, 0.0), cycle.duration))
         assert np.max(np.abs(pos - want_pos)) < 1e-6 and abs(pitch - want_pitch) < 1e-6, phase
 
 
@@ -125,13 +127,14 @@ def test_every_hold_case_holds_the_measured_lengths_with_no_force(setup):
     y, f = _state(geom, model, _rest(geom))
     pose = (np.zeros(3), 0.0)
     t = 10.0
+    live = {'state': (y, f), 'state_time': t}
     cases = {
-        'estop': dict(pose=pose, pose_time=t, enable=True, estop=True, state=(y, f), state_time=t),
-        'deadman released': dict(pose=pose, pose_time=t, enable=False, state=(y, f), state_time=t),
-        'no device pose': dict(pose=None, pose_time=None, enable=True, state=(y, f), state_time=t),
-        'device pose too old': dict(pose=pose, pose_time=t - 0.06, enable=True, state=(y, f), state_time=t),
-        'device pose is NaN': dict(pose=(np.array([0.0, np.nan, 0.0]), 0.0), pose_time=t, enable=True,
-                                   state=(y, f), state_time=t),
+        'estop': {'pose': pose, 'pose_time': t, 'enable': True, 'estop': True, **live},
+        'deadman released': {'pose': pose, 'pose_time': t, 'enable': False, **live},
+        'no device pose': {'pose': None, 'pose_time': None, 'enable': True, **live},
+        'device pose too old': {'pose': pose, 'pose_time': t - 0.06, 'enable': True, **live},
+        'device pose is NaN': {'pose': (np.array([0.0, np.nan, 0.0]), 0.0), 'pose_time': t,
+                               'enable': True, **live},
     }
     for reason, kw in cases.items():
         out = tel.step(t, **kw)
@@ -164,7 +167,8 @@ def test_a_lost_machine_gets_no_commands_and_the_loop_resumes_on_the_next_press(
         assert out.hold == 'cylinder state was lost: press the deadman again'
         np.testing.assert_array_equal(out.length, y2)
     # Released, pressed again: driving, from where the machine is.
-    assert tel.step(t + 3, pose, t + 3, False, state=(y2, f), state_time=t + 3).hold == 'deadman released'
+    assert tel.step(t + 3, pose, t + 3, False, state=(y2, f),
+                    state_time=t + 3).hold == 'deadman released'
     out = tel.step(t + 4, pose, t + 4, True, state=(y2, f), state_time=t + 4)
     assert out.hold is None
     np.testing.assert_allclose(out.length, y2, atol=1e-12)
@@ -174,7 +178,7 @@ def test_a_pose_that_jumps_holds_and_the_machine_does_not_follow(setup):
     geom, params, model = setup
     tel = Teleop(geom, params)
     y, f = _state(geom, model, _rest(geom))
-    state = dict(state=(y, f))
+    state = {'state': (y, f)}
     for k in range(10):  # driving, still
         t = 0.001 * k
         assert tel.step(t, (np.zeros(3), 0.0), t, True, state_time=t, **state).hold is None
@@ -201,7 +205,8 @@ def test_clutch_reanchors_without_a_jump(setup):
     np.testing.assert_allclose(out.length, y, atol=1e-12)  # the first setpoint is where it is
     for k in range(1, 300):  # move the stylus: the setpoints follow
         t += dt
-        out = tel.step(t, (pose + [0.0, 0.0003 * k, 0.0], 0.1), t, True, state=(y, f), state_time=t)
+        out = tel.step(t, (pose + [0.0, 0.0003 * k, 0.0], 0.1), t, True, state=(y, f),
+                       state_time=t)
     assert np.max(np.abs(out.length - y)) > 0.005
     moved = out.length
     t += dt
@@ -306,15 +311,15 @@ def test_digging_force_is_the_soil_not_the_steel(setup):
     # The bucket pushed into the ground, which pushes back up with 8 kN: the stylus is
     # pushed up, by the compressive map of 8 kN.
     tel = Teleop(geom, params)
-    out = tel.step(t, (np.zeros(3), 0.0), t, True,
-                   state=_state(geom, model, theta, tip_load=np.array([0.0, 0.0, 8000.0])), state_time=t)
+    pushed = _state(geom, model, theta, tip_load=np.array([0.0, 0.0, 8000.0]))
+    out = tel.step(t, (np.zeros(3), 0.0), t, True, state=pushed, state_time=t)
     Fc = compression_force(params)
     assert out.wrench[1] == pytest.approx(rendered_magnitude(params, 8000.0, Fc), rel=1e-6)
     assert abs(out.wrench[0]) < 1e-6 and abs(out.wrench[2]) < 1e-6
     # A load far beyond the relief's saturates at the device's force limit.
     tel = Teleop(geom, params)
-    out = tel.step(t, (np.zeros(3), 0.0), t, True,
-                   state=_state(geom, model, theta, tip_load=np.array([-150000.0, 0.0, -150000.0])), state_time=t)
+    crushed = _state(geom, model, theta, tip_load=np.array([-150000.0, 0.0, -150000.0]))
+    out = tel.step(t, (np.zeros(3), 0.0), t, True, state=crushed, state_time=t)
     assert np.linalg.norm(out.wrench) == pytest.approx(params.max_force)
 
 
@@ -409,7 +414,8 @@ def test_the_force_map_is_distinct_up_to_full_scale_and_saturates_only_beyond(se
     # Where the linear map already fits, it is the linear map.
     lin = replace(params, full_scale=params.dig_max / params.digging_scale / 2, soil_dead_band=0.0)
     assert math.isinf(compression_force(lin))
-    assert rendered_magnitude(lin, 1000.0, math.inf) == pytest.approx(1000.0 * params.digging_scale)
+    linear = rendered_magnitude(lin, 1000.0, math.inf)
+    assert linear == pytest.approx(1000.0 * params.digging_scale)
 
 
 def test_rate_mode_moves_the_target_at_the_offset(setup):

@@ -60,7 +60,7 @@ def _drive(tel, y, axes, seconds, enable=True, axes_age=0.0):
 
 
 def _ways(geom, y0, y1):
-    """Return what moved from lengths y0 to y1: swing (rad), tip height and reach (m), phi (rad)."""
+    """Return what moved from lengths y0 to y1: swing (rad), tip height, reach (m), phi (rad)."""
     (q0, q1) = (bk.cylinders_to_joints(geom, y) for y in (y0, y1))
     (p0, a0), (p1, a1) = (bk.forward_kinematics(geom, q) for q in (q0, q1))
     return {'swing': q1[0] - q0[0], 'height': p1[2] - p0[2],

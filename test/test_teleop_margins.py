@@ -49,7 +49,8 @@ def dig(stall_every=None):
         t = k * DT
         y, _, f, _ = sim.readout()
         lengths.append(y)
-        depth = max(depth, params.soil.ground_height - bk.forward_kinematics(geom, sim.theta)[0][2])
+        depth = max(depth,
+                    params.soil.ground_height - bk.forward_kinematics(geom, sim.theta)[0][2])
         pos, pitch = cycle_in_device_space(tp, cycle, min(t, cycle.duration))
         out = teleop.step(t, (pos, float(pitch)), t, True, False, (y, f), t)
         stalled = stall_every is not None and t % stall_every > stall_every - 0.11

@@ -57,7 +57,8 @@ def _its_own(exe: str, line: str) -> bool:
 
 
 @pytest.mark.parametrize('pkg, exe, args', readme_commands(),
-                         ids=[f"{p}-{e}{'-' + '_'.join(a)[:20] if a else ''}" for p, e, a in readme_commands()])
+                         ids=[f"{p}-{e}{'-' + '_'.join(a)[:20] if a else ''}"
+                              for p, e, a in readme_commands()])
 def test_readme_ros2_run_lines_resolve_and_work(pkg, exe, args, workdir):
     """
     What `ros2 run` resolves exists.

@@ -98,7 +98,7 @@ def main() -> int:
     print(f'demo: one digging cycle on the simulated JD 47 through the haptic teleop '
           f'({args.mode} mode), bag {out}, ROS_DOMAIN_ID {args.domain}'
           + (f', through a link of {args.link * 1e3:.0f} ms round trip' if args.link > 0 else ''))
-    quiet = dict(domain_id=args.domain, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    quiet = {'domain_id': args.domain, 'stdout': subprocess.DEVNULL, 'stderr': subprocess.DEVNULL}
     # Through a link, the machine's side of it is MACHINE_SIDE: the two topics that cross.
     # The simulator's ground truth stays in the root, for the figures (nothing of the
     # machine's would carry it).
@@ -135,7 +135,8 @@ def main() -> int:
         obs.listen({TRUTH: JointState, MEASURED: JointState})
         recorded = (CYLINDER_STATE.root, MEASURED)
         if not _wait(lambda: all(obs.heard.values()) and all(
-                any(i.node_name == 'backhoe_record' for i in obs.get_subscriptions_info_by_topic(t))
+                any(i.node_name == 'backhoe_record'
+                    for i in obs.get_subscriptions_info_by_topic(t))
                 for t in recorded), procs, 120, spin):
             print('demo: the nodes did not come up', file=sys.stderr)
             return 1
@@ -165,8 +166,8 @@ def main() -> int:
           f'over {common} readings')
     print('demo: ' + rec_out.strip().replace('\n', '\ndemo: '))
     print(f'demo: exit codes {codes}')
-    r = subprocess.run([sys.executable, '-m', 'backhoe_bag.plot', str(out), '--out', str(args.out)],
-                       capture_output=True, text=True)
+    r = subprocess.run([sys.executable, '-m', 'backhoe_bag.plot', str(out),
+                        '--out', str(args.out)], capture_output=True, text=True)
     print('demo: plots:', ' '.join(Path(x).name for x in r.stdout.split()) or r.stderr.strip())
     m = subprocess.run([sys.executable, '-m', 'backhoe_bag.metrics', str(out), '--json',
                         str(args.out / 'metrics.json')], capture_output=True, text=True)
@@ -174,7 +175,8 @@ def main() -> int:
     if interrupted:
         print('demo: interrupted; every process stopped, the bag is closed')
         return 130
-    ok = all(c == 0 for c in codes.values()) and agree < 1e-6 and r.returncode == 0 and m.returncode == 0
+    ok = all(c == 0
+             for c in codes.values()) and agree < 1e-6 and r.returncode == 0 and m.returncode == 0
     return 0 if ok else 1
 
 
