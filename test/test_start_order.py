@@ -65,8 +65,9 @@ def test_the_cycle_reaches_the_machine_whatever_the_start_order(ros, order, one_
     for k in (1, 3):
         assert np.corrcoef(T[idx, k], G[:, k])[0, 1] > 0.8
     F = np.linalg.norm(np.array(w.force)[:, 1:4], axis=1)
+    limit = load_teleop_params('touch_jd47').max_force
     print(f'{order}: target spans {np.round(np.ptp(G[:, 1:], axis=0), 2)} m, '
-          f'{np.mean(F > 0.99 * 3.3):.0%} of forces at the limit')
-    assert F.max() <= load_teleop_params('touch_jd47').max_force + 1e-9
+          f'{np.mean(F > 0.99 * limit):.0%} of forces at the limit')
+    assert F.max() <= limit + 1e-9
     # Never pinned at the device's limit, as a teleop anchored mid-cycle was.
-    assert np.mean(F > 0.99 * load_teleop_params('touch_jd47').max_force) < 0.5
+    assert np.mean(F > 0.99 * limit) < 0.5
