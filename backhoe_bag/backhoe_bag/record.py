@@ -21,7 +21,7 @@ import time
 
 from backhoe_ros.endpoints import polled, queued
 from backhoe_ros.messages import message_class
-from backhoe_ros.parameters import declare
+from backhoe_ros.parameters import NodeSchema, Param
 from backhoe_ros.qos import offered_qos
 from backhoe_ros.spin import spin_node
 from rclpy.node import Node
@@ -38,26 +38,31 @@ DEPTH = 1000  # messages each topic keeps waiting: a second of a 1 kHz topic
 # the message, at the thousands a second the loop sends, and that CPU is taken from the
 # nodes it records (endpoints.polled).
 POLL_PERIOD = 0.01
+# All read only: they shape the bag, which is opened once, at start.
+SCHEMA = NodeSchema(
+    'backhoe_record', 'backhoe_bag record',
+    "Records the suite's topics to a rosbag2 directory with MCAP storage that a crash "
+    'leaves readable (a SIGKILL loses at most flush_period); each topic with the QoS its '
+    'publishers offer.',
+    parameters=(
+        Param('output', '', 'the bag directory; empty: bags/session_<time>'),
+        Param('topics', [''], 'the topics to record; empty: by regex'),
+        Param('regex', DEFAULT_REGEX, 'the topics to record when no topics are named '
+              '(Python regular expression)'),
+        Param('compression', 'none', 'MCAP chunk compression: none or zstd'),
+        Param('flush_period', 0.5, 'how often the bag is written out', 's', 0.01, 3600.0),
+        Param('split_size', 0, 'size of one MCAP file; 0: no split', 'bytes', 0, 2**62),
+        Param('split_duration', 0.0, 'time of one MCAP file; 0: no split', 's', 0.0, 1e9),
+    ),
+    subscribes_also='what it records: the topics named, or those the regex matches as they '
+                    'appear')
 
 
 class Recorder(Node):
     def __init__(self, **kwargs):
         super().__init__('backhoe_record', **kwargs)
-        # All read-only: they shape the bag, which is opened once, at start.
-        out = declare(self, 'output', '', 'the bag directory; empty: bags/session_<time>',
-                      read_only=True)
-        topics = declare(self, 'topics', [''], 'the topics to record; empty: by regex',
-                         read_only=True)
-        regex = declare(self, 'regex', DEFAULT_REGEX, 'the topics to record when no topics '
-                        'are named (Python regular expression)', read_only=True)
-        compression = declare(self, 'compression', 'none', 'MCAP chunk compression: none '
-                              'or zstd', read_only=True)
-        flush_period = declare(self, 'flush_period', 0.5, 'how often the bag is written out',
-                               's', 0.01, 3600.0, read_only=True)
-        split_size = declare(self, 'split_size', 0, 'size of one MCAP file; 0: no split',
-                             'bytes', 0, 2**62, read_only=True)
-        split_duration = declare(self, 'split_duration', 0.0, 'time of one MCAP file; 0: no '
-                                 'split', 's', 0.0, 1e9, read_only=True)
+        out, topics, regex, compression, flush_period, split_size, split_duration = (
+            SCHEMA.declare(self, p.name) for p in SCHEMA.parameters)
         out = out or str(Path('bags') / datetime.now().strftime('session_%Y%m%d_%H%M%S'))
         self.topics = [t for t in topics if t]
         try:

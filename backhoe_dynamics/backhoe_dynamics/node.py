@@ -28,7 +28,7 @@ from backhoe_ros.endpoints import polled, queued, quiet_publisher
 from backhoe_ros.names import (BUCKET_LOAD, CLOCK, CYLINDER_COMMAND, CYLINDER_STATE, DIAGNOSTICS,
                                RESET_TERRAIN, SIM_BUCKET_STATE, SIM_JOINT_STATES, STATUS_SIM,
                                TERRAIN)
-from backhoe_ros.parameters import declare
+from backhoe_ros.parameters import NodeSchema, Param
 from backhoe_ros.spin import spin_node
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -52,46 +52,64 @@ COARSE = 2
 COMMAND_DEPTH = 10  # commands kept between two ticks: the newest is the one that counts
 
 
+SCHEMA = NodeSchema(
+    'dynamics_sim', 'backhoe_dynamics dynamics_sim',
+    'The machine stand-in: cylinder setpoints in, what the sensors would read out, from '
+    'the Lagrangian model (Pinocchio) with the hydraulics, the soil and the terrain.',
+    parameters=(
+        Param('geometry', 'jd47', 'machine: a shipped geometry name or a .yaml path'),
+        Param('dynamics', '', 'hydraulics and soil file; empty: the one named like the '
+              'geometry'),
+        Param('soil_material', '', f'the soil, one of {soil_names()}; empty: the dynamics '
+              "file's"),
+        Param('initial_joint_angles', [0.0], "initial joint angles; one value: the file's "
+              'rest pose', 'rad'),
+        Param('soil', True, 'soil under the bucket'),
+        Param('physics_rate', 1000.0, 'physics steps a simulated second', 'Hz',
+              10.0, 100000.0),
+        Param('publish_rate', 500.0, 'sensor readings a wall second', 'Hz', 1.0, 10000.0),
+        Param('time_scale', 1.0, 'simulated seconds per wall second', '', 0.01, 100.0),
+        Param('command_timeout', 0.1, 'no command for this long (simulated): valves closed',
+              's', 0.001, 10.0, live=True),
+        *(Param(f'noise_{k}', 0.0, f"standard deviation of the {k} sensors' noise", unit,
+                0.0, high, live=True)
+          for k, unit, high in (('length', 'm', 0.1), ('velocity', 'm/s', 1.0),
+                                ('force', 'N', 1e5))),
+        Param('quantisation_length', 0.0, "the length sensors' resolution (0: none)", 'm',
+              0.0, 0.1, live=True),
+        Param('frame_id', 'backhoe_base', 'frame of the ground truth'),
+        Param('load_rate', 10.0, "rate of the bucket's load", 'Hz', 0.1, 1000.0),
+        Param('terrain_rate', 0.5, 'rate of the terrain cloud', 'Hz', 0.01, 10.0),
+    ),
+    publishes=(CYLINDER_STATE, SIM_JOINT_STATES, SIM_BUCKET_STATE, BUCKET_LOAD, TERRAIN,
+               DIAGNOSTICS, (CLOCK, 'when time_scale is not 1')),
+    subscribes=(CYLINDER_COMMAND,))
+
+
 class DynamicsSim(Node):
     def __init__(self, **kwargs):
         super().__init__('dynamics_sim', **kwargs)
-
-        def fixed(name, default, description, unit='', low=None, high=None):
-            return declare(self, name, default, description, unit, low, high, read_only=True)
-
-        self.geom = bk.load_geometry(fixed('geometry', 'jd47',
-                                           'machine: a shipped geometry name or a .yaml path'))
-        dynamics = fixed('dynamics', '', 'hydraulics and soil file; empty: the one named '
-                         'like the geometry')
-        material = fixed('soil_material', '', f'the soil, one of {soil_names()}; empty: the '
-                         "dynamics file's")
+        fixed = declare = SCHEMA.declare
+        self.geom = bk.load_geometry(fixed(self, 'geometry'))
+        dynamics = fixed(self, 'dynamics')
+        material = fixed(self, 'soil_material')
         self.params = load_dynamics_params(dynamics or self.geom.name, material)
         if self.params.geometry != self.geom.name:
             raise bk.ParameterError(self.params.source, f'is for {self.params.geometry}, not '
                                     f'{self.geom.name}', 'geometry')
-        theta0 = list(fixed('initial_joint_angles', [0.0],
-                            "initial joint angles; one value: the file's rest pose", 'rad'))
+        theta0 = list(fixed(self, 'initial_joint_angles'))
         theta0 = None if len(theta0) == 1 else np.array(theta0, dtype=float)
-        soil = fixed('soil', True, 'soil under the bucket')
+        soil = fixed(self, 'soil')
         self.sim = Simulator(self.geom, self.params, theta0, soil_enabled=bool(soil))
-        self.dt = 1.0 / fixed('physics_rate', 1000.0, 'physics steps a simulated second', 'Hz',
-                              10.0, 100000.0)
-        publish_rate = fixed('publish_rate', 500.0, 'sensor readings a wall second', 'Hz',
-                             1.0, 10000.0)
-        self.time_scale = fixed('time_scale', 1.0, 'simulated seconds per wall second', '',
-                                0.01, 100.0)
-        self.timeout = declare(self, 'command_timeout', 0.1,
-                               'no command for this long (simulated): valves closed', 's',
-                               0.001, 10.0)
-        self.noise = tuple(declare(self, f'noise_{k}', 0.0, f'standard deviation of the {k} '
-                                   "sensors' noise", unit, 0.0, high)
-                           for k, unit, high in (('length', 'm', 0.1), ('velocity', 'm/s', 1.0),
-                                                 ('force', 'N', 1e5)))
-        self.quantum = declare(self, 'quantisation_length', 0.0,
-                               "the length sensors' resolution (0: none)", 'm', 0.0, 0.1)
-        self.frame_id = fixed('frame_id', 'backhoe_base', 'frame of the ground truth')
-        load_rate = fixed('load_rate', 10.0, "rate of the bucket's load", 'Hz', 0.1, 1000.0)
-        terrain_rate = fixed('terrain_rate', 0.5, 'rate of the terrain cloud', 'Hz', 0.01, 10.0)
+        self.dt = 1.0 / fixed(self, 'physics_rate')
+        publish_rate = fixed(self, 'publish_rate')
+        self.time_scale = fixed(self, 'time_scale')
+        self.timeout = declare(self, 'command_timeout')
+        self.noise = tuple(declare(self, f'noise_{k}') for k in ('length', 'velocity', 'force'))
+        self.quantum = declare(self, 'quantisation_length')
+        self.frame_id = fixed(self, 'frame_id')
+        load_rate = fixed(self, 'load_rate')
+        terrain_rate = fixed(self, 'terrain_rate')
         self.add_post_set_parameters_callback(self.on_parameters)
         self.rng = np.random.default_rng()
         self.sim_clock = self.time_scale != 1.0

@@ -20,7 +20,7 @@ from backhoe_ros.diagnostics import diagnostic_array
 from backhoe_ros.endpoints import queued, quiet_publisher
 from backhoe_ros.names import (BUCKET_POSE, BUCKET_STATE, CYLINDER_STATE, DIAGNOSTICS,
                                JOINT_STATES, MARKERS, STATUS_KINEMATICS)
-from backhoe_ros.parameters import declare
+from backhoe_ros.parameters import NodeSchema, Param
 from backhoe_ros.spin import spin_node
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Point, PoseStamped
@@ -34,34 +34,42 @@ from .loader import load_geometry
 from .sensing import arm_state, rotation_to_quaternion, SensorError
 
 REASONS = ('not_finite', 'out_of_stroke', 'swing_disagree', 'internal')
+SCHEMA = NodeSchema(
+    'cylinder_to_joint', 'backhoe_kinematics cylinder_to_joint',
+    'Cylinder sensors -> joint states, the bucket tip and its pose, and the stick figure '
+    "(the report's eqs. 1-16); a bad reading is dropped, counted and reported.",
+    parameters=(
+        Param('geometry', 'jd47', 'machine: a shipped geometry name or a .yaml path'),
+        Param('frame_id', 'backhoe_base', 'frame of the tip pose'),
+        Param('sensor_overrange', None, 'the sensors read this far past a stroke end', 'm',
+              0.0, 0.05, live=True, default_from="the geometry file's"),
+        Param('swing_tolerance', math.radians(2.0),
+              'largest disagreement of the two swing cylinders on theta_1', 'rad', 0.0, 0.5,
+              live=True),
+        Param('stale_timeout', 0.1, 'no reading for this long: STALE on /diagnostics', 's',
+              0.001, 10.0),
+        Param('marker_rate', 10.0, 'rate of the stick-figure markers', 'Hz', 0.0, 100.0),
+        Param('diagnostic_period', 1.0, 'time between periodic diagnostics', 's', 0.01, 60.0),
+        Param('queue_depth', 100, 'readings buffered if the node falls behind', '', 1, 10000),
+    ),
+    publishes=(JOINT_STATES, BUCKET_STATE, BUCKET_POSE, MARKERS, DIAGNOSTICS),
+    subscribes=(CYLINDER_STATE,))
 RECENT_DROP_S = 1.0  # a drop keeps the status at ERROR this long
 
 
 class CylinderToJoint(Node):
     def __init__(self, **kwargs):
         super().__init__('cylinder_to_joint', **kwargs)
-        self.geom = load_geometry(declare(
-            self, 'geometry', 'jd47', 'machine: a shipped geometry name or a .yaml path',
-            read_only=True))
-        self.frame_id = declare(self, 'frame_id', 'backhoe_base', 'frame of the tip pose',
-                                read_only=True)
-        self.sensor_overrange = declare(
-            self, 'sensor_overrange', float(self.geom.cylinders.sensor_overrange),
-            'the sensors read this far past a stroke end (default: the geometry file)',
-            'm', 0.0, 0.05)
-        self.swing_tolerance = declare(
-            self, 'swing_tolerance', math.radians(2.0),
-            'largest disagreement of the two swing cylinders on theta_1', 'rad', 0.0, 0.5)
-        self.stale_timeout = declare(self, 'stale_timeout', 0.1,
-                                     'no reading for this long: STALE on /diagnostics', 's',
-                                     0.001, 10.0, read_only=True)
-        marker_rate = declare(self, 'marker_rate', 10.0, 'rate of the stick-figure markers',
-                              'Hz', 0.0, 100.0, read_only=True)
-        diag_period = declare(self, 'diagnostic_period', 1.0,
-                              'time between periodic diagnostics', 's', 0.01, 60.0,
-                              read_only=True)
-        depth = declare(self, 'queue_depth', 100, 'readings buffered if the node falls behind',
-                        '', 1, 10000, read_only=True)
+        declare = SCHEMA.declare
+        self.geom = load_geometry(declare(self, 'geometry'))
+        self.frame_id = declare(self, 'frame_id')
+        self.sensor_overrange = declare(self, 'sensor_overrange',
+                                        float(self.geom.cylinders.sensor_overrange))
+        self.swing_tolerance = declare(self, 'swing_tolerance')
+        self.stale_timeout = declare(self, 'stale_timeout')
+        marker_rate = declare(self, 'marker_rate')
+        diag_period = declare(self, 'diagnostic_period')
+        depth = declare(self, 'queue_depth')
         self.add_post_set_parameters_callback(self.on_parameters)
 
         self.pub_joints = quiet_publisher(self, JointState, JOINT_STATES.name, depth)

@@ -1,5 +1,105 @@
-"""Parameters declared with their descriptors: description, unit, range."""
+"""
+Each node's schema: its parameters (one entry each), the topics it publishes and hears.
+
+A node declares its ROS parameters from its :class:`NodeSchema`, with their descriptors
+(description, unit, range, read only unless live); the package reference pages in
+docs/reference are generated from the same schemas (``python3 tools/reference.py``), and
+a test fails when they differ.  ROS-free but for :func:`declare`, which imports
+rcl_interfaces when called.
+"""
 from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Param:
+    """
+    One parameter of a node.
+
+    default: its value when none is given (None: the node computes it, from what
+    ``default_from`` says); low and high: a number's range (both or neither); live: it
+    may be changed while the node runs (else read only).
+    """
+
+    name: str
+    default: object
+    description: str
+    unit: str = ''
+    low: float | None = None
+    high: float | None = None
+    live: bool = False
+    default_from: str = ''
+
+
+@dataclass(frozen=True)
+class NodeSchema:
+    """A node: its name, what ``ros2 run`` starts it with, its parameters and topics."""
+
+    name: str
+    run: str  # 'package executable'
+    summary: str
+    parameters: tuple = ()
+    # backhoe_ros.names.Topic, relative to the node's namespace, or (Topic, 'when ...')
+    # for one it has only when a parameter says so.
+    publishes: tuple = ()
+    subscribes: tuple = ()
+    subscribes_also: str = ''  # what else it subscribes, in words: a recorder's topics
+
+    def __getitem__(self, name: str) -> Param:
+        """Return the parameter of that name; KeyError if the node has none."""
+        for p in self.parameters:
+            if p.name == name:
+                return p
+        raise KeyError(f'{self.name} has no parameter {name!r}')
+
+    def declare(self, node, name: str, default=None):
+        """Declare the parameter name on node (its default, or the one given); its value."""
+        p = self[name]
+        value = p.default if default is None else default
+        if value is None:
+            raise ValueError(f'{self.name}.{name}: its default is computed ({p.default_from})')
+        return declare(node, p.name, value, p.description, p.unit, p.low, p.high,
+                       read_only=not p.live)
+
+    def markdown(self) -> str:
+        """Return the node's reference section: how to run it, its topics, its parameters."""
+        rows = [f'### `{self.name}`', '', self.summary, '', f'`ros2 run {self.run}`', '']
+        for title, lines in (('Publishes', _topic_lines(self.publishes)),
+                             ('Subscribes', _topic_lines(self.subscribes, self.subscribes_also))):
+            if lines:
+                rows += [f'{title}:', '', *lines, '']
+        if self.parameters:
+            rows += ['| parameter | default | unit | range | set while running | description |',
+                     '|---|---|---|---|---|---|']
+            for p in self.parameters:
+                default = f'`{_shown(p.default)}`' if p.default is not None else p.default_from
+                span = '' if p.low is None else f'{_shown(p.low)} .. {_shown(p.high)}'
+                rows.append(f'| `{p.name}` | {default} | {p.unit} | {span} | '
+                            f"{'yes' if p.live else 'no'} | {p.description} |")
+            rows.append('')
+        return '\n'.join(rows)
+
+
+def _topic_lines(topics, also: str = '') -> list:
+    """Return a Markdown list item for each topic (Topic, or (Topic, when)), and for also."""
+    lines = []
+    for t in topics:
+        t, when = (t, '') if hasattr(t, 'msg_type') else t
+        lines.append(f'- `{t.name}` ({t.msg_type})' + (f', {when}' if when else ''))
+    return lines + ([f'- {also}'] if also else [])
+
+
+def _shown(value) -> str:
+    """Return a value as ``ros2 param`` writes it (true, 0.5, 'text', [1.0, 2.0])."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(_shown(v) for v in value) + ']'
+    if isinstance(value, float):
+        text = f'{value:.6g}'
+        return text if any(c in text for c in '.en') else text + '.0'
+    return repr(value) if isinstance(value, str) else str(value)
 
 
 def declare(node, name: str, default, description: str, unit: str = '', low=None, high=None,

@@ -23,7 +23,7 @@ from backhoe_ros.endpoints import quiet_publisher
 from backhoe_ros.messages import message_class
 from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, DIAGNOSTICS, in_namespace,
                                MACHINE_SIDE, STATUS_LINK)
-from backhoe_ros.parameters import declare
+from backhoe_ros.parameters import NodeSchema, Param
 from backhoe_ros.qos import offered_qos
 from backhoe_ros.spin import spin_node
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -43,6 +43,25 @@ SETTINGS = {  # LinkSettings field: (description, unit); the ranges are link.RAN
     'connected': ('false: the link is down, everything is lost', ''),
 }
 DEPTH = 100  # messages each topic keeps on either side of the link
+SCHEMA = NodeSchema(
+    'backhoe_link', 'backhoe_teleop link',
+    "A network link between the machine's side and the operator's on one computer: it "
+    "carries each direction's topics from one namespace to the other with a one-way "
+    'delay, a jitter and a loss, never reordering and never changing a stamp.',
+    parameters=(
+        Param('machine_namespace', MACHINE_SIDE, "the machine side's namespace"),
+        Param('operator_namespace', '', "the operator side's namespace (empty: the root)"),
+        Param('seed', -1, 'the random draws of loss and jitter; -1: new each run', '',
+              -1, 2**31 - 1),
+        *(p for name, (topics, _, _) in DIRECTIONS.items() for p in (
+            Param(f'{name}.topics', topics, f'the topics carried {name}'),
+            *(Param(f'{name}.{k}', getattr(LinkSettings(), k), f'{name}: {desc}', unit,
+                    *RANGES.get(k, ()), live=True)
+              for k, (desc, unit) in SETTINGS.items())))),
+    publishes=(DIAGNOSTICS, (CYLINDER_STATE, 'in operator_namespace, from the machine'),
+               (CYLINDER_COMMAND, 'in machine_namespace, from the operator')),
+    subscribes=((CYLINDER_STATE, 'in machine_namespace'),
+                (CYLINDER_COMMAND, 'in operator_namespace')))
 
 
 class Direction:
@@ -127,21 +146,14 @@ class Direction:
 class Link(Node):
     def __init__(self, **kwargs):
         super().__init__('backhoe_link', **kwargs)
-        spaces = {
-            'machine': declare(self, 'machine_namespace', MACHINE_SIDE, "the machine side's "
-                               'namespace', read_only=True),
-            'operator': declare(self, 'operator_namespace', '', "the operator side's "
-                                'namespace (empty: the root)', read_only=True),
-        }
-        seed = declare(self, 'seed', -1, 'the random draws of loss and jitter; -1: new each '
-                       'run', '', -1, 2**31 - 1, read_only=True)
+        declare = SCHEMA.declare
+        spaces = {'machine': declare(self, 'machine_namespace'),
+                  'operator': declare(self, 'operator_namespace')}
+        seed = declare(self, 'seed')
         self.directions = {}
-        for name, (topics, source, sink) in DIRECTIONS.items():
-            topics = declare(self, f'{name}.topics', topics, f'the topics carried {name}',
-                             read_only=True)
-            values = {k: declare(self, f'{name}.{k}', getattr(LinkSettings(), k),
-                                 f'{name}: {desc}', unit, *RANGES.get(k, ()))
-                      for k, (desc, unit) in SETTINGS.items()}
+        for name, (_, source, sink) in DIRECTIONS.items():
+            topics = declare(self, f'{name}.topics')
+            values = {k: declare(self, f'{name}.{k}') for k in SETTINGS}
             try:
                 settings = LinkSettings(**values).checked()
             except LinkError as exc:

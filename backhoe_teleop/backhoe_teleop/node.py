@@ -45,7 +45,7 @@ from backhoe_ros.endpoints import queued, quiet_publisher
 from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, DIAGNOSTICS, ESTOP,
                                FORCE_FEEDBACK, GRADE, HAPTIC_ENABLE, HAPTIC_POSE, JOY,
                                JOY_FEEDBACK, STATUS_TELEOP, TELEOP_TARGET)
-from backhoe_ros.parameters import declare
+from backhoe_ros.parameters import NodeSchema, Param
 from backhoe_ros.spin import spin_node
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Point, PoseStamped, WrenchStamped
@@ -63,27 +63,63 @@ from .holds import reading_time
 from .mapping import AXES, stylus_pitch, target_to_pose, to_device, to_driver
 from .params import load_teleop_params, MODES
 
-# The tunables: ROS parameter -> (TeleopParams field, description, unit, range).
-TUNABLES = {
-    'mode': ('mode', f'mapping mode, one of {list(MODES)}', '', None),
-    'scale': ('scale', f'machine units per device unit, axes {list(AXES)}',
-              'rad/m, m/m, m/m, rad/rad', None),
-    'digging_scale': ('digging_scale', 'force at the stylus per force at the bucket tip',
-                      'N/N', (0.0, 1.0)),
-    'wall_stiffness': ('wall_stiffness', 'stiffness of the workspace walls at the stylus',
-                       'N/m', (0.0, 5000.0)),
-    'wall_damping': ('wall_damping', 'damping of the workspace walls at the stylus', 'N s/m',
-                     (0.0, 100.0)),
-    'speed_limit': ('speed_limit', 'setpoint speed limit per cylinder', 'm/s', None),
-    'lever_pattern': ('lever_pattern', "levers mode: the gamepad's pattern, iso, sae or a "
-                      '.yaml path', '', None),
-    'grade.enabled': ('grade_enabled', 'hold the tip above the design grade (grade control)',
-                      '', None),
-    'grade.height': ('grade_height', "the design grade's height at the swing axis, base frame",
-                     'm', (-5.0, 5.0)),
-    'grade.slope': ('grade_slope', "the design grade's rise along the reach", 'rad',
-                    (-MAX_SLOPE, MAX_SLOPE)),
-}
+# The tunables: ROS parameter -> the TeleopParams field it sets (and the file's key,
+# which gives its default).
+TUNABLES = {'mode': ('mode', 'mapping.mode'), 'scale': ('scale', 'mapping.scale'),
+            'digging_scale': ('digging_scale', 'force.digging_scale'),
+            'wall_stiffness': ('wall_stiffness', 'force.wall_stiffness'),
+            'wall_damping': ('wall_damping', 'force.wall_damping'),
+            'speed_limit': ('speed_limit', 'setpoints.speed_limit'),
+            'lever_pattern': ('lever_pattern', 'levers.pattern'),
+            'grade.enabled': ('grade_enabled', 'grade.enabled'),
+            'grade.height': ('grade_height', 'grade.height'),
+            'grade.slope': ('grade_slope', 'grade.slope')}
+
+
+def _tunable(name, description, unit='', low=None, high=None) -> Param:
+    return Param(name, None, description, unit, low, high, live=True,
+                 default_from=f"the teleop file's `{TUNABLES[name][1]}`")
+
+
+SCHEMA = NodeSchema(
+    'teleop', 'backhoe_teleop teleop',
+    "The haptic device's pose -> the reverse displacement analysis -> cylinder setpoints "
+    "within the machine's limits, and the force back to the device: the soil's, the "
+    "machine's lag, the walls and a design grade, under a passivity controller.  It holds "
+    'the machine on every fault (the estop, the deadman, stale or bad input).',
+    parameters=(
+        Param('geometry', 'jd47', 'machine: a shipped geometry name or a .yaml path'),
+        Param('teleop', 'touch_jd47', 'teleop parameter file: shipped name or .yaml path'),
+        Param('target_rate', 100.0, 'rate of backhoe/teleop/target (<= 0: every pose)', 'Hz',
+              -1.0, 10000.0),
+        _tunable('mode', f'mapping mode, one of {list(MODES)}'),
+        _tunable('scale', f'machine units per device unit, axes {list(AXES)}',
+                 'rad/m, m/m, m/m, rad/rad'),
+        _tunable('digging_scale', 'force at the stylus per force at the bucket tip', 'N/N',
+                 0.0, 1.0),
+        _tunable('wall_stiffness', 'stiffness of the workspace walls at the stylus', 'N/m',
+                 0.0, 5000.0),
+        _tunable('wall_damping', 'damping of the workspace walls at the stylus', 'N s/m',
+                 0.0, 100.0),
+        _tunable('speed_limit', 'setpoint speed limit per cylinder', 'm/s'),
+        _tunable('lever_pattern', "levers mode: the gamepad's pattern, iso, sae or a .yaml "
+                 'path'),
+        _tunable('grade.enabled', 'hold the tip above the design grade (grade control)'),
+        _tunable('grade.height', "the design grade's height at the swing axis, base frame", 'm',
+                 -5.0, 5.0),
+        _tunable('grade.slope', "the design grade's rise along the reach", 'rad',
+                 -MAX_SLOPE, MAX_SLOPE),
+        Param('device_frame', 'haptic_device', 'frame of the stylus poses; a pose in another '
+              'is refused (the machine holds)'),
+        Param('deadman_topic', HAPTIC_ENABLE.name, 'the deadman: a std_msgs/Bool, or a '
+              f'sensor_msgs/Joy with deadman_button >= 0 or on {JOY.name}'),
+        Param('deadman_button', -1, 'button of the Joy deadman (-1: the deadman is a Bool, on '
+              f"{JOY.name} the lever pattern's button)", '', -1, 127),
+    ),
+    publishes=(CYLINDER_COMMAND, FORCE_FEEDBACK, TELEOP_TARGET, GRADE, DIAGNOSTICS,
+               (JOY_FEEDBACK, 'in levers mode: the rumble')),
+    subscribes=(HAPTIC_POSE, (HAPTIC_ENABLE, 'the deadman, as deadman_topic says'), ESTOP,
+                CYLINDER_STATE, (JOY, 'in levers mode, or as the deadman')))
 
 
 GRADE_REACH = (0.8, 3.2)  # m from the swing axis: the band of the grade drawn (the arm's reach)
@@ -96,22 +132,17 @@ class TeleopNode(Node):
         # wait at 1 kHz.  (A pose stream with incompatible QoS still shows: the teleop
         # holds, "no device pose" on /diagnostics, and its publisher warns.)
         super().__init__('teleop', **kwargs)
-        self.geom = bk.load_geometry(declare(
-            self, 'geometry', 'jd47', 'machine: a shipped geometry name or a .yaml path',
-            read_only=True))
-        params = load_teleop_params(declare(
-            self, 'teleop', 'touch_jd47', 'teleop parameter file: shipped name or .yaml path',
-            read_only=True))
+        declare = SCHEMA.declare
+        self.geom = bk.load_geometry(declare(self, 'geometry'))
+        params = load_teleop_params(declare(self, 'teleop'))
         # The target is for plots: 100 Hz draws it, and every publish costs the 1 kHz
         # loop.  <= 0: with every pose.
-        rate = declare(self, 'target_rate', 100.0, 'rate of backhoe/teleop/target (<= 0: every '
-                       'pose)', 'Hz', -1.0, 10000.0, read_only=True)
+        rate = declare(self, 'target_rate')
         values = {}
-        for name, (field, text, unit, bounds) in TUNABLES.items():
+        for name, (field, _) in TUNABLES.items():
             default = getattr(params, field)
             default = default.tolist() if isinstance(default, np.ndarray) else default
-            values[name] = declare(self, name, default, text, unit,
-                                   *(bounds if bounds else (None, None)))
+            values[name] = declare(self, name, default)
         self.params = self.tuned(params, values)
         self.target_period = 1.0 / rate if rate > 0 else 0.0
         self.last_target_time = -math.inf
@@ -122,16 +153,10 @@ class TeleopNode(Node):
         self.enable = False
         self.estop = False
         self.state = self.state_time = None
-        self.device_frame = declare(
-            self, 'device_frame', 'haptic_device', 'frame of the stylus poses; a pose in '
-            'another is refused (the machine holds)', read_only=True)
+        self.device_frame = declare(self, 'device_frame')
         self.refused_frame = None  # the frame of the last pose, if it was refused
-        self.deadman_topic = declare(
-            self, 'deadman_topic', HAPTIC_ENABLE.name, 'the deadman: a std_msgs/Bool, or a '
-            f'sensor_msgs/Joy with deadman_button >= 0 or on {JOY.name}', read_only=True)
-        self.deadman_button = declare(self, 'deadman_button', -1, 'button of the Joy deadman '
-                                      f'(-1: the deadman is a Bool, on {JOY.name} the lever '
-                                      "pattern's button)", '', -1, 127, read_only=True)
+        self.deadman_topic = declare(self, 'deadman_topic')
+        self.deadman_button = declare(self, 'deadman_button')
         self.sticks = self.sticks_time = None  # levers mode: the last Joy's axes, when
         self.last_rumble = -math.inf
         self.last_hold = 'starting'

@@ -39,7 +39,7 @@ from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_ros.endpoints import polled, queued
 from backhoe_ros.names import (BUCKET_STATE, FORCE_FEEDBACK, HAPTIC_ENABLE, HAPTIC_POSE,
                                OPERATOR_INTENT, TELEOP_TARGET)
-from backhoe_ros.parameters import declare
+from backhoe_ros.parameters import NodeSchema, Param
 from backhoe_ros.spin import spin_node
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 import numpy as np
@@ -53,34 +53,53 @@ from .params import load_teleop_params, STYLUS_MODES
 
 SUBSTEP = 1e-3  # s: the hand and stylus are integrated at 1 kHz whatever the timer does
 DEPTH = 100  # messages of a topic taken between two ticks at most: 0.1 s of forces at 1 kHz
+SCHEMA = NodeSchema(
+    'haptic_player', 'backhoe_teleop haptic_player',
+    "A stand-in for the stylus and the hand on it: plays the report's digging cycle as "
+    'stylus poses with the deadman pressed, feeling the force fed back through a simulated '
+    "hand (operator:='' plays it open loop); in rate or hybrid mode it watches the bucket.",
+    parameters=(
+        Param('teleop', 'touch_jd47', 'teleop parameter file the mapping is taken from'),
+        Param('rate', 1000.0, 'rate of the stylus poses', 'Hz', 1.0, 10000.0),
+        Param('start_delay', 1.0, 'start pose, enabled, before the cycle', 's', 0.0, 60.0),
+        Param('linger', 1.0, 'end pose before the deadman is released', 's', 0.0, 60.0),
+        Param('loop', False, 'play the cycle again and again'),
+        Param('frame_id', 'haptic_device', 'frame of the stylus poses'),
+        Param('wait_for', 'teleop', "node that must subscribe the stylus first ('' for "
+              'nobody)'),
+        Param('wait_timeout', 300.0, 'longest wait for the teleop to engage, then exit 1', 's',
+              0.0, 3600.0),
+        Param('operator', 'operator_touch', 'operator parameter file: the loop is closed '
+              "through a simulated hand ('' plays the cycle open loop)"),
+        Param('mode', '', "the teleop's mapping mode the operator plays in, "
+              f"{', '.join(STYLUS_MODES)} ('' for the teleop file's)"),
+        Param('force_delay', -1.0, "the teleop's force to the device's motor (< 0: the "
+              "operator file's device.force_delay)", 's', -1.0, 1.0),
+    ),
+    publishes=(HAPTIC_POSE, HAPTIC_ENABLE, OPERATOR_INTENT),
+    subscribes=(TELEOP_TARGET, (FORCE_FEEDBACK, 'with an operator'),
+                (BUCKET_STATE, 'in rate and hybrid mode')))
 
 
 class HapticPlayer(Node):
     def __init__(self, **kwargs):
         super().__init__('haptic_player', **kwargs)
 
-        def fixed(name, default, description, unit='', low=None, high=None):
-            return declare(self, name, default, description, unit, low, high, read_only=True)
+        def fixed(name):
+            return SCHEMA.declare(self, name)
 
-        self.params = load_teleop_params(fixed('teleop', 'touch_jd47',
-                                               'teleop parameter file the mapping is taken from'))
-        rate = fixed('rate', 1000.0, 'rate of the stylus poses', 'Hz', 1.0, 10000.0)
-        self.delay = fixed('start_delay', 1.0, 'start pose, enabled, before the cycle', 's',
-                           0.0, 60.0)
-        self.linger = fixed('linger', 1.0, 'end pose before the deadman is released', 's',
-                            0.0, 60.0)
-        self.loop = fixed('loop', False, 'play the cycle again and again')
-        self.frame_id = fixed('frame_id', 'haptic_device', 'frame of the stylus poses')
-        self.wait_for = fixed('wait_for', 'teleop', 'node that must subscribe the stylus first '
-                              "('' for nobody)")
-        self.wait_timeout = fixed('wait_timeout', 300.0, 'longest wait for the teleop to engage, '
-                                  'then exit 1', 's', 0.0, 3600.0)
+        self.params = load_teleop_params(fixed('teleop'))
+        rate = fixed('rate')
+        self.delay = fixed('start_delay')
+        self.linger = fixed('linger')
+        self.loop = fixed('loop')
+        self.frame_id = fixed('frame_id')
+        self.wait_for = fixed('wait_for')
+        self.wait_timeout = fixed('wait_timeout')
         self.axes = self.params.device_axes.tolist()  # published in the driver's axes
         self.cycle = digging_cycle()
-        operator = fixed('operator', 'operator_touch', 'operator parameter file: the loop is '
-                         "closed through a simulated hand ('' plays the cycle open loop)")
-        mode = fixed('mode', '', "the teleop's mapping mode the operator plays in, "
-                     f"{', '.join(STYLUS_MODES)} ('' for the teleop file's)") or self.params.mode
+        operator = fixed('operator')
+        mode = fixed('mode') or self.params.mode
         if mode not in STYLUS_MODES:
             raise ValueError(f'mode {mode!r}: one of {list(STYLUS_MODES)} (a hand on a stylus)')
         if mode != 'position' and not operator:
@@ -92,8 +111,7 @@ class HapticPlayer(Node):
         self.polled = polled()
         self.sub_bucket = self.sub_force = None
         self.intent = PositionIntent(self.params, self.cycle)  # the cycle's stylus poses
-        delay = fixed('force_delay', -1.0, "the teleop's force to the device's motor (< 0: the "
-                      "operator file's device.force_delay)", 's', -1.0, 1.0)
+        delay = fixed('force_delay')
         if operator:
             op = load_operator_params(operator)
             if delay >= 0:
