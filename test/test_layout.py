@@ -186,3 +186,58 @@ def test_each_topic_is_named_once_and_its_type_exists():
              for k, line in enumerate(path.read_text().splitlines(), start=1)
              if literal.search(line.split('#')[0])]
     assert not found, '\n'.join(found)
+
+
+def test_the_reference_pages_are_the_nodes_schemas():
+    """Each docs/reference page is what tools/reference.py makes of the nodes' schemas."""
+    import reference
+
+    stale = [package for package in reference.NODES
+             if (reference.PAGES / f'{package}.md').read_text() != reference.page(package)]
+    assert not stale, f'{stale}: run python3 tools/reference.py'
+
+
+def test_each_node_has_the_topics_and_parameters_its_schema_lists(ros, tmp_path):
+    """
+    Each node, built with its defaults, has its schema's topics and parameters.
+
+    Those the schema gives with a condition ('in levers mode') it may have or not.
+    """
+    import importlib
+
+    from rclpy.parameter import Parameter
+    import reference
+
+    # The recorder's bag goes to the test's folder, not the repository's bags/.
+    given = {'backhoe_record': [Parameter('output', value=str(tmp_path / 'bag'))]}
+    nodes = []
+    for package, modules in reference.NODES.items():
+        for name in modules:
+            module = importlib.import_module(name)
+            cls = next(c for c in vars(module).values() if isinstance(c, type)
+                       and getattr(c, '__module__', '') == name and hasattr(c, 'get_name')
+                       and c.__name__ != 'Direction')
+            overrides = given.get(module.SCHEMA.name, [])
+            nodes.append((module.SCHEMA, ros.add(cls(context=ros.context,
+                                                     parameter_overrides=overrides))))
+    ros.start()
+    own = {'/rosout', '/parameter_events'}
+
+    def endpoints(node, kind):
+        query = getattr(node, f'get_{kind}_names_and_types_by_node')
+        return {n for n, _ in query(node.get_name(), node.get_namespace())} - own
+
+    for schema, node in nodes:
+        for kind, listed in (('publisher', schema.publishes),
+                             ('subscriber', schema.subscribes)):
+            need = {t.root for t in listed if hasattr(t, 'msg_type')}
+            maybe = {t[0].name for t in listed if not hasattr(t, 'msg_type')}
+            assert wait_for(lambda: need <= endpoints(node, kind), timeout=30.0), \
+                (schema.name, kind, need - endpoints(node, kind))
+            extra = {n for n in endpoints(node, kind) - need
+                     if not any(n.endswith('/' + m) for m in maybe)}
+            assert not extra or (kind == 'subscriber' and schema.subscribes_also), \
+                (schema.name, kind, extra)
+        rclpy_own = {'use_sim_time', 'start_type_description_service'}
+        declared = set(node.list_parameters([], 0).names) - rclpy_own
+        assert declared == {p.name for p in schema.parameters}, schema.name
