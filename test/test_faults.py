@@ -195,7 +195,8 @@ def test_teleop_killed_mid_dig_the_arm_holds(ros):
 def test_teleop_stopped_mid_dig_a_new_teleop_ramps_from_the_held_arm(ros, tmp_path):
     # Stopped as an operator stops it (Ctrl-C), not killed: a participant killed with
     # SIGKILL can leave Fast DDS's shared-memory ports so that a process started after it
-    # never hears one of the others (eProsima/Fast-DDS#5469; README, "After a crash").
+    # never hears one of the others (eProsima/Fast-DDS#5469; docs/teleoperation.md, "After
+    # a crash").
     with _loop(ros, 'dynamics_sim', 'cylinder_to_joint', 'teleop', 'haptic_player') as (b, procs):
         _mid_dig(b)
         d = len(b.diag)

@@ -241,3 +241,15 @@ def test_each_node_has_the_topics_and_parameters_its_schema_lists(ros, tmp_path)
         rclpy_own = {'use_sim_time', 'start_type_description_service'}
         declared = set(node.list_parameters([], 0).names) - rclpy_own
         assert declared == {p.name for p in schema.parameters}, schema.name
+
+
+def test_the_readme_and_the_docs_link_to_files_that_exist():
+    """Every relative link and picture of README.md and docs/ names a file of the repository."""
+    pages = [ROOT / 'README.md', *sorted((ROOT / 'docs').rglob('*.md'))]
+    broken = []
+    for page in pages:
+        for target in re.findall(r'\]\(([^)\s]+)\)', page.read_text()):
+            path = target.split('#')[0]
+            if path and '://' not in path and not (page.parent / path).exists():
+                broken.append(f'{page.relative_to(ROOT)}: {target}')
+    assert len(pages) > 5 and not broken, broken

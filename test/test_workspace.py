@@ -21,16 +21,20 @@ TOOLS = {'info', 'plot', 'reindex', 'metrics'}
 
 def readme_commands():
     """
-    Every `ros2 run PKG EXE ARGS...` line of the README for this suite's packages.
+    Every `ros2 run PKG EXE ARGS...` line of the README and the guides in docs/, once.
 
-    As written (the lab PC's robot_state_publisher is not on these machines).
+    For this suite's packages, as written (the lab PC's robot_state_publisher is not on
+    these machines).
     """
     found = []
-    for line in (ROOT / 'README.md').read_text().splitlines():
-        m = re.match(r'\s*ros2 run (backhoe_\w+) (\w+)(.*)$', line)
-        if m:
-            args = m.group(3).split('#')[0].replace('&', ' ').split()
-            found.append((m.group(1), m.group(2), tuple(args)))
+    for page in (ROOT / 'README.md', *sorted((ROOT / 'docs').glob('*.md'))):
+        for line in page.read_text().splitlines():
+            m = re.match(r'\s*ros2 run (backhoe_\w+) (\w+)(.*)$', line)
+            if m:
+                args = m.group(3).split('#')[0].replace('&', ' ').split()
+                command = (m.group(1), m.group(2), tuple(args))
+                if command not in found:
+                    found.append(command)
     assert found, 'the README names no `ros2 run` executable'
     return found
 
