@@ -690,3 +690,22 @@ def test_a_moving_machine_stops_on_the_grade_when_the_operator_pushes_8_cm_below
           f'{-below[-1000:].max() * 1e3:.1f} to {-below[-1000:].min() * 1e3:.1f} mm above it')
     assert below.max() <= 0.01
     assert np.all(np.abs(below[-1000:]) <= 0.01)  # it rests on it
+
+
+def test_the_teleop_file_has_the_schemas_keys_and_no_other():
+    """Every key of the shipped teleop file is one of params.KEYS, and each of those is in it."""
+    from backhoe_kinematics.parameters import params_path
+    from backhoe_teleop.params import KEYS
+    import yaml
+
+    def leaves(node, prefix=''):
+        if isinstance(node, dict):
+            for k, v in node.items():
+                yield from leaves(v, f'{prefix}{k}.')
+        else:
+            yield prefix[:-1]
+
+    raw = yaml.safe_load(params_path('touch_jd47', 'backhoe_teleop').read_text())
+    grouped = {k.key for k in KEYS if k.kind in ('axes', 'per_axis')}
+    found = {next((g for g in grouped if leaf.startswith(g + '.')), leaf) for leaf in leaves(raw)}
+    assert found == {k.key for k in KEYS}, found ^ {k.key for k in KEYS}

@@ -38,7 +38,7 @@ import time
 
 from backhoe_interfaces.msg import BucketState, CylinderCommand, CylinderState
 import backhoe_kinematics as bk
-from backhoe_kinematics.grade import DesignGrade, MAX_SLOPE
+from backhoe_kinematics.grade import DesignGrade
 from backhoe_ros.cdr import HeaderAndDoubles, read_header_and_doubles
 from backhoe_ros.diagnostics import diagnostic_array
 from backhoe_ros.endpoints import queued, quiet_publisher
@@ -60,25 +60,25 @@ from visualization_msgs.msg import Marker
 
 from .core import Teleop
 from .holds import reading_time
-from .mapping import AXES, stylus_pitch, target_to_pose, to_device, to_driver
-from .params import load_teleop_params, MODES
+from .mapping import stylus_pitch, target_to_pose, to_device, to_driver
+from .params import KEY, load_teleop_params
 
-# The tunables: ROS parameter -> the TeleopParams field it sets (and the file's key,
-# which gives its default).
-TUNABLES = {'mode': ('mode', 'mapping.mode'), 'scale': ('scale', 'mapping.scale'),
-            'digging_scale': ('digging_scale', 'force.digging_scale'),
-            'wall_stiffness': ('wall_stiffness', 'force.wall_stiffness'),
-            'wall_damping': ('wall_damping', 'force.wall_damping'),
-            'speed_limit': ('speed_limit', 'setpoints.speed_limit'),
-            'lever_pattern': ('lever_pattern', 'levers.pattern'),
-            'grade.enabled': ('grade_enabled', 'grade.enabled'),
-            'grade.height': ('grade_height', 'grade.height'),
-            'grade.slope': ('grade_slope', 'grade.slope')}
+# The tunables: ROS parameter -> the TeleopParams field it sets.  Its description,
+# unit, range and the rules a change must pass are the file key's (params.KEYS).
+TUNABLES = {'mode': 'mode', 'scale': 'scale', 'digging_scale': 'digging_scale',
+            'wall_stiffness': 'wall_stiffness', 'wall_damping': 'wall_damping',
+            'speed_limit': 'speed_limit', 'lever_pattern': 'lever_pattern',
+            'grade.enabled': 'grade_enabled', 'grade.height': 'grade_height',
+            'grade.slope': 'grade_slope'}
 
 
-def _tunable(name, description, unit='', low=None, high=None) -> Param:
-    return Param(name, None, description, unit, low, high, live=True,
-                 default_from=f"the teleop file's `{TUNABLES[name][1]}`")
+def _tunable(name) -> Param:
+    """Return the ROS parameter of a tunable, from its key in the teleop file."""
+    k = KEY[TUNABLES[name]]
+    text = k.description + ('' if k.choices is None else f', one of {list(k.choices)}')
+    low, high = k.span or (None, None)
+    return Param(name, None, text, k.unit, low, high, live=True,
+                 default_from=f"the teleop file's `{k.key}`")
 
 
 SCHEMA = NodeSchema(
@@ -92,23 +92,7 @@ SCHEMA = NodeSchema(
         Param('teleop', 'touch_jd47', 'teleop parameter file: shipped name or .yaml path'),
         Param('target_rate', 100.0, 'rate of backhoe/teleop/target (<= 0: every pose)', 'Hz',
               -1.0, 10000.0),
-        _tunable('mode', f'mapping mode, one of {list(MODES)}'),
-        _tunable('scale', f'machine units per device unit, axes {list(AXES)}',
-                 'rad/m, m/m, m/m, rad/rad'),
-        _tunable('digging_scale', 'force at the stylus per force at the bucket tip', 'N/N',
-                 0.0, 1.0),
-        _tunable('wall_stiffness', 'stiffness of the workspace walls at the stylus', 'N/m',
-                 0.0, 5000.0),
-        _tunable('wall_damping', 'damping of the workspace walls at the stylus', 'N s/m',
-                 0.0, 100.0),
-        _tunable('speed_limit', 'setpoint speed limit per cylinder', 'm/s'),
-        _tunable('lever_pattern', "levers mode: the gamepad's pattern, iso, sae or a .yaml "
-                 'path'),
-        _tunable('grade.enabled', 'hold the tip above the design grade (grade control)'),
-        _tunable('grade.height', "the design grade's height at the swing axis, base frame", 'm',
-                 -5.0, 5.0),
-        _tunable('grade.slope', "the design grade's rise along the reach", 'rad',
-                 -MAX_SLOPE, MAX_SLOPE),
+        *(_tunable(name) for name in TUNABLES),
         Param('device_frame', 'haptic_device', 'frame of the stylus poses; a pose in another '
               'is refused (the machine holds)'),
         Param('deadman_topic', HAPTIC_ENABLE.name, 'the deadman: a std_msgs/Bool, or a '
@@ -139,7 +123,7 @@ class TeleopNode(Node):
         # loop.  <= 0: with every pose.
         rate = declare(self, 'target_rate')
         values = {}
-        for name, (field, _) in TUNABLES.items():
+        for name, field in TUNABLES.items():
             default = getattr(params, field)
             default = default.tolist() if isinstance(default, np.ndarray) else default
             values[name] = declare(self, name, default)
@@ -205,7 +189,7 @@ class TeleopNode(Node):
         """
         fields = {}
         for name, value in values.items():
-            field = TUNABLES[name][0]
+            field = TUNABLES[name]
             old = getattr(params, field)
             if isinstance(old, np.ndarray):
                 value = np.asarray(value, dtype=float)

@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from backhoe_kinematics.grade import DesignGrade
+from backhoe_kinematics.grade import DesignGrade, MAX_SLOPE
 from backhoe_kinematics.parameters import ParameterError, ParameterReader, read_parameter_file
 import numpy as np
 
@@ -64,103 +64,170 @@ class TeleopParams:
     grade_slope: float = 0.0  # rad: its rise along the reach
 
 
+@dataclass(frozen=True)
+class Key:
+    """
+    One key of the teleop file: the TeleopParams field it fills, how it is read, its rule.
+
+    kind: 'text', 'flag', 'num', 'vec<n>' (n numbers), 'axes' (device.axes: x, y, z rows)
+    or 'per_axis' (one number for each of AXES); sign: 'positive' or 'nonnegative'; span:
+    (low, high) it must lie in, also the ROS parameter's range where it is one; choices:
+    the texts it may be.  optional: the key's section may be absent (the field's default).
+    """
+
+    field: str
+    key: str
+    kind: str
+    unit: str
+    description: str
+    sign: str = ''
+    span: tuple | None = None
+    choices: tuple | None = None
+    optional: bool = False
+
+
+P, N = 'positive', 'nonnegative'
+KEYS = (
+    Key('geometry', 'geometry', 'text', '', 'the machine the mapping is for'),
+    Key('workspace', 'device.workspace', 'vec3', 'm', "the device's x, y, z extents", P),
+    Key('max_force', 'device.max_force', 'num', 'N', "the device's peak force: every wrench "
+        'is saturated to it', P),
+    Key('device_axes', 'device.axes', 'axes', '', "the device frame in the driver's axes "
+        '(each row one device axis; a rotation)'),
+    Key('centre', 'mapping.centre', 'per_axis', 'rad, m, m, rad', 'the machine target at the '
+        f'device origin, axes {list(AXES)}'),
+    Key('scale', 'mapping.scale', 'per_axis', 'rad/m, m/m, m/m, rad/rad',
+        f'machine units per device unit, axes {list(AXES)} (none 0)'),
+    Key('mode', 'mapping.mode', 'text', '', 'the mapping mode', choices=MODES),
+    Key('rate_dead_band', 'mapping.rate_dead_band', 'num', 'm', 'rate mode (and the hybrid '
+        "mode's swing): the stylus' offset that asks nothing", N),
+    Key('rate_gain', 'mapping.rate_gain', 'num', '(machine unit/s)/m', 'rate mode: the rate '
+        'per m beyond the dead band', P),
+    Key('stroke_margin', 'setpoints.stroke_margin', 'vec5', 'm', 'kept inside each stroke '
+        'end', N),
+    Key('speed_limit', 'setpoints.speed_limit', 'vec5', 'm/s', 'setpoint speed limit per '
+        'cylinder', P),
+    Key('acceleration_limit', 'setpoints.acceleration_limit', 'vec5', 'm/s^2',
+        'setpoint acceleration limit per cylinder', P),
+    Key('pump_flow', 'setpoints.pump_flow', 'num', 'm^3/s', "the pump's flow, shared by the "
+        'cylinders', P),
+    Key('rate_scaling', 'setpoints.rate_scaling', 'text', '', 'the rates scaled together, or '
+        'each cylinder saturating on its own', choices=RATE_SCALING),
+    Key('leash', 'setpoints.leash', 'num', 'm', "the target's tip leads the measured tip by "
+        'at most this', P),
+    Key('prediction_horizon', 'setpoints.prediction_horizon', 'num', 's', 'a reading this '
+        'old at most is predicted to now', N),
+    Key('digging_scale', 'force.digging_scale', 'num', 'N/N', 'force at the stylus per force '
+        'at the bucket tip, for small forces', span=(0.0, 1.0)),
+    Key('soil_dead_band', 'force.soil_dead_band', 'num', 'N', 'a soil force below this is '
+        "not rendered (the statics' error in the air)", N),
+    Key('full_scale', 'force.full_scale', 'num', 'N', 'the soil force rendered as dig_max', P),
+    Key('dig_max', 'force.dig_max', 'num', 'N', 'the force at the stylus for full_scale', P),
+    Key('observer_gain', 'force.observer_gain', 'num', '1/s', "the momentum observer's "
+        'bandwidth (0: the statics alone)', N),
+    Key('tracking_stiffness', 'force.tracking_stiffness', 'num', 'N/m', 'the pull toward '
+        'the machine per m of its lag, device space', N),
+    Key('max_passivity_damping', 'force.max_passivity_damping', 'num', 'N s/m',
+        "the passivity controller's largest damping", N),
+    Key('wall_stiffness', 'force.wall_stiffness', 'num', 'N/m', 'stiffness of the '
+        'workspace walls at the stylus', span=(0.0, 5000.0)),
+    Key('wall_damping', 'force.wall_damping', 'num', 'N s/m', 'damping of the workspace '
+        'walls at the stylus', span=(0.0, 100.0)),
+    Key('pose_timeout', 'safety.pose_timeout', 'num', 's', 'an older device pose holds the '
+        'machine', P),
+    Key('state_timeout', 'safety.state_timeout', 'num', 's', 'an older cylinder state holds '
+        'the machine', P),
+    Key('state_lost_timeout', 'safety.state_lost_timeout', 'num', 's', 'none for this long: '
+        "no commands until the deadman's next press", P),
+    Key('max_pose_step', 'safety.max_pose_step', 'num', 'm', 'a longer step between two '
+        'poses is a glitch: hold', P),
+    Key('lever_pattern', 'levers.pattern', 'text', '', "levers mode: the gamepad's pattern, "
+        'iso, sae or a .yaml path'),
+    Key('lever_rate', 'levers.rate', 'vec4', 'rad/s, m/s, m/s, m/s', 'at full stick: the '
+        'swing, the boom, stick and bucket cylinders', P),
+    Key('lever_dead_band', 'levers.dead_band', 'num', '', "the share of a stick's travel "
+        'about its centre that asks nothing', N),
+    Key('lever_lead', 'levers.lead', 'num', 's', "a function's target leads the machine by "
+        'at most this of its full rate', P),
+    Key('joy_timeout', 'levers.joy_timeout', 'num', 's', 'an older Joy holds the machine', P),
+    Key('grade_enabled', 'grade.enabled', 'flag', '', 'hold the tip above the design grade '
+        '(grade control)', optional=True),
+    Key('grade_height', 'grade.height', 'num', 'm', "the design grade's height at the swing "
+        'axis, base frame', span=(-5.0, 5.0), optional=True),
+    Key('grade_slope', 'grade.slope', 'num', 'rad', "the design grade's rise along the reach",
+        span=(-MAX_SLOPE, MAX_SLOPE), optional=True),
+)
+KEY = {k.field: k for k in KEYS}
+
+
 def load_teleop_params(name_or_path: str | Path = 'touch_jd47') -> TeleopParams:
     """Read a teleop parameter file; ParameterError naming the file and key if bad."""
     r = read_parameter_file(name_or_path, 'backhoe_teleop')
     return teleop_params_from_reader(r)
 
 
+def _read(r: ParameterReader, k: Key):
+    """Return one key's value from a file's reader (its sign checked as it is read)."""
+    sign = {'positive': True} if k.sign == P else {'nonnegative': True} if k.sign == N else {}
+    if k.kind == 'text':
+        return r.text(k.key, k.choices)
+    if k.kind == 'flag':
+        return r.flag(k.key)
+    if k.kind == 'num':
+        return r.num(k.key, **sign)
+    if k.kind == 'axes':
+        return np.array([r.vec(f'{k.key}.{a}', 3) for a in 'xyz'])
+    if k.kind == 'per_axis':
+        return np.array([r.num(f'{k.key}.{a}', **sign) for a in AXES])
+    return r.vec(k.key, int(k.kind[3:]), **sign)
+
+
 def teleop_params_from_reader(r: ParameterReader) -> TeleopParams:
-    """Build and check TeleopParams from a parameter file's reader."""
-    pos = {'positive': True}
-    p = TeleopParams(
-        geometry=r.text('geometry'),
-        workspace=r.vec('device.workspace', 3, **pos),
-        max_force=r.num('device.max_force', **pos),
-        device_axes=np.array([r.vec(f'device.axes.{a}', 3) for a in 'xyz']),
-        centre=np.array([r.num(f'mapping.centre.{a}') for a in AXES]),
-        scale=np.array([r.num(f'mapping.scale.{a}') for a in AXES]),
-        mode=r.text('mapping.mode', MODES),
-        rate_dead_band=r.num('mapping.rate_dead_band', nonnegative=True),
-        rate_gain=r.num('mapping.rate_gain', **pos),
-        stroke_margin=r.vec('setpoints.stroke_margin', 5, nonnegative=True),
-        speed_limit=r.vec('setpoints.speed_limit', 5, **pos),
-        acceleration_limit=r.vec('setpoints.acceleration_limit', 5, **pos),
-        pump_flow=r.num('setpoints.pump_flow', **pos),
-        rate_scaling=r.text('setpoints.rate_scaling', RATE_SCALING),
-        leash=r.num('setpoints.leash', **pos),
-        prediction_horizon=r.num('setpoints.prediction_horizon', nonnegative=True),
-        digging_scale=r.num('force.digging_scale', nonnegative=True),
-        soil_dead_band=r.num('force.soil_dead_band', nonnegative=True),
-        full_scale=r.num('force.full_scale', **pos),
-        dig_max=r.num('force.dig_max', **pos),
-        observer_gain=r.num('force.observer_gain', nonnegative=True),
-        tracking_stiffness=r.num('force.tracking_stiffness', nonnegative=True),
-        max_passivity_damping=r.num('force.max_passivity_damping', nonnegative=True),
-        wall_stiffness=r.num('force.wall_stiffness', nonnegative=True),
-        wall_damping=r.num('force.wall_damping', nonnegative=True),
-        pose_timeout=r.num('safety.pose_timeout', **pos),
-        state_timeout=r.num('safety.state_timeout', **pos),
-        state_lost_timeout=r.num('safety.state_lost_timeout', **pos),
-        max_pose_step=r.num('safety.max_pose_step', **pos),
-        lever_pattern=r.text('levers.pattern'),
-        lever_rate=r.vec('levers.rate', 4, **pos),
-        lever_dead_band=r.num('levers.dead_band', nonnegative=True),
-        lever_lead=r.num('levers.lead', **pos),
-        joy_timeout=r.num('levers.joy_timeout', **pos),
-        **({'grade_enabled': r.flag('grade.enabled'), 'grade_height': r.num('grade.height'),
-            'grade_slope': r.num('grade.slope')} if 'grade' in r.raw else {}),
-    )
+    """Build and check TeleopParams from a parameter file's reader (every key of KEYS)."""
+    p = TeleopParams(**{k.field: _read(r, k) for k in KEYS
+                        if not (k.optional and k.key.split('.')[0] not in r.raw)})
     problem = check_teleop_params(p)
     if problem is not None:
         raise r.error(problem[0], problem[1])
     return p
 
 
+def _key_problem(k: Key, value):
+    """Return why a value breaks its key's rule (a file's, or a change while running), or None."""
+    if k.choices is not None:
+        return None if value in k.choices else f'{value!r} must be one of {list(k.choices)}'
+    if k.kind in ('text', 'flag', 'axes'):
+        return None
+    v = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(v)):
+        return f'{v.tolist()} must be finite'
+    if k.sign == P and np.any(v <= 0.0):
+        return f'{v.tolist()} must be > 0.0'
+    if k.sign == N and np.any(v < 0.0):
+        return f'{v.tolist()} must be >= 0.0'
+    if k.span is not None and np.any((v < k.span[0]) | (v > k.span[1])):
+        return f'{v.tolist()} must be within {k.span[0]:g} .. {k.span[1]:g}'
+    return None
+
+
 def check_teleop_params(p: TeleopParams):
     """
     Return (file key, reason) of the first thing wrong with p, or None.
 
-    The rules a file and a change at run time both pass: finite numbers, the signs the
-    loader asks for, a known mode, no zero scale (the mapping is inverted).
+    The rules a file and a change at run time both pass: each key's (KEYS: finite
+    numbers, their signs and spans, the choices of a text), a rotation for the device's
+    axes, no zero scale (the mapping is inverted), and those between keys.
     """
-    if p.mode not in MODES:
-        return 'mapping.mode', f'{p.mode!r} must be one of {list(MODES)}'
-    if p.rate_scaling not in RATE_SCALING:
-        return 'setpoints.rate_scaling', f'{p.rate_scaling!r} must be one of {list(RATE_SCALING)}'
+    for k in KEYS:
+        problem = _key_problem(k, getattr(p, k.field))
+        if problem is not None:
+            return k.key, problem
     R = np.asarray(p.device_axes, dtype=float)
     if (R.shape != (3, 3) or not np.all(np.isfinite(R))
             or not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0):
         return 'device.axes', f'{R.tolist()} must be a rotation (orthonormal, right-handed)'
-    if not np.all(np.isfinite(p.scale)) or np.any(p.scale == 0):
+    if np.any(p.scale == 0):
         return 'mapping.scale', f'{p.scale.tolist()} must be finite and non-zero'
-    checks = (('device.max_force', [p.max_force], 0.0, False),
-              ('setpoints.speed_limit', p.speed_limit, 0.0, False),
-              ('setpoints.acceleration_limit', p.acceleration_limit, 0.0, False),
-              ('setpoints.pump_flow', [p.pump_flow], 0.0, False),
-              ('setpoints.leash', [p.leash], 0.0, False),
-              ('setpoints.stroke_margin', p.stroke_margin, 0.0, True),
-              ('setpoints.prediction_horizon', [p.prediction_horizon], 0.0, True),
-              ('mapping.rate_dead_band', [p.rate_dead_band], 0.0, True),
-              ('mapping.rate_gain', [p.rate_gain], 0.0, False),
-              ('force.digging_scale', [p.digging_scale], 0.0, True),
-              ('force.soil_dead_band', [p.soil_dead_band], 0.0, True),
-              ('force.full_scale', [p.full_scale], 0.0, False),
-              ('force.dig_max', [p.dig_max], 0.0, False),
-              ('force.observer_gain', [p.observer_gain], 0.0, True),
-              ('force.tracking_stiffness', [p.tracking_stiffness], 0.0, True),
-              ('force.max_passivity_damping', [p.max_passivity_damping], 0.0, True),
-              ('force.wall_stiffness', [p.wall_stiffness], 0.0, True),
-              ('force.wall_damping', [p.wall_damping], 0.0, True),
-              ('safety.max_pose_step', [p.max_pose_step], 0.0, False),
-              ('levers.rate', p.lever_rate, 0.0, False),
-              ('levers.dead_band', [p.lever_dead_band], 0.0, True),
-              ('levers.lead', [p.lever_lead], 0.0, False),
-              ('levers.joy_timeout', [p.joy_timeout], 0.0, False))
-    for key, values, bound, inclusive in checks:
-        v = np.asarray(values, dtype=float)
-        if not np.all(np.isfinite(v)) or np.any(v < bound if inclusive else v <= bound):
-            return key, f'{v.tolist()} must be {">=" if inclusive else ">"} {bound}'
     if not p.soil_dead_band < p.full_scale:
         return 'force.soil_dead_band', f'{p.soil_dead_band} must be below force.full_scale'
     if not p.lever_dead_band < 1.0:
@@ -181,3 +248,16 @@ def check_teleop_params(p: TeleopParams):
         return 'safety.state_lost_timeout', (f'{p.state_lost_timeout} must exceed '
                                              f'safety.state_timeout ({p.state_timeout})')
     return None
+
+
+def keys_markdown() -> str:
+    """Return the teleop file's keys as a Markdown table: key, unit, rule, description."""
+    rows = ['| key | unit | rule | description |', '|---|---|---|---|']
+    for k in KEYS:
+        rule = ', '.join(x for x in (
+            {'positive': '> 0', 'nonnegative': '>= 0'}.get(k.sign, ''),
+            '' if k.span is None else f'{k.span[0]:g} .. {k.span[1]:g}',
+            '' if k.choices is None else ' / '.join(k.choices),
+            'optional' if k.optional else '') if x)
+        rows.append(f'| `{k.key}` | {k.unit} | {rule} | {k.description} |')
+    return '\n'.join(rows)
