@@ -51,6 +51,14 @@ def series(bag: Path, topics=None, max_points: int = MAX_POINTS) -> dict:
 
 def plot(bag: Path, out: Path, geometry: str = 'jd47', ground: float | None = None,
          grade=None) -> list:
+    """
+    Draw a bag's figures into out; return the files written.
+
+    cylinders.png (lengths against setpoints and strokes), forces.png (rod forces and
+    the force fed back), joints.png, tip_path.png (the tip in the arm's plane against
+    the teleop's target, over ``ground`` m if given) and terrain.png (the terrain's
+    section before and after, against ``grade``), each when the bag has its topics.
+    """
     import matplotlib
 
     matplotlib.use('Agg')
@@ -60,84 +68,99 @@ def plot(bag: Path, out: Path, geometry: str = 'jd47', ground: float | None = No
     s = series(bag, PLOTTED)
     out.mkdir(parents=True, exist_ok=True)
     written = []
-    names = geom.cylinders.names
-
     if CYLINDER_STATE.root in s:
-        t, ms = s[CYLINDER_STATE.root]
-        y = np.array([m.length for m in ms])
-        f = np.array([m.force for m in ms])
-        fig, axes = plt.subplots(5, 1, sharex=True, figsize=(8, 10))
-        for i, ax in enumerate(axes):
-            ax.plot(t, y[:, i] * 1000, label='length')
-            if CYLINDER_COMMAND.root in s:
-                tc, mc = s[CYLINDER_COMMAND.root]
-                ax.plot(tc, np.array([m.length for m in mc])[:, i] * 1000, '--', label='setpoint')
-            for lim in (geom.cylinders.min_length[i], geom.cylinders.max_length[i]):
-                ax.axhline(lim * 1000, color='r', lw=0.8)
-            ax.set_ylabel(f'{names[i]} mm')
-        axes[0].legend(loc='upper right')
-        axes[-1].set_xlabel('time (s)')
-        fig.suptitle('cylinder lengths and strokes')
-        written.append(_save(fig, out / 'cylinders.png'))
-
-        fig, ax = plt.subplots(figsize=(8, 4))
-        for i in range(5):
-            ax.plot(t, f[:, i] / 1000, label=names[i])
-        if FORCE_FEEDBACK.root in s:
-            th, mh = s[FORCE_FEEDBACK.root]
-            ax2 = ax.twinx()
-            felt = [np.linalg.norm([m.wrench.force.x, m.wrench.force.y, m.wrench.force.z])
-                    for m in mh]
-            ax2.plot(th, felt,
-                     'k', lw=0.8, label='fed back |F|')
-            ax2.set_ylabel('force fed back (N)')
-        ax.set_xlabel('time (s)')
-        ax.set_ylabel('rod force (kN)')
-        ax.legend(loc='upper left')
-        ax.set_title('cylinder forces')
-        written.append(_save(fig, out / 'forces.png'))
-
+        written.append(_save(_cylinders(plt, geom, s), out / 'cylinders.png'))
+        written.append(_save(_forces(plt, geom, s), out / 'forces.png'))
     joints_topic = (JOINT_STATES.root if JOINT_STATES.root in s
                     else SIM_JOINT_STATES.root)
     if joints_topic in s:
         t, ms = s[joints_topic]
         th = np.array([m.position for m in ms])
-        fig, ax = plt.subplots(figsize=(8, 4))
-        for i, n in enumerate(bk.LINK_NAMES):
-            ax.plot(t, np.degrees(th[:, i]), label=n)
-        ax.set_xlabel('time (s)')
-        ax.set_ylabel('joint angle (deg, report convention)')
-        ax.legend()
-        ax.set_title('joint angles')
-        written.append(_save(fig, out / 'joints.png'))
-
-        fig, ax = plt.subplots(figsize=(8, 6))
-
-        def side(points, swing):
-            """Signed distance from the swing axis in the arm's plane, and height."""
-            return points[..., 0] * np.cos(swing) + points[..., 1] * np.sin(swing), points[..., 2]
-
-        tips = np.array([bk.forward_kinematics(geom, q)[0] for q in th])
-        ax.plot(*side(tips, th[:, 0]), 'b', label='bucket tip')
-        for k in np.linspace(0, len(th) - 1, 6).astype(int):
-            ax.plot(*side(stick_figure(geom, th[k])['joints'], th[k, 0]), 'o-', color='0.5',
-                    lw=1, ms=3)
-        if TELEOP_TARGET.root in s:
-            _, mt = s[TELEOP_TARGET.root]
-            pts = np.array([[m.tip_position.x, m.tip_position.y, m.tip_position.z] for m in mt])
-            ax.plot(np.hypot(pts[:, 0], pts[:, 1]), pts[:, 2], 'g--', label='target')
-        if ground is not None:
-            ax.axhline(ground, color='brown', label='ground')
-        ax.set_aspect('equal')
-        ax.set_xlabel('distance from the swing axis (m)')
-        ax.set_ylabel('height above the boom pivot (m)')
-        ax.legend()
-        ax.set_title('bucket tip path, side view')
-        written.append(_save(fig, out / 'tip_path.png'))
+        written.append(_save(_joints(plt, t, th), out / 'joints.png'))
+        written.append(_save(_tip_path(plt, geom, th, s, ground), out / 'tip_path.png'))
     clouds = terrain_clouds(bag)
     if clouds:
         written.append(plot_terrain(clouds, out / 'terrain.png', grade))
     return written
+
+
+def _cylinders(plt, geom, s):
+    """Return the figure of each cylinder's length against its setpoint and its stroke."""
+    t, ms = s[CYLINDER_STATE.root]
+    y = np.array([m.length for m in ms])
+    fig, axes = plt.subplots(5, 1, sharex=True, figsize=(8, 10))
+    for i, ax in enumerate(axes):
+        ax.plot(t, y[:, i] * 1000, label='length')
+        if CYLINDER_COMMAND.root in s:
+            tc, mc = s[CYLINDER_COMMAND.root]
+            ax.plot(tc, np.array([m.length for m in mc])[:, i] * 1000, '--', label='setpoint')
+        for lim in (geom.cylinders.min_length[i], geom.cylinders.max_length[i]):
+            ax.axhline(lim * 1000, color='r', lw=0.8)
+        ax.set_ylabel(f'{geom.cylinders.names[i]} mm')
+    axes[0].legend(loc='upper right')
+    axes[-1].set_xlabel('time (s)')
+    fig.suptitle('cylinder lengths and strokes')
+    return fig
+
+
+def _forces(plt, geom, s):
+    """Return the figure of the rod forces (kN), and of the force fed back (N) beside."""
+    t, ms = s[CYLINDER_STATE.root]
+    f = np.array([m.force for m in ms])
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for i in range(5):
+        ax.plot(t, f[:, i] / 1000, label=geom.cylinders.names[i])
+    if FORCE_FEEDBACK.root in s:
+        th, mh = s[FORCE_FEEDBACK.root]
+        ax2 = ax.twinx()
+        felt = [np.linalg.norm([m.wrench.force.x, m.wrench.force.y, m.wrench.force.z])
+                for m in mh]
+        ax2.plot(th, felt, 'k', lw=0.8, label='fed back |F|')
+        ax2.set_ylabel('force fed back (N)')
+    ax.set_xlabel('time (s)')
+    ax.set_ylabel('rod force (kN)')
+    ax.legend(loc='upper left')
+    ax.set_title('cylinder forces')
+    return fig
+
+
+def _joints(plt, t, th):
+    """Return the figure of the joint angles (deg) over time."""
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for i, n in enumerate(bk.LINK_NAMES):
+        ax.plot(t, np.degrees(th[:, i]), label=n)
+    ax.set_xlabel('time (s)')
+    ax.set_ylabel('joint angle (deg, report convention)')
+    ax.legend()
+    ax.set_title('joint angles')
+    return fig
+
+
+def _tip_path(plt, geom, th, s, ground):
+    """Return the figure of the tip's path in the arm's plane, a few poses and the target."""
+    fig, ax = plt.subplots(figsize=(8, 6))
+
+    def side(points, swing):
+        """Signed distance from the swing axis in the arm's plane, and height."""
+        return points[..., 0] * np.cos(swing) + points[..., 1] * np.sin(swing), points[..., 2]
+
+    tips = np.array([bk.forward_kinematics(geom, q)[0] for q in th])
+    ax.plot(*side(tips, th[:, 0]), 'b', label='bucket tip')
+    for k in np.linspace(0, len(th) - 1, 6).astype(int):
+        ax.plot(*side(stick_figure(geom, th[k])['joints'], th[k, 0]), 'o-', color='0.5',
+                lw=1, ms=3)
+    if TELEOP_TARGET.root in s:
+        _, mt = s[TELEOP_TARGET.root]
+        pts = np.array([[m.tip_position.x, m.tip_position.y, m.tip_position.z] for m in mt])
+        ax.plot(np.hypot(pts[:, 0], pts[:, 1]), pts[:, 2], 'g--', label='target')
+    if ground is not None:
+        ax.axhline(ground, color='brown', label='ground')
+    ax.set_aspect('equal')
+    ax.set_xlabel('distance from the swing axis (m)')
+    ax.set_ylabel('height above the boom pivot (m)')
+    ax.legend()
+    ax.set_title('bucket tip path, side view')
+    return fig
 
 
 def terrain_clouds(bag: Path) -> list:
