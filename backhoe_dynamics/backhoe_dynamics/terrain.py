@@ -291,17 +291,38 @@ def terrain_step(h, loose, g, pend, npend, frozen, active, load, tip, phi, swing
     theta_1 (rad).  Returns the surface's height at the tip and the heap's at the blade
     (m, :meth:`Terrain.heap_height`).
     """
-    res, half = g[G_RES], 0.5 * g[G_WIDTH]
     cs, ss = math.cos(swing), math.sin(swing)
-    # The box around the edge's strip (its width across, half a cell along): every cell
-    # whose centre is on the strip has its centre in the box.
-    reach_x = abs(ss) * half + abs(cs) * 0.5 * res
-    reach_y = abs(cs) * half + abs(ss) * 0.5 * res
-    # The open cuts the edge has left (or risen out of) are made.  Left by a cell's length:
-    # a cut is opened on the cell the edge is in, and made once the edge is half a cell
-    # past it, so that teeth jittering across a cell's border do not cut away the soil
-    # ahead of them.
     gathered = load[L_SURCHARGE]
+    _make_cuts(h, loose, g, pend, npend, frozen, active, load, tip, cs, ss)
+    _open_cuts(h, g, pend, npend, frozen, tip, cs, ss)
+    if load[L_SURCHARGE] > gathered:  # the heap grew: where it is pushed
+        if gathered == 0.0:
+            load[L_FROM_X], load[L_FROM_Y] = tip[0], tip[1]
+        load[L_TO_X], load[L_TO_Y] = tip[0], tip[1]
+    surface = surface_at(h, g, tip[0], tip[1])
+    out_of_soil = tip[2] >= surface
+    above = tip[2] > max(surface, g[G_GROUND]) + CLEARANCE  # not in a trench of its own
+    if above and load[L_SURCHARGE] > 0.0:
+        _let_heap_go(h, loose, g, active, load, tip, cs, ss)
+    # Opened above the ground, the bucket pours onto the cell under the tip.
+    if phi >= g[G_DUMP_ANGLE] and above and load[L_VOLUME] > 0.0:
+        _pour(h, loose, g, active, load, tip, dt)
+    if not out_of_soil:
+        load[L_POURING] = 0.0
+    _relax(h, loose, g, frozen, active, max(1, int(round(SWEEPS * dt / 1e-3))))
+    return surface, _heap_height(g, load)
+
+
+@njit(cache=True)
+def _make_cuts(h, loose, g, pend, npend, frozen, active, load, tip, cs, ss):
+    """
+    Make the open cuts the edge has left (or risen out of): into the bucket, the rest ahead.
+
+    Left by a cell's length: a cut is opened on the cell the edge is in, and made once
+    the edge is half a cell past it, so that teeth jittering across a cell's border do
+    not cut away the soil ahead of them.
+    """
+    res, half = g[G_RES], 0.5 * g[G_WIDTH]
     k = 0
     while k < npend[0]:
         i, j, z = int(pend[k, 0]), int(pend[k, 1]), pend[k, 2]
@@ -321,65 +342,77 @@ def terrain_step(h, loose, g, pend, npend, frozen, active, load, tip, phi, swing
         npend[0] -= 1
         last = npend[0]
         pend[k, 0], pend[k, 1], pend[k, 2] = pend[last, 0], pend[last, 1], pend[last, 2]
-    # The cells the edge is in now: open a cut, or deepen it.
+
+
+@njit(cache=True)
+def _open_cuts(h, g, pend, npend, frozen, tip, cs, ss):
+    """Open a cut on each cell the edge is in now below its surface, or deepen it."""
+    res, half = g[G_RES], 0.5 * g[G_WIDTH]
+    # The box around the edge's strip (its width across, half a cell along): every cell
+    # whose centre is on the strip has its centre in the box.
+    reach_x = abs(ss) * half + abs(cs) * 0.5 * res
+    reach_y = abs(cs) * half + abs(ss) * 0.5 * res
     i0, j0 = _cell(g, tip[0] - reach_x, tip[1] - reach_y)
     i1, j1 = _cell(g, tip[0] + reach_x, tip[1] + reach_y)
-    if i0 >= 0 and i1 >= 0:
-        for i in range(i0, i1 + 1):
-            for j in range(j0, j1 + 1):
-                if not (_under_edge(g, i, j, tip, cs, ss, half, 0.5 * res)
-                        and tip[2] < h[i, j]):
-                    continue
-                found = False
-                for m in range(npend[0]):
-                    if int(pend[m, 0]) == i and int(pend[m, 1]) == j:
-                        pend[m, 2] = min(pend[m, 2], tip[2])
-                        found = True
-                        break
-                if not found and npend[0] < pend.shape[0]:
-                    pend[npend[0], 0], pend[npend[0], 1], pend[npend[0], 2] = i, j, tip[2]
-                    npend[0] += 1
-                    frozen[i, j] = 1
-    if load[L_SURCHARGE] > gathered:  # the heap grew: where it is pushed
-        if gathered == 0.0:
-            load[L_FROM_X], load[L_FROM_Y] = tip[0], tip[1]
-        load[L_TO_X], load[L_TO_Y] = tip[0], tip[1]
-    surface = surface_at(h, g, tip[0], tip[1])
-    out_of_soil = tip[2] >= surface
-    above = tip[2] > max(surface, g[G_GROUND]) + CLEARANCE  # not in a trench of its own
-    # Lifted clear of the ground, the bucket lets the heap go: it runs back into the cut,
-    # and what the cut cannot take is left in front of the edge.
-    if above and load[L_SURCHARGE] > 0.0:
-        left = _fill_cut(h, loose, g, active, tip, cs, ss, load[L_SURCHARGE])
-        ax, ay = load[L_TO_X] - load[L_FROM_X], load[L_TO_Y] - load[L_FROM_Y]
-        n = math.hypot(ax, ay)
-        if n > 0.0:
-            ax, ay = ax / n, ay / n
-        else:  # gathered in one place: toward the machine, the way a backhoe digs
-            ax, ay = -cs, -ss
-        if left > 0.0 and not _deposit(h, loose, g, active, tip, cs, ss, ax, ay, left):
-            load[L_SURCHARGE] = left
-        else:
-            load[L_SURCHARGE] = 0.0
-    # Opened above the ground, the bucket pours onto the cell under the tip.
-    # A dump is counted once, from its first pour to the next time the bucket is in the soil.
-    pouring = phi >= g[G_DUMP_ANGLE] and above and load[L_VOLUME] > 0.0
-    if pouring:
-        i, j = _cell(g, tip[0], tip[1])
-        if i >= 0:
-            dv = min(load[L_VOLUME], g[G_DUMP_RATE] * dt)
-            h[i, j] += dv / (res * res)
-            loose[i, j] += dv / (res * res)
-            _touch(active, i, j)
-            load[L_VOLUME] -= dv
-            load[L_DUMPED] += dv
-            if load[L_POURING] == 0.0:
-                load[L_DUMPS] += 1.0
-                load[L_POURING] = 1.0
-    if not out_of_soil:
-        load[L_POURING] = 0.0
-    _relax(h, loose, g, frozen, active, max(1, int(round(SWEEPS * dt / 1e-3))))
-    return surface, _heap_height(g, load)
+    if i0 < 0 or i1 < 0:
+        return
+    for i in range(i0, i1 + 1):
+        for j in range(j0, j1 + 1):
+            if not (_under_edge(g, i, j, tip, cs, ss, half, 0.5 * res) and tip[2] < h[i, j]):
+                continue
+            found = False
+            for m in range(npend[0]):
+                if int(pend[m, 0]) == i and int(pend[m, 1]) == j:
+                    pend[m, 2] = min(pend[m, 2], tip[2])
+                    found = True
+                    break
+            if not found and npend[0] < pend.shape[0]:
+                pend[npend[0], 0], pend[npend[0], 1], pend[npend[0], 2] = i, j, tip[2]
+                npend[0] += 1
+                frozen[i, j] = 1
+
+
+@njit(cache=True)
+def _let_heap_go(h, loose, g, active, load, tip, cs, ss):
+    """
+    Let the heap go, the bucket lifted clear of the ground: it runs back into the cut.
+
+    What the cut cannot take is left in front of the edge, the way the heap was pushed
+    (toward the machine if it was gathered in one place, as a backhoe digs).
+    """
+    left = _fill_cut(h, loose, g, active, tip, cs, ss, load[L_SURCHARGE])
+    ax, ay = load[L_TO_X] - load[L_FROM_X], load[L_TO_Y] - load[L_FROM_Y]
+    n = math.hypot(ax, ay)
+    if n > 0.0:
+        ax, ay = ax / n, ay / n
+    else:
+        ax, ay = -cs, -ss
+    if left > 0.0 and not _deposit(h, loose, g, active, tip, cs, ss, ax, ay, left):
+        load[L_SURCHARGE] = left
+    else:
+        load[L_SURCHARGE] = 0.0
+
+
+@njit(cache=True)
+def _pour(h, loose, g, active, load, tip, dt):
+    """
+    Pour dt (s) of the bucket's load onto the cell under the tip.
+
+    A dump is counted once, from its first pour to the next time the bucket is in the soil.
+    """
+    res = g[G_RES]
+    i, j = _cell(g, tip[0], tip[1])
+    if i < 0:
+        return
+    dv = min(load[L_VOLUME], g[G_DUMP_RATE] * dt)
+    h[i, j] += dv / (res * res)
+    loose[i, j] += dv / (res * res)
+    _touch(active, i, j)
+    load[L_VOLUME] -= dv
+    load[L_DUMPED] += dv
+    if load[L_POURING] == 0.0:
+        load[L_DUMPS] += 1.0
+        load[L_POURING] = 1.0
 
 
 def neighbour_pairs(x):
