@@ -41,6 +41,35 @@ def geometry_from_dict(raw: dict, source: str = '<dict>', check_strokes: bool = 
 
 def geometry_from_reader(r: ParameterReader, check_strokes: bool = True) -> Geometry:
     """Build and validate a Geometry; ParameterError naming the file and key if bad."""
+    dh = _read_dh(r)
+    lk = _read_linkage(r)
+    cyl = _read_cylinders(r)
+    _check_units(r, dh, lk, cyl)
+    jmin = r.vec('joint_limits.min', 4)
+    jmax = r.vec('joint_limits.max', 4)
+    if np.any(jmin >= jmax):
+        raise r.error('joint_limits', 'min >= max')
+    geom = Geometry(
+        name=str(r.get('name')),
+        source=r.source,
+        dh=dh,
+        linkage=Linkage(**lk),
+        cylinders=cyl,
+        links=_read_links(r),
+        joint_limits_min=jmin,
+        joint_limits_max=jmax,
+        gravity=r.num('gravity', positive=True),
+        bucket_mode=1,
+    )
+    geom = _with_bucket_mode(geom)
+    geom = replace(geom, joint_range=lkmod.stroke_joint_range(geom))
+    if check_strokes:
+        _check_strokes(r, geom)
+    return geom
+
+
+def _read_dh(r: ParameterReader) -> DH:
+    """Return Table 1's DH parameters, of the structure eqs. 13-25 are solved for."""
     dh = DH(a=r.vec('dh.a', 4, positive=True), alpha=r.vec('dh.alpha', 4), d=r.vec('dh.d', 4))
     # Table 1's structure is what eqs. 13-25 are solved for: a swing joint with a 90 deg
     # twist, then three parallel axes with no offsets.  Another arm needs other equations.
@@ -48,6 +77,11 @@ def geometry_from_reader(r: ParameterReader, check_strokes: bool = True) -> Geom
         raise r.error('dh.alpha', 'must be [pi/2, 0, 0, 0] (Table 1)')
     if not np.allclose(dh.d[1:], 0.0, atol=1e-12):
         raise r.error('dh.d', 'd[1:] must be zero (Table 1)')
+    return dh
+
+
+def _read_linkage(r: ParameterReader) -> dict:
+    """Return the linkage's lengths (m), angles (rad) and senses, by the report's names."""
     lk = {}
     for key in ('r_0M', 'r_JM', 'r_QK', 'p_1K_z'):
         lk[key] = r.num(f'linkage.swing.{key}', positive=True)
@@ -65,8 +99,11 @@ def geometry_from_reader(r: ParameterReader, check_strokes: bool = True) -> Geom
         lk[key] = r.num(f'linkage.bucket.{key}', positive=True)
     for key in ('theta_23F', 'theta_DFE', 'theta_G34'):
         lk[key] = r.num(f'linkage.bucket.{key}')
-    linkage = Linkage(**lk)
+    return lk
 
+
+def _read_cylinders(r: ParameterReader) -> Cylinders:
+    """Return the five cylinders: strokes, bores and rods (m), relief (Pa), the sensors'."""
     cyl = Cylinders(
         names=CYLINDER_NAMES,
         min_length=r.vec('cylinders.min_length', 5, positive=True),
@@ -76,13 +113,16 @@ def geometry_from_reader(r: ParameterReader, check_strokes: bool = True) -> Geom
         relief_pressure=r.num('cylinders.relief_pressure', positive=True),
         sensor_overrange=r.num('cylinders.sensor_overrange', nonnegative=True),
     )
-    _check_units(r, dh, lk, cyl)
     for i, n in enumerate(CYLINDER_NAMES):
         if not cyl.min_length[i] < cyl.max_length[i]:
             raise r.error(f'cylinders.max_length[{i}]', f'{n}: min_length >= max_length')
         if not cyl.rod[i] < cyl.bore[i]:
             raise r.error(f'cylinders.rod[{i}]', f'{n}: rod diameter >= bore')
+    return cyl
 
+
+def _read_links(r: ParameterReader) -> tuple:
+    """Return the four links' masses (kg), centres of mass (m) and inertias (kg m^2)."""
     raw_links = r.get('links')
     if not isinstance(raw_links, list) or len(raw_links) != 4:
         raise r.error('links', 'expected a list of 4 (swing, boom, stick, bucket)')
@@ -98,28 +138,7 @@ def geometry_from_reader(r: ParameterReader, check_strokes: bool = True) -> Geom
         if ev.min() <= 0 or ev[0] + ev[1] < ev[2] * (1 - 1e-9):
             raise r.error(f'{p}.inertia', 'is not a physical inertia tensor')
         links.append(Link(name=name, mass=mass, com=com, inertia=inertia))
-
-    jmin = r.vec('joint_limits.min', 4)
-    jmax = r.vec('joint_limits.max', 4)
-    if np.any(jmin >= jmax):
-        raise r.error('joint_limits', 'min >= max')
-    geom = Geometry(
-        name=str(r.get('name')),
-        source=r.source,
-        dh=dh,
-        linkage=linkage,
-        cylinders=cyl,
-        links=tuple(links),
-        joint_limits_min=jmin,
-        joint_limits_max=jmax,
-        gravity=r.num('gravity', positive=True),
-        bucket_mode=1,
-    )
-    geom = _with_bucket_mode(geom)
-    geom = replace(geom, joint_range=lkmod.stroke_joint_range(geom))
-    if check_strokes:
-        _check_strokes(r, geom)
-    return geom
+    return tuple(links)
 
 
 def _check_units(r: ParameterReader, dh: DH, lk: dict, cyl: Cylinders) -> None:
