@@ -113,22 +113,7 @@ class HapticPlayer(Node):
         self.intent = PositionIntent(self.params, self.cycle)  # the cycle's stylus poses
         delay = fixed('force_delay')
         if operator:
-            op = load_operator_params(operator)
-            if delay >= 0:
-                op = replace(op, force_delay=delay)
-            intent = self.intent
-            if mode != 'position':
-                self.params = replace(self.params, mode=mode)
-                watcher = RateIntent if mode == 'rate' else HybridIntent
-                intent = self.watching = watcher(self.params, self.cycle, op)
-                self.sub_bucket = self.create_subscription(
-                    BucketState, BUCKET_STATE.name, self._on_bucket, DEPTH,
-                    callback_group=self.polled)
-            self.operator = Operator(op, intent, self.cycle.duration,
-                                     None if self.watching is None else self.watching.pace)
-            self.sub_force = self.create_subscription(
-                WrenchStamped, FORCE_FEEDBACK.name, self._on_force, DEPTH,
-                callback_group=self.polled)
+            self._close_the_loop(operator, mode, delay)
         self.last_tick = None
         self.finished_at = None  # when the cycle's end was reached (closed loop)
         self.pub_pose = self.create_publisher(PoseStamped, HAPTIC_POSE.name, 10)
@@ -154,6 +139,30 @@ class HapticPlayer(Node):
         if np.any(np.abs(pos) > self.params.workspace / 2 + 1e-9):
             self.get_logger().warning("the cycle leaves the device's workspace with this mapping: "
                                       'a real stylus could not follow it')
+
+    def _close_the_loop(self, operator: str, mode: str, delay: float) -> None:
+        """
+        Put a simulated hand on the stylus (operator: its file), feeling the force fed back.
+
+        In rate and hybrid mode the operator also watches the bucket; delay (s, >= 0)
+        replaces the operator file's force delay.
+        """
+        op = load_operator_params(operator)
+        if delay >= 0:
+            op = replace(op, force_delay=delay)
+        intent = self.intent
+        if mode != 'position':
+            self.params = replace(self.params, mode=mode)
+            watcher = RateIntent if mode == 'rate' else HybridIntent
+            intent = self.watching = watcher(self.params, self.cycle, op)
+            self.sub_bucket = self.create_subscription(
+                BucketState, BUCKET_STATE.name, self._on_bucket, DEPTH,
+                callback_group=self.polled)
+        self.operator = Operator(op, intent, self.cycle.duration,
+                                 None if self.watching is None else self.watching.pace)
+        self.sub_force = self.create_subscription(
+            WrenchStamped, FORCE_FEEDBACK.name, self._on_force, DEPTH,
+            callback_group=self.polled)
 
     def _on_bucket(self, msg: BucketState) -> None:
         """Let the operator see the bucket, in the machine's axes (swing, height, reach, phi)."""
