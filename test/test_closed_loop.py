@@ -100,10 +100,10 @@ def test_player_teleop_sim_kinematics_dig_a_cycle(ros, mode):
     # The operator's intent (100 Hz while playing) ran through the cycle.
     intent = np.array(w.intent)
     assert len(intent) > 1000 and np.ptp(intent[:, 1]) > 1.0 and np.ptp(intent[:, 3]) > 0.8
-    # Seen here: RMS 0.04-0.05 m, max 0.11-0.12 m, in both modes.  The goal's RMS is
-    # test_haptic_loop's, in lockstep, where the machine's speed plays no part; five
-    # Python processes on two busy cores can fall behind, so here it is held to the
-    # goal's max.
+    # Measured across the processes: RMS 0.04-0.05 m, max 0.11-0.12 m, in both modes.
+    # The goal's RMS is test_haptic_loop's, in lockstep, where the machine's speed plays
+    # no part; five Python processes on two busy cores can fall behind, so here it is
+    # held to the goal's max.
     assert rms < LOOP_GOALS['tip_target_max_m']
     # The force fed back never exceeds the device limit, and rises while in the soil.
     fm = np.linalg.norm(F[:, 1:4], axis=1)

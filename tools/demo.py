@@ -1,5 +1,5 @@
 """
-make demo: the suite end to end, as far as it goes today.
+make demo: the suite end to end.
 
 Five processes, each started as `ros2 run` starts it: backhoe_dynamics dynamics_sim (the
 simulated machine), backhoe_kinematics cylinder_to_joint, backhoe_teleop teleop, backhoe_bag

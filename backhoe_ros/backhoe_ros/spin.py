@@ -26,8 +26,8 @@ def make_executor(context=None):
     each message to its callback from C++, without the wait over every entity of the
     node that the other makes per wake-up: about a third less CPU per message at 1 kHz
     (``make bench`` gives both).  Not the default: on an overloaded machine (two busy
-    processes more than the two cores) a relay under it once stalled for most of a
-    second and lost a third of its messages, where the SingleThreadedExecutor lost none.
+    processes more than the two cores) a relay under it can stall for most of a second
+    and lose a third of its messages, where the SingleThreadedExecutor loses none.
     It takes every subscription's messages whatever its callback group (so a
     :func:`polled` subscription's callback must handle its message), runs no coroutine
     callbacks and passes timer callbacks no argument; the suite uses neither.  Its
