@@ -119,9 +119,7 @@ class Player(Node):
         return sent
 
 
-def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    argv = rclpy.utilities.remove_ros_args(argv)
+def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog='ros2 run backhoe_bag replay',
                                  description=__doc__.strip().splitlines()[0])
     ap.add_argument('bag', type=Path)
@@ -133,7 +131,35 @@ def main(argv=None) -> int:
     ap.add_argument('--clock', type=float, default=0.0, metavar='HZ')
     ap.add_argument('--wait', type=float, default=2.0, metavar='S',
                     help='wait up to S seconds for a subscriber on every topic before playing')
-    args = ap.parse_args(argv)
+    return ap
+
+
+def _wait_for_subscribers(node: Player, seconds: float) -> None:
+    """Give subscribers the time to match: up to seconds, less once every topic has one."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end and not all(p.get_subscription_count()
+                                             for p in node.pubs.values()):
+        time.sleep(0.02)
+    time.sleep(0.1)
+
+
+def _wait_for_acknowledgements(node: Player) -> None:
+    """
+    Let the last messages reach the subscribers before the node goes.
+
+    A reliable one's copy may still be on its way when play returns.  2 s in all over
+    the topics: Fast DDS acknowledges at its heartbeats, seconds apart, so this mostly
+    ends at the 2 s, the messages there.
+    """
+    end = time.monotonic() + 2.0
+    for p in node.pubs.values():
+        p.wait_for_all_acked(Duration(seconds=max(end - time.monotonic(), 0.0)))
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    ap = _parser()
+    args = ap.parse_args(rclpy.utilities.remove_ros_args(argv))
     if args.rate <= 0:
         ap.error('--rate must be positive')
     try:
@@ -153,21 +179,9 @@ def main(argv=None) -> int:
         return 0
     print(f'replay: {node.count} messages from {args.bag} at rate {args.rate:g}', flush=True)
     try:
-        # Give subscribers the time to match before the first message: up to --wait s,
-        # less once every topic has one.
-        end = time.monotonic() + args.wait
-        while time.monotonic() < end and not all(p.get_subscription_count()
-                                                 for p in node.pubs.values()):
-            time.sleep(0.02)
-        time.sleep(0.1)
+        _wait_for_subscribers(node, args.wait)
         n = node.play(args.rate, args.loop, progress=sys.stderr.isatty())
-        # The last messages reach the subscribers before the node goes: a reliable
-        # one's copy may still be on its way when play returns.  Wait for the
-        # acknowledgements, 2 s in all over the topics: Fast DDS acknowledges at its
-        # heartbeats, seconds apart, so this mostly ends at the 2 s, the messages there.
-        end = time.monotonic() + 2.0
-        for p in node.pubs.values():
-            p.wait_for_all_acked(Duration(seconds=max(end - time.monotonic(), 0.0)))
+        _wait_for_acknowledgements(node)
         print(f'replay: {n} messages played')
     except BagError as exc:  # damaged further on: what was readable has been played
         print(f'replay: {exc}', file=sys.stderr)
