@@ -155,10 +155,25 @@ class TeleopNode(Node):
         self.pub_grade = quiet_publisher(self, Marker, GRADE.name, QoSProfile(
             depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))  # RViz sees it when it joins
         self.publish_grade()
+        self._subscribe()
+        # The two 1 kHz outputs go out as bytes; the 100 Hz target as a message.
+        self._cmd_bytes, self._force_bytes = HeaderAndDoubles(10), HeaderAndDoubles(6)
+        self._target = BucketState()
+        self._target.header.frame_id = 'backhoe_base'
+        self.create_timer(0.01, self.on_timer)
+        self.create_timer(1.0, self.publish_diagnostics)
+        self.get_logger().info(f'teleop of {self.geom.name} with {self.params.geometry} mapping, '
+                               f'{self.params.mode} mode')
+
+    def _subscribe(self) -> None:
+        """Hear the stylus, the deadman, the estop, the machine, and the gamepad if it drives."""
+        quiet = SubscriptionEventCallbacks(use_default_callbacks=False)
+
+        def sub(kind, topic, cb, depth, raw=False):
+            return self.create_subscription(kind, topic, cb, depth, event_callbacks=quiet,
+                                            raw=raw)
+
         # 100 poses (0.1 s at 1 kHz) of queue: a moment's stall delays poses, loses none.
-        sub_quiet = SubscriptionEventCallbacks(use_default_callbacks=False)
-        sub = lambda kind, topic, cb, depth, raw=False: self.create_subscription(  # noqa: E731
-            kind, topic, cb, depth, event_callbacks=sub_quiet, raw=raw)
         self.sub_pose = sub(PoseStamped, HAPTIC_POSE.name, self.on_pose, 100, raw=True)
         self._sub = sub
         self._joys = {}  # topic -> its Joy subscription
@@ -171,14 +186,6 @@ class TeleopNode(Node):
             self.hear_joy(JOY.name)
         sub(Bool, ESTOP.name, self.on_estop, 10)
         sub(CylinderState, CYLINDER_STATE.name, self.on_state, 10)
-        # The two 1 kHz outputs go out as bytes; the 100 Hz target as a message.
-        self._cmd_bytes, self._force_bytes = HeaderAndDoubles(10), HeaderAndDoubles(6)
-        self._target = BucketState()
-        self._target.header.frame_id = 'backhoe_base'
-        self.create_timer(0.01, self.on_timer)
-        self.create_timer(1.0, self.publish_diagnostics)
-        self.get_logger().info(f'teleop of {self.geom.name} with {self.params.geometry} mapping, '
-                               f'{self.params.mode} mode')
 
     @staticmethod
     def tuned(params, values: dict):
