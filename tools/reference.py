@@ -22,6 +22,11 @@ NODES = {
     'backhoe_teleop': ('backhoe_teleop.node', 'backhoe_teleop.link_node', 'backhoe_teleop.player'),
     'backhoe_bag': ('backhoe_bag.record',),
 }
+# What a package has besides its nodes, in words.
+NOTES = {
+    'backhoe_bag': 'Its command-line tools: `ros2 run backhoe_bag info <bag>`, `reindex <bag>`, '
+                   'and `replay`, `plot` and `metrics`, each with `--help` (docs/bags.md).',
+}
 # A package's parameter files whose keys have a schema: (title, function giving the table).
 FILES = {
     'backhoe_teleop': (('The teleop file (params/touch_jd47.yaml, parameter `teleop`)',
@@ -36,6 +41,8 @@ def page(package: str) -> str:
     parts = [NOTE, '', f'# {package}', '',
              'Its nodes.  Units are SI; "set while running": `ros2 param set` takes it.', '']
     parts += [s.markdown() for s in schemas]
+    if package in NOTES:
+        parts += [NOTES[package], '']
     for title, module, function in FILES.get(package, ()):
         table = getattr(importlib.import_module(module), function)()
         parts += [f'### {title}', '', 'Its keys, read and checked at start and on every change '

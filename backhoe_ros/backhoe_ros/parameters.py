@@ -75,8 +75,9 @@ class NodeSchema:
             for p in self.parameters:
                 default = f'`{_shown(p.default)}`' if p.default is not None else p.default_from
                 span = '' if p.low is None else f'{_shown(p.low)} .. {_shown(p.high)}'
-                rows.append(f'| `{p.name}` | {default} | {p.unit} | {span} | '
-                            f"{'yes' if p.live else 'no'} | {p.description} |")
+                cells = (f'`{p.name}`', default, p.unit, span, 'yes' if p.live else 'no',
+                         p.description)
+                rows.append('| ' + ' | '.join(c.replace('|', '\\|') for c in cells) + ' |')
             rows.append('')
         return '\n'.join(rows)
 

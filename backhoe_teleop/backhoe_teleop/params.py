@@ -259,5 +259,6 @@ def keys_markdown() -> str:
             '' if k.span is None else f'{k.span[0]:g} .. {k.span[1]:g}',
             '' if k.choices is None else ' / '.join(k.choices),
             'optional' if k.optional else '') if x)
-        rows.append(f'| `{k.key}` | {k.unit} | {rule} | {k.description} |')
+        cells = (f'`{k.key}`', k.unit, rule, k.description)
+        rows.append('| ' + ' | '.join(c.replace('|', '\\|') for c in cells) + ' |')
     return '\n'.join(rows)
