@@ -2,9 +2,9 @@
 Each node's schema: its parameters (one entry each), the topics it publishes and hears.
 
 A node declares its ROS parameters from its :class:`NodeSchema`, with their descriptors
-(description, unit, range, read only unless live); the package reference pages in
-docs/reference are generated from the same schemas (``python3 tools/reference.py``), and
-a test fails when they differ.  ROS-free but for :func:`declare`, which imports
+(description, unit, range, read only unless live); tools/reference.py writes the package
+reference pages in docs/reference from the same schemas, and a test fails when they
+differ.  ROS-free but for :func:`declare`, which imports
 rcl_interfaces when called.
 """
 from __future__ import annotations
@@ -61,46 +61,6 @@ class NodeSchema:
             raise ValueError(f'{self.name}.{name}: its default is computed ({p.default_from})')
         return declare(node, p.name, value, p.description, p.unit, p.low, p.high,
                        read_only=not p.live)
-
-    def markdown(self) -> str:
-        """Return the node's reference section: how to run it, its topics, its parameters."""
-        rows = [f'### `{self.name}`', '', self.summary, '', f'`ros2 run {self.run}`', '']
-        for title, lines in (('Publishes', _topic_lines(self.publishes)),
-                             ('Subscribes', _topic_lines(self.subscribes, self.subscribes_also))):
-            if lines:
-                rows += [f'{title}:', '', *lines, '']
-        if self.parameters:
-            rows += ['| parameter | default | unit | range | set while running | description |',
-                     '|---|---|---|---|---|---|']
-            for p in self.parameters:
-                default = f'`{_shown(p.default)}`' if p.default is not None else p.default_from
-                span = '' if p.low is None else f'{_shown(p.low)} .. {_shown(p.high)}'
-                cells = (f'`{p.name}`', default, p.unit, span, 'yes' if p.live else 'no',
-                         p.description)
-                rows.append('| ' + ' | '.join(c.replace('|', '\\|') for c in cells) + ' |')
-            rows.append('')
-        return '\n'.join(rows)
-
-
-def _topic_lines(topics, also: str = '') -> list:
-    """Return a Markdown list item for each topic (Topic, or (Topic, when)), and for also."""
-    lines = []
-    for t in topics:
-        t, when = (t, '') if hasattr(t, 'msg_type') else t
-        lines.append(f'- `{t.name}` ({t.msg_type})' + (f', {when}' if when else ''))
-    return lines + ([f'- {also}'] if also else [])
-
-
-def _shown(value) -> str:
-    """Return a value as ``ros2 param`` writes it (true, 0.5, 'text', [1.0, 2.0])."""
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, (list, tuple)):
-        return '[' + ', '.join(_shown(v) for v in value) + ']'
-    if isinstance(value, float):
-        text = f'{value:.6g}'
-        return text if any(c in text for c in '.en') else text + '.0'
-    return repr(value) if isinstance(value, str) else str(value)
 
 
 def declare(node, name: str, default, description: str, unit: str = '', low=None, high=None,

@@ -248,17 +248,3 @@ def check_teleop_params(p: TeleopParams):
         return 'safety.state_lost_timeout', (f'{p.state_lost_timeout} must exceed '
                                              f'safety.state_timeout ({p.state_timeout})')
     return None
-
-
-def keys_markdown() -> str:
-    """Return the teleop file's keys as a Markdown table: key, unit, rule, description."""
-    rows = ['| key | unit | rule | description |', '|---|---|---|---|']
-    for k in KEYS:
-        rule = ', '.join(x for x in (
-            {'positive': '> 0', 'nonnegative': '>= 0'}.get(k.sign, ''),
-            '' if k.span is None else f'{k.span[0]:g} .. {k.span[1]:g}',
-            '' if k.choices is None else ' / '.join(k.choices),
-            'optional' if k.optional else '') if x)
-        cells = (f'`{k.key}`', k.unit, rule, k.description)
-        rows.append('| ' + ' | '.join(c.replace('|', '\\|') for c in cells) + ' |')
-    return '\n'.join(rows)
