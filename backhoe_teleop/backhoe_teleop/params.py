@@ -167,19 +167,18 @@ def load_teleop_params(name_or_path: str | Path = 'touch_jd47') -> TeleopParams:
 
 
 def _read(r: ParameterReader, k: Key):
-    """Return one key's value from a file's reader (its sign checked as it is read)."""
-    sign = {'positive': True} if k.sign == P else {'nonnegative': True} if k.sign == N else {}
+    """Return one key's value from a file's reader (its rule is check_teleop_params')."""
     if k.kind == 'text':
         return r.text(k.key, k.choices)
     if k.kind == 'flag':
         return r.flag(k.key)
     if k.kind == 'num':
-        return r.num(k.key, **sign)
+        return r.num(k.key)
     if k.kind == 'axes':
         return np.array([r.vec(f'{k.key}.{a}', 3) for a in 'xyz'])
     if k.kind == 'per_axis':
-        return np.array([r.num(f'{k.key}.{a}', **sign) for a in AXES])
-    return r.vec(k.key, int(k.kind[3:]), **sign)
+        return np.array([r.num(f'{k.key}.{a}') for a in AXES])
+    return r.vec(k.key, int(k.kind[3:]))
 
 
 def teleop_params_from_reader(r: ParameterReader) -> TeleopParams:
