@@ -154,13 +154,12 @@ class Link(Node):
         for name, (_, source, sink) in DIRECTIONS.items():
             topics = declare(self, f'{name}.topics')
             values = {k: declare(self, f'{name}.{k}') for k in SETTINGS}
-            try:
-                settings = LinkSettings(**values).checked()
+            try:  # the delay line checks the settings; the error names the direction
+                self.directions[name] = Direction(
+                    self, name, [t for t in topics if t], spaces[source], spaces[sink],
+                    LinkSettings(**values), None if seed < 0 else seed + len(self.directions))
             except LinkError as exc:
                 raise ValueError(f'{name}.{exc}') from exc
-            self.directions[name] = Direction(
-                self, name, [t for t in topics if t], spaces[source], spaces[sink], settings,
-                None if seed < 0 else seed + len(self.directions))
         self.add_on_set_parameters_callback(self.on_set)
         self.pub_diag = quiet_publisher(self, DiagnosticArray, DIAGNOSTICS.name, 10)
         self.discover()
@@ -187,7 +186,7 @@ class Link(Node):
             name, _, field = prm.name.partition('.')
             if name in new and field in SETTINGS:
                 new[name] = replace(new[name], **{field: prm.value})
-        for name, s in new.items():
+        for name, s in new.items():  # all checked before any is taken: both or neither
             try:
                 s.checked()
             except LinkError as exc:
