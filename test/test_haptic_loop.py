@@ -3,8 +3,8 @@ The closed haptic loop in lockstep.
 
 Operator, teleop core and simulator at 1 kHz (tools/lockstep.py), no ROS, the
 machine's speed plays no part: the digging cycle's goals, the force map carrying the
-dig, the rates scaled together, and stability with delay on the force path over the
-hand's stiffness range.
+dig, the rates scaled together, and stability with delay (on the force path, or a
+link's both ways) over the hand's stiffness range.
 """
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from backhoe_teleop import load_teleop_params
 from backhoe_teleop.force import compression_force, rendered_magnitude
 from backhoe_teleop.hand import cycle_in_device_space, load_operator_params
 from backhoe_teleop.metrics import r_squared, soil_contact
-from lockstep import closed_loop, DT, goal_figures, LOOP_GOALS
+from lockstep import closed_loop, DT, goal_figures, LOOP_GOALS, Transport
 import numpy as np
 import pytest
 
@@ -128,19 +128,30 @@ def _wobble(run, t0, t1):
     return float(np.sqrt(np.mean(np.sum((x[sel] - mean[sel]) ** 2, axis=1))))
 
 
-@pytest.mark.parametrize('delay', [0.0, 0.005, 0.010, 0.020], ids=lambda d: f'{d * 1e3:.0f}ms')
+# The force path's delay alone (s), or ('link', round trip s): the link both ways, half
+# each way with its jitter and loss (link.one_way), the operator seeing the machine late.
+DELAYS = (0.0, 0.005, 0.010, 0.020, ('link', 0.1), ('link', 0.2), ('link', 0.4))
+
+
+def _delay_id(d):
+    return f'link{d[1] * 1e3:.0f}ms' if isinstance(d, tuple) else f'{d * 1e3:.0f}ms'
+
+
+@pytest.mark.parametrize('delay', DELAYS, ids=_delay_id)
 @pytest.mark.parametrize('stiffness', STIFFNESS, ids=lambda k: f'K{k:.0f}')
 def test_a_step_settles_with_delay_over_the_hands_stiffness_range(delay, stiffness):
-    run = closed_loop(duration=8.0, force_delay=delay, stiffness=stiffness, intent=_step_intent())
+    path = (dict(transport=Transport.through(delay[1])) if isinstance(delay, tuple)
+            else dict(force_delay=delay))
+    run = closed_loop(duration=8.0, stiffness=stiffness, intent=_step_intent(), **path)
     settling, middle, late = _wobble(run, 0.5, 2.0), _wobble(run, 2.0, 5.0), _wobble(run, 5.0, 7.8)
     drift = float(np.max(np.ptp(run.stylus[(run.t > 5.0) & (run.t < 7.8)], axis=0)))
-    print(f'delay {delay * 1e3:.0f} ms, hand {stiffness:.0f} N/m: stylus wobble (RMS about its '
+    print(f'delay {_delay_id(delay)}, hand {stiffness:.0f} N/m: stylus wobble (RMS about its '
           f'running mean) {settling * 1e3:.3f} mm while settling, {middle * 1e3:.3f} then '
           f'{late * 1e3:.3f} mm; range after 5 s {drift * 1e3:.2f} mm; observer min '
           f'{run.energy.min():.4f} J; controller on {np.mean(run.damping > 0) * 100:.0f} %')
-    # No sustained oscillation: what is left after the step is below a millimetre at
-    # the stylus and does not grow (the Touch resolves 0.055 mm).
-    assert late < 1e-3 and drift < 3e-3
+    # No sustained oscillation: after 5 s the stylus is within half a millimetre of its
+    # running mean and that does not grow (the Touch resolves 0.055 mm).
+    assert late < 0.5e-3 and drift < 3e-3
     assert late <= 1.1 * middle + 0.02e-3
     # The passivity controller keeps the observed energy from going negative, short of
     # what its damping limit allows.
@@ -177,8 +188,6 @@ def test_a_late_link_is_no_fault_and_one_that_drops_holds_then_resumes():
     0.8 s in the drag: the teleop holds ('cylinder state too old') within state_timeout of
     the last reading that crossed, and drives on when they come again.
     """
-    from lockstep import Transport
-
     slow = Transport.through(0.4)
     run = closed_loop(force_delay=0.002, transport=slow, until_done=True,
                       duration=3.0 * CYCLE.duration)

@@ -73,9 +73,12 @@ force:
   observer_gain: 30.0
   # N/m at the stylus per m of the machine's lag behind the target, in device space: the
   # operator feels the machine fall behind (a stalled bucket, the pump shared out) as a
-  # pull toward where it is.  Below the hand's stiffness (operator_touch.yaml) so that the
-  # hand leads (estimate).
-  tracking_stiffness: 150.0
+  # pull toward where it is.  Below the softest hand (operator_touch.yaml's
+  # stiffness_range, 100 N/m): the lag is the stylus' own motion coming back a round trip
+  # late, and a pull stiffer than the hand that holds the stylus makes that loop's gain
+  # above 1, an oscillation at 100-200 ms of link (small-gain theorem; the value an
+  # estimate, from the stability tests in lockstep).
+  tracking_stiffness: 60.0
   wall_stiffness: 400.0  # N/m in device space (stiff to feel, below the Touch's ~1 N/mm)
   wall_damping: 2.0  # N s/m in device space
   # N s/m: the most damping the passivity controller adds to keep the observed energy
