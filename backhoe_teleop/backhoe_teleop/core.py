@@ -20,7 +20,7 @@ import numpy as np
 
 from .floor import GRADE_BRAKE, GradeFloor
 from .force import (compression_force, MomentumObserver, PassivityController,
-                    rendered_magnitude, tracking_force, wall_force, within)
+                    soil_on_stylus, tracking_force, wall_force, within)
 from .holds import machine_problem, operator_problem, pose_problem
 from .levers import CYLINDER, cylinder_senses, lever_rates, load_lever_pattern
 from .limits import SetpointLimits
@@ -543,16 +543,9 @@ class Teleop:
             # bucket is felt.
             tau_load = self.observer.external_torque(st, state_time, self.p.observer_gain)
             v_tip, F_tip = tip_velocity_and_force(self.geom, st.theta, st.theta_dot, tau_load)
-            c1, s1 = math.cos(st.theta[0]), math.sin(st.theta[0])
-            lateral = -s1 * F_tip[0] + c1 * F_tip[1]
-            radial = c1 * F_tip[0] + s1 * F_tip[1]
-            # It pushes back: minus the bucket's push, in device axes (AXIS_SIGN).
-            F_machine = np.array([lateral, F_tip[2], radial]) * np.array(AXIS_SIGN[:3])
-            n = math.hypot(*F_machine)
-            scale = rendered_magnitude(self.p, n, self._Fc) / n if n > 0 else 0.0
+            F_soil = soil_on_stylus(self.p, self._Fc, float(st.theta[0]), F_tip)
             ahead = self.measured_target(st.theta + st.theta_dot * self.p.prediction_horizon)
-            self._measured = (key, (st, -scale * F_machine, self.measured_target(st.theta),
-                                    ahead, v_tip))
+            self._measured = (key, (st, F_soil, self.measured_target(st.theta), ahead, v_tip))
         return self._measured[1]
 
     def _hold(self, y_meas, reason) -> Output:

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .mapping import machine_to_device
+from .mapping import AXIS_SIGN, machine_to_device
 
 if TYPE_CHECKING:
     from .params import TeleopParams
@@ -50,6 +50,34 @@ def rendered_magnitude(params: TeleopParams, F: float, Fc: float) -> float:
     if math.isinf(Fc):
         return params.digging_scale * F
     return params.digging_scale * Fc * math.log1p(F / Fc)
+
+
+def soil_from_rendered(params: TeleopParams, f: float, Fc: float) -> float:
+    """
+    Return the soil force (N) that the map renders as f (N at the stylus): its inverse.
+
+    0 for f = 0 (the map renders nothing up to soil_dead_band).
+    """
+    if f <= 0.0:
+        return 0.0
+    s = params.digging_scale
+    F = f / s if math.isinf(Fc) else Fc * math.expm1(f / (s * Fc))
+    return params.soil_dead_band + F
+
+
+def soil_on_stylus(params: TeleopParams, Fc: float, swing: float, F_push) -> np.ndarray:
+    """
+    Return the stylus force (3,) N that renders the bucket's push F_push (3,) N on the soil.
+
+    F_push in the base frame; swing (rad) turns it into the arm's plane: lateral, up,
+    radial, in device axes (AXIS_SIGN).  The stylus pushes back, against the bucket's
+    push, its magnitude through the compressive map (:func:`rendered_magnitude`).
+    """
+    c1, s1 = math.cos(swing), math.sin(swing)
+    F_machine = np.array([-s1 * F_push[0] + c1 * F_push[1], F_push[2],
+                          c1 * F_push[0] + s1 * F_push[1]]) * np.array(AXIS_SIGN[:3])
+    n = math.hypot(*F_machine)
+    return -(rendered_magnitude(params, n, Fc) / n if n > 0 else 0.0) * F_machine
 
 
 def tracking_force(params: TeleopParams, lag) -> np.ndarray:
