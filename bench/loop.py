@@ -33,7 +33,7 @@ RUNS = [(mode, name) for mode in ('position', 'rate') for name in ('lockstep', '
 def one(mode: str, timing: str) -> dict:
     transport = DEMO if timing == 'demo' else Transport()
     run = closed_loop(force_delay=FORCE_DELAY, mode=mode, transport=transport)
-    m = goal_figures(run, load_teleop_params('touch_jd47').max_force)
+    m = goal_figures(run, load_teleop_params('touch_jd47'))
     return {'mode': mode, 'timing': timing, **{k: m[k] for k in (
         'tip_target_rms_m', 'tip_target_max_m', 'cycle_s', 'cycle_x', 'waypoint_miss_m',
         'waypoint_miss_max_m', 'force_at_limit_share_in_soil')}}

@@ -33,7 +33,7 @@ def dig(request):
 
 def test_the_closed_loop_digs_the_cycle_on_its_targets(dig):
     mode, delay, run = dig
-    m = goal_figures(run, TELEOP.max_force)
+    m = goal_figures(run, TELEOP)
     done = m['cycle_s']
     misses = np.array(list(m['waypoint_miss_m'].values()))
     print(f'{mode} mode, delay {delay * 1e3:.0f} ms: '

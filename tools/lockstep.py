@@ -23,7 +23,7 @@ from backhoe_teleop.lever_operator import LeverOperator, N_AXES
 from backhoe_teleop.levers import load_lever_pattern
 from backhoe_teleop.link import DelayLine, LinkSettings, one_way
 from backhoe_teleop.mapping import target_to_pose
-from backhoe_teleop.metrics import session_metrics, soil_contact
+from backhoe_teleop.metrics import felt_figures, session_metrics, soil_contact
 import numpy as np
 
 DT = 1e-3
@@ -240,9 +240,9 @@ def cycle_spans(run: Run) -> list:
     return list(zip([0] + ends[:-1], ends))
 
 
-def goal_figures(run: Run, max_force: float) -> dict:
+def goal_figures(run: Run, params) -> dict:
     """
-    Return the session's figures (metrics.session_metrics) of a run of the report's cycle.
+    Return the session's figures (metrics.session_metrics, felt_figures) of a run of the cycle.
 
     With 'cycle_s', when the operator's intent reached the cycle's end (NaN if it did
     not), 'cycle_x', that over the cycle's nominal time, and 'waypoint_miss_max_m', the
@@ -257,9 +257,11 @@ def goal_figures(run: Run, max_force: float) -> dict:
     t = run.t[judged]
     driving = ~np.isnan(run.target[judged, 0])
     m = session_metrics((t, run.tip[judged]), (t[driving], run.target[judged][driving]),
-                        (t, run.force[judged]), max_force,
+                        (t, run.force[judged]), params.max_force,
                         in_soil=(t, soil_contact(run.soil[judged])),
                         waypoints=cycle.waypoint_tips())
+    m.update(felt_figures(params, (t, run.force[judged]), (t, run.soil[judged]),
+                          (t, run.tip[judged])))
     m['cycle_s'] = cycle_s
     m['cycle_x'] = m['cycle_s'] / cycle.duration
     m['waypoint_miss_max_m'] = max(m['waypoint_miss_m'].values())

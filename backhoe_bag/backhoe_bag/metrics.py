@@ -12,9 +12,11 @@ bag); in the soil: the simulator's soil force is non-zero, else the tip is below
 ``--ground``.  ``--grade HEIGHT SLOPE`` (m, rad): the cut's floor against that design
 grade, over-dig and under-dig.  A session through ``backhoe_teleop link`` (its default
 topics): each direction's one-way delay and the share it lost, from the messages'
-times in the bag on its two sides.  Printed, and written as JSON (``--json``, default
-<bag>/../<bag>.metrics.json).
-The figures are :func:`backhoe_teleop.metrics.session_metrics`'s.
+times in the bag on its two sides.  With the simulator's soil force: what the stylus
+gave besides it above 3 Hz, and the soil force error (felt_figures).  Printed, and
+written as JSON (``--json``, default <bag>/../<bag>.metrics.json).
+The figures are :func:`backhoe_teleop.metrics.session_metrics`'s and
+:func:`~backhoe_teleop.metrics.felt_figures`'.
 """
 from __future__ import annotations
 
@@ -30,8 +32,8 @@ from backhoe_ros.names import (BUCKET_LOAD, CYLINDER_COMMAND, CYLINDER_STATE, DI
                                FORCE_FEEDBACK, JOINT_STATES, MACHINE_SIDE, OPERATOR_INTENT,
                                SIM_BUCKET_STATE, STATUS_TELEOP, TELEOP_TARGET)
 from backhoe_teleop import load_teleop_params
-from backhoe_teleop.metrics import (format_metrics, link_figures, session_metrics,
-                                    soil_contact)
+from backhoe_teleop.metrics import (felt_figures, format_metrics, link_figures,
+                                    session_metrics, soil_contact)
 import numpy as np
 
 from .errors import BagError
@@ -121,6 +123,7 @@ def bag_metrics(bag: Path, teleop: str = 'touch_jd47', ground: float | None = No
     m = session_metrics(tip if len(tip[0]) else None, s['target'], s['force'],
                         params.max_force, in_soil=in_soil, energy=energy, load=s['load'],
                         intent=s['intent'], waypoints=waypoints, grade=grade)
+    m.update(felt_figures(params, s['force'], s['soil'], tip))
     if len(s[LINKS['to_operator'][0]][0]):  # the session ran through a link
         m['link'] = {way: link_figures(*((s[k][0], s[k][1][:, 0]) for k in ends))
                      for way, ends in LINKS.items()}

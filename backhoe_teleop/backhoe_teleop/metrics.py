@@ -11,10 +11,16 @@ import math
 
 import numpy as np
 
+from .force import compression_force, soil_from_rendered, soil_on_stylus
+
 IN_SOIL = 1.0  # N: a soil force on the bucket above this and the bucket is in the soil
 # The cut along a design grade: where the tip came within CUT_BAND (m) of it, in bins of
 # CUT_BIN (m) of reach (grade_figures).
 CUT_BAND, CUT_BIN = 0.03, 0.05
+# What the stylus renders besides the soil (felt_figures): its content above FELT_BAND
+# (Hz), the soil's own and the machine's limits being slower (a cut's seconds, a wall
+# met), over the session and over its worst FELT_WINDOW (s).
+FELT_BAND, FELT_WINDOW = 3.0, 2.0
 
 
 def soil_contact(soil_forces) -> np.ndarray:
@@ -78,6 +84,55 @@ def grade_figures(tips, grade) -> dict:
         bins = np.digitize(reach[inside], edges)
         floors = [above[inside][bins == b].min() for b in np.unique(bins)]
         out.update(under_dig_m=float(max(max(floors), 0.0)), cut_length_m=float(hi - lo))
+    return out
+
+
+def _high_passed(x, dt: float, band: float) -> np.ndarray:
+    """Return x ((n, k), sampled every dt s) less its content below band (Hz), zero phase."""
+    n = len(x)
+    X = np.fft.rfft(np.concatenate([x, x[::-1]]), axis=0)  # mirrored: no jump at the ends
+    X[np.fft.rfftfreq(2 * n, dt) < band] = 0.0
+    return np.fft.irfft(X, 2 * n, axis=0)[:n]
+
+
+def felt_figures(params, force, soil, tip) -> dict:
+    """
+    Return what the stylus gave besides the soil and the machine's limits, and its error.
+
+    params: the session's TeleopParams; force: (times, (n, 3) N) on the stylus; soil:
+    (times, (n, 3) N) the simulator's soil force on the bucket, base frame; tip: (times,
+    (n, 3) m), whose azimuth is the swing.  felt_not_soil_rms_n: the RMS above FELT_BAND
+    of the stylus force less the soil's force through the map (soil_on_stylus), on a
+    uniform grid at the force's median period; felt_not_soil_max_n: the same over the
+    worst FELT_WINDOW.  soil_force_error_share: over the in-soil samples, the RMS of |the
+    soil force that the stylus' force stands for (soil_from_rendered) - the soil's|, over
+    the working load (full_scale), the endpoint-force figure of Parker, Salcudean &
+    Lawrence 1993 (IEEE ICRA, a teleoperated log loader).  None where a series is missing.
+    """
+    out = dict.fromkeys(('felt_not_soil_rms_n', 'felt_not_soil_max_n',
+                         'soil_force_error_share'))
+    if any(x is None or len(x[0]) < 2 for x in (force, soil, tip)):
+        return out
+    t, F = np.asarray(force[0], dtype=float), np.asarray(force[1], dtype=float)
+    on_bucket, at = _at(t, *soil), _at(t, *tip)
+    Fc = compression_force(params)
+    wanted = np.array([soil_on_stylus(params, Fc, math.atan2(p[1], p[0]), -f)
+                       for f, p in zip(on_bucket, at)])
+    dt = float(np.median(np.diff(t)))
+    if dt > 0 and t[-1] - t[0] > 1.0 / FELT_BAND:
+        grid = np.arange(t[0], t[-1], dt)
+        rest = np.column_stack([np.interp(grid, t, (F - wanted)[:, i]) for i in range(3)])
+        power = np.sum(_high_passed(rest, dt, FELT_BAND) ** 2, axis=1)
+        w = max(min(int(round(FELT_WINDOW / dt)), len(power)), 1)
+        windows = np.convolve(power, np.ones(w) / w, mode='valid')
+        out.update(felt_not_soil_rms_n=float(np.sqrt(power.mean())),
+                   felt_not_soil_max_n=float(np.sqrt(windows.max())))
+    inside = soil_contact(on_bucket)
+    if inside.any():
+        stands_for = np.array([soil_from_rendered(params, f, Fc)
+                               for f in np.linalg.norm(F[inside], axis=1)])
+        err = stands_for - np.linalg.norm(on_bucket[inside], axis=1)
+        out['soil_force_error_share'] = float(np.sqrt(np.mean(err ** 2)) / params.full_scale)
     return out
 
 
@@ -195,7 +250,7 @@ def format_metrics(m: dict) -> str:
     def ms(v):
         return 'n/a' if v is None else f'{v * 1e3:.1f} ms'
 
-    return '\n'.join([
+    lines = [
         f"tip vs target: RMS {mm(m['tip_target_rms_m'])}, max {mm(m['tip_target_max_m'])} "
         f"({m['targets']} targets)",
         f"tip vs the operator's intent: RMS {mm(m['tip_intent_rms_m'])}, "
@@ -212,9 +267,18 @@ def format_metrics(m: dict) -> str:
         f"soil moved: {litres(m['soil_moved_m3'])} in {m['dumps']} dump(s), "
         f"{litres(m['soil_moved_per_cycle_m3'])} per cycle, "
         f"{num(m['soil_moved_per_hour_m3'], 'm^3/h')}",
-    ] + ([] if m.get('over_dig_m') is None else [
-        f"design grade: over-dig {mm(m['over_dig_m'])} at most, under-dig {mm(m['under_dig_m'])} "
-        f"at most over the cut's {mm(m['cut_length_m'])}"]) + [
-        f"link {way}: one way median {ms(f['delay_median_s'])}, p99 {ms(f['delay_p99_s'])}, "
-        f"max {ms(f['delay_max_s'])}; lost {pct(f['lost_share'])}"
-        for way, f in m.get('link', {}).items()])
+    ]
+    if m.get('felt_not_soil_rms_n') is not None:
+        lines.append(
+            f'felt besides the soil above {FELT_BAND:g} Hz: RMS '
+            f"{num(m['felt_not_soil_rms_n'], 'N', '.3f')}, "
+            f"{num(m['felt_not_soil_max_n'], 'N', '.3f')} over the worst {FELT_WINDOW:g} s; "
+            f"soil force error RMS {pct(m['soil_force_error_share'])} of the working load")
+    if m.get('over_dig_m') is not None:
+        lines.append(
+            f"design grade: over-dig {mm(m['over_dig_m'])} at most, under-dig "
+            f"{mm(m['under_dig_m'])} at most over the cut's {mm(m['cut_length_m'])}")
+    lines += [f"link {way}: one way median {ms(f['delay_median_s'])}, p99 "
+              f"{ms(f['delay_p99_s'])}, max {ms(f['delay_max_s'])}; lost {pct(f['lost_share'])}"
+              for way, f in m.get('link', {}).items()]
+    return '\n'.join(lines)
