@@ -64,9 +64,11 @@ HAPTIC_ENABLE = Topic('haptic/enable', 'std_msgs/msg/Bool')
 FORCE_FEEDBACK = Topic('haptic/force_feedback', 'geometry_msgs/msg/WrenchStamped')
 JOY = Topic('joy', 'sensor_msgs/msg/Joy')
 JOY_FEEDBACK = Topic('joy/set_feedback', 'sensor_msgs/msg/JoyFeedbackArray')
-# The teleop's target and grade, the simulated operator's intent (for plots and figures).
+# The teleop's target, the soil's part of its force, its grade, the simulated operator's
+# intent (for plots and figures).
 TELEOP_TARGET = Topic('backhoe/teleop/target', 'backhoe_interfaces/msg/BucketState')
 GRADE = Topic('backhoe/teleop/grade', 'visualization_msgs/msg/Marker')
+TELEOP_SOIL = Topic('backhoe/teleop/soil_force', 'geometry_msgs/msg/WrenchStamped')
 OPERATOR_INTENT = Topic('backhoe/operator/intent', 'backhoe_interfaces/msg/BucketState')
 # Everyone's.
 DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')

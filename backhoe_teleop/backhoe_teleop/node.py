@@ -10,7 +10,8 @@ haptic/force_feedback:=...) and these two parameters; a driver whose axes are no
 Touch's, by a rotation in the teleop file (device.axes).  For every device pose
 publishes backhoe/cylinders/command (CylinderCommand) and haptic/force_feedback
 (WrenchStamped, the driver's frame and axes), and at most target_rate times a second (default
-100 Hz, for plots) backhoe/teleop/target (BucketState: the target sent); a 100 Hz
+100 Hz, for plots) backhoe/teleop/target (BucketState: the target sent) and
+backhoe/teleop/soil_force (WrenchStamped, as the force: its soil's part); a 100 Hz
 timer keeps holding when the poses stop.  /diagnostics says why it holds.  All of the
 control is :class:`backhoe_teleop.core.Teleop`.  The tunables (mode, scale,
 digging_scale, wall_stiffness, wall_damping, speed_limit, and the design grade:
@@ -44,7 +45,7 @@ from backhoe_ros.diagnostics import diagnostic_array
 from backhoe_ros.endpoints import queued, quiet_publisher
 from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, DIAGNOSTICS, ESTOP,
                                FORCE_FEEDBACK, GRADE, HAPTIC_ENABLE, HAPTIC_POSE, JOY,
-                               JOY_FEEDBACK, STATUS_TELEOP, TELEOP_TARGET)
+                               JOY_FEEDBACK, STATUS_TELEOP, TELEOP_SOIL, TELEOP_TARGET)
 from backhoe_ros.parameters import NodeSchema, Param
 from backhoe_ros.spin import spin_node
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -90,8 +91,8 @@ SCHEMA = NodeSchema(
     parameters=(
         Param('geometry', 'jd47', 'machine: a shipped geometry name or a .yaml path'),
         Param('teleop', 'touch_jd47', 'teleop parameter file: shipped name or .yaml path'),
-        Param('target_rate', 100.0, 'rate of backhoe/teleop/target (<= 0: every pose)', 'Hz',
-              -1.0, 10000.0),
+        Param('target_rate', 100.0, 'rate of backhoe/teleop/target and soil_force (<= 0: '
+              'every pose)', 'Hz', -1.0, 10000.0),
         *(_tunable(name) for name in TUNABLES),
         Param('device_frame', 'haptic_device', 'frame of the stylus poses; a pose in another '
               'is refused (the machine holds)'),
@@ -100,7 +101,7 @@ SCHEMA = NodeSchema(
         Param('deadman_button', -1, 'button of the Joy deadman (-1: the deadman is a Bool, on '
               f"{JOY.name} the lever pattern's button)", '', -1, 127),
     ),
-    publishes=(CYLINDER_COMMAND, FORCE_FEEDBACK, TELEOP_TARGET, GRADE, DIAGNOSTICS,
+    publishes=(CYLINDER_COMMAND, FORCE_FEEDBACK, TELEOP_TARGET, TELEOP_SOIL, GRADE, DIAGNOSTICS,
                (JOY_FEEDBACK, 'in levers mode: the rumble')),
     subscribes=(HAPTIC_POSE, (HAPTIC_ENABLE, 'the deadman, as deadman_topic says'), ESTOP,
                 CYLINDER_STATE, (JOY, 'in levers mode, or as the deadman')))
@@ -119,8 +120,8 @@ class TeleopNode(Node):
         declare = SCHEMA.declare
         self.geom = bk.load_geometry(declare(self, 'geometry'))
         params = load_teleop_params(declare(self, 'teleop'))
-        # The target is for plots: 100 Hz draws it, and every publish costs the 1 kHz
-        # loop.  <= 0: with every pose.
+        # The target and the soil force are for plots and figures: 100 Hz draws them, and
+        # every publish costs the 1 kHz loop.  <= 0: with every pose.
         rate = declare(self, 'target_rate')
         values = {}
         for name, field in TUNABLES.items():
@@ -151,6 +152,7 @@ class TeleopNode(Node):
         self.pub_cmd = quiet_publisher(self, CylinderCommand, CYLINDER_COMMAND.name, 10)
         self.pub_force = quiet_publisher(self, WrenchStamped, FORCE_FEEDBACK.name, 10)
         self.pub_target = quiet_publisher(self, BucketState, TELEOP_TARGET.name, 10)
+        self.pub_soil = quiet_publisher(self, WrenchStamped, TELEOP_SOIL.name, 10)
         self.pub_diag = quiet_publisher(self, DiagnosticArray, DIAGNOSTICS.name, 10)
         self.pub_grade = quiet_publisher(self, Marker, GRADE.name, QoSProfile(
             depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))  # RViz sees it when it joins
@@ -367,6 +369,10 @@ class TeleopNode(Node):
             t.tip_position.x, t.tip_position.y, t.tip_position.z = p.tolist()
             t.bucket_angle = phi
             self.pub_target.publish(t)
+            if out.soil is not None:
+                self.pub_soil.publish(self._force_bytes(sec, nanosec, self.device_frame,
+                                                        to_driver(self.axes, out.soil.tolist())
+                                                        + [0.0, 0.0, 0.0]))
         hold = out.hold
         if self.refused_frame is not None and hold == 'no device pose':
             hold = f'device pose in frame {self.refused_frame!r}, not {self.device_frame!r}'
