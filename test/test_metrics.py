@@ -131,7 +131,8 @@ def test_what_is_felt_besides_the_soil_and_the_soil_force_error():
     A stylus force that renders a soil force through the map, plus a 7 Hz shake and a slow pull.
 
     The shake (0.05 N amplitude, in one 2 s stretch) is what is felt besides the soil; the
-    slow pull is below FELT_BAND; the soil force error is that of the magnitudes.
+    slow pull is below FELT_BAND.  The soil's part, rendered 10 % too strong at 100 Hz,
+    stands for a soil force that much stronger through the map's inverse: the error.
     """
     from backhoe_teleop import load_teleop_params
     from backhoe_teleop.force import compression_force, soil_from_rendered, soil_on_stylus
@@ -146,24 +147,26 @@ def test_what_is_felt_besides_the_soil_and_the_soil_force_error():
     # The soil pushes the bucket back and up with a force that rises and falls over 10 s.
     soil = np.outer(20e3 * np.sin(np.pi * t / 10.0), [-np.cos(swing), -np.sin(swing), 0.5])
     rendered = np.array([soil_on_stylus(params, Fc, swing, -f) for f in soil])
+    assert soil_from_rendered(params, float(np.linalg.norm(rendered[5000])), Fc) == (
+        pytest.approx(float(np.linalg.norm(soil[5000]))))  # the inverse of the map
     shake = np.where((t > 4.0) & (t < 4.0 + FELT_WINDOW), 0.05 * np.sin(2 * np.pi * 7.0 * t), 0.0)
     slow = 0.2 * np.sin(2 * np.pi * 0.2 * t)
     force = rendered + np.column_stack([np.zeros_like(t), shake, slow])
-    m = felt_figures(params, (t, force), (t, soil), (t, tip))
+    part = (t[::10], 1.1 * rendered[::10])
+    m = felt_figures(params, (t, force), (t, soil), (t, tip), part)
     assert FELT_BAND < 7.0
     assert m['felt_not_soil_max_n'] == pytest.approx(0.05 / math.sqrt(2), rel=0.05)
     assert m['felt_not_soil_rms_n'] == pytest.approx(
         0.05 / math.sqrt(2) * math.sqrt(FELT_WINDOW / 10.0), rel=0.05)
-    # The map's inverse gives back the soil force; the slow pull and the shake are its error.
-    assert soil_from_rendered(params, float(np.linalg.norm(rendered[5000])), Fc) == (
-        pytest.approx(float(np.linalg.norm(soil[5000]))))
-    inside = np.linalg.norm(soil, axis=1) > 1.0
+    inside = np.linalg.norm(soil[::10], axis=1) > 1.0
     felt = np.array([soil_from_rendered(params, f, Fc)
-                     for f in np.linalg.norm(force[inside], axis=1)])
-    err = felt - np.linalg.norm(soil[inside], axis=1)
+                     for f in np.linalg.norm(part[1][inside], axis=1)])
+    err = felt - np.linalg.norm(soil[::10][inside], axis=1)
+    assert np.all(err[felt > params.soil_dead_band] > 0.0)  # stronger, as rendered
     assert m['soil_force_error_share'] == pytest.approx(
         np.sqrt(np.mean(err ** 2)) / params.full_scale)
-    assert 0.0 < m['soil_force_error_share'] < 0.1
+    assert 0.01 < m['soil_force_error_share'] < 0.1
+    assert felt_figures(params, (t, force), (t, soil), (t, tip))['soil_force_error_share'] is None
     assert felt_figures(params, (t, force), None, (t, tip))['felt_not_soil_rms_n'] is None
 
 

@@ -261,7 +261,7 @@ def goal_figures(run: Run, params) -> dict:
                         in_soil=(t, soil_contact(run.soil[judged])),
                         waypoints=cycle.waypoint_tips())
     m.update(felt_figures(params, (t, run.force[judged]), (t, run.soil[judged]),
-                          (t, run.tip[judged])))
+                          (t, run.tip[judged]), (t, run.rendered_soil[judged])))
     m['cycle_s'] = cycle_s
     m['cycle_x'] = m['cycle_s'] / cycle.duration
     m['waypoint_miss_max_m'] = max(m['waypoint_miss_m'].values())

@@ -30,7 +30,7 @@ import backhoe_kinematics as bk
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_ros.names import (BUCKET_LOAD, CYLINDER_COMMAND, CYLINDER_STATE, DIAGNOSTICS,
                                FORCE_FEEDBACK, JOINT_STATES, MACHINE_SIDE, OPERATOR_INTENT,
-                               SIM_BUCKET_STATE, STATUS_TELEOP, TELEOP_TARGET)
+                               SIM_BUCKET_STATE, STATUS_TELEOP, TELEOP_SOIL, TELEOP_TARGET)
 from backhoe_teleop import load_teleop_params
 from backhoe_teleop.metrics import (felt_figures, format_metrics, link_figures,
                                     session_metrics, soil_contact)
@@ -41,7 +41,7 @@ from .plot import add_grade_argument, parsed_grade
 from .reader import topic_messages, typed_reader
 
 TIP, TARGET = SIM_BUCKET_STATE.root, TELEOP_TARGET.root
-FORCE = FORCE_FEEDBACK.root
+FORCE, RENDERED = FORCE_FEEDBACK.root, TELEOP_SOIL.root
 JOINTS, DIAG = JOINT_STATES.root, DIAGNOSTICS.name
 LOAD = BUCKET_LOAD.root
 INTENT = OPERATOR_INTENT.root
@@ -59,17 +59,19 @@ def read_series(bag: Path) -> dict:
     """
     Stream the bag once: name -> (times s, values (n, k)) of the figures' inputs.
 
-    tip, soil (force on the bucket) and target (n, 3); force (n, 3); joints (n, 4, rad);
-    energy (n, 1, J); load (n, 2: m^3 dumped, dumps); intent (n, 3).
+    tip, soil (force on the bucket) and target (n, 3); force (n, 3) and rendered (n, 3: its
+    soil's part); joints (n, 4, rad); energy (n, 1, J); load (n, 2: m^3 dumped, dumps);
+    intent (n, 3).
     """
-    widths = {'tip': 3, 'soil': 3, 'target': 3, 'force': 3, 'joints': 4, 'energy': 1,
-              'load': 2, 'intent': 3}
+    widths = {'tip': 3, 'soil': 3, 'target': 3, 'force': 3, 'rendered': 3, 'joints': 4,
+              'energy': 1, 'load': 2, 'intent': 3}
     sides = {topic for ends in LINKS.values() for topic in ends}
     widths.update(dict.fromkeys(sides, 1))  # (stamp, the time the bag has it)
     cols = {k: array('d') for k in widths}
     with typed_reader(bag) as reader:
         has_link = any(c.topic == LINKS['to_operator'][0] for c in reader.connections)
-        topics = (TIP, TARGET, FORCE, JOINTS, DIAG, LOAD, INTENT, *(sides if has_link else ()))
+        topics = (TIP, TARGET, FORCE, RENDERED, JOINTS, DIAG, LOAD, INTENT,
+                  *(sides if has_link else ()))
         for conn, time_ns, raw in topic_messages(reader, topics):
             m = reader.deserialize(raw, conn.msgtype)
             if conn.topic in sides:
@@ -77,14 +79,16 @@ def read_series(bag: Path) -> dict:
             elif conn.topic == TIP:
                 p, f = m.tip_position, m.tip_force
                 cols['tip'].extend((_stamp(m), p.x, p.y, p.z))
-                cols['soil'].extend((_stamp(m), f.x, f.y, f.z))
+                # tip_force is the bucket's push; the soil's force on it is its opposite.
+                cols['soil'].extend((_stamp(m), -f.x, -f.y, -f.z))
             elif conn.topic in (TARGET, INTENT):
                 p = m.tip_position
                 cols['target' if conn.topic == TARGET else 'intent'].extend(
                     (_stamp(m), p.x, p.y, p.z))
-            elif conn.topic == FORCE:
+            elif conn.topic in (FORCE, RENDERED):
                 f = m.wrench.force
-                cols['force'].extend((_stamp(m), f.x, f.y, f.z))
+                cols['force' if conn.topic == FORCE else 'rendered'].extend(
+                    (_stamp(m), f.x, f.y, f.z))
             elif conn.topic == LOAD:
                 cols['load'].extend((_stamp(m), m.dumped, m.dumps))
             elif conn.topic == JOINTS and len(m.position) >= 4:
@@ -123,7 +127,10 @@ def bag_metrics(bag: Path, teleop: str = 'touch_jd47', ground: float | None = No
     m = session_metrics(tip if len(tip[0]) else None, s['target'], s['force'],
                         params.max_force, in_soil=in_soil, energy=energy, load=s['load'],
                         intent=s['intent'], waypoints=waypoints, grade=grade)
-    m.update(felt_figures(params, s['force'], s['soil'], tip))
+    # The forces back in the device frame: the bag has them in the driver's axes.
+    R = np.asarray(params.device_axes, dtype=float)
+    force, rendered = ((t, np.asarray(f) @ R.T) for t, f in (s['force'], s['rendered']))
+    m.update(felt_figures(params, force, s['soil'], tip, rendered))
     if len(s[LINKS['to_operator'][0]][0]):  # the session ran through a link
         m['link'] = {way: link_figures(*((s[k][0], s[k][1][:, 0]) for k in ends))
                      for way, ends in LINKS.items()}

@@ -95,19 +95,21 @@ def _high_passed(x, dt: float, band: float) -> np.ndarray:
     return np.fft.irfft(X, 2 * n, axis=0)[:n]
 
 
-def felt_figures(params, force, soil, tip) -> dict:
+def felt_figures(params, force, soil, tip, rendered=None) -> dict:
     """
     Return what the stylus gave besides the soil and the machine's limits, and its error.
 
     params: the session's TeleopParams; force: (times, (n, 3) N) on the stylus; soil:
     (times, (n, 3) N) the simulator's soil force on the bucket, base frame; tip: (times,
-    (n, 3) m), whose azimuth is the swing.  felt_not_soil_rms_n: the RMS above FELT_BAND
-    of the stylus force less the soil's force through the map (soil_on_stylus), on a
-    uniform grid at the force's median period; felt_not_soil_max_n: the same over the
-    worst FELT_WINDOW.  soil_force_error_share: over the in-soil samples, the RMS of |the
-    soil force that the stylus' force stands for (soil_from_rendered) - the soil's|, over
-    the working load (full_scale), the endpoint-force figure of Parker, Salcudean &
-    Lawrence 1993 (IEEE ICRA, a teleoperated log loader).  None where a series is missing.
+    (n, 3) m), whose azimuth is the swing; rendered: (times, (n, 3) N), the force's soil
+    part (the teleop's estimate of the soil through the map).  felt_not_soil_rms_n: the
+    RMS above FELT_BAND of the stylus force less the soil's force through the map
+    (soil_on_stylus), on a uniform grid at the force's median period;
+    felt_not_soil_max_n: the same over the worst FELT_WINDOW.  soil_force_error_share: over
+    the in-soil samples, the RMS of |the soil force that the rendered force stands for
+    (soil_from_rendered) - the soil's|, over the working load (full_scale): the
+    endpoint-force figure of Parker, Salcudean & Lawrence 1993 (IEEE ICRA, a teleoperated
+    log loader).  None where a series is missing.
     """
     out = dict.fromkeys(('felt_not_soil_rms_n', 'felt_not_soil_max_n',
                          'soil_force_error_share'))
@@ -127,10 +129,14 @@ def felt_figures(params, force, soil, tip) -> dict:
         windows = np.convolve(power, np.ones(w) / w, mode='valid')
         out.update(felt_not_soil_rms_n=float(np.sqrt(power.mean())),
                    felt_not_soil_max_n=float(np.sqrt(windows.max())))
+    if rendered is None or not len(rendered[0]):
+        return out
+    t_r = np.asarray(rendered[0], dtype=float)
+    on_bucket = _at(t_r, *soil)
     inside = soil_contact(on_bucket)
     if inside.any():
-        stands_for = np.array([soil_from_rendered(params, f, Fc)
-                               for f in np.linalg.norm(F[inside], axis=1)])
+        stands_for = np.array([soil_from_rendered(params, f, Fc) for f in
+                               np.linalg.norm(np.asarray(rendered[1])[inside], axis=1)])
         err = stands_for - np.linalg.norm(on_bucket[inside], axis=1)
         out['soil_force_error_share'] = float(np.sqrt(np.mean(err ** 2)) / params.full_scale)
     return out
