@@ -189,13 +189,14 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
         arrived = readings.due(t + 1e-9)
         if arrived:
             sent, what = arrived[-1]
-            reading = (reading_time(t, t - sent, tp.prediction_horizon), what)
+            reading = (reading_time(t, t - sent, tp.prediction_horizon), what, t - sent)
         while seen and seen[0][0] + transport.see_delay <= t + 1e-9:
             (watching or levers).see(seen.popleft()[1])
         pos, pitch = hand.step(t, DT)
         if k % every['pose_period'] == 0 and reading is not None:
             if levers is None:
-                out = core.step(t, (pos, pitch), t, True, False, reading[1], reading[0])
+                out = core.step(t, (pos, pitch), t, True, False, reading[1], reading[0],
+                                reading[2])
             else:
                 out = core.step_levers(t, hand.axes, t, True, False, reading[1], reading[0])
             if out.length is not None:

@@ -9,6 +9,7 @@ parameters: :mod:`.params`.
 """
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 import math
 
@@ -81,6 +82,7 @@ class Teleop:
         self.last_v = np.zeros(5)
         self.last_reachable = None
         self.rate_target = None  # rate mode: the target the stylus' rate integrates
+        self._path = deque()  # (t, wanted target): the stylus' path while leashed (_leash)
         self._stalled = None  # (anchor, last stylus position) when the pose stream stalled
         self.last_t = None
         self.last_device = None
@@ -188,18 +190,19 @@ class Teleop:
 
     # -- the loop -------------------------------------------------------------------
     def step(self, t, pose=None, pose_time=None, enable=False, estop=False,
-             state=None, state_time=None) -> Output:
+             state=None, state_time=None, state_late=0.0) -> Output:
         """
         Return the Output of one step at t (s).
 
         pose: (position (3,), pitch) or None; state: (lengths (5,) m, forces (5,) N[,
         velocities (5,) m/s]) or None, a reading without velocities taken as still;
-        state_time: when the reading was taken, in t's clock.  The leash, the clutch and
-        the force of the machine's lag start from the machine's pose predicted from the
-        reading to t (its joint velocities times its age, at most prediction_horizon, the
-        pose taken on the chord to the horizon's): a reading tens of milliseconds old on a
-        loaded machine would otherwise leash the target to where the machine was, and a
-        swing running past its target would be caught late.
+        state_time: when the reading was taken, in t's clock; state_late: how late its
+        stamp says it came (s; a link's one-way delay, :meth:`_leash`).  The leash, the
+        clutch and the force of the machine's lag start from the machine's pose predicted
+        from the reading to t (its joint velocities times its age, at most
+        prediction_horizon, the pose taken on the chord to the horizon's): a reading tens
+        of milliseconds old on a loaded machine would otherwise leash the target to where
+        the machine was, and a swing running past its target would be caught late.
         """
         age, held = self._machine_hold(t, state, state_time)
         if held is not None:
@@ -221,7 +224,8 @@ class Teleop:
         device = (*map(float, pose[0]), float(pose[1]))
         dt = self._clutch(t, device, measured_target, y_meas)
         wanted, below = self._wanted(device, dt, measured_target)
-        leashed, feed_forward = self._leash(wanted, measured_target, v_tip)
+        memory = 0.0 if self.p.mode == 'rate' else 2.0 * self.p.leash_memory * state_late
+        leashed, feed_forward = self._leash(wanted, measured_target, v_tip, t, memory)
         # The target above the grade by as far as the machine's pose in prediction_horizon
         # is below it, and by that gap's integral: a machine running into the grade is
         # stopped short by its lag, one held below it is brought up.
@@ -263,6 +267,7 @@ class Teleop:
         else:
             self.last_reachable = self.rate_target = measured_target
         self.passivity.reset()
+        self._path.clear()
         self.last_y = self._on_stroke(y_meas)
         self.last_v = np.zeros(5)
         if self.floor is not None:
@@ -488,11 +493,12 @@ class Teleop:
                 self.rate_target = trial
         return cand if wall else self.rate_target
 
-    def _leash(self, wanted, measured, v_tip):
+    def _leash(self, wanted, measured, v_tip, t=0.0, memory=0.0):
         """
         Return (target, share of the setpoints' rate to send as feed-forward).
 
-        wanted, measured: machine targets; v_tip: the measured tip's velocity (3,) m/s.
+        wanted, measured: machine targets; v_tip: the measured tip's velocity (3,) m/s;
+        t (s); memory (s): how much of the stylus' path a leashed target follows.
         The target is the wanted one, or the one toward it with its tip at the leash:
         the machine is asked at most the leash ahead of where it is, so a machine that
         cannot follow (a stalled bucket, the pump shared out) is not left behind by its
@@ -504,8 +510,20 @@ class Teleop:
         Toward it, the share rises to 1 with the cosine between the tip's velocity and
         the way to the wanted tip: with less, a machine left far behind (after a stall)
         would crawl after it, its lead only the leash (a swing whose readings come tens of
-        milliseconds late, lockstep.DEMO).
+        milliseconds late, lockstep.DEMO).  Through a link (memory > 0) a leashed target
+        aims at the oldest wanted target of the last memory s that the machine has not yet
+        come within the leash of, not at the stylus: a machine that comes late passes the
+        operator's corners rather than cutting them (a swing there and back).
         """
+        path = self._path
+        if memory > 0.0 and tip_gap(wanted, measured) > self.p.leash:
+            path.append((t, wanted))
+            while len(path) > 1 and (path[0][0] < t - memory
+                                     or tip_gap(path[0][1], measured) <= self.p.leash):
+                path.popleft()
+            wanted = path[0][1]
+        else:
+            path.clear()
         gap = tip_gap(wanted, measured)
         if gap <= self.p.leash:
             return wanted, 1.0

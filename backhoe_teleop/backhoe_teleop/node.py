@@ -138,6 +138,7 @@ class TeleopNode(Node):
         self.enable = False
         self.estop = False
         self.state = self.state_time = None
+        self.state_late = 0.0  # s: how late the last reading's stamp says it came
         self.device_frame = declare(self, 'device_frame')
         self.refused_frame = None  # the frame of the last pose, if it was refused
         self.deadman_topic = declare(self, 'deadman_topic')
@@ -286,6 +287,7 @@ class TeleopNode(Node):
         stamp = msg.header.stamp
         late = self.get_clock().now().nanoseconds * 1e-9 - (stamp.sec + stamp.nanosec * 1e-9)
         self.state_time = reading_time(time.monotonic(), late, self.params.prediction_horizon)
+        self.state_late = max(late, 0.0)
 
     def on_pose(self, raw: bytes) -> None:
         """
@@ -340,7 +342,7 @@ class TeleopNode(Node):
                                             self.enable, self.estop, self.state, self.state_time)
             else:
                 out = self.core.step(time.monotonic(), self.pose, self.pose_time, self.enable,
-                                     self.estop, self.state, self.state_time)
+                                     self.estop, self.state, self.state_time, self.state_late)
         except Exception as exc:  # never die in the control loop; hold instead
             self.get_logger().error(f'teleop step failed: {exc}', throttle_duration_sec=1.0)
             self.core.anchor = None

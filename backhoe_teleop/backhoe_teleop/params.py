@@ -40,6 +40,7 @@ class TeleopParams:
     pump_flow: float  # m^3/s the machine's pump gives all cylinders together
     rate_scaling: str  # together | each
     leash: float  # m: the target's tip leads the measured tip by at most this
+    leash_memory: float  # link round trips of the stylus' path the leashed target follows
     prediction_horizon: float  # s: a reading this old at most is predicted to now
     digging_scale: float  # N at the stylus per N at the tip, for small forces
     soil_dead_band: float  # N at the tip: less is not rendered (the statics' error in the air)
@@ -115,6 +116,9 @@ KEYS = (
         'each cylinder saturating on its own', choices=RATE_SCALING),
     Key('leash', 'setpoints.leash', 'num', 'm', "the target's tip leads the measured tip by "
         'at most this', P),
+    Key('leash_memory', 'setpoints.leash_memory', 'num', '', 'the leashed target follows '
+        "the stylus' path over this many of the link's round trips (twice the readings' "
+        'lateness); 0: toward the stylus', N),
     Key('prediction_horizon', 'setpoints.prediction_horizon', 'num', 's', 'a reading this '
         'old at most is predicted to now', N),
     Key('digging_scale', 'force.digging_scale', 'num', 'N/N', 'force at the stylus per force '

@@ -44,6 +44,12 @@ setpoints:
   # tracking_stiffness) and slows down (estimate: past the stick's lag when it stalls
   # in the soil, about 6 cm, so that a stalled bucket is still pushed at its relief).
   leash: 0.07
+  # Through a link the machine comes late, and a leashed target that aims at the stylus
+  # cuts the operator's corners (a swing there and back) by tens of centimetres: it
+  # aims along the stylus' path instead, over this many round trips of the link (twice
+  # how late the readings' stamps say they come; none without delay).  Estimate: at 100 ms
+  # round trip in lockstep, 3 keeps every waypoint of the cycle within 5 cm.
+  leash_memory: 3.0
   # s: the machine's pose is predicted from a reading this old at most (its joint
   # velocities times the reading's age) for the leash and the lag force: the readings
   # of a loaded 2-core machine reach the teleop 20-40 ms late (estimate, lockstep.DEMO
