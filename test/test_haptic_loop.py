@@ -23,12 +23,31 @@ TELEOP = load_teleop_params('touch_jd47')
 CYCLE = digging_cycle()
 
 
+# The force path's delay alone (s), or ('link', round trip s): the link both ways, half
+# each way with its jitter and loss (link.one_way), the operator seeing the machine late.
+DELAYS = (0.0, 0.005, 0.010, 0.020, ('link', 0.1), ('link', 0.2), ('link', 0.4))
+
+
+def _delay_id(d):
+    return f'link{d[1] * 1e3:.0f}ms' if isinstance(d, tuple) else f'{d * 1e3:.0f}ms'
+
+
+def _delayed(d) -> dict:
+    """Return closed_loop's keywords for a delay of DELAYS."""
+    if isinstance(d, tuple):
+        return {'transport': Transport.through(d[1])}
+    return {'force_delay': d}
+
+
 @pytest.fixture(scope='module', params=[('position', 0.002), ('position', 0.020),
-                                        ('rate', 0.002), ('rate', 0.020), ('hybrid', 0.020)],
-                ids=['position-2ms', 'position-20ms', 'rate-2ms', 'rate-20ms', 'hybrid-20ms'])
+                                        ('rate', 0.002), ('rate', 0.020), ('hybrid', 0.020),
+                                        ('position', ('link', 0.1))],
+                ids=['position-2ms', 'position-20ms', 'rate-2ms', 'rate-20ms', 'hybrid-20ms',
+                     'position-link100ms'])
 def dig(request):
+    """Run the cycle in a mode, with a delay on the force path or through a link."""
     mode, delay = request.param
-    return mode, delay, closed_loop(force_delay=delay, mode=mode)
+    return mode, delay, closed_loop(mode=mode, **_delayed(delay))
 
 
 def test_the_closed_loop_digs_the_cycle_on_its_targets(dig):
@@ -36,12 +55,15 @@ def test_the_closed_loop_digs_the_cycle_on_its_targets(dig):
     m = goal_figures(run, TELEOP)
     done = m['cycle_s']
     misses = np.array(list(m['waypoint_miss_m'].values()))
-    print(f'{mode} mode, delay {delay * 1e3:.0f} ms: '
+    print(f'{mode} mode, delay {_delay_id(delay)}: '
           f"tip vs target RMS {m['tip_target_rms_m'] * 1e3:.0f} mm, "
           f"max {m['tip_target_max_m'] * 1e3:.0f} mm; cycle {done:.1f} s "
           f'({done / CYCLE.duration:.2f}x); '
           f'waypoints missed by at most {misses.max() * 1e3:.0f} mm; '
-          f"at the limit in the soil {m['force_at_limit_share_in_soil'] * 100:.1f} %")
+          f"at the limit in the soil {m['force_at_limit_share_in_soil'] * 100:.1f} %; felt "
+          f"besides the soil {m['felt_not_soil_rms_n']:.3f} N RMS, "
+          f"{m['felt_not_soil_max_n']:.3f} N in the worst 2 s; soil force error "
+          f"{m['soil_force_error_share'] * 100:.1f} % of the working load")
     assert run.phase[-1] >= CYCLE.duration and m['cycle_x'] <= LOOP_GOALS['cycle_x']
     assert m['tip_target_rms_m'] <= LOOP_GOALS['tip_target_rms_m']
     assert m['tip_target_max_m'] <= LOOP_GOALS['tip_target_max_m']
@@ -50,15 +72,21 @@ def test_the_closed_loop_digs_the_cycle_on_its_targets(dig):
     assert m['in_soil_share'] > 0.2  # it dug
     assert m['force_at_limit_share_in_soil'] <= LOOP_GOALS['force_at_limit_share_in_soil']
     assert np.all(np.linalg.norm(run.force, axis=1) <= TELEOP.max_force + 1e-9)
+    # The soil felt as the machine meets it: the endpoint-force error of a teleoperated
+    # log loader's (Parker, Salcudean & Lawrence 1993), within 10 % of the working load.
+    assert m['soil_force_error_share'] <= 0.1
 
 
 def test_the_rendered_force_follows_the_soil_through_the_map(dig):
-    _, _, run = dig
-    soil = np.linalg.norm(run.soil, axis=1)
-    inside = soil_contact(run.soil)
+    _, delay, run = dig
+    # Through a link the readings, and the soil felt, come its one-way delay late.
+    late = round(Transport.through(delay[1]).to_operator.delay / DT) if isinstance(
+        delay, tuple) else 0
+    soil = np.linalg.norm(run.soil[:len(run.soil) - late], axis=1)
+    inside = soil_contact(run.soil[:len(run.soil) - late])
     Fc = compression_force(TELEOP)
     predicted = np.array([rendered_magnitude(TELEOP, f, Fc) for f in soil[inside]])
-    rendered = np.linalg.norm(run.rendered_soil[inside], axis=1)
+    rendered = np.linalg.norm(run.rendered_soil[late:][inside], axis=1)
     r2 = r_squared(rendered, predicted)
     print(f"rendered soil force against the map of the simulator's: R^2 {r2:.3f} over "
           f'{inside.sum()} samples, soil peak {soil.max() / 1e3:.1f} kN')
@@ -128,21 +156,10 @@ def _wobble(run, t0, t1):
     return float(np.sqrt(np.mean(np.sum((x[sel] - mean[sel]) ** 2, axis=1))))
 
 
-# The force path's delay alone (s), or ('link', round trip s): the link both ways, half
-# each way with its jitter and loss (link.one_way), the operator seeing the machine late.
-DELAYS = (0.0, 0.005, 0.010, 0.020, ('link', 0.1), ('link', 0.2), ('link', 0.4))
-
-
-def _delay_id(d):
-    return f'link{d[1] * 1e3:.0f}ms' if isinstance(d, tuple) else f'{d * 1e3:.0f}ms'
-
-
 @pytest.mark.parametrize('delay', DELAYS, ids=_delay_id)
 @pytest.mark.parametrize('stiffness', STIFFNESS, ids=lambda k: f'K{k:.0f}')
 def test_a_step_settles_with_delay_over_the_hands_stiffness_range(delay, stiffness):
-    path = (dict(transport=Transport.through(delay[1])) if isinstance(delay, tuple)
-            else dict(force_delay=delay))
-    run = closed_loop(duration=8.0, stiffness=stiffness, intent=_step_intent(), **path)
+    run = closed_loop(duration=8.0, stiffness=stiffness, intent=_step_intent(), **_delayed(delay))
     settling, middle, late = _wobble(run, 0.5, 2.0), _wobble(run, 2.0, 5.0), _wobble(run, 5.0, 7.8)
     drift = float(np.max(np.ptp(run.stylus[(run.t > 5.0) & (run.t < 7.8)], axis=0)))
     print(f'delay {_delay_id(delay)}, hand {stiffness:.0f} N/m: stylus wobble (RMS about its '
