@@ -18,8 +18,8 @@ IN_SOIL = 1.0  # N: a soil force on the bucket above this and the bucket is in t
 # CUT_BIN (m) of reach (grade_figures).
 CUT_BAND, CUT_BIN = 0.03, 0.05
 # What the stylus renders besides the soil (felt_figures): its content above FELT_BAND
-# (Hz), the soil's own and the machine's limits being slower (a cut's seconds, a wall
-# met), over the session and over its worst FELT_WINDOW (s).
+# (Hz), where a shake of the machine shows and a cut's seconds-long push does not, over
+# the session and over its worst FELT_WINDOW (s).
 FELT_BAND, FELT_WINDOW = 3.0, 2.0
 
 
@@ -118,12 +118,12 @@ def felt_figures(params, force, soil, tip, rendered=None) -> dict:
     t, F = np.asarray(force[0], dtype=float), np.asarray(force[1], dtype=float)
     on_bucket, at = _at(t, *soil), _at(t, *tip)
     Fc = compression_force(params)
-    wanted = np.array([soil_on_stylus(params, Fc, math.atan2(p[1], p[0]), -f)
-                       for f, p in zip(on_bucket, at)])
+    expected = np.array([soil_on_stylus(params, Fc, math.atan2(p[1], p[0]), -f)
+                         for f, p in zip(on_bucket, at)])
     dt = float(np.median(np.diff(t)))
     if dt > 0 and t[-1] - t[0] > 1.0 / FELT_BAND:
         grid = np.arange(t[0], t[-1], dt)
-        rest = np.column_stack([np.interp(grid, t, (F - wanted)[:, i]) for i in range(3)])
+        rest = np.column_stack([np.interp(grid, t, (F - expected)[:, i]) for i in range(3)])
         power = np.sum(_high_passed(rest, dt, FELT_BAND) ** 2, axis=1)
         w = max(min(int(round(FELT_WINDOW / dt)), len(power)), 1)
         windows = np.convolve(power, np.ones(w) / w, mode='valid')
