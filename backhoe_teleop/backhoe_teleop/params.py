@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from backhoe_kinematics.grade import DesignGrade, MAX_SLOPE
+from backhoe_kinematics.grade import MAX_SLOPE
 from backhoe_kinematics.parameters import ParameterError, ParameterReader, read_parameter_file
 import numpy as np
 
@@ -243,10 +243,6 @@ def check_teleop_params(p: TeleopParams):
         return 'force.dig_max', f'{p.dig_max} must not exceed device.max_force ({p.max_force})'
     if not isinstance(p.grade_enabled, bool):
         return 'grade.enabled', f'{p.grade_enabled!r} must be true or false'
-    try:
-        DesignGrade.checked(p.grade_height, p.grade_slope)
-    except (TypeError, ValueError) as exc:
-        return 'grade', str(exc)
     if not p.state_lost_timeout > p.state_timeout:
         return 'safety.state_lost_timeout', (f'{p.state_lost_timeout} must exceed '
                                              f'safety.state_timeout ({p.state_timeout})')
