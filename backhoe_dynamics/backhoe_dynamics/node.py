@@ -89,27 +89,27 @@ SCHEMA = NodeSchema(
 class DynamicsSim(Node):
     def __init__(self, **kwargs):
         super().__init__('dynamics_sim', **kwargs)
-        fixed = declare = SCHEMA.declare
-        self.geom = bk.load_geometry(fixed(self, 'geometry'))
-        dynamics = fixed(self, 'dynamics')
-        material = fixed(self, 'soil_material')
+        declare = SCHEMA.declare  # read only unless the schema says live
+        self.geom = bk.load_geometry(declare(self, 'geometry'))
+        dynamics = declare(self, 'dynamics')
+        material = declare(self, 'soil_material')
         self.params = load_dynamics_params(dynamics or self.geom.name, material)
         if self.params.geometry != self.geom.name:
             raise bk.ParameterError(self.params.source, f'is for {self.params.geometry}, not '
                                     f'{self.geom.name}', 'geometry')
-        theta0 = list(fixed(self, 'initial_joint_angles'))
+        theta0 = list(declare(self, 'initial_joint_angles'))
         theta0 = None if len(theta0) == 1 else np.array(theta0, dtype=float)
-        soil = fixed(self, 'soil')
+        soil = declare(self, 'soil')
         self.sim = Simulator(self.geom, self.params, theta0, soil_enabled=bool(soil))
-        self.dt = 1.0 / fixed(self, 'physics_rate')
-        publish_rate = fixed(self, 'publish_rate')
-        self.time_scale = fixed(self, 'time_scale')
+        self.dt = 1.0 / declare(self, 'physics_rate')
+        publish_rate = declare(self, 'publish_rate')
+        self.time_scale = declare(self, 'time_scale')
         self.timeout = declare(self, 'command_timeout')
         self.noise = tuple(declare(self, f'noise_{k}') for k in ('length', 'velocity', 'force'))
         self.quantum = declare(self, 'quantisation_length')
-        self.frame_id = fixed(self, 'frame_id')
-        load_rate = fixed(self, 'load_rate')
-        terrain_rate = fixed(self, 'terrain_rate')
+        self.frame_id = declare(self, 'frame_id')
+        load_rate = declare(self, 'load_rate')
+        terrain_rate = declare(self, 'terrain_rate')
         self.add_post_set_parameters_callback(self.on_parameters)
         self.rng = np.random.default_rng()
         self.sim_clock = self.time_scale != 1.0
