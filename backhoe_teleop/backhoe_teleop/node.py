@@ -360,9 +360,7 @@ class TeleopNode(Node):
         if levers:
             self.rumble(out, now)
         else:
-            self.pub_force.publish(self._force_bytes(sec, nanosec, self.device_frame,
-                                                     to_driver(self.axes, out.wrench.tolist())
-                                                     + [0.0, 0.0, 0.0]))
+            self.pub_force.publish(self._wrench_bytes(sec, nanosec, out.wrench))
         if out.target is not None and now - self.last_target_time >= self.target_period:
             self.last_target_time = now
             p, phi = target_to_pose(out.target)
@@ -372,15 +370,18 @@ class TeleopNode(Node):
             t.bucket_angle = phi
             self.pub_target.publish(t)
             if out.soil is not None:
-                self.pub_soil.publish(self._force_bytes(sec, nanosec, self.device_frame,
-                                                        to_driver(self.axes, out.soil.tolist())
-                                                        + [0.0, 0.0, 0.0]))
+                self.pub_soil.publish(self._wrench_bytes(sec, nanosec, out.soil))
         hold = out.hold
         if self.refused_frame is not None and hold == 'no device pose':
             hold = f'device pose in frame {self.refused_frame!r}, not {self.device_frame!r}'
         if hold != self.last_hold:
             self.last_hold = hold
             self.publish_diagnostics()
+
+    def _wrench_bytes(self, sec: int, nanosec: int, force) -> bytes:
+        """Return a WrenchStamped's CDR: a force (3,) N of the device frame, driver's axes."""
+        return self._force_bytes(sec, nanosec, self.device_frame,
+                                 to_driver(self.axes, force.tolist()) + [0.0, 0.0, 0.0])
 
     def rumble(self, out, now: float) -> None:
         """
