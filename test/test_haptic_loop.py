@@ -13,9 +13,9 @@ import dataclasses
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params
 from backhoe_teleop.force import compression_force, rendered_magnitude
-from backhoe_teleop.hand import cycle_in_device_space, load_operator_params
-from backhoe_teleop.metrics import r_squared, soil_contact
-from lockstep import closed_loop, DT, goal_figures, LOOP_GOALS, Transport
+from backhoe_teleop.hand import cycle_in_device_space, load_operator_params, StepIntent
+from backhoe_teleop.metrics import r_squared, soil_contact, step_figures
+from lockstep import closed_loop, DT, goal_figures, LOOP_GOALS, Transport, unsettled
 import numpy as np
 import pytest
 
@@ -25,7 +25,8 @@ CYCLE = digging_cycle()
 
 # The force path's delay alone (s), or ('link', round trip s): the link both ways, half
 # each way with its jitter and loss (link.one_way), the operator seeing the machine late.
-DELAYS = (0.0, 0.005, 0.010, 0.020, ('link', 0.1), ('link', 0.2), ('link', 0.4))
+DELAYS = (0.0, 0.005, 0.010, 0.020, ('link', 0.05), ('link', 0.1), ('link', 0.2),
+          ('link', 0.4))
 
 
 def _delay_id(d):
@@ -133,43 +134,22 @@ def test_a_fast_stroke_keeps_its_direction_when_the_rates_are_scaled_together():
     assert together < 0.8 * each
 
 
-def _step_intent():
-    p0, pitch0 = cycle_in_device_space(TELEOP, CYCLE, 0.0)
-    step = np.array([0.0, 0.01, -0.005])  # 1 cm up, 5 mm out at the stylus
-
-    def intent(phase):
-        return p0 + (step if phase > 0.5 else 0.0), float(pitch0)
-    return intent
-
-
 OPERATOR = load_operator_params('operator_touch')
 STIFFNESS = (OPERATOR.stiffness_range[0], OPERATOR.stiffness, OPERATOR.stiffness_range[1])
-
-
-def _wobble(run, t0, t1):
-    """RMS (m) of the stylus' motion about its 0.2 s running mean, over [t0, t1) s."""
-    w = int(0.2 / DT)
-    x = run.stylus
-    kernel = np.ones(w) / w
-    mean = np.column_stack([np.convolve(x[:, i], kernel, mode='same') for i in range(3)])
-    sel = (run.t >= t0) & (run.t < t1)
-    return float(np.sqrt(np.mean(np.sum((x[sel] - mean[sel]) ** 2, axis=1))))
 
 
 @pytest.mark.parametrize('delay', DELAYS, ids=_delay_id)
 @pytest.mark.parametrize('stiffness', STIFFNESS, ids=lambda k: f'K{k:.0f}')
 def test_a_step_settles_with_delay_over_the_hands_stiffness_range(delay, stiffness):
-    run = closed_loop(duration=8.0, stiffness=stiffness, intent=_step_intent(), **_delayed(delay))
-    settling, middle, late = _wobble(run, 0.5, 2.0), _wobble(run, 2.0, 5.0), _wobble(run, 5.0, 7.8)
-    drift = float(np.max(np.ptp(run.stylus[(run.t > 5.0) & (run.t < 7.8)], axis=0)))
+    run = closed_loop(duration=8.5, stiffness=stiffness, intent=StepIntent(TELEOP, CYCLE),
+                      **_delayed(delay))
+    f = step_figures(run.t, run.stylus)
     print(f'delay {_delay_id(delay)}, hand {stiffness:.0f} N/m: stylus wobble (RMS about its '
-          f'running mean) {settling * 1e3:.3f} mm while settling, {middle * 1e3:.3f} then '
-          f'{late * 1e3:.3f} mm; range after 5 s {drift * 1e3:.2f} mm; observer min '
-          f'{run.energy.min():.4f} J; controller on {np.mean(run.damping > 0) * 100:.0f} %')
-    # No sustained oscillation: after 5 s the stylus is within half a millimetre of its
-    # running mean and that does not grow (the Touch resolves 0.055 mm).
-    assert late < 0.5e-3 and drift < 3e-3
-    assert late <= 1.1 * middle + 0.02e-3
+          f"running mean) {f['wobble_settling_m'] * 1e3:.3f} mm while settling, "
+          f"{f['wobble_middle_m'] * 1e3:.3f} then {f['wobble_late_m'] * 1e3:.3f} mm; range "
+          f"after 5 s {f['range_late_m'] * 1e3:.2f} mm; observer min {run.energy.min():.4f} J; "
+          f'controller on {np.mean(run.damping > 0) * 100:.0f} %')
+    assert not unsettled(f), unsettled(f)
     # The passivity controller keeps the observed energy from going negative, short of
     # what its damping limit allows.
     assert run.energy.min() > -0.01

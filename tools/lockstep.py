@@ -32,6 +32,25 @@ DT = 1e-3
 # share of in-soil time at the device's limit.
 LOOP_GOALS = {'tip_target_rms_m': 0.05, 'tip_target_max_m': 0.15, 'cycle_x': 1.5,
               'waypoint_miss_max_m': 0.05, 'force_at_limit_share_in_soil': 0.05}
+# Stable after a step of the intent (metrics.step_figures): 5 s on, the stylus within
+# STEP_WOBBLE (m) RMS of its running mean (the Touch resolves 0.055 mm), not growing from
+# the 2-5 s window (10 % and 0.02 mm of slack), and within STEP_RANGE (m): no drift.
+STEP_WOBBLE, STEP_RANGE = 0.5e-3, 3e-3
+
+
+def unsettled(f: dict) -> list:
+    """Return what of a step's figures (metrics.step_figures) misses its goal ([]: none)."""
+    late, middle, spread = f['wobble_late_m'], f['wobble_middle_m'], f['range_late_m']
+    misses = []
+    if not late < STEP_WOBBLE:
+        misses.append(f'wobble {late * 1e3:.3f} mm after 5 s')
+    if not late <= 1.1 * middle + 0.02e-3:
+        misses.append(f'growing: {middle * 1e3:.3f} then {late * 1e3:.3f} mm')
+    if not spread < STEP_RANGE:
+        misses.append(f'range {spread * 1e3:.2f} mm after 5 s')
+    return misses
+
+
 # s the demo's operator keeps the last pose after the cycle before releasing the
 # deadman (haptic_player's linger): the end of what its metrics judge.
 LINGER = 1.0

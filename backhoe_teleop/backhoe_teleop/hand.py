@@ -14,7 +14,8 @@ against resistance): d(phase)/dt = 1 / (1 + |F_motor| / slow_force), phase in se
 of the cycle's nominal time.  The stylus pitch follows the intent (a three-axis device
 renders no torque).
 
-In position mode the intent is :class:`PositionIntent`, the cycle's stylus poses.  In
+In position mode the intent is :class:`PositionIntent`, the cycle's stylus poses (or
+:class:`StepIntent`, a step, for stability tests).  In
 rate mode it is :class:`RateIntent`: the operator watches the bucket and holds the stylus
 off its rest point by what asks the cycle's velocity plus a correction toward where the
 bucket should be, and waits for a bucket that falls behind (its ``pace``).
@@ -166,6 +167,30 @@ class PositionIntent:
         w = u - k
         x = [a + w * (b - a) for a, b in zip(self.rows[k], self.rows[k + 1])]
         return np.array(x[:3]), x[3]
+
+
+class StepIntent:
+    """
+    A step of the operator's intended stylus point, for stability tests.
+
+    The stylus held at the cycle's start (where the teleop anchors, as
+    cycle_in_device_space), then from phase ``at`` (s) on, ``step`` (m, device axes)
+    away from it; the intent is over at phase ``duration`` (s).  What the stylus does
+    once settled is the loop's own motion: a hand holding still feels nothing else.
+    """
+
+    STEP = (0.0, 0.01, -0.005)  # m: 1 cm up, 5 mm out at the stylus
+
+    def __init__(self, teleop_params, cycle, step=STEP, at: float = 0.5,
+                 duration: float = 8.0):
+        pos, pitch = cycle_in_device_space(teleop_params, cycle, 0.0)
+        start = np.asarray(pos, dtype=float)
+        self.before = (start, float(pitch))
+        self.after = (start + np.asarray(step, dtype=float), float(pitch))
+        self.at, self.duration = at, duration
+
+    def __call__(self, phase: float) -> tuple:
+        return self.after if phase > self.at else self.before
 
 
 class RateIntent:

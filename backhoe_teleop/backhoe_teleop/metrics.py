@@ -215,6 +215,50 @@ def r_squared(observed, predicted) -> float:
     return 1.0 - float(np.sum((o - p) ** 2)) / spread if spread > 0 else math.nan
 
 
+def stylus_wobble(t, x, t0: float, t1: float, window: float = 0.2) -> float:
+    """
+    Return the RMS (m) of the stylus' motion about its running mean, over [t0, t1) s.
+
+    t (n,) s, increasing; x (n, 3) m, the stylus' positions then.  Resampled at 1 kHz
+    first (across processes the poses come unevenly); the mean runs over window (s).
+    What is left is the loop's own motion once a hand holds still: a step of the intent
+    settled, a sustained oscillation does not.
+    """
+    t, x = np.asarray(t, dtype=float), np.asarray(x, dtype=float)
+    grid = np.arange(t[0], t[-1], 1e-3)
+    xs = np.column_stack([np.interp(grid, t, x[:, i]) for i in range(3)])
+    w = max(1, round(window / 1e-3))
+    kernel = np.ones(w) / w
+    mean = np.column_stack([np.convolve(xs[:, i], kernel, mode='same') for i in range(3)])
+    sel = (grid >= t0) & (grid < t1)
+    return float(np.sqrt(np.mean(np.sum((xs[sel] - mean[sel]) ** 2, axis=1))))
+
+
+def step_figures(t, x, moved: float = 0.002) -> dict:
+    """
+    Return how the stylus settled after a step of the intent (hand.StepIntent).
+
+    t (n,) s, x (n, 3) m as stylus_wobble's.  From when the stylus first came ``moved``
+    (m) off its first position: its wobble over the first 2 s, from 2 to 5 s, and from
+    5 s to 0.2 s before the end (where the running mean is whole), and its range (m, the
+    largest of the axes') over that last window.
+    """
+    t, x = np.asarray(t, dtype=float), np.asarray(x, dtype=float)
+    off = np.linalg.norm(x - x[0], axis=1) > moved
+    if not off.any():
+        raise ValueError(f'the stylus never came {moved * 1e3:g} mm off its start: no step')
+    at = float(t[np.argmax(off)])
+    end = float(t[-1]) - 0.2
+    if end < at + 5.5:
+        raise ValueError(f'{end - at:.1f} s after the step: at least 5.5 s are needed')
+    late = (t >= at + 5.0) & (t < end)
+    return {'step_at_s': at,
+            'wobble_settling_m': stylus_wobble(t, x, at, at + 2.0),
+            'wobble_middle_m': stylus_wobble(t, x, at + 2.0, at + 5.0),
+            'wobble_late_m': stylus_wobble(t, x, at + 5.0, end),
+            'range_late_m': float(np.ptp(x[late], axis=0).max())}
+
+
 def link_figures(sent, received) -> dict:
     """
     Return one direction of a link's figures: its one-way delay (s) and the share lost.
