@@ -41,7 +41,7 @@ import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
-from ros2run import ros2_run, stop  # noqa: E402
+from ros2run import loop_nodes, ros2_run, SENSOR_RATE, stop, STYLUS_RATE  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 
@@ -143,17 +143,13 @@ def main() -> int:
     bag = args.out / 'bag'
     geom = bk.load_geometry('jd47')
     quiet = {'domain_id': args.domain, 'stdout': subprocess.DEVNULL, 'stderr': subprocess.DEVNULL}
-    procs = {
-        'dynamics_sim': ros2_run('backhoe_dynamics', 'dynamics_sim', '--ros-args', '-p',
-                                 'publish_rate:=200.0', **quiet),
-        'cylinder_to_joint': ros2_run('backhoe_kinematics', 'cylinder_to_joint', **quiet),
-        'teleop': ros2_run('backhoe_teleop', 'teleop', **quiet),
-        'record': ros2_run('backhoe_bag', 'record', '--ros-args', '-p', f'output:={bag}',
-                           '-p', 'compression:=zstd', domain_id=args.domain,
-                           stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True),
-        'haptic_player': ros2_run('backhoe_teleop', 'haptic_player', '--ros-args', '-p',
-                                  'rate:=250.0', '-p', 'loop:=true', **quiet),
-    }
+    procs = loop_nodes(args.domain, SENSOR_RATE, stdout=subprocess.DEVNULL,
+                       stderr=subprocess.DEVNULL)
+    procs['record'] = ros2_run('backhoe_bag', 'record', '--ros-args', '-p', f'output:={bag}',
+                               '-p', 'compression:=zstd', domain_id=args.domain,
+                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    procs['haptic_player'] = ros2_run('backhoe_teleop', 'haptic_player', '--ros-args', '-p',
+                                      f'rate:={STYLUS_RATE}', '-p', 'loop:=true', **quiet)
     rclpy.init(domain_id=args.domain)
     mon = Monitor(geom, load_teleop_params('touch_jd47').max_force)
     executor = SingleThreadedExecutor()

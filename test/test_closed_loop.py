@@ -21,7 +21,7 @@ from lockstep import LOOP_GOALS
 import numpy as np
 import pytest
 from rclpy.node import Node
-from ros2run import ros2_run, stop
+from ros2run import loop_nodes, ros2_run, SENSOR_RATE, stop, STYLUS_RATE
 from sensor_msgs.msg import JointState
 
 
@@ -60,18 +60,15 @@ def test_player_teleop_sim_kinematics_dig_a_cycle(ros, mode):
     params = load_teleop_params('touch_jd47')
     d = ros.domain_id
     quiet = {'domain_id': d, 'stdout': subprocess.DEVNULL, 'stderr': subprocess.DEVNULL}
-    # 200 Hz of sensor readings and a 250 Hz stylus (the real ones: 500 Hz and 1 kHz) so
-    # that five Python processes leave the 1 kHz physics its real time on two cores.
-    procs = [ros2_run('backhoe_dynamics', 'dynamics_sim', '--ros-args', '-p',
-                      'publish_rate:=200.0', **quiet),
-             ros2_run('backhoe_kinematics', 'cylinder_to_joint', **quiet),
-             ros2_run('backhoe_teleop', 'teleop', '--ros-args', '-p', f'mode:={mode}', **quiet)]
+    procs = loop_nodes(d, SENSOR_RATE, mode, stdout=subprocess.DEVNULL,
+                       stderr=subprocess.DEVNULL).values()
     w = ros.add(Watcher(ros.context))
     ros.start()
     try:
         assert wait_for(lambda: len(w.state) > 20 and len(w.joints) > 20, timeout=60)
         t_start = time.time()
-        player = ros2_run('backhoe_teleop', 'haptic_player', '--ros-args', '-p', 'rate:=250.0',
+        player = ros2_run('backhoe_teleop', 'haptic_player', '--ros-args', '-p',
+                          f'rate:={STYLUS_RATE}',
                           '-p', f'mode:={mode}', **quiet)
         player.wait(timeout=180)
         assert player.returncode == 0

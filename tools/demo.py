@@ -30,14 +30,13 @@ ROOT = Path(__file__).resolve().parents[1]
 from backhoe_bag.errors import BagError  # noqa: E402
 from backhoe_bag.reader import topic_messages, typed_reader  # noqa: E402
 from backhoe_interfaces.msg import BucketState  # noqa: E402
-from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, JOINT_STATES,  # noqa: E402
-                               MACHINE_SIDE, SIM_BUCKET_STATE, SIM_JOINT_STATES)
-from backhoe_teleop.link import one_way  # noqa: E402
+from backhoe_ros.names import (CYLINDER_STATE, JOINT_STATES, SIM_BUCKET_STATE,  # noqa: E402
+                               SIM_JOINT_STATES)
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
-from ros2run import ros2_run, stop  # noqa: E402
+from ros2run import loop_nodes, ros2_run, SENSOR_RATE, stop, STYLUS_RATE  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 TRUTH, MEASURED, BUCKET = SIM_JOINT_STATES.root, JOINT_STATES.root, SIM_BUCKET_STATE.root
@@ -76,10 +75,10 @@ def main() -> int:
     ap.add_argument('--out', type=Path, default=ROOT / 'demo_output',
                     help='output directory, replaced (default demo_output/)')
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '77')))
-    ap.add_argument('--stylus-rate', type=float, default=250.0,
+    ap.add_argument('--stylus-rate', type=float, default=STYLUS_RATE,
                     help="haptic_player rate, Hz (the device's is 1 kHz; 250 leaves a 2-core "
                          'machine enough for the 1 kHz physics)')
-    ap.add_argument('--sensor-rate', type=float, default=200.0,
+    ap.add_argument('--sensor-rate', type=float, default=SENSOR_RATE,
                     help='dynamics_sim publish rate, Hz (its default is 500)')
     ap.add_argument('--force-delay', type=float,
                     default=float(os.environ.get('DELAY', '-1')),
@@ -98,30 +97,11 @@ def main() -> int:
     print(f'demo: one digging cycle on the simulated JD 47 through the haptic teleop '
           f'({args.mode} mode), bag {out}, ROS_DOMAIN_ID {args.domain}'
           + (f', through a link of {args.link * 1e3:.0f} ms round trip' if args.link > 0 else ''))
-    quiet = {'domain_id': args.domain, 'stdout': subprocess.DEVNULL, 'stderr': subprocess.DEVNULL}
-    # Through a link, the machine's side of it is MACHINE_SIDE: the two topics that cross.
-    # The simulator's ground truth stays in the root, for the figures (nothing of the
-    # machine's would carry it).
-    crossing = [] if args.link <= 0 else [
-        arg for t in (CYLINDER_STATE, CYLINDER_COMMAND)
-        for arg in ('-r', f'{t.name}:={t.under(MACHINE_SIDE)}')]
-    procs = {
-        'dynamics_sim': ros2_run('backhoe_dynamics', 'dynamics_sim', '--ros-args', '-p',
-                                 f'publish_rate:={args.sensor_rate}', *crossing, **quiet),
-        'cylinder_to_joint': ros2_run('backhoe_kinematics', 'cylinder_to_joint', **quiet),
-        'teleop': ros2_run('backhoe_teleop', 'teleop', '--ros-args', '-p', f'mode:={args.mode}',
-                           **quiet),
-        'record': ros2_run('backhoe_bag', 'record', '--ros-args', '-p', f'output:={out}',
-                           '-p', 'compression:=zstd', domain_id=args.domain,
-                           stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True),
-    }
-    if args.link > 0:
-        way = one_way(args.link)
-        settings = [arg for d in ('to_operator', 'to_machine')
-                    for k in ('delay', 'jitter', 'loss')
-                    for arg in ('-p', f'{d}.{k}:={getattr(way, k)}')]
-        procs['link'] = ros2_run('backhoe_teleop', 'link', '--ros-args', '-p',
-                                 f'machine_namespace:={MACHINE_SIDE}', *settings, **quiet)
+    quiet = {'stdout': subprocess.DEVNULL, 'stderr': subprocess.DEVNULL}
+    procs = loop_nodes(args.domain, args.sensor_rate, args.mode, args.link, **quiet)
+    procs['record'] = ros2_run('backhoe_bag', 'record', '--ros-args', '-p', f'output:={out}',
+                               '-p', 'compression:=zstd', domain_id=args.domain,
+                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     rclpy.init(domain_id=args.domain)
     obs = Observer()
     executor = SingleThreadedExecutor()
@@ -144,7 +124,8 @@ def main() -> int:
         procs['haptic_player'] = ros2_run('backhoe_teleop', 'haptic_player', '--ros-args', '-p',
                                           f'rate:={args.stylus_rate}', '-p',
                                           f'mode:={args.mode}', '-p',
-                                          f'force_delay:={args.force_delay}', **quiet)
+                                          f'force_delay:={args.force_delay}',
+                                          domain_id=args.domain, **quiet)
         codes['haptic_player'] = procs['haptic_player'].wait(timeout=300)
         obs.listen({BUCKET: BucketState})  # the machine's last moves, then stop
         nodes = {k: v for k, v in procs.items() if k != 'haptic_player'}

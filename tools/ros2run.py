@@ -3,7 +3,8 @@ Start an executable the way `ros2 run PKG EXE` resolves it, and stop it cleanly.
 
 There is no ros2cli on the PyPI machines; `ros2 run` only looks up <ament prefix of
 PKG>/lib/PKG/EXE, which this does too, so what the tests, the demo and the benchmarks start
-is exactly what `ros2 run` would start on the lab PC.
+is exactly what `ros2 run` would start on the lab PC.  ``loop_nodes`` starts the machine's
+side and the teleop the way the demo and the tests across processes do.
 """
 from __future__ import annotations
 
@@ -11,6 +12,10 @@ import os
 from pathlib import Path
 import signal
 import subprocess
+
+# 200 Hz of sensor readings and a 250 Hz stylus (the real ones: 500 Hz and 1 kHz) so that
+# five Python processes leave the 1 kHz physics its real time on two cores.
+SENSOR_RATE, STYLUS_RATE = 200.0, 250.0
 
 
 def executable(pkg: str, exe: str) -> Path:
@@ -46,3 +51,38 @@ def stop(proc: subprocess.Popen, grace: float = 5.0) -> int:
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
     return proc.wait()
+
+
+def loop_nodes(domain_id: int, sensor_rate: float, mode: str = 'position', link: float = 0.0,
+               **popen) -> dict:
+    """
+    Start dynamics_sim, cylinder_to_joint and teleop; name -> Popen.
+
+    sensor_rate: the simulator's readings (Hz); mode: the teleop's.  With link (s of round
+    trip) > 0 a fourth, backhoe_teleop link, between the machine's side (MACHINE_SIDE: the
+    two topics that cross, as backhoe_teleop.link.one_way each way) and the operator's.
+    The simulator's ground truth stays in the root, for the figures (nothing of the
+    machine's would carry it).
+    """
+    from backhoe_ros.names import CYLINDER_COMMAND, CYLINDER_STATE, MACHINE_SIDE
+    from backhoe_teleop.link import one_way
+
+    crossing = [] if link <= 0 else [
+        arg for t in (CYLINDER_STATE, CYLINDER_COMMAND)
+        for arg in ('-r', f'{t.name}:={t.under(MACHINE_SIDE)}')]
+    run = {'domain_id': domain_id, **popen}
+    procs = {
+        'dynamics_sim': ros2_run('backhoe_dynamics', 'dynamics_sim', '--ros-args', '-p',
+                                 f'publish_rate:={sensor_rate}', *crossing, **run),
+        'cylinder_to_joint': ros2_run('backhoe_kinematics', 'cylinder_to_joint', **run),
+        'teleop': ros2_run('backhoe_teleop', 'teleop', '--ros-args', '-p', f'mode:={mode}',
+                           **run),
+    }
+    if link > 0:
+        way = one_way(link)
+        settings = [arg for d in ('to_operator', 'to_machine')
+                    for k in ('delay', 'jitter', 'loss')
+                    for arg in ('-p', f'{d}.{k}:={getattr(way, k)}')]
+        procs['link'] = ros2_run('backhoe_teleop', 'link', '--ros-args', '-p',
+                                 f'machine_namespace:={MACHINE_SIDE}', *settings, **run)
+    return procs
