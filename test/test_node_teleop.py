@@ -18,6 +18,7 @@ from backhoe_teleop.node import TeleopNode
 from conftest import wait_for
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 import numpy as np
+import pytest
 from rclpy.duration import Duration
 from rclpy.node import Node
 from std_msgs.msg import Bool
@@ -262,6 +263,41 @@ def test_player_holds_the_start_pose_until_the_teleop_engages(ros):
     targets.publish(BucketState())
     assert wait_for(lambda: len(teleop.poses) > n + 400, timeout=60)  # 2 s of poses
     assert np.ptp(np.array(teleop.poses[n:]), axis=0).max() > 1e-3  # the cycle has started
+    assert not player.done and player.exit_code == 0
+
+
+def test_player_waits_for_every_node_it_names_and_plays_a_step(ros):
+    """
+    wait_for names two nodes: the player holds its start until both subscribe.
+
+    play step: the start pose, then the stylus steps (hand.StepIntent); a play it does
+    not know, or a step without a hand in position mode, is refused by name.
+    """
+    from backhoe_teleop.player import HapticPlayer
+    from rclpy.parameter import Parameter
+
+    for bad, match in (({'play': 'jump'}, 'play'), ({'play': 'step', 'mode': 'rate'}, 'step'),
+                       ({'play': 'step', 'operator': ''}, 'step')):
+        with pytest.raises(ValueError, match=match):
+            HapticPlayer(context=ros.context, parameter_overrides=[
+                Parameter(k, value=v) for k, v in bad.items()])
+    player = ros.add(HapticPlayer(context=ros.context, parameter_overrides=[
+        Parameter('rate', value=200.0), Parameter('start_delay', value=0.2),
+        Parameter('play', value='step'), Parameter('wait_for', value='teleop, watcher')]))
+    teleop = ros.add(_Ear(ros.context, 'teleop'))
+    targets = teleop.create_publisher(BucketState, TELEOP_TARGET.root, 10)
+    ros.start()
+    assert wait_for(lambda: targets.get_subscription_count() > 0, timeout=60)
+    targets.publish(BucketState())
+    assert wait_for(lambda: player.engaged, timeout=60)
+    # Engaged and subscribed by the teleop, not yet by the watcher: 1.5 s of the start pose.
+    assert wait_for(lambda: len(teleop.poses) > 300, timeout=60)
+    assert np.ptp(np.array(teleop.poses), axis=0).max() < 1e-12
+    n = len(teleop.poses)
+    ros.add(_Ear(ros.context, 'watcher'))
+    assert wait_for(lambda: len(teleop.poses) > n + 400, timeout=60)  # 2 s of poses
+    moved = np.array(teleop.poses[n:]) - teleop.poses[0]
+    assert np.linalg.norm(moved, axis=1).max() > 5e-3  # the hand followed the step
     assert not player.done and player.exit_code == 0
 
 

@@ -16,8 +16,8 @@ off its rest point by the rate the cycle asks plus a correction toward it
 hybrid the same for the swing alone, the arm's plane by position (HybridIntent).  Both
 need the operator.  ``force_delay`` (s, >= 0) replaces the operator file's delay from the
 teleop's force to the device's motor (the DDS hop comes on top).
-It holds the start pose, deadman pressed, until the loop is closed: the node
-``wait_for`` (default teleop; '' for nobody) subscribes both topics and the teleop
+It holds the start pose, deadman pressed, until the loop is closed: the nodes
+``wait_for`` (default teleop; comma-separated; '' for nobody) subscribe both topics and the teleop
 sends targets (backhoe/teleop/target: it has the machine's state and has anchored on
 this pose).  Discovery can take seconds on a busy machine and the simulator longer on a
 first start; a teleop that anchored mid-cycle would follow it offset.  Then it waits
@@ -25,7 +25,9 @@ first start; a teleop that anchored mid-cycle would follow it offset.  Then it w
 exit 1.  After the cycle it keeps the last pose for ``linger`` s, releases the deadman
 and, with ``loop`` false, stops publishing.  While playing it publishes, at 100 Hz, the
 operator's intent: the cycle's tip at the phase they are at (backhoe/operator/intent,
-BucketState), so that ``metrics`` can put the tip against it.
+BucketState), so that ``metrics`` can put the tip against it.  ``play`` step: the
+operator's intent is a step instead (backhoe_teleop.hand.StepIntent) and no intent is
+published; ``stiffness`` sets the hand's grip: a stability test across processes.
 """
 from __future__ import annotations
 
@@ -47,7 +49,7 @@ from rclpy.node import Node
 from std_msgs.msg import Bool
 
 from .hand import (cycle_in_device_space, HybridIntent, load_operator_params, Operator,
-                   PositionIntent, RateIntent)
+                   PositionIntent, RateIntent, StepIntent)
 from .mapping import pose_to_target, stylus_orientation, to_device, to_driver
 from .params import load_teleop_params, STYLUS_MODES
 
@@ -65,8 +67,8 @@ SCHEMA = NodeSchema(
         Param('linger', 1.0, 'end pose before the deadman is released', 's', 0.0, 60.0),
         Param('loop', False, 'play the cycle again and again'),
         Param('frame_id', 'haptic_device', 'frame of the stylus poses'),
-        Param('wait_for', 'teleop', "node that must subscribe the stylus first ('' for "
-              'nobody)'),
+        Param('wait_for', 'teleop', 'node that must subscribe the stylus first, or several, '
+              "comma-separated ('' for nobody)"),
         Param('wait_timeout', 300.0, 'longest wait for the teleop to engage, then exit 1', 's',
               0.0, 3600.0),
         Param('operator', 'operator_touch', 'operator parameter file: the loop is closed '
@@ -75,6 +77,11 @@ SCHEMA = NodeSchema(
               f"{', '.join(STYLUS_MODES)} ('' for the teleop file's)"),
         Param('force_delay', -1.0, "the teleop's force to the device's motor (< 0: the "
               "operator file's device.force_delay)", 's', -1.0, 1.0),
+        Param('play', 'cycle', "the operator's intent: cycle (the report's digging cycle) or "
+              'step (the start pose, then 1 cm up and 5 mm out from 0.5 s on, held to 8 s: '
+              'for stability tests; position mode, with an operator)'),
+        Param('stiffness', 0.0, "the hand's grip (0: the operator file's hand.stiffness)",
+              'N/m', 0.0, 100000.0),
     ),
     publishes=(HAPTIC_POSE, HAPTIC_ENABLE, OPERATOR_INTENT),
     subscribes=(TELEOP_TARGET, (FORCE_FEEDBACK, 'with an operator'),
@@ -94,7 +101,7 @@ class HapticPlayer(Node):
         self.linger = fixed('linger')
         self.loop = fixed('loop')
         self.frame_id = fixed('frame_id')
-        self.wait_for = fixed('wait_for')
+        self.wait_for = [n.strip() for n in fixed('wait_for').split(',') if n.strip()]
         self.wait_timeout = fixed('wait_timeout')
         self.axes = self.params.device_axes.tolist()  # published in the driver's axes
         self.cycle = digging_cycle()
@@ -110,10 +117,19 @@ class HapticPlayer(Node):
         # microseconds of work.  The EventsExecutor hands each to its callback at once.
         self.polled = polled()
         self.sub_bucket = self.sub_force = None
-        self.intent = PositionIntent(self.params, self.cycle)  # the cycle's stylus poses
-        delay = fixed('force_delay')
+        self.play = fixed('play')
+        if self.play not in ('cycle', 'step'):
+            raise ValueError(f'play {self.play!r}: cycle or step')
+        if self.play == 'step' and (mode != 'position' or not operator):
+            raise ValueError('play step is a hand holding still in position mode: it needs '
+                             'an operator and mode position')
+        if self.play == 'step':
+            self.intent = StepIntent(self.params, self.cycle)
+        else:
+            self.intent = PositionIntent(self.params, self.cycle)  # the cycle's stylus poses
+        delay, stiffness = fixed('force_delay'), fixed('stiffness')
         if operator:
-            self._close_the_loop(operator, mode, delay)
+            self._close_the_loop(operator, mode, delay, stiffness)
         self.last_tick = None
         self.finished_at = None  # when the cycle's end was reached (closed loop)
         self.pub_pose = self.create_publisher(PoseStamped, HAPTIC_POSE.name, 10)
@@ -133,23 +149,26 @@ class HapticPlayer(Node):
         self.t0 = time.monotonic()
         self.done = False
         self.create_timer(1.0 / rate, self.tick)
-        self.get_logger().info(f'playing the digging cycle ({self.cycle.duration:.1f} s)')
+        self.get_logger().info(f'playing the digging cycle ({self.cycle.duration:.1f} s)'
+                               if self.play == 'cycle' else 'playing a step of the intent')
         every = np.linspace(0.0, self.cycle.duration, 1000)
         pos, _ = cycle_in_device_space(self.params, self.cycle, every)
         if np.any(np.abs(pos) > self.params.workspace / 2 + 1e-9):
             self.get_logger().warning("the cycle leaves the device's workspace with this mapping: "
                                       'a real stylus could not follow it')
 
-    def _close_the_loop(self, operator: str, mode: str, delay: float) -> None:
+    def _close_the_loop(self, operator: str, mode: str, delay: float, stiffness: float) -> None:
         """
         Put a simulated hand on the stylus (operator: its file), feeling the force fed back.
 
         In rate and hybrid mode the operator also watches the bucket; delay (s, >= 0)
-        replaces the operator file's force delay.
+        replaces the operator file's force delay, stiffness (N/m, > 0) its hand's.
         """
         op = load_operator_params(operator)
         if delay >= 0:
             op = replace(op, force_delay=delay)
+        if stiffness > 0:
+            op = replace(op, stiffness=stiffness)
         intent = self.intent
         if mode != 'position':
             self.params = replace(self.params, mode=mode)
@@ -158,7 +177,8 @@ class HapticPlayer(Node):
             self.sub_bucket = self.create_subscription(
                 BucketState, BUCKET_STATE.name, self._on_bucket, DEPTH,
                 callback_group=self.polled)
-        self.operator = Operator(op, intent, self.cycle.duration,
+        duration = self.intent.duration if self.play == 'step' else self.cycle.duration
+        self.operator = Operator(op, intent, duration,
                                  None if self.watching is None else self.watching.pace)
         self.sub_force = self.create_subscription(
             WrenchStamped, FORCE_FEEDBACK.name, self._on_force, DEPTH,
@@ -206,10 +226,10 @@ class HapticPlayer(Node):
         self.pub_intent.publish(m)
 
     def heard(self) -> bool:
-        """Whether the node wait_for subscribes both haptic/pose and haptic/enable."""
-        return all(any(i.node_name == self.wait_for
+        """Whether the nodes wait_for subscribe both haptic/pose and haptic/enable."""
+        return all(any(i.node_name == name
                        for i in self.get_subscriptions_info_by_topic(pub.topic_name))
-                   for pub in (self.pub_pose, self.pub_enable))
+                   for pub in (self.pub_pose, self.pub_enable) for name in self.wait_for)
 
     def move_stylus(self, now: float, advance: bool) -> tuple:
         """Integrate the hand and stylus up to now, in steps of at most SUBSTEP."""
@@ -243,12 +263,12 @@ class HapticPlayer(Node):
             self.listening = self.engaged and self.heard()
             if not self.listening and now > self.wait_until:
                 self.get_logger().error(
-                    f'{self.wait_for} did not engage within {self.wait_timeout:g} s '
+                    f'{", ".join(self.wait_for)} did not engage within {self.wait_timeout:g} s '
                     f'(subscribed: {self.heard()}, targets heard: {self.engaged}): giving up')
                 self.exit_code, self.done = 1, True
                 return
             if self.listening:
-                self.get_logger().info(f'{self.wait_for} engaged: playing')
+                self.get_logger().info(f'{", ".join(self.wait_for)} engaged: playing')
                 self.t0 = now  # start_delay counts from here
         if not self.listening:
             self.t0 = now  # hold the start pose
@@ -268,7 +288,7 @@ class HapticPlayer(Node):
                 if now - self.finished_at > self.linger and self.end_of_cycle(now):
                     return
         stamp = self.get_clock().now().to_msg()
-        if self.listening and now >= self.next_intent:
+        if self.listening and now >= self.next_intent and self.play == 'cycle':
             self.next_intent = now + 0.01
             self.publish_intent(stamp, phase)
         msg = PoseStamped()
