@@ -6,7 +6,7 @@ SOURCES := $(shell find backhoe_interfaces backhoe_ros backhoe_kinematics backho
 export BACKHOE_PROFILE ?= default
 STAMP := install/.backhoe-built-$(BACKHOE_PROFILE)
 
-.PHONY: setup test demo bench soak dig study loop clean
+.PHONY: setup test demo bench soak dig study loop stability clean
 
 setup: $(STAMP)
 
@@ -43,6 +43,11 @@ study: $(STAMP)
 # (not in CI).
 loop: $(STAMP)
 	source ./env.sh && python3 bench/loop.py
+
+# A step of the intent at every hand and link round trip, in lockstep and across
+# processes: does the stylus settle (not in CI).
+stability: $(STAMP)
+	source ./env.sh && python3 bench/stability.py
 
 clean:
 	rm -rf build install log

@@ -2,6 +2,7 @@
 haptic_player -> teleop -> dynamics_sim -> cylinder_to_joint.
 
 As four processes started the way `ros2 run` starts them; this test watches the topics.
+Through backhoe_teleop link, a fifth: a step of the intent settles at every hand.
 """
 from __future__ import annotations
 
@@ -15,14 +16,16 @@ from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, FORCE_FEEDBACK, JOINT_STATES,
                                OPERATOR_INTENT, SIM_BUCKET_STATE, TELEOP_TARGET)
 from backhoe_teleop import load_teleop_params
+from backhoe_teleop.hand import load_operator_params
 from conftest import wait_for
 from geometry_msgs.msg import WrenchStamped
-from lockstep import LOOP_GOALS
+from lockstep import LOOP_GOALS, unsettled
 import numpy as np
 import pytest
 from rclpy.node import Node
 from ros2run import loop_nodes, ros2_run, SENSOR_RATE, stop, STYLUS_RATE
 from sensor_msgs.msg import JointState
+from settle import steps_across_processes
 
 
 class Watcher(Node):
@@ -123,3 +126,25 @@ def test_player_teleop_sim_kinematics_dig_a_cycle(ros, mode):
     last_cmd = np.array(w.cmd[-1][1])
     last_state = np.array(w.state[-1][1])
     assert np.max(np.abs(last_cmd - last_state)) < 2e-3
+
+
+@pytest.mark.realtime
+def test_a_step_through_a_400ms_link_settles_for_every_hand(ros):
+    """
+    The stylus after a step of the intent, through the link at 400 ms round trip.
+
+    The operator file's softest, usual and stiffest hand, each in a haptic_player of its
+    own: 5 s on, within 0.5 mm RMS of its running mean and not growing (lockstep.unsettled),
+    the force never above the device's.
+    """
+    op = load_operator_params('operator_touch')
+    hands = (op.stiffness_range[0], op.stiffness, op.stiffness_range[1])
+    max_force = load_teleop_params('touch_jd47').max_force
+    for f in steps_across_processes(ros.domain_id, 0.4, hands):
+        print(f"hand {f['stiffness']:.0f} N/m, {f['poses']} poses: wobble "
+              f"{f['wobble_settling_m'] * 1e3:.3f} mm settling, {f['wobble_middle_m'] * 1e3:.3f} "
+              f"then {f['wobble_late_m'] * 1e3:.3f} mm; range after 5 s "
+              f"{f['range_late_m'] * 1e3:.2f} mm; force max {f['force_max_n']:.2f} N")
+        assert not unsettled(f), (f['stiffness'], unsettled(f))
+        assert f['force_max_n'] <= max_force + 1e-9
+        assert f['wobble_settling_m'] > 0  # the stylus moved with the step
