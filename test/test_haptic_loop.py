@@ -78,6 +78,28 @@ def test_the_closed_loop_digs_the_cycle_on_its_targets(dig):
     assert m['soil_force_error_share'] <= 0.1
 
 
+def test_a_cycle_through_a_200ms_link_reaches_every_waypoint_within_twice_its_time():
+    """
+    Position mode through a 200 ms round trip (link.one_way both ways, jitter and loss).
+
+    What the link's issue asks there: the cycle done within 2x its nominal time, every
+    waypoint within 5 cm, the soil dug and dumped.  The operator waits for a bucket
+    that the delay holds back (hand.BucketWatcher).
+    """
+    run = closed_loop(transport=Transport.through(0.2), until_done=True,
+                      duration=2.0 * CYCLE.duration + 1.0)
+    m = goal_figures(run, TELEOP)
+    misses = m['waypoint_miss_m']
+    print(f"200 ms: cycle {m['cycle_s']:.1f} s ({m['cycle_x']:.2f}x); tip vs target RMS "
+          f"{m['tip_target_rms_m'] * 1e3:.0f} mm, max {m['tip_target_max_m'] * 1e3:.0f} mm; "
+          f'waypoints {({k: round(v * 1e3) for k, v in misses.items()})} mm; '
+          f'{run.dumped[-1] * 1e3:.0f} L')
+    assert m['cycle_x'] <= 2.0
+    assert max(misses.values()) <= LOOP_GOALS['waypoint_miss_max_m'], misses
+    assert run.dumped[-1] > 0.03
+    assert np.all(np.linalg.norm(run.force, axis=1) <= TELEOP.max_force + 1e-9)
+
+
 def test_the_rendered_force_follows_the_soil_through_the_map(dig):
     _, delay, run = dig
     # Through a link the readings, and the soil felt, come its one-way delay late.
@@ -181,9 +203,10 @@ def test_a_late_link_is_no_fault_and_one_that_drops_holds_then_resumes():
     """
     Position mode through the link (link.one_way) of 400 ms round trip, with its jitter and loss.
 
-    Once driving, the teleop never holds, and the cycle ends.  The link down both ways for
-    0.8 s in the drag: the teleop holds ('cylinder state too old') within state_timeout of
-    the last reading that crossed, and drives on when they come again.
+    Once driving, the teleop never holds, and the cycle ends, its soil dumped.  The link
+    down both ways for 0.8 s in the drag: the teleop holds ('cylinder state too old')
+    within state_timeout of the last reading that crossed, and drives on when they come
+    again.
     """
     slow = Transport.through(0.4)
     run = closed_loop(force_delay=0.002, transport=slow, until_done=True,
@@ -193,6 +216,7 @@ def test_a_late_link_is_no_fault_and_one_that_drops_holds_then_resumes():
     print(f'400 ms: holds after the start {holds - {""}}, cycle done at {run.t[-1]:.1f} s, '
           f'{run.dumped[-1] * 1e3:.0f} L')
     assert holds == {''} and run.phase[-1] >= CYCLE.duration
+    assert run.dumped[-1] > 0.03  # it completes: dug and dumped
     down = dataclasses.replace(slow, outage=(10.0, 10.8))
     run = closed_loop(force_delay=0.002, transport=down, duration=13.0)
     held = np.flatnonzero(run.hold == 'cylinder state too old')

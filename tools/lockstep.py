@@ -16,8 +16,8 @@ import backhoe_kinematics as bk
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params, Teleop
 from backhoe_teleop.core import Output
-from backhoe_teleop.hand import (HybridIntent, load_operator_params, Operator, PositionIntent,
-                                 RateIntent)
+from backhoe_teleop.hand import (BucketWatcher, HybridIntent, load_operator_params, Operator,
+                                 PositionIntent, RateIntent)
 from backhoe_teleop.holds import reading_time
 from backhoe_teleop.lever_operator import LeverOperator, N_AXES
 from backhoe_teleop.levers import load_lever_pattern
@@ -65,7 +65,7 @@ class Transport:
     a reading crosses to the teleop (backhoe_teleop.link: delay, jitter, loss, in order);
     pose_period: the teleop steps, and its force reaches the device, once per stylus
     pose; to_machine: the link a command crosses to the simulator; see_delay: the
-    operator watching (rate, hybrid and levers) sees the machine this late (one reading
+    operator watching (the cycle in every mode) sees the machine this late (one reading
     in each state_period); outage: the links lose everything sent from and to then.
     A reading's time is the teleop node's (holds.reading_time): when it came, less its
     lateness up to prediction_horizon.
@@ -157,7 +157,9 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
     operator starts the cycle again when done, this many times in all; until_done: stop
     when the last cycle is done (duration is then the limit).  Run.sim is the simulator
     at the end (its terrain).  mode 'rate': the teleop in rate mode and the operator a
-    RateIntent that sees the bucket every step, or as transport says; 'hybrid' a HybridIntent.
+    RateIntent that sees the bucket every step, or as transport says; 'hybrid' a
+    HybridIntent; 'position' with the cycle, an operator who watches the bucket too
+    (BucketWatcher; an intent given is played as it is).
     """
     geom = bk.load_geometry('jd47')
     tp = teleop or load_teleop_params('touch_jd47')
@@ -174,6 +176,8 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
     elif mode != 'position':
         tp = dataclasses.replace(tp, mode=mode)
         watching = intent = (RateIntent if mode == 'rate' else HybridIntent)(tp, cycle, op_params)
+    elif intent is None:  # the cycle's poses, by an operator who watches the bucket
+        watching = BucketWatcher(cycle, op_params)
     core = Teleop(geom, tp)
     hand = levers or Operator(op_params, intent or PositionIntent(tp, cycle),
                               cycle.duration, None if watching is None else watching.pace)

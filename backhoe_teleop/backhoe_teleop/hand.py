@@ -16,9 +16,10 @@ renders no torque).
 
 In position mode the intent is :class:`PositionIntent`, the cycle's stylus poses (or
 :class:`StepIntent`, a step, for stability tests).  In
-rate mode it is :class:`RateIntent`: the operator watches the bucket and holds the stylus
-off its rest point by what asks the cycle's velocity plus a correction toward where the
-bucket should be, and waits for a bucket that falls behind (its ``pace``).
+rate mode it is :class:`RateIntent`: the operator holds the stylus off its rest point by
+what asks the cycle's velocity plus a correction toward where the bucket should be.  In
+every stylus mode the operator playing the cycle watches the bucket (:class:`BucketWatcher`)
+and waits for one that falls behind (its ``pace``).
 """
 from __future__ import annotations
 
@@ -193,28 +194,18 @@ class StepIntent:
         return self.after if phase > self.at else self.before
 
 
-class RateIntent:
+class BucketWatcher:
     """
-    The operator's intended stylus point in rate mode, watching the bucket.
+    The operator's eyes on the bucket: what they see of it, and the pace they keep.
 
-    The teleop (core, rate mode) moves its target at rate_gain per metre of the stylus'
-    offset from its anchor beyond the dead band.  The operator asks the cycle's rate in
-    the machine's axes plus rate_correction times the bucket's lag behind the cycle's
-    point (what they see, :meth:`see`), and holds the stylus off its rest point (the
-    cycle's start in device space, where the teleop anchors) by what asks that: the
-    offset in device axes, pushed out past the dead band (ramped in over the first 2 mm
-    of it, so that a rate near zero does not make the hand jump across the band).
-    An operator who steers by sight also waits for the bucket (:meth:`pace`).
+    An operator who steers by sight moves on at the cycle's pace while the bucket keeps
+    up and waits for one that falls behind (:meth:`pace`), in every stylus mode: through a
+    link's delay, the move-and-wait of operators who see their machine late.
     """
 
-    RAMP = 0.002  # m
-
-    def __init__(self, teleop_params, cycle, operator: OperatorParams):
-        self.p, self.cycle, self.k = teleop_params, cycle, operator.rate_correction
+    def __init__(self, cycle, operator: OperatorParams):
+        self.cycle = cycle
         self.wait = (operator.wait_lag, operator.wait_scale)
-        self.sign = np.array(AXIS_SIGN)
-        pos, pitch = cycle_in_device_space(teleop_params, cycle, 0.0)
-        self.rest = (np.asarray(pos, dtype=float), float(pitch))
         self.seen = None  # the bucket, machine axes (swing, height, reach, phi)
         self.seen_tip = None  # its tip (3,) m
         self._at = (None, None)  # (phase, the cycle's (q, q_dot) there)
@@ -243,13 +234,36 @@ class RateIntent:
         1 while the bucket seen is within wait_lag (m) of the cycle's point at phase,
         1 / (1 + (lag - wait_lag) / wait_scale) when it lags more: the operator moves on
         at the cycle's pace while the bucket keeps up, and waits for one held back (the
-        soil, the pump shared out) instead of steering past it.
+        soil, the pump shared out, a link's delay) instead of steering past it.
         """
         if self.seen is None:
             return 1.0
         lag = math.dist(self.seen_tip, self.cycle.tip(self._cycle_at(phase)[0]))
         lo, scale = self.wait
         return 1.0 / (1.0 + max(lag - lo, 0.0) / scale)
+
+
+class RateIntent(BucketWatcher):
+    """
+    The operator's intended stylus point in rate mode, watching the bucket.
+
+    The teleop (core, rate mode) moves its target at rate_gain per metre of the stylus'
+    offset from its anchor beyond the dead band.  The operator asks the cycle's rate in
+    the machine's axes plus rate_correction times the bucket's lag behind the cycle's
+    point (what they see, :meth:`see`), and holds the stylus off its rest point (the
+    cycle's start in device space, where the teleop anchors) by what asks that: the
+    offset in device axes, pushed out past the dead band (ramped in over the first 2 mm
+    of it, so that a rate near zero does not make the hand jump across the band).
+    """
+
+    RAMP = 0.002  # m
+
+    def __init__(self, teleop_params, cycle, operator: OperatorParams):
+        super().__init__(cycle, operator)
+        self.p, self.k = teleop_params, operator.rate_correction
+        self.sign = np.array(AXIS_SIGN)
+        pos, pitch = cycle_in_device_space(teleop_params, cycle, 0.0)
+        self.rest = (np.asarray(pos, dtype=float), float(pitch))
 
     def __call__(self, phase: float) -> tuple:
         (r, z, phi, sw), (rd, zd, phid, swd) = (np.asarray(v) for v in self._cycle_at(phase))

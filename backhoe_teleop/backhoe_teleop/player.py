@@ -8,17 +8,18 @@ teleop mapping (centred on the cycle's start, where the machine rests).  With an
 ``operator`` file (default ``operator_touch``) the loop is closed: the cycle is the
 operator's intent, and the pose published is that of a stylus moved by the hand and by
 the teleop's force (haptic/force_feedback), as backhoe_teleop.hand models them; the
-operator slows down against the force felt.  ``operator`` '' plays the cycle's poses
-as they are (open loop).  ``mode`` rate (the teleop in rate mode too): the operator
-watches the bucket (backhoe/bucket/state, the kinematics node's) and holds the stylus
-off its rest point by the rate the cycle asks plus a correction toward it
-(backhoe_teleop.hand.RateIntent), and waits for a bucket that falls behind; ``mode``
-hybrid the same for the swing alone, the arm's plane by position (HybridIntent).  Both
-need the operator.  ``force_delay`` (s, >= 0) replaces the operator file's delay from the
-teleop's force to the device's motor (the DDS hop comes on top).
+operator slows down against the force felt, and watches the bucket
+(backhoe/bucket/state, the kinematics node's) and waits for one that falls behind
+(BucketWatcher).  ``operator`` '' plays the cycle's poses as they are (open loop).
+``mode`` rate (the teleop in rate mode too): the operator holds the stylus off its rest
+point by the rate the cycle asks plus a correction toward it
+(backhoe_teleop.hand.RateIntent); ``mode`` hybrid the same for the swing alone, the
+arm's plane by position (HybridIntent).  Both need the operator.  ``force_delay`` (s,
+>= 0) replaces the operator file's delay from the teleop's force to the device's motor
+(the DDS hop comes on top).
 It holds the start pose, deadman pressed, until the loop is closed: the nodes
-``wait_for`` (default teleop; comma-separated; '' for nobody) subscribe both topics and the teleop
-sends targets (backhoe/teleop/target: it has the machine's state and has anchored on
+``wait_for`` (default teleop; comma-separated; '' for nobody) subscribe both topics and
+the teleop sends targets (backhoe/teleop/target: it has the machine's state and has anchored on
 this pose).  Discovery can take seconds on a busy machine and the simulator longer on a
 first start; a teleop that anchored mid-cycle would follow it offset.  Then it waits
 ``start_delay`` s more and plays.  Not closed within ``wait_timeout`` s: it gives up,
@@ -48,8 +49,8 @@ import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Bool
 
-from .hand import (cycle_in_device_space, HybridIntent, load_operator_params, Operator,
-                   PositionIntent, RateIntent, StepIntent)
+from .hand import (BucketWatcher, cycle_in_device_space, HybridIntent, load_operator_params,
+                   Operator, PositionIntent, RateIntent, StepIntent)
 from .mapping import pose_to_target, stylus_orientation, to_device, to_driver
 from .params import load_teleop_params, STYLUS_MODES
 
@@ -85,7 +86,7 @@ SCHEMA = NodeSchema(
     ),
     publishes=(HAPTIC_POSE, HAPTIC_ENABLE, OPERATOR_INTENT),
     subscribes=(TELEOP_TARGET, (FORCE_FEEDBACK, 'with an operator'),
-                (BUCKET_STATE, 'in rate and hybrid mode')))
+                (BUCKET_STATE, 'with an operator playing the cycle')))
 
 
 class HapticPlayer(Node):
@@ -174,6 +175,9 @@ class HapticPlayer(Node):
             self.params = replace(self.params, mode=mode)
             watcher = RateIntent if mode == 'rate' else HybridIntent
             intent = self.watching = watcher(self.params, self.cycle, op)
+        elif self.play == 'cycle':
+            self.watching = BucketWatcher(self.cycle, op)
+        if self.watching is not None:
             self.sub_bucket = self.create_subscription(
                 BucketState, BUCKET_STATE.name, self._on_bucket, DEPTH,
                 callback_group=self.polled)

@@ -24,7 +24,7 @@ intent:
   # correction over about half a second: visual tracking by hand follows below about
   # 1 Hz; estimate).
   rate_correction: 1.25
-  # m: in rate mode the operator also waits for the bucket: the intent keeps the cycle's
+  # m: in every stylus mode the operator waits for the bucket: the intent keeps the cycle's
   # pace while the bucket seen is within wait_lag of where it should be, and advances at
   # 1 / (1 + (lag - wait_lag) / wait_scale) of it past that (estimate: a lag past the
   # 5 cm a waypoint is reached within, and half pace 0.6 m further, so that the
