@@ -15,11 +15,11 @@ of the cycle's nominal time.  The stylus pitch follows the intent (a three-axis 
 renders no torque).
 
 In position mode the intent is :class:`PositionIntent`, the cycle's stylus poses (or
-:class:`StepIntent`, a step, for stability tests).  In
-rate mode it is :class:`RateIntent`: the operator holds the stylus off its rest point by
-what asks the cycle's velocity plus a correction toward where the bucket should be.  In
-every stylus mode the operator playing the cycle watches the bucket (:class:`BucketWatcher`)
-and waits for one that falls behind (its ``pace``).
+:class:`StepIntent`, a step, for stability tests).  In rate mode it is
+:class:`RateIntent`: the operator holds the stylus off its rest point by what asks the
+cycle's velocity plus a correction toward where the bucket should be.  In every stylus
+mode the operator playing the cycle watches the bucket (:class:`BucketWatcher`) and
+waits for one that falls behind (its ``pace``).
 """
 from __future__ import annotations
 
@@ -199,8 +199,8 @@ class BucketWatcher:
     The operator's eyes on the bucket: what they see of it, and the pace they keep.
 
     An operator who steers by sight moves on at the cycle's pace while the bucket keeps
-    up and waits for one that falls behind (:meth:`pace`), in every stylus mode: through a
-    link's delay, the move-and-wait of operators who see their machine late.
+    up and waits for one that falls behind (:meth:`pace`), in every stylus mode: through
+    a link's delay, the move-and-wait of operators who see their machine late.
     """
 
     def __init__(self, cycle, operator: OperatorParams):

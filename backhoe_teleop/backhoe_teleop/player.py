@@ -121,10 +121,10 @@ class HapticPlayer(Node):
         self.play = fixed('play')
         if self.play not in ('cycle', 'step'):
             raise ValueError(f'play {self.play!r}: cycle or step')
-        if self.play == 'step' and (mode != 'position' or not operator):
-            raise ValueError('play step is a hand holding still in position mode: it needs '
-                             'an operator and mode position')
         if self.play == 'step':
+            if mode != 'position' or not operator:
+                raise ValueError('play step is a hand holding still in position mode: it '
+                                 'needs an operator and mode position')
             self.intent = StepIntent(self.params, self.cycle)
         else:
             self.intent = PositionIntent(self.params, self.cycle)  # the cycle's stylus poses
@@ -162,8 +162,8 @@ class HapticPlayer(Node):
         """
         Put a simulated hand on the stylus (operator: its file), feeling the force fed back.
 
-        In rate and hybrid mode the operator also watches the bucket; delay (s, >= 0)
-        replaces the operator file's force delay, stiffness (N/m, > 0) its hand's.
+        An operator playing the cycle also watches the bucket; delay (s, >= 0) replaces
+        the operator file's force delay, stiffness (N/m, > 0) its hand's.
         """
         op = load_operator_params(operator)
         if delay >= 0:
