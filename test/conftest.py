@@ -2,7 +2,7 @@
 Shared fixtures.
 
 Machines, sample sets over the stroke box, and a real rclpy context on a domain of its own
-for each test (no DDS traffic leaves loopback).
+for each test (no DDS traffic leaves loopback); wait_for is tools/ros2run's.
 """
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ import threading
 import backhoe_kinematics as bk
 import numpy as np
 import pytest
+from ros2run import wait_for  # noqa: F401  (the tests take it from here)
 
 # Before anything starts rclpy: discovery stays on this machine.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -108,23 +109,6 @@ def ros():
     env = RosEnv()
     yield env
     env.close()
-
-
-def wait_for(predicate, timeout=60.0, period=0.005):
-    """
-    Poll predicate until true or timeout; return its last value.
-
-    The limit is generous: a true condition returns at once, and a busy machine may
-    take many times longer than an idle one.
-    """
-    import time
-
-    end = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value or time.monotonic() > end:
-            return value
-        time.sleep(period)
 
 
 # replay's wait for its subscribers (it stops waiting once every topic has one): its

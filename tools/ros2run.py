@@ -4,7 +4,8 @@ Start an executable the way `ros2 run PKG EXE` resolves it, and stop it cleanly.
 There is no ros2cli on the PyPI machines; `ros2 run` only looks up <ament prefix of
 PKG>/lib/PKG/EXE, which this does too, so what the tests, the demo and the benchmarks start
 is exactly what `ros2 run` would start on the lab PC.  ``loop_nodes`` starts the machine's
-side and the teleop the way the demo and the tests across processes do.
+side and the teleop the way the demo and the tests across processes do; ``wait_for``
+polls a condition with a generous limit (the tests' too, through conftest).
 """
 from __future__ import annotations
 
@@ -12,10 +13,26 @@ import os
 from pathlib import Path
 import signal
 import subprocess
+import time
 
 # 200 Hz of sensor readings and a 250 Hz stylus (the real ones: 500 Hz and 1 kHz) so that
 # five Python processes leave the 1 kHz physics its real time on two cores.
 SENSOR_RATE, STYLUS_RATE = 200.0, 250.0
+
+
+def wait_for(predicate, timeout=60.0, period=0.005):
+    """
+    Poll predicate until true or timeout; return its last value.
+
+    The limit is generous: a true condition returns at once, and a busy machine may
+    take many times longer than an idle one.
+    """
+    end = time.monotonic() + timeout
+    while True:
+        value = predicate()
+        if value or time.monotonic() > end:
+            return value
+        time.sleep(period)
 
 
 def executable(pkg: str, exe: str) -> Path:

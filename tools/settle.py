@@ -25,7 +25,8 @@ import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
-from ros2run import loop_nodes, ros2_run, SENSOR_RATE, stop, STYLUS_RATE  # noqa: E402
+from ros2run import (loop_nodes, ros2_run, SENSOR_RATE, stop, STYLUS_RATE,  # noqa: E402
+                     wait_for)
 from std_msgs.msg import Bool  # noqa: E402
 
 
@@ -54,15 +55,6 @@ class StepWatcher(Node):
         self.create_subscription(CylinderState, CYLINDER_STATE.root, reading, 100)
 
 
-def _wait(predicate, timeout: float) -> bool:
-    end = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > end:
-            return False
-        time.sleep(0.01)
-    return True
-
-
 def steps_across_processes(domain_id: int, round_trip: float, stiffnesses) -> list:
     """
     Return, per hand stiffness (N/m), the step's figures (metrics.step_figures).
@@ -89,7 +81,7 @@ def steps_across_processes(domain_id: int, round_trip: float, stiffnesses) -> li
     results = []
     try:
         # A first start compiles the simulator's kernels: a generous limit.
-        if not _wait(lambda: watcher.readings > 20, 180):
+        if not wait_for(lambda: watcher.readings > 20, 180, 0.01):
             raise RuntimeError("the machine's readings never reached the operator's side")
         for k in stiffnesses:
             watcher.poses, watcher.force_max = [], 0.0
