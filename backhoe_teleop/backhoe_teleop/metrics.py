@@ -215,32 +215,16 @@ def r_squared(observed, predicted) -> float:
     return 1.0 - float(np.sum((o - p) ** 2)) / spread if spread > 0 else math.nan
 
 
-def stylus_wobble(t, x, t0: float, t1: float, window: float = 0.2) -> float:
-    """
-    Return the RMS (m) of the stylus' motion about its running mean, over [t0, t1) s.
-
-    t (n,) s, increasing; x (n, 3) m, the stylus' positions then.  Resampled at 1 kHz
-    first (across processes the poses come unevenly); the mean runs over window (s).
-    What is left is the loop's own motion once a hand holds still: a step of the intent
-    settled, a sustained oscillation does not.
-    """
-    t, x = np.asarray(t, dtype=float), np.asarray(x, dtype=float)
-    grid = np.arange(t[0], t[-1], 1e-3)
-    xs = np.column_stack([np.interp(grid, t, x[:, i]) for i in range(3)])
-    w = max(1, round(window / 1e-3))
-    kernel = np.ones(w) / w
-    mean = np.column_stack([np.convolve(xs[:, i], kernel, mode='same') for i in range(3)])
-    sel = (grid >= t0) & (grid < t1)
-    return float(np.sqrt(np.mean(np.sum((xs[sel] - mean[sel]) ** 2, axis=1))))
-
-
-def step_figures(t, x, moved: float = 0.002) -> dict:
+def step_figures(t, x, moved: float = 0.002, window: float = 0.2) -> dict:
     """
     Return how the stylus settled after a step of the intent (hand.StepIntent).
 
-    t (n,) s, x (n, 3) m as stylus_wobble's.  From when the stylus first came ``moved``
-    (m) off its first position: its wobble over the first 2 s, from 2 to 5 s, and from
-    5 s to 0.2 s before the end (where the running mean is whole), and its range (m, the
+    t (n,) s, increasing; x (n, 3) m, the stylus' positions then.  Its wobble is the RMS
+    (m) of its motion about its running mean over window (s), resampled at 1 kHz first
+    (across processes the poses come unevenly): what is left once a hand holds still, a
+    step settled, a sustained oscillation not.  From when the stylus first came ``moved``
+    (m) off its first position: the wobble over the first 2 s, from 2 to 5 s, and from
+    5 s to 0.2 s before the end (where the running mean is whole), and the range (m, the
     largest of the axes') over that last window.
     """
     t, x = np.asarray(t, dtype=float), np.asarray(x, dtype=float)
@@ -251,11 +235,21 @@ def step_figures(t, x, moved: float = 0.002) -> dict:
     end = float(t[-1]) - 0.2
     if end < at + 5.5:
         raise ValueError(f'{end - at:.1f} s after the step: at least 5.5 s are needed')
+    grid = np.arange(t[0], t[-1], 1e-3)
+    xs = np.column_stack([np.interp(grid, t, x[:, i]) for i in range(3)])
+    w = max(1, round(window / 1e-3))
+    mean = np.column_stack([np.convolve(xs[:, i], np.ones(w) / w, mode='same')
+                            for i in range(3)])
+    power = np.sum((xs - mean) ** 2, axis=1)
+
+    def wobble(t0, t1):
+        return float(np.sqrt(np.mean(power[(grid >= t0) & (grid < t1)])))
+
     late = (t >= at + 5.0) & (t < end)
     return {'step_at_s': at,
-            'wobble_settling_m': stylus_wobble(t, x, at, at + 2.0),
-            'wobble_middle_m': stylus_wobble(t, x, at + 2.0, at + 5.0),
-            'wobble_late_m': stylus_wobble(t, x, at + 5.0, end),
+            'wobble_settling_m': wobble(at, at + 2.0),
+            'wobble_middle_m': wobble(at + 2.0, at + 5.0),
+            'wobble_late_m': wobble(at + 5.0, end),
             'range_late_m': float(np.ptp(x[late], axis=0).max())}
 
 
