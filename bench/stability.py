@@ -21,20 +21,16 @@ import sys
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'tools'))  # lockstep, settle
 
-from backhoe_kinematics.trajectory import digging_cycle  # noqa: E402
-from backhoe_teleop import load_teleop_params  # noqa: E402
-from backhoe_teleop.hand import load_operator_params, StepIntent  # noqa: E402
 from backhoe_teleop.metrics import step_figures  # noqa: E402
-from lockstep import closed_loop, Transport, unsettled  # noqa: E402
+from lockstep import hand_range, step_response, Transport, unsettled  # noqa: E402
 from settle import steps_across_processes  # noqa: E402
 
 ROUND_TRIPS = (0.0, 0.05, 0.1, 0.2, 0.4)  # s
 
 
 def _lockstep(stiffness: float, round_trip: float) -> dict:
-    transport = Transport.through(round_trip) if round_trip > 0 else Transport()
-    intent = StepIntent(load_teleop_params('touch_jd47'), digging_cycle())
-    run = closed_loop(duration=8.5, stiffness=stiffness, intent=intent, transport=transport)
+    run = step_response(stiffness, transport=Transport.through(round_trip) if round_trip > 0
+                        else Transport())
     return {**step_figures(run.t, run.stylus), 'stiffness': stiffness,
             'round_trip_s': round_trip}
 
@@ -53,8 +49,7 @@ def _table(title: str, results: list, hands) -> None:
 
 
 def main() -> int:
-    op = load_operator_params('operator_touch')
-    hands = (op.stiffness_range[0], op.stiffness, op.stiffness_range[1])
+    hands = hand_range()
     cells = [(k, r) for k in hands for r in ROUND_TRIPS]
     with ProcessPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
         lockstep = list(pool.map(_lockstep, *zip(*cells)))

@@ -16,10 +16,9 @@ from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_ros.names import (CYLINDER_COMMAND, CYLINDER_STATE, FORCE_FEEDBACK, JOINT_STATES,
                                OPERATOR_INTENT, SIM_BUCKET_STATE, TELEOP_TARGET)
 from backhoe_teleop import load_teleop_params
-from backhoe_teleop.hand import load_operator_params
 from conftest import wait_for
 from geometry_msgs.msg import WrenchStamped
-from lockstep import LOOP_GOALS, unsettled
+from lockstep import hand_range, LOOP_GOALS, unsettled
 import numpy as np
 import pytest
 from rclpy.node import Node
@@ -137,10 +136,8 @@ def test_a_step_through_a_400ms_link_settles_for_every_hand(ros):
     own: 5 s on, within 0.5 mm RMS of its running mean and not growing (lockstep.unsettled),
     the force never above the device's.
     """
-    op = load_operator_params('operator_touch')
-    hands = (op.stiffness_range[0], op.stiffness, op.stiffness_range[1])
     max_force = load_teleop_params('touch_jd47').max_force
-    for f in steps_across_processes(ros.domain_id, 0.4, hands):
+    for f in steps_across_processes(ros.domain_id, 0.4, hand_range()):
         print(f"hand {f['stiffness']:.0f} N/m, {f['poses']} poses: wobble "
               f"{f['wobble_settling_m'] * 1e3:.3f} mm settling, {f['wobble_middle_m'] * 1e3:.3f} "
               f"then {f['wobble_late_m'] * 1e3:.3f} mm; range after 5 s "

@@ -13,9 +13,10 @@ import dataclasses
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params
 from backhoe_teleop.force import compression_force, rendered_magnitude
-from backhoe_teleop.hand import cycle_in_device_space, load_operator_params, StepIntent
+from backhoe_teleop.hand import cycle_in_device_space, load_operator_params
 from backhoe_teleop.metrics import r_squared, soil_contact, step_figures
-from lockstep import closed_loop, DT, goal_figures, LOOP_GOALS, Transport, unsettled
+from lockstep import (closed_loop, DT, goal_figures, hand_range, LOOP_GOALS, step_response,
+                      Transport, unsettled)
 import numpy as np
 import pytest
 
@@ -156,15 +157,13 @@ def test_a_fast_stroke_keeps_its_direction_when_the_rates_are_scaled_together():
     assert together < 0.8 * each
 
 
-OPERATOR = load_operator_params('operator_touch')
-STIFFNESS = (OPERATOR.stiffness_range[0], OPERATOR.stiffness, OPERATOR.stiffness_range[1])
+STIFFNESS = hand_range()
 
 
 @pytest.mark.parametrize('delay', DELAYS, ids=_delay_id)
 @pytest.mark.parametrize('stiffness', STIFFNESS, ids=lambda k: f'K{k:.0f}')
 def test_a_step_settles_with_delay_over_the_hands_stiffness_range(delay, stiffness):
-    run = closed_loop(duration=8.5, stiffness=stiffness, intent=StepIntent(TELEOP, CYCLE),
-                      **_delayed(delay))
+    run = step_response(stiffness, **_delayed(delay))
     f = step_figures(run.t, run.stylus)
     print(f'delay {_delay_id(delay)}, hand {stiffness:.0f} N/m: stylus wobble (RMS about its '
           f"running mean) {f['wobble_settling_m'] * 1e3:.3f} mm while settling, "

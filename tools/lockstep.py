@@ -17,7 +17,7 @@ from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params, Teleop
 from backhoe_teleop.core import Output
 from backhoe_teleop.hand import (BucketWatcher, HybridIntent, load_operator_params, Operator,
-                                 PositionIntent, RateIntent)
+                                 PositionIntent, RateIntent, StepIntent)
 from backhoe_teleop.holds import reading_time
 from backhoe_teleop.lever_operator import LeverOperator, N_AXES
 from backhoe_teleop.levers import load_lever_pattern
@@ -252,6 +252,22 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
                 break
     return Run(np.arange(len(rec['tip'])) * DT, sim=sim,
                **{k: np.array(v) for k, v in rec.items()})
+
+
+def hand_range() -> tuple:
+    """Return the operator file's softest, usual and stiffest hand (N/m): the range tested."""
+    op = load_operator_params('operator_touch')
+    return (op.stiffness_range[0], op.stiffness, op.stiffness_range[1])
+
+
+def step_response(stiffness: float, **delays) -> Run:
+    """
+    Run the loop 8.5 s on a step of the intent (hand.StepIntent), a hand of stiffness N/m.
+
+    delays: closed_loop's force_delay or transport.
+    """
+    intent = StepIntent(load_teleop_params('touch_jd47'), digging_cycle())
+    return closed_loop(duration=8.5, stiffness=stiffness, intent=intent, **delays)
 
 
 def cycle_spans(run: Run) -> list:
