@@ -142,14 +142,14 @@ def main() -> int:
     args.out.mkdir(parents=True)
     bag = args.out / 'bag'
     geom = bk.load_geometry('jd47')
-    quiet = {'domain_id': args.domain, 'stdout': subprocess.DEVNULL, 'stderr': subprocess.DEVNULL}
-    procs = loop_nodes(args.domain, SENSOR_RATE, stdout=subprocess.DEVNULL,
-                       stderr=subprocess.DEVNULL)
+    quiet = {'stdout': subprocess.DEVNULL, 'stderr': subprocess.DEVNULL}
+    procs = loop_nodes(args.domain, SENSOR_RATE, **quiet)
     procs['record'] = ros2_run('backhoe_bag', 'record', '--ros-args', '-p', f'output:={bag}',
                                '-p', 'compression:=zstd', domain_id=args.domain,
                                stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     procs['haptic_player'] = ros2_run('backhoe_teleop', 'haptic_player', '--ros-args', '-p',
-                                      f'rate:={STYLUS_RATE}', '-p', 'loop:=true', **quiet)
+                                      f'rate:={STYLUS_RATE}', '-p', 'loop:=true',
+                                      domain_id=args.domain, **quiet)
     rclpy.init(domain_id=args.domain)
     mon = Monitor(geom, load_teleop_params('touch_jd47').max_force)
     executor = SingleThreadedExecutor()

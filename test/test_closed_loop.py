@@ -61,9 +61,8 @@ def test_player_teleop_sim_kinematics_dig_a_cycle(ros, mode):
     soil = load_dynamics_params('jd47').soil
     params = load_teleop_params('touch_jd47')
     d = ros.domain_id
-    quiet = {'domain_id': d, 'stdout': subprocess.DEVNULL, 'stderr': subprocess.DEVNULL}
-    procs = loop_nodes(d, SENSOR_RATE, mode, stdout=subprocess.DEVNULL,
-                       stderr=subprocess.DEVNULL).values()
+    quiet = {'stdout': subprocess.DEVNULL, 'stderr': subprocess.DEVNULL}
+    procs = loop_nodes(d, SENSOR_RATE, mode, **quiet).values()
     w = ros.add(Watcher(ros.context))
     ros.start()
     try:
@@ -71,7 +70,7 @@ def test_player_teleop_sim_kinematics_dig_a_cycle(ros, mode):
         t_start = time.time()
         player = ros2_run('backhoe_teleop', 'haptic_player', '--ros-args', '-p',
                           f'rate:={STYLUS_RATE}',
-                          '-p', f'mode:={mode}', **quiet)
+                          '-p', f'mode:={mode}', domain_id=d, **quiet)
         player.wait(timeout=180)
         assert player.returncode == 0
         n = len(w.truth)  # the machine's last moves after the deadman's release
