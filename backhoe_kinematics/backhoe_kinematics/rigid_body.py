@@ -20,6 +20,8 @@ import numpy as np
 
 from .geometry import JOINT_NAMES
 
+_LOWER = np.tril_indices(4, -1)  # M's lower triangle, below the diagonal
+
 
 def dh_placement(pin, a: float, alpha: float, d: float):
     """
@@ -85,8 +87,9 @@ class BackhoeModel:
 
     def mass_matrix(self, q) -> np.ndarray:
         """M(q) of eq. 100, 4x4 kg m^2 (CRBA; Pinocchio fills the upper triangle)."""
-        M = self.pin.crba(self.model, self.data, np.asarray(q, dtype=float))
-        return np.triu(M) + np.triu(M, 1).T
+        M = self.pin.crba(self.model, self.data, np.asarray(q, dtype=float)).copy()
+        M[_LOWER] = M.T[_LOWER]  # np.triu would cost 4x the CRBA
+        return M
 
     def velocity_terms(self, q, qd) -> np.ndarray:
         """V(q, q_d) of eq. 110: Coriolis and centripetal torques, N m."""
