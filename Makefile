@@ -14,8 +14,9 @@ $(STAMP): $(SOURCES)
 	bash tools/setup.sh
 	touch $(STAMP)
 
+# Two worker processes (pytest-xdist); a realtime test runs alone (test/conftest.py).
 test: $(STAMP)
-	source ./env.sh && python3 -m pytest test -q -p no:cacheprovider
+	source ./env.sh && python3 -m pytest test -q -p no:cacheprovider -n 2 --dist loadgroup
 
 demo: $(STAMP)
 	source ./env.sh && python3 tools/demo.py

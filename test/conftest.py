@@ -6,9 +6,12 @@ for each test (no DDS traffic leaves loopback); wait_for is tools/ros2run's.
 """
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import itertools
 import os
 import threading
+import zlib
 
 import backhoe_kinematics as bk
 import numpy as np
@@ -27,7 +30,66 @@ def pytest_configure(config):
         "real time beside four other processes (numba; .ci/run's job without it leaves these out)")
 
 
-_domain = itertools.count(1 + (os.getpid() % 40) * 5)
+def _domains():
+    """
+    Yield the ROS_DOMAIN_IDs of this process' tests, 1-200, a new one each time.
+
+    Runs started side by side start apart (by their pid, or pytest-xdist's run id), and
+    the workers of one run (``make test`` runs two) take turns, so none shares a domain.
+    """
+    worker = int(os.environ.get('PYTEST_XDIST_WORKER', 'gw0')[2:])
+    workers = int(os.environ.get('PYTEST_XDIST_WORKER_COUNT', '1'))
+    run = os.environ.get('PYTEST_XDIST_TESTRUNUID') or str(os.getpid())
+    start = zlib.crc32(run.encode()) % 40 * 5
+    for k in itertools.count():
+        yield 1 + (start + worker + workers * k) % 200
+
+
+_domain = _domains()
+
+
+def fresh_domain() -> int:
+    """Return a ROS_DOMAIN_ID no other test of the run is on (for a test without ros)."""
+    return next(_domain)
+
+
+_locks = []  # the folder of the run's locks, shared by its pytest-xdist workers
+
+
+@pytest.fixture(scope='session', autouse=True)
+def _run_locks(tmp_path_factory):
+    if 'PYTEST_XDIST_WORKER' in os.environ:  # the workers' basetemps share this parent
+        _locks.append(tmp_path_factory.getbasetemp().parent)
+
+
+@contextlib.contextmanager
+def machine_share(alone: bool = False):
+    """
+    Hold the machine, alone or shared with the run's other tests (pytest-xdist workers).
+
+    A realtime test (the five-process loop, which needs the simulator in real time) holds
+    it alone: the other worker finishes its test first and starts its next one after.
+    A gate taken before either lock lets a waiting realtime test in before the other
+    worker's next test.  Module fixtures that run long hold it shared too.
+    """
+    if not _locks:  # one process: every test is alone
+        yield
+        return
+    with open(_locks[0] / 'machine.gate', 'a') as gate, \
+            open(_locks[0] / 'machine.lock', 'a') as lock:
+        fcntl.flock(gate, fcntl.LOCK_EX)
+        fcntl.flock(lock, fcntl.LOCK_EX if alone else fcntl.LOCK_SH)
+        fcntl.flock(gate, fcntl.LOCK_UN)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+@pytest.fixture(autouse=True)
+def _machine(request):
+    with machine_share(alone=request.node.get_closest_marker('realtime') is not None):
+        yield
 
 
 @pytest.fixture(scope='session', params=MACHINES)
@@ -68,7 +130,7 @@ class RosEnv:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
-        self.domain_id = next(_domain) % 230
+        self.domain_id = fresh_domain()
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=self.domain_id)
         self.executor = SingleThreadedExecutor(context=self.context)

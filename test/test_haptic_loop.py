@@ -15,6 +15,7 @@ from backhoe_teleop import load_teleop_params
 from backhoe_teleop.force import compression_force, rendered_magnitude
 from backhoe_teleop.hand import cycle_in_device_space, load_operator_params
 from backhoe_teleop.metrics import r_squared, soil_contact, step_figures
+from conftest import machine_share
 from lockstep import (closed_loop, DT, goal_figures, hand_range, LOOP_GOALS, step_response,
                       Transport, unsettled)
 import numpy as np
@@ -41,15 +42,19 @@ def _delayed(d) -> dict:
     return {'force_delay': d}
 
 
-@pytest.fixture(scope='module', params=[('position', 0.002), ('position', 0.020),
-                                        ('rate', 0.002), ('rate', 0.020), ('hybrid', 0.020),
-                                        ('position', ('link', 0.1))],
-                ids=['position-2ms', 'position-20ms', 'rate-2ms', 'rate-20ms', 'hybrid-20ms',
-                     'position-link100ms'])
+DIGS = {'position-2ms': ('position', 0.002), 'position-20ms': ('position', 0.020),
+        'rate-2ms': ('rate', 0.002), 'rate-20ms': ('rate', 0.020),
+        'hybrid-20ms': ('hybrid', 0.020), 'position-link100ms': ('position', ('link', 0.1))}
+
+
+# Each run's tests on the worker that ran it (make test's pytest-xdist workers).
+@pytest.fixture(scope='module', params=[pytest.param(v, id=k, marks=pytest.mark.xdist_group(k))
+                                        for k, v in DIGS.items()])
 def dig(request):
     """Run the cycle in a mode, with a delay on the force path or through a link."""
     mode, delay = request.param
-    return mode, delay, closed_loop(mode=mode, **_delayed(delay))
+    with machine_share():
+        return mode, delay, closed_loop(mode=mode, **_delayed(delay))
 
 
 def test_the_closed_loop_digs_the_cycle_on_its_targets(dig):

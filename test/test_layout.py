@@ -8,7 +8,7 @@ import subprocess
 import sys
 import xml.etree.ElementTree as ET
 
-from conftest import wait_for
+from conftest import fresh_domain, wait_for
 from ros2run import ros2_run, stop
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -93,7 +93,7 @@ def test_the_machine_model_imports_without_rclpy():
 
 def test_the_teleop_node_runs_without_the_simulator_or_numba():
     """Started as `ros2 run` starts it, with Python reporting every import it makes."""
-    proc = ros2_run('backhoe_teleop', 'teleop', domain_id=225, stdout=subprocess.PIPE,
+    proc = ros2_run('backhoe_teleop', 'teleop', domain_id=fresh_domain(), stdout=subprocess.PIPE,
                     stderr=subprocess.STDOUT, text=True,
                     env_extra={'PYTHONPROFILEIMPORTTIME': '1'})
     lines = []

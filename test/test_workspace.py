@@ -8,7 +8,7 @@ import signal
 import subprocess
 import threading
 
-from conftest import wait_for
+from conftest import fresh_domain, wait_for
 import pytest
 from ros2run import executable, ros2_run, stop
 
@@ -72,7 +72,7 @@ def test_readme_ros2_run_lines_resolve_and_work(pkg, exe, args, workdir):
     """
     path = executable(pkg, exe)
     assert path.is_file() and os.access(path, os.X_OK), path
-    proc = ros2_run(pkg, exe, *args, domain_id=200 + os.getpid() % 20, stdout=subprocess.PIPE,
+    proc = ros2_run(pkg, exe, *args, domain_id=fresh_domain(), stdout=subprocess.PIPE,
                     stderr=subprocess.STDOUT, text=True, cwd=workdir)
     lines = []
     reader = threading.Thread(target=lambda: lines.extend(proc.stdout), daemon=True)
@@ -124,7 +124,7 @@ def test_geometry_files_are_installed_as_share_data():
 
 def test_bad_geometry_parameter_stops_the_node_with_a_message():
     proc = ros2_run('backhoe_kinematics', 'cylinder_to_joint', '--ros-args', '-p',
-                    'geometry:=/nonexistent/machine.yaml', domain_id=220,
+                    'geometry:=/nonexistent/machine.yaml', domain_id=fresh_domain(),
                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         out, _ = proc.communicate(timeout=20)
