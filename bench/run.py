@@ -10,7 +10,8 @@ in -> JointState out at 1 kHz, p50 and p99, in one process and across processes,
 bare rclpy relay measured the same way in the same run (goals: p99 <= 2 ms in one process;
 across processes within 1.5x of the relay), and messages lost (goal 0). 4.  The teleop's
 latency at a 1 kHz pose stream, pose in -> command out and pose in -> force out, against the
-same goals and the same relay (latency.py). 5.  The dynamics: one physics step, the real-time
+same goals and the same relay (latency.py), and its core's step per pose (core_step.py; goal
+<= 50 us). 5.  The dynamics: one physics step, the real-time
 factor at 1 kHz (goal >= 20x) beside bare Pinocchio aba's (goal >= 0.5x of it, timed in
 turn) and RTB fdyn, the integrator's energy error (dynamics.py). 6.  The bags: writer
 throughput, and the recorder's losses at 5000 msg/s (bag.py).
@@ -146,6 +147,13 @@ def main() -> int:
               f"p99 {r['command p99_ms']:6.3f} ms (runs {r['command p99_runs_ms']}); "
               f"force p50 {r['force p50_ms']:6.3f} p99 {r['force p99_ms']:6.3f} ms; "
               f"lost {r['lost']:.0f}" + ('' if np.isnan(cpu) else f'; CPU {cpu:.0f} us/pose'))
+    print("== the teleop core's step per pose, stylus at 1 kHz, readings at 500 Hz (lockstep)")
+    from core_step import core_step_us
+
+    core = core_step_us()
+    results['teleop core step'] = core
+    print(f"  {core['poses']} poses: median {core['median_us']:.0f} us, "
+          f"p90 {core['p90_us']:.0f} us, p99 {core['p99_us']:.0f} us")
     print('== dynamics (jd47)')
     from dynamics import ABA_RTF, run as run_dynamics
 
@@ -182,6 +190,7 @@ def main() -> int:
           f"{t2['cpu_us_per_pose']:.0f} us a pose (goal <= 150 us), cylinder_to_joint "
           f"{node['cpu_us_per_msg']:.0f} us a reading, "
           f"bare relay {relay['cpu_us_per_msg']:.0f} us")
+    print(f"  teleop core step median {core['median_us']:.0f} us a pose (goal <= 50 us)")
     ours, aba = dyn['real-time factor at 1 kHz: ours'], dyn[ABA_RTF]
     print(f'  dynamics real-time factor at 1 kHz {ours:.2f}x (goal >= 20x), bare Pinocchio aba '
           f'{aba:.2f}x: {ours / aba:.2f}x aba (goal >= 0.5x)')

@@ -149,7 +149,7 @@ class Run:
 
 def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, operator=None,
                 intent=None, material='', cycles=1, until_done=False, mode='position',
-                transport=Transport()) -> Run:
+                transport=Transport(), core=None) -> Run:
     """
     Run the loop; intent(phase) -> (device position, pitch), default the report's cycle.
 
@@ -159,7 +159,8 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
     at the end (its terrain).  mode 'rate': the teleop in rate mode and the operator a
     RateIntent that sees the bucket every step, or as transport says; 'hybrid' a
     HybridIntent; 'position' with the cycle, an operator who watches the bucket too
-    (BucketWatcher; an intent given is played as it is).
+    (BucketWatcher; an intent given is played as it is).  core: the Teleop to drive (its
+    parameters replaced by the mode's), default a new one of teleop's.
     """
     geom = bk.load_geometry('jd47')
     tp = teleop or load_teleop_params('touch_jd47')
@@ -178,7 +179,10 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
         watching = intent = (RateIntent if mode == 'rate' else HybridIntent)(tp, cycle, op_params)
     elif intent is None:  # the cycle's poses, by an operator who watches the bucket
         watching = BucketWatcher(cycle, op_params)
-    core = Teleop(geom, tp)
+    if core is None:
+        core = Teleop(geom, tp)
+    else:
+        core.set_params(tp)
     hand = levers or Operator(op_params, intent or PositionIntent(tp, cycle),
                               cycle.duration, None if watching is None else watching.pace)
     n = int(round((duration or cycles * 1.5 * cycle.duration + 1.0) / DT))
