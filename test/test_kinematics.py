@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 
 import backhoe_kinematics as bk
-from backhoe_kinematics.arm import frames
+from backhoe_kinematics.arm import arm_plane, frames
 from backhoe_kinematics.backend import cosine_angle, MATH
 from backhoe_kinematics.linkage import pose_lengths_and_arms
 from backhoe_kinematics.rigid_body import pinocchio_model
@@ -58,6 +58,12 @@ def test_single_sample_path_matches_batch(geom, samples):
         np.testing.assert_allclose(p1, pb[0], atol=1e-13)
         assert phi1 == pytest.approx(float(phib[0]), abs=1e-13)
         np.testing.assert_allclose(bk.reverse_kinematics(geom, p1, phi1), one, atol=1e-9)
+        # The arm's plane, before the swing: the same tip and bucket angle.
+        reach, height, phi = arm_plane(geom, one)
+        assert all(type(v) is float for v in (reach, height, phi))
+        np.testing.assert_allclose([reach * math.cos(one[0]), reach * math.sin(one[0]),
+                                    height], p1, rtol=0, atol=1e-13)
+        assert phi == phi1
 
 
 def test_pose_lengths_and_arms_match_the_two_maps(geom, samples):

@@ -68,6 +68,20 @@ def forward_kinematics(geom: Geometry, theta):
     return p, (phi if ops is MATH else np.asarray(phi))
 
 
+def arm_plane(geom: Geometry, theta) -> tuple:
+    """
+    Return (reach, height, phi) of one sample of joint angles theta (4,), plain floats.
+
+    The tip's distance out from the swing axis and its height in the base frame (m), and
+    the bucket angle (rad): :func:`forward_kinematics` before the swing of theta_1 (eqs.
+    13-16), for the teleop's machine targets at 1 kHz.
+    """
+    a = geom.dh.a.tolist()
+    _, t2, t3, t4 = (float(v) for v in theta)
+    r1, z1, *_ = tip_offsets(MATH, a, t2, t3, t4)
+    return a[0] + r1, float(geom.dh.d[0]) + z1, bucket_angle(MATH, t2 + t3 + t4)
+
+
 def dh_transform(theta, a, alpha, d):
     """A_i^{i-1} of eq. 13, (…, 4, 4)."""
     theta = np.asarray(theta, dtype=float)

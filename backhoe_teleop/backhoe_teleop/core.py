@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import math
 
 import backhoe_kinematics as bk
+from backhoe_kinematics.arm import arm_plane
 from backhoe_kinematics.parameters import ParameterError
 from backhoe_kinematics.rigid_body import BackhoeModel
 from backhoe_kinematics.sensing import arm_state, SensorError, tip_velocity_and_force
@@ -122,9 +123,8 @@ class Teleop:
 
     # -- kinematics of targets ----------------------------------------------------
     def measured_target(self, theta) -> np.ndarray:
-        p, phi = bk.forward_kinematics(self.geom, theta)
-        reach = p[0] * math.cos(theta[0]) + p[1] * math.sin(theta[0])
-        return np.array([float(theta[0]), p[2], reach, phi])
+        reach, height, phi = arm_plane(self.geom, theta)
+        return np.array([float(theta[0]), height, reach, phi])
 
     def setpoints_for(self, target, bucket_to_its_stop=False):
         """

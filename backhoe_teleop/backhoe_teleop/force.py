@@ -74,10 +74,12 @@ def soil_on_stylus(params: TeleopParams, Fc: float, swing: float, F_push) -> np.
     push, its magnitude through the compressive map (:func:`rendered_magnitude`).
     """
     c1, s1 = math.cos(swing), math.sin(swing)
-    F_machine = np.array([-s1 * F_push[0] + c1 * F_push[1], F_push[2],
-                          c1 * F_push[0] + s1 * F_push[1]]) * np.array(AXIS_SIGN[:3])
+    fx, fy, fz = (float(v) for v in F_push)  # plain floats: once a reading
+    F_machine = [sign * v for sign, v in zip(AXIS_SIGN, (-s1 * fx + c1 * fy, fz,
+                                                         c1 * fx + s1 * fy))]
     n = math.hypot(*F_machine)
-    return -(rendered_magnitude(params, n, Fc) / n if n > 0 else 0.0) * F_machine
+    k = -(rendered_magnitude(params, n, Fc) / n if n > 0 else 0.0)
+    return np.array([k * v for v in F_machine])
 
 
 def tracking_force(params: TeleopParams, lag) -> np.ndarray:
