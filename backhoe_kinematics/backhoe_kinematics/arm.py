@@ -179,14 +179,36 @@ def reverse_kinematics(geom: Geometry, p, phi, check: bool = True):
         finite = bool(np.all(np.isfinite(np.asarray(p))) and np.all(np.isfinite(phi)))
     if not finite:
         raise ValueError('reverse kinematics: target is not finite')
-    a, d = geom.dh.a, geom.dh.d
-    lo, hi = geom.joint_range
     t1 = ops.arctan2(py, px)  # eq. 17
     t1 = ops.where(t1 > HALF_PI, t1 - math.pi, ops.where(t1 <= -HALF_PI, t1 + math.pi, t1))
     r = px * ops.cos(t1) + py * ops.sin(t1)
+    theta = pack([t1, *_plane_joints(ops, geom, r, pz, phi, check)])
+    if check:
+        check_joint_range(geom, theta)
+    return theta
+
+
+def plane_to_joints(geom: Geometry, reach: float, height: float, phi: float) -> tuple:
+    """
+    Return (theta_2, theta_3, theta_4) rad, plain floats, for a tip in the arm's plane.
+
+    reach (m) out from the swing axis, height (m) in the base frame, bucket angle phi:
+    eqs. 18-25 of :func:`reverse_kinematics`, unchecked (a target out of reach gives the
+    arm stretched or folded toward it; the joint range is not checked).  The teleop's
+    setpoints, once a pose (1 kHz) and more on a reachable set's boundary.
+    """
+    return _plane_joints(MATH, geom, float(reach), float(height), float(phi), False)
+
+
+def _plane_joints(ops, geom, r, pz, phi, check):
+    """Eqs. 18-25: theta_2..4 for the tip at (r, pz) in the arm's plane (m) and phi."""
+    a = geom.dh.a.tolist() if ops is MATH else geom.dh.a
+    d0 = float(geom.dh.d[0])
+    lo, hi = geom.joint_range
+    mid2, mid4 = 0.5 * float(lo[1] + hi[1]), 0.5 * float(lo[3] + hi[3])
     # Eq. 18: wrist O3 in frame 1 (x4 points at phi + pi in the x1-y1 plane).
     wx = r - a[0] + a[3] * ops.cos(phi)
-    wy = pz - d[0] + a[3] * ops.sin(phi)
+    wy = pz - d0 + a[3] * ops.sin(phi)
     r13 = ops.sqrt(wx * wx + wy * wy)  # eq. 19
     th_31x1 = ops.arctan2(wy, wx)  # eq. 20
     c321 = (a[1] ** 2 + a[2] ** 2 - r13 * r13) / (2.0 * a[1] * a[2])
@@ -200,13 +222,10 @@ def reverse_kinematics(geom: Geometry, p, phi, check: bool = True):
                 f'boom and stick span [{abs(a[1] - a[2]):.4f}, {a[1] + a[2]:.4f}] m')
     th_321 = ops.arccos(ops.clip(c321, -1.0, 1.0))  # eq. 21
     th_213 = ops.arccos(ops.clip(c213, -1.0, 1.0))  # eq. 22
-    t2 = _wrap_near(ops, th_31x1 + th_213, 0.5 * (lo[1] + hi[1]))  # eq. 23
+    t2 = _wrap_near(ops, th_31x1 + th_213, mid2)  # eq. 23
     t3 = math.pi + th_321  # eq. 24
-    t4 = _wrap_near(ops, phi - t2 - t3 + 3.0 * math.pi, 0.5 * (lo[3] + hi[3]))  # eq. 25
-    theta = pack([t1, t2, t3, t4])
-    if check:
-        check_joint_range(geom, theta)
-    return theta
+    t4 = _wrap_near(ops, phi - t2 - t3 + 3.0 * math.pi, mid4)  # eq. 25
+    return t2, t3, t4
 
 
 def check_joint_range(geom: Geometry, theta, tol: float = 1e-9) -> None:

@@ -194,6 +194,17 @@ def joints_to_cylinders(geom: Geometry, theta, check: bool = True):
     return y
 
 
+def pose_lengths(geom: Geometry, theta) -> list:
+    """
+    Return the five cylinder lengths (m), plain floats, of one pose theta (4,), unchecked.
+
+    :func:`joints_to_cylinders` (eqs. 26-43) without its checks or arrays: the teleop's
+    setpoints, once a pose (1 kHz) and more on a reachable set's boundary.
+    """
+    t1, t2, t3, t4 = (float(v) for v in theta)
+    return _lengths(geom, MATH, t1, t2, t3, t4)[0]
+
+
 def _lengths(geom, ops, t1, t2, t3, t4):
     """([y1..y5], pin H (frame 3), h2 of :func:`_bucket_H_inverse`) for one pose, eqs. 26-43."""
     lk = geom.linkage

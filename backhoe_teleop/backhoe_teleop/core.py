@@ -14,7 +14,8 @@ from dataclasses import dataclass
 import math
 
 import backhoe_kinematics as bk
-from backhoe_kinematics.arm import arm_plane
+from backhoe_kinematics.arm import arm_plane, plane_to_joints
+from backhoe_kinematics.linkage import pose_lengths
 from backhoe_kinematics.parameters import ParameterError
 from backhoe_kinematics.rigid_body import BackhoeModel
 from backhoe_kinematics.sensing import arm_state, SensorError, tip_velocity_and_force
@@ -134,29 +135,26 @@ class Teleop:
         bucket_to_its_stop: the bucket's angle may be past its cylinder's stroke, the
         length returned then that stroke's end (less the margin).
         """
-        # The planar arm in the swing-0 plane, then the target's swing: the reverse
-        # displacement analysis (eqs. 17-25) without eq. 17's folding of theta_1.  Plain
-        # floats and no exceptions: this runs once a pose (1 kHz), more on the boundary.
+        # The reverse displacement analysis in the arm's plane (eqs. 18-25) and the
+        # target's swing as theta_1, without eq. 17's folding of it.  Plain floats and
+        # no exceptions: this runs once a pose (1 kHz), more on the boundary.
         sw, h, r, phi = (float(v) for v in target)
         if not all(map(math.isfinite, (sw, h, r, phi))):
             return None
-        theta = bk.reverse_kinematics(self.geom, (r, 0.0, h), phi, check=False)
-        theta[0] = sw
+        theta = (sw, *plane_to_joints(self.geom, r, h, phi))
         free = 1 if bucket_to_its_stop else 0  # the bucket's joint and cylinder unchecked
         # Inside the joint range the strokes allow (where the bucket's four-bar closes),
         # then inside the strokes less the margin; NaN fails both comparisons.
-        joints = theta.tolist()[:4 - free]
-        if not all(lo <= t <= hi for t, lo, hi in zip(joints, *self._joint_range)):
+        if not all(lo <= t <= hi for t, lo, hi in zip(theta[:4 - free], *self._joint_range)):
             return None
-        y = bk.joints_to_cylinders(self.geom, theta, check=False)
-        lengths = y.tolist()[:5 - free]
-        if not all(lo <= v <= hi for v, lo, hi in zip(lengths, *self.limits.y_range)):
+        y = pose_lengths(self.geom, theta)
+        if not all(lo <= v <= hi for v, lo, hi in zip(y[:5 - free], *self.limits.y_range)):
             return None
         if free:
             if not math.isfinite(y[4]):  # the four-bar does not close
                 return None
-            y[4] = _clip(float(y[4]), self.limits.y_range[0][4], self.limits.y_range[1][4])
-        return y
+            y[4] = _clip(y[4], self.limits.y_range[0][4], self.limits.y_range[1][4])
+        return np.array(y)
 
     def reachable(self, wanted):
         """
