@@ -4,9 +4,9 @@ from __future__ import annotations
 import math
 
 import backhoe_kinematics as bk
-from backhoe_kinematics.arm import arm_plane, frames
+from backhoe_kinematics.arm import arm_plane, frames, plane_to_joints
 from backhoe_kinematics.backend import cosine_angle, MATH
-from backhoe_kinematics.linkage import pose_lengths_and_arms
+from backhoe_kinematics.linkage import pose_lengths, pose_lengths_and_arms
 from backhoe_kinematics.rigid_body import pinocchio_model
 from conftest import stroke_samples
 import numpy as np
@@ -64,6 +64,10 @@ def test_single_sample_path_matches_batch(geom, samples):
         np.testing.assert_allclose([reach * math.cos(one[0]), reach * math.sin(one[0]),
                                     height], p1, rtol=0, atol=1e-13)
         assert phi == phi1
+        # And back, in the floats the teleop's setpoints take.
+        np.testing.assert_allclose(plane_to_joints(geom, reach, height, phi), one[1:],
+                                   rtol=0, atol=1e-9)
+        np.testing.assert_allclose(pose_lengths(geom, one), y, rtol=0, atol=1e-12)
 
 
 def test_pose_lengths_and_arms_match_the_two_maps(geom, samples):
