@@ -61,6 +61,8 @@ def forward_kinematics(geom: Geometry, theta):
     """
     (t1, t2, t3, t4), ops, pack = split(theta, 4, 'joint angles')
     a, d = geom.dh.a, geom.dh.d
+    if ops is MATH:  # numpy's scalars take three times a float's arithmetic
+        a, d = a.tolist(), d.tolist()
     r1, z1, *_ = tip_offsets(ops, a, t2, t3, t4)
     r, z = a[0] + r1, d[0] + z1
     p = pack([r * ops.cos(t1), r * ops.sin(t1), z])

@@ -104,7 +104,7 @@ def tip_velocity_and_force(geom, theta, theta_dot, tau):
     for the tip at (r_k, z_k) from joint k (normal equations of that 3x2 system).
     """
     t1, t2, t3, t4 = theta
-    a = geom.dh.a
+    a = geom.dh.a.tolist()  # floats: numpy's scalars take three times their arithmetic
     r1, z1, r2, z2, r3, z3 = tip_offsets(MATH, a, t2, t3, t4)
     r0 = r1 + a[0]
     c1, s1 = math.cos(t1), math.sin(t1)
