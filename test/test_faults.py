@@ -164,7 +164,7 @@ def test_teleop_killed_mid_dig_the_arm_holds(ros):
         _mid_dig(b)
         t_kill = time.time()
         _kill(procs['teleop'])
-        k, d = len(b.state), len(b.diag)
+        d = len(b.diag)
         # The simulator's command timeout closes the valves: the arm comes to rest...
         # (said since the kill: a loaded machine may have timed out mid-dig before)
         assert wait_for(lambda: b.said('dynamics_sim', 'timed out', d), timeout=60)
@@ -185,7 +185,9 @@ def test_teleop_killed_mid_dig_the_arm_holds(ros):
         assert np.all(beyond <= TELEOP.speed_limit * 0.3), (beyond, y_rest - y_last)
         sag = np.abs(held - y_rest) / (t_held - t_rest)
         assert np.all(sag <= SAG_LIMIT), (sag, SAG_LIMIT)
-        assert k < k1 and max(b.cmd_stamp) < t_kill + 0.05  # nobody commanded since
+        # Nobody commanded since; the readings went on (waited for above, not before the
+        # simulator said it timed out: loaded, it may have timed out before the kill).
+        assert max(b.cmd_stamp) < t_kill + 0.05
         print(f'after the kill: {np.round((y_rest - y_last) * 1e3, 1)} mm from the lengths at '
               f'the last command, {np.round(np.maximum(beyond, 0) * 1e3, 1)} mm beyond them '
               f'and its setpoints, then sagged at {np.round(sag * 1e3, 2)} mm/s over '
