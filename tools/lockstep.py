@@ -16,8 +16,7 @@ import backhoe_kinematics as bk
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_teleop import load_teleop_params, Teleop
 from backhoe_teleop.core import Output
-from backhoe_teleop.hand import (BucketWatcher, HybridIntent, load_operator_params, Operator,
-                                 PositionIntent, RateIntent, StepIntent)
+from backhoe_teleop.hand import load_operator_params, simulated_operator, StepIntent
 from backhoe_teleop.holds import reading_time
 from backhoe_teleop.lever_operator import LeverOperator, N_AXES
 from backhoe_teleop.levers import load_lever_pattern
@@ -170,21 +169,17 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
     cycle = digging_cycle()
     sim = Simulator(geom, load_dynamics_params('jd47', material))
     watching = levers = None
-    if mode == 'levers':
-        tp = dataclasses.replace(tp, mode='levers')
-        levers = _LeverHands(LeverOperator(geom, tp, load_lever_pattern(tp.lever_pattern),
-                                           cycle))
-    elif mode != 'position':
+    if mode != 'position':
         tp = dataclasses.replace(tp, mode=mode)
-        watching = intent = (RateIntent if mode == 'rate' else HybridIntent)(tp, cycle, op_params)
-    elif intent is None:  # the cycle's poses, by an operator who watches the bucket
-        watching = BucketWatcher(cycle, op_params)
+    if mode == 'levers':
+        hand = levers = _LeverHands(LeverOperator(geom, tp, load_lever_pattern(tp.lever_pattern),
+                                                  cycle))
+    else:
+        hand, watching = simulated_operator(op_params, tp, cycle, mode, intent)
     if core is None:
         core = Teleop(geom, tp)
     else:
         core.set_params(tp)
-    hand = levers or Operator(op_params, intent or PositionIntent(tp, cycle),
-                              cycle.duration, None if watching is None else watching.pace)
     n = int(round((duration or cycles * 1.5 * cycle.duration + 1.0) / DT))
     left = cycles
     rec = {k: [] for k in ('tip', 'target', 'stylus', 'force', 'soil', 'rendered_soil',

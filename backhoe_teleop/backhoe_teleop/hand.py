@@ -302,3 +302,24 @@ class HybridIntent(RateIntent):
         pos = pos.copy()
         pos[0] = self.rest[0][0] + off + math.copysign(band, off)
         return pos, pitch
+
+
+def simulated_operator(params: OperatorParams, teleop_params, cycle, mode: str, intent=None,
+                       duration: float | None = None) -> tuple:
+    """
+    Return (Operator, its BucketWatcher or None): the hand on the stylus in a stylus mode.
+
+    Rate and hybrid mode: a RateIntent or HybridIntent of teleop_params (in that mode),
+    which watches the bucket.  Position mode: intent played as it is (a StepIntent), or
+    without one the cycle's stylus poses by an operator who watches the bucket.
+    duration (s): the intent's, default the cycle's.
+    """
+    watching = None
+    if mode != 'position':
+        watching = intent = (RateIntent if mode == 'rate' else HybridIntent)(
+            teleop_params, cycle, params)
+    elif intent is None:
+        intent, watching = PositionIntent(teleop_params, cycle), BucketWatcher(cycle, params)
+    operator = Operator(params, intent, cycle.duration if duration is None else duration,
+                        None if watching is None else watching.pace)
+    return operator, watching

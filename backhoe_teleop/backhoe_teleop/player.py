@@ -49,8 +49,8 @@ import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Bool
 
-from .hand import (BucketWatcher, cycle_in_device_space, HybridIntent, load_operator_params,
-                   Operator, PositionIntent, RateIntent, StepIntent)
+from .hand import (cycle_in_device_space, load_operator_params, PositionIntent,
+                   simulated_operator, StepIntent)
 from .mapping import pose_to_target, stylus_orientation, to_device, to_driver
 from .params import load_teleop_params, STYLUS_MODES
 
@@ -170,20 +170,16 @@ class HapticPlayer(Node):
             op = replace(op, force_delay=delay)
         if stiffness > 0:
             op = replace(op, stiffness=stiffness)
-        intent = self.intent
         if mode != 'position':
             self.params = replace(self.params, mode=mode)
-            watcher = RateIntent if mode == 'rate' else HybridIntent
-            intent = self.watching = watcher(self.params, self.cycle, op)
-        elif self.play == 'cycle':
-            self.watching = BucketWatcher(self.cycle, op)
+        step = self.play == 'step'
+        self.operator, self.watching = simulated_operator(
+            op, self.params, self.cycle, mode, self.intent if step else None,
+            self.intent.duration if step else None)
         if self.watching is not None:
             self.sub_bucket = self.create_subscription(
                 BucketState, BUCKET_STATE.name, self._on_bucket, DEPTH,
                 callback_group=self.polled)
-        duration = self.intent.duration if self.play == 'step' else self.cycle.duration
-        self.operator = Operator(op, intent, duration,
-                                 None if self.watching is None else self.watching.pace)
         self.sub_force = self.create_subscription(
             WrenchStamped, FORCE_FEEDBACK.name, self._on_force, DEPTH,
             callback_group=self.polled)
