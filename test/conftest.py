@@ -10,6 +10,7 @@ import contextlib
 import fcntl
 import itertools
 import os
+import re
 import threading
 import zlib
 
@@ -24,7 +25,26 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 MACHINES = ('jd47', 'bobcat435')
 
 
+def _loadgroup_splits_groups() -> bool:
+    """
+    Tell whether pytest-xdist's ``--dist loadgroup`` would spread an xdist_group over workers.
+
+    pytest 9.2 drops the group a worker writes into each test's id, and pytest-xdist up to
+    3.8.0 has nothing else (pytest-xdist issue 1386): the groups are split without a word.
+    """
+    from importlib.metadata import version
+
+    def release(name):
+        return tuple(int(p) for p in re.findall(r'\d+', version(name))[:3])
+    return release('pytest') >= (9, 2) and release('pytest-xdist') <= (3, 8, 0)
+
+
 def pytest_configure(config):
+    # A group's tests may read what an earlier one wrote (test_workspace's README lines).
+    if config.getoption('dist', 'no') == 'loadgroup' and _loadgroup_splits_groups():
+        raise pytest.UsageError(
+            f'pytest {pytest.__version__} and this pytest-xdist do not keep an xdist_group '
+            'on one worker: install the versions of tools/constraints.txt (make setup)')
     config.addinivalue_line(
         'markers', 'realtime: the five-process closed loop, which needs the simulator in '
         "real time beside four other processes (numba; .ci/run's job without it leaves these out)")
