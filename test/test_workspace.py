@@ -60,15 +60,19 @@ def _its_own(exe: str, line: str) -> bool:
     return bool(re.search(r'\[(INFO|WARN|ERROR)\] \[', line)) or line.startswith(f'{exe}:')
 
 
-@pytest.mark.parametrize('pkg, exe, args', readme_commands(),
-                         ids=[f"{p}-{e}{'-' + '_'.join(a)[:20] if a else ''}"
-                              for p, e, a in readme_commands()])
+# One worker, in the pages' order: a later line may read what an earlier one wrote
+# (reindex bags/my_session after record's output:=bags/my_session).
+@pytest.mark.parametrize('pkg, exe, args', [
+    pytest.param(p, e, a, id=f"{p}-{e}{'-' + '_'.join(a)[:20] if a else ''}",
+                 marks=pytest.mark.xdist_group('readme'))
+    for p, e, a in readme_commands()])
 def test_readme_ros2_run_lines_resolve_and_work(pkg, exe, args, workdir):
     """
     What `ros2 run` resolves exists.
 
     A node runs (it logs that it is up) until SIGINT and then exits cleanly; a tool finishes
-    by itself with status 0.
+    by itself with status 0.  The lines run in the pages' order in one folder, as a user
+    types them.
     """
     path = executable(pkg, exe)
     assert path.is_file() and os.access(path, os.X_OK), path
