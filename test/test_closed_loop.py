@@ -55,22 +55,33 @@ class Watcher(Node):
 
 
 @pytest.mark.realtime
-@pytest.mark.parametrize('mode', ['position', 'rate'])
-def test_player_teleop_sim_kinematics_dig_a_cycle(ros, mode):
+@pytest.mark.parametrize('mode, at_once', [('position', True), ('rate', False)],
+                         ids=['position-all-at-once', 'rate'])
+def test_player_teleop_sim_kinematics_dig_a_cycle(ros, mode, at_once):
+    """
+    The report's cycle through the four processes.
+
+    In position mode all four start at once, as a person typing in four terminals might
+    (each waits on the others by itself: the player until the teleop engages, the teleop
+    until it has a state); in rate mode the player starts once the machine's readings flow.
+    test_start_order has the worst order.
+    """
     geom = bk.load_geometry('jd47')
     soil = load_dynamics_params('jd47').soil
     params = load_teleop_params('touch_jd47')
     d = ros.domain_id
     quiet = {'stdout': subprocess.DEVNULL, 'stderr': subprocess.DEVNULL}
-    procs = loop_nodes(d, SENSOR_RATE, mode, **quiet).values()
     w = ros.add(Watcher(ros.context))
     ros.start()
+    procs = list(loop_nodes(d, SENSOR_RATE, mode, **quiet).values())
     try:
-        assert wait_for(lambda: len(w.state) > 20 and len(w.joints) > 20, timeout=60)
+        if not at_once:
+            assert wait_for(lambda: len(w.state) > 20 and len(w.joints) > 20, timeout=60)
         t_start = time.time()
         player = ros2_run('backhoe_teleop', 'haptic_player', '--ros-args', '-p',
                           f'rate:={STYLUS_RATE}',
                           '-p', f'mode:={mode}', domain_id=d, **quiet)
+        procs.append(player)
         player.wait(timeout=180)
         assert player.returncode == 0
         n = len(w.truth)  # the machine's last moves after the deadman's release
@@ -106,6 +117,9 @@ def test_player_teleop_sim_kinematics_dig_a_cycle(ros, mode):
     # The force fed back never exceeds the device limit, and rises while in the soil.
     fm = np.linalg.norm(F[:, 1:4], axis=1)
     assert fm.max() <= params.max_force + 1e-9
+    # Never pinned at the device's limit, as a teleop anchored mid-cycle was.
+    print(f'{np.mean(fm > 0.99 * params.max_force):.0%} of forces at the limit')
+    assert np.mean(fm > 0.99 * params.max_force) < 0.5
     in_soil = T[:, 3] < soil.ground_height - 0.05
     assert in_soil.sum() > 50, 'the bucket never dug'
     jdx = np.clip(np.searchsorted(F[:, 0], T[:, 0]), 0, len(F) - 1)

@@ -1,11 +1,10 @@
 """
-The closed loop started in any order.
+The closed loop started in the worst order: the player first and the simulator last.
 
-The player first and the simulator last, or all four at once as a person typing in four
-terminals might.  Each process waits on the others by itself (the player until the teleop
-engages, the teleop until it has a state); the test only waits for each to show up in the
-graph before starting the next.  In the worst order the simulator starts as after install,
-its numba cache empty.
+Each process waits on the others by itself (the player until the teleop engages, the
+teleop until it has a state); the test only waits for each to show up in the graph before
+starting the next.  The simulator starts as after install, its numba cache empty.  All
+four at once is test_closed_loop's cycle in position mode.
 """
 from __future__ import annotations
 
@@ -27,28 +26,26 @@ NODES = {  # executable: (package, node name, arguments)
 }
 
 
-@pytest.mark.realtime
-@pytest.mark.parametrize('order, one_by_one', [
-    (['haptic_player', 'teleop', 'cylinder_to_joint', 'dynamics_sim'], True),
-    (['dynamics_sim', 'haptic_player', 'teleop', 'cylinder_to_joint'], False),
-], ids=['worst-order', 'all-at-once'])
-def test_the_cycle_reaches_the_machine_whatever_the_start_order(ros, order, one_by_one):
-    if one_by_one:  # and the simulator's first start after install: numba compiles it all
-        import backhoe_dynamics
+ORDER = ['haptic_player', 'teleop', 'cylinder_to_joint', 'dynamics_sim']
 
-        cache = Path(backhoe_dynamics.__file__).parent / '__pycache__'
-        for f in [*cache.glob('*.nbi'), *cache.glob('*.nbc')]:
-            f.unlink()
+
+@pytest.mark.realtime
+def test_the_cycle_reaches_the_machine_in_the_worst_start_order(ros):
+    import backhoe_dynamics  # its first start after install: numba compiles it all
+
+    cache = Path(backhoe_dynamics.__file__).parent / '__pycache__'
+    for f in [*cache.glob('*.nbi'), *cache.glob('*.nbc')]:
+        f.unlink()
     w = ros.add(Watcher(ros.context))
     ros.start()
     procs = {}
     try:
-        for exe in order:
+        for exe in ORDER:
             pkg, name, args = NODES[exe]
             procs[exe] = ros2_run(pkg, exe, '--ros-args', *args, domain_id=ros.domain_id,
                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-            if one_by_one:  # up before the next one starts
-                assert wait_for(lambda n=name: n in w.get_node_names(), timeout=120), name
+            # up before the next one starts
+            assert wait_for(lambda n=name: n in w.get_node_names(), timeout=120), name
         player = procs['haptic_player']
         player.wait(timeout=600)
         assert player.returncode == 0
@@ -66,7 +63,7 @@ def test_the_cycle_reaches_the_machine_whatever_the_start_order(ros, order, one_
         assert np.corrcoef(T[idx, k], G[:, k])[0, 1] > 0.8
     F = np.linalg.norm(np.array(w.force)[:, 1:4], axis=1)
     limit = load_teleop_params('touch_jd47').max_force
-    print(f'{order}: target spans {np.round(np.ptp(G[:, 1:], axis=0), 2)} m, '
+    print(f'target spans {np.round(np.ptp(G[:, 1:], axis=0), 2)} m, '
           f'{np.mean(F > 0.99 * limit):.0%} of forces at the limit')
     assert F.max() <= limit + 1e-9
     # Never pinned at the device's limit, as a teleop anchored mid-cycle was.
