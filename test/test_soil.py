@@ -16,6 +16,7 @@ from backhoe_dynamics.soil import (cutting_force, S_COHESION, S_DELTA, S_GAMMA, 
 from backhoe_dynamics.terrain import L_DUMPED, L_DUMPS, L_SURCHARGE, L_VOLUME
 import backhoe_kinematics as bk
 from backhoe_kinematics.grade import DesignGrade
+from conftest import machine_share
 import numpy as np
 import pytest
 
@@ -102,7 +103,8 @@ def _dig_and_dump(geom, params, seconds=None):
 def dig():
     geom = bk.load_geometry('jd47')
     params = load_dynamics_params('jd47')
-    return geom, params, *_dig_and_dump(geom, params)
+    with machine_share():  # seconds of simulation: not beside a realtime test
+        return geom, params, *_dig_and_dump(geom, params)
 
 
 def test_what_leaves_the_terrain_is_in_the_bucket_or_back_on_the_terrain(dig):
