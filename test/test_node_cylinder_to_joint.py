@@ -260,6 +260,8 @@ def test_a_backlog_is_handled_in_one_wake_up(ros, geom):
     """
     import time
 
+    from rclpy.duration import Duration
+
     node = ros.add(CylinderToJoint(context=ros.context,
                                    parameter_overrides=[Parameter('geometry', value=geom.name)]))
     probe = Probe(ros.context)  # not spun: it only publishes
@@ -268,8 +270,10 @@ def test_a_backlog_is_handled_in_one_wake_up(ros, geom):
         ys = bk.random_cylinder_lengths(geom, 5, np.random.default_rng(7))
         for k, y in enumerate(ys):
             probe.send(k + 1, y)
-        time.sleep(0.5)  # all five are in the node's queue: nothing has spun it
-        end = time.monotonic() + 5
+        # All five in the node's queue (the reliable reader has acknowledged them), and
+        # nothing has spun it.
+        assert probe.pub.wait_for_all_acked(Duration(seconds=60))
+        end = time.monotonic() + 60
         while node.received == 0 and time.monotonic() < end:
             ros.executor.spin_once(timeout_sec=0.1)  # timers may come first
         assert node.received == 5 and node.published == 5
