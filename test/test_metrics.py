@@ -92,6 +92,26 @@ def test_metrics_of_the_session_bag_print_and_write_json(ros, tmp_path):
     m = json.loads(out.read_text())
     assert m['targets'] > 100 and 0 < m['tip_target_rms_m'] < 1.0
     assert 0 < m['force_peak_n'] <= 3.3 + 1e-9 and m['cycle_time_s'] > 10
+    # The loop's streams while the teleop drove: the session's stylus played at 250 Hz.
+    assert set(m['loop']) == {'/haptic/pose', '/haptic/force_feedback',
+                              '/backhoe/cylinders/state', '/backhoe/cylinders/command'}
+    f = m['loop']['/haptic/force_feedback']
+    assert 100 < f['rate_hz'] <= 260 and 0 < f['gap_p99_s'] <= f['gap_max_s'] < 1.0, f
+    assert 'while driving, /haptic/force_feedback' in text, text
+
+
+def test_a_streams_rate_and_gaps_over_a_window():
+    from backhoe_teleop.metrics import cadence
+
+    # 1 kHz for a second with one stall of 50 ms, then nothing until 5 s.
+    t = np.concatenate([np.arange(0.0, 0.5, 1e-3), np.arange(0.55, 1.0, 1e-3), [5.0]])
+    f = cadence(t, 0.0, 1.0)
+    assert f['gap_max_s'] == pytest.approx(0.051)
+    assert f['gap_p99_s'] == pytest.approx(1e-3)
+    assert f['rate_hz'] == pytest.approx((len(t) - 2) / 0.999)
+    assert cadence(t)['gap_max_s'] == pytest.approx(5.0 - 0.999)  # no window: all
+    assert cadence(np.random.default_rng(0).permutation(t), 0.0, 1.0) == f  # any order
+    assert cadence([1.0], 0.0, 2.0) == dict.fromkeys(('rate_hz', 'gap_p99_s', 'gap_max_s'))
 
 
 def test_metrics_of_a_missing_bag_is_one_line_and_status_1(ros, tmp_path):

@@ -13,8 +13,11 @@ bag); in the soil: the simulator's soil force is non-zero, else the tip is below
 grade, over-dig and under-dig.  A session through ``backhoe_teleop link`` (its default
 topics): each direction's one-way delay and the share it lost, from the messages'
 times in the bag on its two sides.  With the simulator's soil force: what the stylus
-gave besides it above 3 Hz, and the soil force error (felt_figures).  Printed, and
-written as JSON (``--json``, default <bag>/../<bag>.metrics.json).
+gave besides it above 3 Hz, and the soil force error (felt_figures).  The loop's streams
+(the stylus' poses, the force fed back, the cylinders' states and commands) while the
+teleop drove (the span of its targets): each one's rate and the gaps between its
+messages as the recorder had them (cadence; p99 and max).  Printed, and written as JSON
+(``--json``, default <bag>/../<bag>.metrics.json).
 The figures are :func:`backhoe_teleop.metrics.session_metrics`'s and
 :func:`~backhoe_teleop.metrics.felt_figures`'.
 """
@@ -29,10 +32,11 @@ import sys
 import backhoe_kinematics as bk
 from backhoe_kinematics.trajectory import digging_cycle
 from backhoe_ros.names import (BUCKET_LOAD, CYLINDER_COMMAND, CYLINDER_STATE, DIAGNOSTICS,
-                               FORCE_FEEDBACK, JOINT_STATES, MACHINE_SIDE, OPERATOR_INTENT,
-                               SIM_BUCKET_STATE, STATUS_TELEOP, TELEOP_SOIL, TELEOP_TARGET)
+                               FORCE_FEEDBACK, HAPTIC_POSE, JOINT_STATES, MACHINE_SIDE,
+                               OPERATOR_INTENT, SIM_BUCKET_STATE, STATUS_TELEOP, TELEOP_SOIL,
+                               TELEOP_TARGET)
 from backhoe_teleop import load_teleop_params
-from backhoe_teleop.metrics import (felt_figures, format_metrics, link_figures,
+from backhoe_teleop.metrics import (cadence, felt_figures, format_metrics, link_figures,
                                     session_metrics, soil_contact)
 import numpy as np
 
@@ -49,6 +53,8 @@ INTENT = OPERATOR_INTENT.root
 # direction -> (the topic it takes, the topic it gives).
 LINKS = {'to_operator': (CYLINDER_STATE.under(MACHINE_SIDE), CYLINDER_STATE.root),
          'to_machine': (CYLINDER_COMMAND.root, CYLINDER_COMMAND.under(MACHINE_SIDE))}
+# The loop's streams, whose cadence the figures give (the operator's side of a link).
+LOOP = (HAPTIC_POSE.root, FORCE, CYLINDER_STATE.root, CYLINDER_COMMAND.root)
 
 
 def _stamp(m) -> float:
@@ -61,18 +67,24 @@ def read_series(bag: Path) -> dict:
 
     tip, soil (force on the bucket) and target (n, 3); force (n, 3) and rendered (n, 3: its
     soil's part); joints (n, 4, rad); energy (n, 1, J); load (n, 2: m^3 dumped, dumps);
-    intent (n, 3).
+    intent (n, 3).  arrivals: topic -> when the bag had each message (s) of LOOP's
+    streams and of the targets.
     """
     widths = {'tip': 3, 'soil': 3, 'target': 3, 'force': 3, 'rendered': 3, 'joints': 4,
               'energy': 1, 'load': 2, 'intent': 3}
     sides = {topic for ends in LINKS.values() for topic in ends}
     widths.update(dict.fromkeys(sides, 1))  # (stamp, the time the bag has it)
     cols = {k: array('d') for k in widths}
+    arrivals = {t: array('d') for t in (*LOOP, TARGET)}
     with typed_reader(bag) as reader:
         has_link = any(c.topic == LINKS['to_operator'][0] for c in reader.connections)
-        topics = (TIP, TARGET, FORCE, RENDERED, JOINTS, DIAG, LOAD, INTENT,
-                  *(sides if has_link else ()))
-        for conn, time_ns, raw in topic_messages(reader, topics):
+        decoded = {TIP, TARGET, FORCE, RENDERED, JOINTS, DIAG, LOAD, INTENT,
+                   *(sides if has_link else ())}
+        for conn, time_ns, raw in topic_messages(reader, tuple(decoded | set(arrivals))):
+            if conn.topic in arrivals:
+                arrivals[conn.topic].append(time_ns * 1e-9)
+            if conn.topic not in decoded:  # its times only
+                continue
             m = reader.deserialize(raw, conn.msgtype)
             if conn.topic in sides:
                 cols[conn.topic].extend((_stamp(m), time_ns * 1e-9))
@@ -103,6 +115,7 @@ def read_series(bag: Path) -> dict:
         x = (np.frombuffer(a, dtype=float).reshape(-1, widths[k] + 1) if len(a)
              else np.zeros((0, widths[k] + 1)))
         out[k] = (x[:, 0], x[:, 1:])
+    out['arrivals'] = {t: np.frombuffer(a, dtype=float) for t, a in arrivals.items()}
     return out
 
 
@@ -134,6 +147,9 @@ def bag_metrics(bag: Path, teleop: str = 'touch_jd47', ground: float | None = No
     if len(s[LINKS['to_operator'][0]][0]):  # the session ran through a link
         m['link'] = {way: link_figures(*((s[k][0], s[k][1][:, 0]) for k in ends))
                      for way, ends in LINKS.items()}
+    driving = s['arrivals'][TARGET]  # the teleop sends targets while it drives
+    window = (driving.min(), driving.max()) if len(driving) else (None, None)
+    m['loop'] = {t: cadence(s['arrivals'][t], *window) for t in LOOP}
     return m
 
 

@@ -277,6 +277,25 @@ def link_figures(sent, received) -> dict:
             'delay_max_s': float(d.max()), 'lost_share': float(1.0 - len(d) / len(s_stamp))}
 
 
+def cadence(times, start=None, end=None) -> dict:
+    """
+    Return how regularly a stream came: its rate and the gaps between its messages.
+
+    times: when each message came (s, one clock), those within [start, end] counted
+    (None: all).  rate_hz: messages a second; gap_p99_s, gap_max_s: the 99th percentile
+    and the longest time between two in a row (a stall of the stream is its longest).
+    None where fewer than two came.
+    """
+    t = np.sort(np.asarray(times, dtype=float))
+    if start is not None and end is not None:
+        t = t[(t >= start) & (t <= end)]
+    if len(t) < 2 or t[-1] <= t[0]:
+        return dict.fromkeys(('rate_hz', 'gap_p99_s', 'gap_max_s'))
+    gaps = np.diff(t)
+    return {'rate_hz': float((len(t) - 1) / (t[-1] - t[0])),
+            'gap_p99_s': float(np.percentile(gaps, 99)), 'gap_max_s': float(gaps.max())}
+
+
 def format_metrics(m: dict) -> str:
     """Return the figures as text, one per line, in mm, s, N and J."""
     def mm(v):
@@ -325,4 +344,7 @@ def format_metrics(m: dict) -> str:
     lines += [f"link {way}: one way median {ms(f['delay_median_s'])}, p99 "
               f"{ms(f['delay_p99_s'])}, max {ms(f['delay_max_s'])}; lost {pct(f['lost_share'])}"
               for way, f in m.get('link', {}).items()]
+    lines += [f"while driving, {topic}: {num(f['rate_hz'], 'Hz', '.0f')}, gaps p99 "
+              f"{ms(f['gap_p99_s'])}, max {ms(f['gap_max_s'])}"
+              for topic, f in m.get('loop', {}).items()]
     return '\n'.join(lines)
