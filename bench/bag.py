@@ -19,12 +19,11 @@ from backhoe_bag.msgtypes import typestore
 from backhoe_bag.writer import BagWriter
 from backhoe_interfaces.msg import CylinderState
 from backhoe_ros.names import CYLINDER_STATE
-from latency import process_cpu_s
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
-from ros2run import ros2_run, stop
+from ros2run import process_cpu_s, ros2_run, stop
 
 _domain = itertools.count(170 + os.getpid() % 20)
 

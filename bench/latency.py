@@ -24,7 +24,7 @@ import numpy as np
 import rclpy
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
-from ros2run import ros2_run, stop
+from ros2run import process_cpu_s, ros2_run, stop
 from sensor_msgs.msg import JointState
 
 HERE = Path(__file__).resolve().parent
@@ -90,12 +90,6 @@ class Driver(Node):
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now, 1_000_000_000)
         self.pub.publish(msg)
         self.sent += 1
-
-
-def process_cpu_s(pid: int) -> float:
-    """CPU time (user + system, s) process pid has taken so far, from /proc."""
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def _session(make_driver, make_local, start_proc, connected, seconds: float, settle: float):

@@ -6,8 +6,9 @@ simulated machine), backhoe_kinematics cylinder_to_joint, backhoe_teleop teleop,
 record, and backhoe_teleop haptic_player, the operator stand-in that digs the report's cycle
 through a simulated hand on the stylus (the loop closed: it feels the force fed back).  At
 the end it stops them cleanly, prints the session's figures from the bag (``backhoe_bag
-metrics``: tracking, cycle time, force, passivity) and how the kinematics node agreed with
-the simulator's ground truth, and writes the plots next to the bag.  With ``LINK=s``
+metrics``: tracking, cycle time, force, passivity, the loop's topics' rates and gaps), how
+the kinematics node agreed with the simulator's ground truth and the CPU each process
+took over the cycle (from /proc), and writes the plots next to the bag.  With ``LINK=s``
 (``--link``) a sixth, backhoe_teleop link, puts a network of that round trip between the
 machine's side and the operator's.  Everything goes under demo_output/ (the bag in
 demo_output/bag/, the plots beside it), replacing the last run's.  Ctrl-C at any moment
@@ -36,7 +37,8 @@ import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
-from ros2run import loop_nodes, ros2_run, SENSOR_RATE, stop, STYLUS_RATE  # noqa: E402
+from ros2run import (loop_nodes, process_cpu_s, ros2_run, SENSOR_RATE, stop,  # noqa: E402
+                     STYLUS_RATE)
 from sensor_msgs.msg import JointState  # noqa: E402
 
 TRUTH, MEASURED, BUCKET = SIM_JOINT_STATES.root, JOINT_STATES.root, SIM_BUCKET_STATE.root
@@ -75,11 +77,13 @@ def main() -> int:
     ap.add_argument('--out', type=Path, default=ROOT / 'demo_output',
                     help='output directory, replaced (default demo_output/)')
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '77')))
-    ap.add_argument('--stylus-rate', type=float, default=STYLUS_RATE,
-                    help="haptic_player rate, Hz (the device's is 1 kHz; 250 leaves a 2-core "
-                         'machine enough for the 1 kHz physics)')
-    ap.add_argument('--sensor-rate', type=float, default=SENSOR_RATE,
-                    help='dynamics_sim publish rate, Hz (its default is 500)')
+    ap.add_argument('--stylus-rate', type=float,
+                    default=float(os.environ.get('STYLUS_RATE', STYLUS_RATE)),
+                    help="haptic_player rate, Hz (env STYLUS_RATE; the device's is 1 kHz; "
+                         '250 leaves a 2-core machine enough for the 1 kHz physics)')
+    ap.add_argument('--sensor-rate', type=float,
+                    default=float(os.environ.get('SENSOR_RATE', SENSOR_RATE)),
+                    help='dynamics_sim publish rate, Hz (env SENSOR_RATE; its default is 500)')
     ap.add_argument('--force-delay', type=float,
                     default=float(os.environ.get('DELAY', '-1')),
                     help="s from the teleop's force to the simulated device's motor, added "
@@ -107,7 +111,7 @@ def main() -> int:
     executor = SingleThreadedExecutor()
     executor.add_node(obs)
     spin = lambda: executor.spin_once(timeout_sec=0.05)  # noqa: E731
-    codes, interrupted = {}, False
+    codes, interrupted, cycle_cpu = {}, False, None
     try:
         # Up when the machine's state and joints flow and the recorder subscribes them
         # (it looks for topics twice a second); generous limits, for a first start that
@@ -126,7 +130,8 @@ def main() -> int:
                                           f'mode:={args.mode}', '-p',
                                           f'force_delay:={args.force_delay}',
                                           domain_id=args.domain, **quiet)
-        codes['haptic_player'] = procs['haptic_player'].wait(timeout=300)
+        cycle_cpu = _cpu_while(procs, 'haptic_player', 300)
+        codes['haptic_player'] = procs['haptic_player'].returncode
         obs.listen({BUCKET: BucketState})  # the machine's last moves, then stop
         nodes = {k: v for k, v in procs.items() if k != 'haptic_player'}
         _wait(lambda: obs.heard[BUCKET] > 50, nodes, 30, spin)
@@ -142,6 +147,8 @@ def main() -> int:
         rclpy.try_shutdown()
 
     rec_out = procs['record'].stdout.read() if procs['record'].stdout else ''
+    if cycle_cpu is not None:
+        _print_cpu(*cycle_cpu)
     agree, common = _agreement(out)
     print(f'demo: cylinder_to_joint vs simulator ground truth: max |dtheta| {agree:.2e} rad '
           f'over {common} readings')
@@ -181,6 +188,38 @@ def _agreement(bag: Path) -> tuple:
         return float('nan'), 0
     return max(float(np.max(np.abs(np.subtract(joints[TRUTH][k], joints[MEASURED][k]))))
                for k in common), len(common)
+
+
+def _cpu_while(procs: dict, name: str, timeout: float) -> tuple:
+    """
+    Wait for procs[name] to end; return (s it ran, CPU s each process took meanwhile).
+
+    From /proc twice a second, the last reading of the one that ends taken as it ended
+    (before Popen.poll reaps it).  subprocess.TimeoutExpired after timeout s.
+    """
+    def cpu(p):
+        try:
+            return process_cpu_s(p.pid)
+        except OSError:  # reaped
+            return float('nan')
+
+    start, first = time.monotonic(), {n: cpu(p) for n, p in procs.items()}
+    while True:
+        now, last = time.monotonic(), {n: cpu(p) for n, p in procs.items()}
+        if procs[name].poll() is not None:
+            return now - start, {n: last[n] - first[n] for n in procs}
+        if now - start > timeout:
+            raise subprocess.TimeoutExpired(name, timeout)
+        time.sleep(0.5)
+
+
+def _print_cpu(seconds: float, used: dict) -> None:
+    """Print each process' share of a core over the cycle, and all of them of the machine's."""
+    cores = len(os.sched_getaffinity(0))
+    print(f"demo: CPU over the cycle's {seconds:.1f} s, share of a core: "
+          + ', '.join(f'{n} {c / seconds:.0%}' for n, c in used.items())
+          + f'; together {sum(used.values()) / seconds / cores:.0%} of the {cores} cores '
+          '(goal <= 60 %)')
 
 
 def _wait(condition, procs, timeout: float, spin) -> bool:

@@ -5,7 +5,8 @@ There is no ros2cli on the PyPI machines; `ros2 run` only looks up <ament prefix
 PKG>/lib/PKG/EXE, which this does too, so what the tests, the demo and the benchmarks start
 is exactly what `ros2 run` would start on the lab PC.  ``loop_nodes`` starts the machine's
 side and the teleop the way the demo and the tests across processes do; ``wait_for``
-polls a condition with a generous limit (the tests' too, through conftest).
+polls a condition with a generous limit (the tests' too, through conftest);
+``process_cpu_s`` reads the CPU a process has taken (the demo's and the benchmarks').
 """
 from __future__ import annotations
 
@@ -57,6 +58,16 @@ def ros2_run(pkg: str, exe: str, *args: str, domain_id: int | None = None,
     if not os.access(path, os.X_OK):
         raise FileNotFoundError(f'ros2 run {pkg} {exe}: {path} is not an executable')
     return subprocess.Popen([str(path), *args], env=env, start_new_session=True, **popen)
+
+
+def process_cpu_s(pid: int) -> float:
+    """
+    Return the CPU time (user + system, s) process pid has taken so far, from /proc.
+
+    Also of one that has ended and is not yet reaped (Popen.poll, wait): its total.
+    """
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def stop(proc: subprocess.Popen, grace: float = 5.0) -> int:
