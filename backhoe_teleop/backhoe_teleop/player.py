@@ -1,8 +1,10 @@
 """
 ``ros2 run backhoe_teleop haptic_player``: an operator stand-in for demos and tests.
 
-Publishes haptic/pose and haptic/enable at ``rate`` (1 kHz) for the report's desired
-digging trajectory (backhoe_kinematics.trajectory: reach out, plunge, drag, curl, lift,
+Publishes haptic/pose at ``rate`` (1 kHz) and haptic/enable, the deadman's state, at 100 Hz
+and at once when it changes (as a driver's button events: not a second message with each
+pose, which would double the teleop's callbacks at the device's rate) for the report's
+desired digging trajectory (backhoe_kinematics.trajectory: reach out, plunge, drag, curl, lift,
 swing, dump, swing back, return), converted to device space with the inverse of the
 teleop mapping (centred on the cycle's start, where the machine rests).  With an
 ``operator`` file (default ``operator_touch``) the loop is closed: the cycle is the
@@ -139,7 +141,7 @@ class HapticPlayer(Node):
         self.pub_intent = self.create_publisher(BucketState, OPERATOR_INTENT.name, 10)
         self._intent = BucketState()
         self._intent.header.frame_id = 'backhoe_base'
-        self.next_intent = 0.0
+        self.next_intent = self.next_enable = 0.0
         self.engaged = False  # a target from the teleop heard: it has anchored
         self.sub_target = self.create_subscription(
             BucketState, TELEOP_TARGET.name, self._on_target, 10, callback_group=self.polled)
@@ -297,7 +299,9 @@ class HapticPlayer(Node):
         p, q = msg.pose.position, msg.pose.orientation
         p.x, p.y, p.z = to_driver(self.axes, [float(v) for v in pos])
         q.x, q.y, q.z, q.w = stylus_orientation(self.axes, float(pitch))
-        self.pub_enable.publish(Bool(data=True))
+        if now >= self.next_enable:
+            self.next_enable = now + 0.01
+            self.pub_enable.publish(Bool(data=True))
         self.pub_pose.publish(msg)
 
 
