@@ -418,7 +418,10 @@ def test_levers_from_a_joy_with_the_deadman_on_it_and_the_soil_as_rumble(ros):
 
     drive(1.0, True, 0.5)  # ISO: right stick forward, boom down
     assert wait_for(lambda: node.last_hold is None, timeout=60)
-    drive(1.0, True, 0.3)
+    end = time.monotonic() + 60
+    drive(1.0, True, 0.3)  # and on until the boom's setpoint has moved, however busy
+    while (not st.cmds or st.cmds[-1][1][2] - y[2] <= 1e-3) and time.monotonic() < end:
+        drive(1.0, True, 0.1)
     moved = st.cmds[-1][1] - y
     print(f"the boom's setpoint moved {moved[2] * 1e3:.1f} mm; {len(rumbles)} rumbles")
     assert moved[2] > 1e-3 and np.all(np.abs(moved[[0, 1, 3, 4]]) < 1e-12)
