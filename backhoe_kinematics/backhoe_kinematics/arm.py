@@ -60,13 +60,8 @@ def forward_kinematics(geom: Geometry, theta):
     theta_1; phi by eq. 16.
     """
     (t1, t2, t3, t4), ops, pack = split(theta, 4, 'joint angles')
-    a, d = geom.dh.a, geom.dh.d
-    if ops is MATH:  # numpy's scalars take three times a float's arithmetic
-        a, d = a.tolist(), d.tolist()
-    r1, z1, *_ = tip_offsets(ops, a, t2, t3, t4)
-    r, z = a[0] + r1, d[0] + z1
+    r, z, phi = _plane_tip(ops, geom, t2, t3, t4)
     p = pack([r * ops.cos(t1), r * ops.sin(t1), z])
-    phi = bucket_angle(ops, t2 + t3 + t4)
     return p, (phi if ops is MATH else np.asarray(phi))
 
 
@@ -78,10 +73,17 @@ def arm_plane(geom: Geometry, theta) -> tuple:
     the bucket angle (rad): :func:`forward_kinematics` before the swing of theta_1 (eqs.
     13-16), for the teleop's machine targets at 1 kHz.
     """
-    a = geom.dh.a.tolist()
     _, t2, t3, t4 = (float(v) for v in theta)
-    r1, z1, *_ = tip_offsets(MATH, a, t2, t3, t4)
-    return a[0] + r1, float(geom.dh.d[0]) + z1, bucket_angle(MATH, t2 + t3 + t4)
+    return _plane_tip(MATH, geom, t2, t3, t4)
+
+
+def _plane_tip(ops, geom, t2, t3, t4):
+    """Eqs. 13-16 before the swing: the tip's reach and height (m) and phi, in the arm's plane."""
+    a, d0 = geom.dh.a, geom.dh.d[0]
+    if ops is MATH:  # numpy's scalars take three times a float's arithmetic
+        a, d0 = a.tolist(), float(d0)
+    r1, z1, *_ = tip_offsets(ops, a, t2, t3, t4)
+    return a[0] + r1, d0 + z1, bucket_angle(ops, t2 + t3 + t4)
 
 
 def dh_transform(theta, a, alpha, d):
