@@ -3,9 +3,11 @@
 make soak: the closed loop for an hour, recorded, then the bag replayed and plotted.
 
 dynamics_sim, cylinder_to_joint, teleop, record and haptic_player (the digging cycle on
-repeat), each as `ros2 run` starts it, for --minutes of wall time (60).  The loop runs in
-real time: the teleop and the player keep the wall clock, so the simulator cannot run faster
-than they do.  A monitor in this process checks every message -- no NaN, every setpoint
+repeat), each as `ros2 run` starts it, for --minutes of wall time (60), the stylus at
+--stylus-rate and the readings at --sensor-rate (env STYLUS_RATE, SENSOR_RATE: the
+device's are 1000 and 500 Hz; by default the demo's).  The loop runs in real time: the
+teleop and the player keep the wall clock, so the simulator cannot run faster than they
+do.  A monitor in this process checks every message -- no NaN, every setpoint
 inside the strokes, no force above the device's -- and reports, for the first, middle and
 last window of --window s, the latencies (cylinder state stamp -> joint state heard here,
 stylus pose stamp -> command heard here, p50 and p99) and the resident memory of every
@@ -41,7 +43,7 @@ import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
-from ros2run import loop_nodes, ros2_run, SENSOR_RATE, stop, STYLUS_RATE  # noqa: E402
+from ros2run import add_rate_arguments, loop_nodes, ros2_run, stop  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 
@@ -137,18 +139,19 @@ def main() -> int:
     ap.add_argument('--replay-rate', type=float, default=20.0)
     ap.add_argument('--out', type=Path, default=ROOT / 'build' / 'soak')
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '78')))
+    add_rate_arguments(ap)
     args = ap.parse_args()
     shutil.rmtree(args.out, ignore_errors=True)
     args.out.mkdir(parents=True)
     bag = args.out / 'bag'
     geom = bk.load_geometry('jd47')
     quiet = {'stdout': subprocess.DEVNULL, 'stderr': subprocess.DEVNULL}
-    procs = loop_nodes(args.domain, SENSOR_RATE, **quiet)
+    procs = loop_nodes(args.domain, args.sensor_rate, **quiet)
     procs['record'] = ros2_run('backhoe_bag', 'record', '--ros-args', '-p', f'output:={bag}',
                                '-p', 'compression:=zstd', domain_id=args.domain,
                                stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     procs['haptic_player'] = ros2_run('backhoe_teleop', 'haptic_player', '--ros-args', '-p',
-                                      f'rate:={STYLUS_RATE}', '-p', 'loop:=true',
+                                      f'rate:={args.stylus_rate}', '-p', 'loop:=true',
                                       domain_id=args.domain, **quiet)
     rclpy.init(domain_id=args.domain)
     mon = Monitor(geom, load_teleop_params('touch_jd47').max_force)
@@ -202,7 +205,8 @@ def main() -> int:
     bag_mb = round(sum(f.stat().st_size for f in bag.glob('*.mcap')) / 2**20, 1)
     ends = sorted({0, len(windows) // 2, len(windows) - 1}) if windows else []
     picked = [windows[i] for i in ends]
-    report = {'minutes': args.minutes, 'windows': windows, 'start_middle_end': picked,
+    report = {'minutes': args.minutes, 'stylus_rate_hz': args.stylus_rate,
+              'sensor_rate_hz': args.sensor_rate, 'windows': windows, 'start_middle_end': picked,
               'counts': mon.counts, 'faults': mon.faults,
               'recorder_lost': lost[0] if lost else None,
               'exit_codes': codes, 'bag_mb': bag_mb,

@@ -37,8 +37,8 @@ import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
-from ros2run import (loop_nodes, process_cpu_s, ros2_run, SENSOR_RATE, stop,  # noqa: E402
-                     STYLUS_RATE)
+from ros2run import (add_rate_arguments, loop_nodes, process_cpu_s, ros2_run,  # noqa: E402
+                     stop)
 from sensor_msgs.msg import JointState  # noqa: E402
 
 TRUTH, MEASURED, BUCKET = SIM_JOINT_STATES.root, JOINT_STATES.root, SIM_BUCKET_STATE.root
@@ -77,13 +77,7 @@ def main() -> int:
     ap.add_argument('--out', type=Path, default=ROOT / 'demo_output',
                     help='output directory, replaced (default demo_output/)')
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '77')))
-    ap.add_argument('--stylus-rate', type=float,
-                    default=float(os.environ.get('STYLUS_RATE', STYLUS_RATE)),
-                    help="haptic_player rate, Hz (env STYLUS_RATE; the device's is 1 kHz; "
-                         '250 leaves a 2-core machine enough for the 1 kHz physics)')
-    ap.add_argument('--sensor-rate', type=float,
-                    default=float(os.environ.get('SENSOR_RATE', SENSOR_RATE)),
-                    help='dynamics_sim publish rate, Hz (env SENSOR_RATE; its default is 500)')
+    add_rate_arguments(ap)
     ap.add_argument('--force-delay', type=float,
                     default=float(os.environ.get('DELAY', '-1')),
                     help="s from the teleop's force to the simulated device's motor, added "

@@ -6,7 +6,8 @@ PKG>/lib/PKG/EXE, which this does too, so what the tests, the demo and the bench
 is exactly what `ros2 run` would start on the lab PC.  ``loop_nodes`` starts the machine's
 side and the teleop the way the demo and the tests across processes do; ``wait_for``
 polls a condition with a generous limit (the tests' too, through conftest);
-``process_cpu_s`` reads the CPU a process has taken (the demo's and the benchmarks').
+``process_cpu_s`` reads the CPU a process has taken (the demo's and the benchmarks');
+``add_rate_arguments`` gives the demo and the soak the loop's rates.
 """
 from __future__ import annotations
 
@@ -19,6 +20,18 @@ import time
 # 200 Hz of sensor readings and a 250 Hz stylus (the real ones: 500 Hz and 1 kHz) so that
 # five Python processes leave the 1 kHz physics its real time on two cores.
 SENSOR_RATE, STYLUS_RATE = 200.0, 250.0
+
+
+def add_rate_arguments(ap) -> None:
+    """Give an argparse parser --stylus-rate and --sensor-rate (Hz), from env or the above."""
+    ap.add_argument('--stylus-rate', type=float,
+                    default=float(os.environ.get('STYLUS_RATE', STYLUS_RATE)),
+                    help="haptic_player rate, Hz (env STYLUS_RATE; the device's is 1 kHz; "
+                         f'{STYLUS_RATE:.0f} leaves a 2-core machine enough for the 1 kHz '
+                         'physics)')
+    ap.add_argument('--sensor-rate', type=float,
+                    default=float(os.environ.get('SENSOR_RATE', SENSOR_RATE)),
+                    help='dynamics_sim publish rate, Hz (env SENSOR_RATE; its default is 500)')
 
 
 def wait_for(predicate, timeout=60.0, period=0.005):
