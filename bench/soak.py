@@ -7,14 +7,14 @@ repeat), each as `ros2 run` starts it, for --minutes of wall time (60), the styl
 --stylus-rate and the readings at --sensor-rate (env STYLUS_RATE, SENSOR_RATE: the
 device's are 1000 and 500 Hz; by default the demo's).  The loop runs in real time: the
 teleop and the player keep the wall clock, so the simulator cannot run faster than they
-do.  A monitor in this process checks every message -- no NaN, every setpoint
-inside the strokes, no force above the device's -- and reports, for the first, middle and
-last window of --window s, the latencies (cylinder state stamp -> joint state heard here,
-stylus pose stamp -> command heard here, p50 and p99) and the resident memory of every
-process.  At the end: the recorder's losses, then the hour's bag replayed (--replay-rate
-times real time) and plotted, with the peak resident memory of each.  Figures to
-build/soak/soak.json; the bag and plots in build/soak/. Everything on loopback
-(ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).
+do.  A monitor in this process checks every message -- no NaN, every setpoint inside the
+strokes, no force above the device's -- and reports, for the first, middle and last
+window of --window s, the latencies (cylinder state stamp -> joint state heard here;
+stylus pose stamp -> command and -> force heard here, each stamped with the pose it
+answers; p50 and p99), each process' resident memory and share of a core.  At the end:
+the recorder's losses, then the hour's bag replayed (--replay-rate times real time) and
+plotted, with the peak resident memory of each.  Figures to build/soak/soak.json; the bag
+and plots in build/soak/.  Everything on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).
 """
 from __future__ import annotations
 
@@ -43,7 +43,7 @@ import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
-from ros2run import add_rate_arguments, loop_nodes, ros2_run, stop  # noqa: E402
+from ros2run import add_rate_arguments, loop_nodes, process_cpu_s, ros2_run, stop  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 
@@ -59,7 +59,7 @@ class Monitor(Node):
         self.lo, self.hi = geom.cylinders.min_length, geom.cylinders.max_length
         self.max_force = max_force
         self.lock = threading.Lock()
-        self.kin, self.tel = [], []  # latencies of the window, s
+        self.kin, self.tel, self.frc = [], [], []  # latencies of the window, s
         self.counts = {'commands': 0, 'states': 0, 'joint_states': 0, 'forces': 0}
         self.faults = {'nan': 0, 'setpoint_outside_strokes': 0, 'force_above_limit': 0}
         self.create_subscription(CylinderCommand, CYLINDER_COMMAND.root, self.on_cmd, 100)
@@ -94,6 +94,7 @@ class Monitor(Node):
         f = m.wrench.force
         with self.lock:
             self.counts['forces'] += 1
+            self.frc.append(time.time() - _stamp(m))
             if not all(map(math.isfinite, (f.x, f.y, f.z))):
                 self.faults['nan'] += 1
             elif math.sqrt(f.x**2 + f.y**2 + f.z**2) > self.max_force + 1e-9:
@@ -102,13 +103,15 @@ class Monitor(Node):
     def window(self) -> dict:
         """Return the window's latency figures (ms), and start a fresh window."""
         with self.lock:
-            kin, tel, self.kin, self.tel = self.kin, self.tel, [], []
+            kin, tel, frc = self.kin, self.tel, self.frc
+            self.kin, self.tel, self.frc = [], [], []
 
         def pct(x):
             return ({'p50': round(float(np.percentile(x, 50)) * 1e3, 2),
                      'p99': round(float(np.percentile(x, 99)) * 1e3, 2), 'n': len(x)}
                     if x else {'p50': None, 'p99': None, 'n': 0})
-        return {'state_to_joints_ms': pct(kin), 'pose_to_command_ms': pct(tel)}
+        return {'state_to_joints_ms': pct(kin), 'pose_to_command_ms': pct(tel),
+                'pose_to_force_ms': pct(frc)}
 
 
 def rss_mb(pid: int) -> float | None:
@@ -168,7 +171,8 @@ def main() -> int:
                 return 1
             time.sleep(0.1)
         mon.window()
-        t_start = time.monotonic()
+        t_start = last_t = time.monotonic()
+        last_cpu = {n: process_cpu_s(p.pid) for n, p in procs.items()}
         t_end = t_start + args.minutes * 60
         next_window = t_start + args.window
         while time.monotonic() < t_end:
@@ -181,11 +185,17 @@ def main() -> int:
                 w = mon.window()
                 w['minute'] = round((time.monotonic() - t_start) / 60, 1)
                 w['rss_mb'] = {n: rss_mb(p.pid) for n, p in procs.items()}
+                now, cpu = time.monotonic(), {n: process_cpu_s(p.pid) for n, p in procs.items()}
+                w['cpu_share'] = {n: round((cpu[n] - last_cpu[n]) / (now - last_t), 3)
+                                  for n in procs}
+                last_t, last_cpu = now, cpu
                 windows.append(w)
                 next_window += args.window
                 print(f"soak: {w['minute']:5.1f} min  "
                       f"kin p99 {w['state_to_joints_ms']['p99']} ms  "
-                      f"teleop p99 {w['pose_to_command_ms']['p99']} ms  rss {w['rss_mb']}",
+                      f"teleop p99 {w['pose_to_command_ms']['p99']} ms  "
+                      f"force p99 {w['pose_to_force_ms']['p99']} ms  rss {w['rss_mb']}  "
+                      f"cpu {w['cpu_share']}",
                       flush=True)
     except KeyboardInterrupt:
         print('soak: interrupted', file=sys.stderr)
