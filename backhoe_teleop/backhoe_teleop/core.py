@@ -224,9 +224,8 @@ class Teleop:
         wanted, below = self._wanted(device, dt, measured_target)
         memory = 0.0 if self.p.mode == 'rate' else 2.0 * self.p.leash_memory * state_late
         leashed, feed_forward = self._leash(wanted, measured_target, v_tip, t, memory)
-        # The target above the grade by as far as the machine's pose in prediction_horizon
-        # is below it, and by that gap's integral: a machine running into the grade is
-        # stopped short by its lag, one held below it is brought up.
+        # The target above the grade by the integral of how far the machine's pose in
+        # prediction_horizon is below it (GradeFloor.lift): one held below it is brought up.
         if self.floor is not None:
             leashed = self.floor.on(leashed, self.floor.lift(target_ahead, dt))[0]
         target, y_target = self.reachable(leashed)

@@ -20,10 +20,11 @@ from .levers import CYLINDER
 # setpoints that stop at the full limits by more than the centimetre of over-dig allowed
 # (estimate, from full stick of boom down in lockstep: test_teleop_levers).
 GRADE_BRAKE = 0.25
-# 1/s: the integral part of the grade's lift (GradeFloor.lift): a machine held below a
-# target on the grade (a bucket curling in the soil ahead of the boom) has its target
-# raised by this much per second per metre it is below (estimate: in lockstep over the
-# report's cycle with a grade in the drag, more made the over-dig worse, not better).
+# 1/s: the grade's lift (GradeFloor.lift) grows by this much per second per metre the
+# machine's predicted pose is below the grade (a bucket curling in the soil ahead of the
+# boom) and runs down as far while it is above.  An estimate, from the report's cycle in
+# lockstep with grades 0.5-0.95 m down: over-dig 4-9 mm at 10/s, up to 53 mm at 20/s
+# and 21 mm at 3/s.
 GRADE_GAIN = 10.0
 
 
@@ -67,14 +68,17 @@ class GradeFloor:
         """
         Return how far (m) to hold the target above the grade: the machine's lag into it.
 
-        As far as the machine's pose in prediction_horizon (ahead) is below the grade,
-        plus the integral of that (GRADE_GAIN per s), which grows while the machine
-        keeps below a target on the grade (a bucket curling in the soil ahead of the
-        boom) and runs down as the machine rises above it; never below zero.
+        The integral (GRADE_GAIN per s) of how far the machine's pose in
+        prediction_horizon (ahead) is below the grade: it grows while the machine keeps
+        below a target on the grade (a bucket curling in the soil ahead of the boom) and
+        runs down as the machine rises above it; never below zero.  The gap itself is not
+        added: a lift that jumps with it shakes a bucket in the soil at about 4 Hz, the
+        soil's push growing with the depth, and digs the shake's troughs below the grade
+        (over-dig 13-15 mm at grades 0.6-0.85 m down in lockstep, 4-9 mm without).
         """
         gap = self.gap(float(ahead[2]), float(ahead[1]))
         self._lift = max(self._lift + GRADE_GAIN * gap * dt, 0.0)
-        return max(gap, 0.0) + self._lift
+        return self._lift
 
     def below(self, y, lift: float) -> float:
         """Return how far (m) the tip of cylinder lengths y is below the grade + lift."""
