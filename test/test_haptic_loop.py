@@ -182,27 +182,28 @@ def test_a_step_settles_with_delay_over_the_hands_stiffness_range(delay, stiffne
     assert np.all(np.linalg.norm(run.force, axis=1) <= TELEOP.max_force + 1e-9)
 
 
-def test_a_cycle_along_a_design_grade_leaves_its_floor_on_the_grade():
+def test_two_cycles_along_a_design_grade_leave_their_floor_on_the_grade():
     """
     Position mode, a level grade 0.6 m under the boom pivot, 24 cm under the ground.
 
     The cycle's intent meets it in the plunge and runs 30-40 cm below it through the drag
-    and the curl, so the bucket cuts along it over more than a metre of reach.  The cut's
-    floor within 1 cm below the grade anywhere (over-dig) and 3 cm above it over the
-    cut's length (under-dig), in the session's metrics.
+    and the curl, so the bucket cuts along it over more than a metre of reach; twice, the
+    second plunge into the cut the first left.  The cut's floor within 1 cm below the
+    grade anywhere (over-dig) and 3 cm above it over the cut's length (under-dig), in the
+    session's metrics.
     """
     from backhoe_kinematics.grade import DesignGrade
     from backhoe_teleop.metrics import grade_figures
 
     grade = DesignGrade(-0.6, 0.0)
     tp = dataclasses.replace(TELEOP, grade_enabled=True, grade_height=grade.height)
-    run = closed_loop(force_delay=0.002, teleop=tp, until_done=True)
+    run = closed_loop(force_delay=0.002, teleop=tp, cycles=2, until_done=True)
     g = grade_figures(run.tip, grade)
     print(f"over-dig {g['over_dig_m'] * 1e3:.1f} mm, under-dig {g['under_dig_m'] * 1e3:.1f} mm "
           f"over a cut of {g['cut_length_m']:.2f} m; {run.dumped[-1] * 1e3:.0f} L moved")
     assert g['over_dig_m'] <= 0.01
     assert g['under_dig_m'] <= 0.03 and g['cut_length_m'] >= 1.0
-    assert run.dumped[-1] > 0.03  # it still dug
+    assert run.dumped[-1] > 0.06  # it still dug, twice
 
 
 def test_a_late_link_is_no_fault_and_one_that_drops_holds_then_resumes():

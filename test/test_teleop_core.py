@@ -622,8 +622,9 @@ def test_the_target_never_goes_below_a_design_grade_and_the_stylus_meets_a_floor
     """
     The machine still, the stylus pushed down far below a grade set under the tip.
 
-    The target stops on the grade (its swing, reach and bucket as asked), and the floor
-    pushes the stylus up (within the device's force).
+    The target stops on the grade (its swing, reach and bucket as asked), within 2.5 s
+    (it slows down onto it: GradeFloor.approach), and the floor pushes the stylus up
+    (within the device's force).
     """
     geom, params, model = setup
     y, f = _state(geom, model, _rest(geom))
@@ -638,7 +639,7 @@ def test_the_target_never_goes_below_a_design_grade_and_the_stylus_meets_a_floor
     # rate mode, 15 mm: 0.1 m/s down.
     down = 0.012 if mode == 'position' else 0.015
     lowest, ups = math.inf, []
-    for k in range(1, 1500):
+    for k in range(1, 2500):
         t += 1e-3
         pos = np.array([0.0, -down * min(k / 1000, 1.0), 0.0])
         out = tel.step(t, (pos, 0.0), t, True, state=(y, f), state_time=t)

@@ -225,9 +225,11 @@ class Teleop:
         memory = 0.0 if self.p.mode == 'rate' else 2.0 * self.p.leash_memory * state_late
         leashed, feed_forward = self._leash(wanted, measured_target, v_tip, t, memory)
         # The target above the grade by the integral of how far the machine's pose in
-        # prediction_horizon is below it (GradeFloor.lift): one held below it is brought up.
+        # prediction_horizon is below it (GradeFloor.lift): one held below it is brought
+        # up; and coming down onto it at a speed the machine lands at (approach).
         if self.floor is not None:
-            leashed = self.floor.on(leashed, self.floor.lift(target_ahead, dt))[0]
+            lift = self.floor.lift(target_ahead, dt)
+            leashed = self.floor.approach(self.floor.on(leashed, lift)[0], lift, dt)
         target, y_target = self.reachable(leashed)
         if y_target is None:  # not even the last reachable target is: hold where we are
             return self._hold(y_meas, 'no reachable target')

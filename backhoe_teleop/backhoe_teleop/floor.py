@@ -26,6 +26,13 @@ GRADE_BRAKE = 0.25
 # lockstep with grades 0.5-0.95 m down: over-dig 4-9 mm at 10/s, up to 53 mm at 20/s
 # and 21 mm at 3/s.
 GRADE_GAIN = 10.0
+# Stylus modes: the target comes down onto the grade at most this fast, m/s per m above
+# it (1/GRADE_APPROACH_TIME) plus GRADE_APPROACH_SPEED, so that it lands in finite time.
+# A machine runs on past setpoints that come down (the valves' lag, a boom that the
+# arm's weight drives faster than its feed-forward says): a second pass of the report's
+# cycle, plunging into the cut the first left, over-dug 22-49 mm at grades 0.6-0.85 m
+# down without it, 13-22 mm at 0.3 s, 4-9 mm at 0.6 s (estimates, lockstep).
+GRADE_APPROACH_TIME, GRADE_APPROACH_SPEED = 0.6, 0.02  # s, m/s
 
 
 class GradeFloor:
@@ -37,10 +44,30 @@ class GradeFloor:
         # Plain floats for the 1 kHz path: (height m, rise per m of reach).
         self._floor, self._rise = float(height), math.tan(slope)
         self._lift = 0.0  # m: the integral lift (lift)
+        self._last = None  # m: the last target's height (approach)
 
     def reset(self) -> None:
         """Start the integral lift again (a new anchor)."""
         self._lift = 0.0
+        self._last = None
+
+    def approach(self, target, lift: float, dt: float):
+        """
+        Return the target, its height coming down toward the grade + lift no faster than allowed.
+
+        At most GRADE_APPROACH_SPEED + its height above the grade + lift over
+        GRADE_APPROACH_TIME (m/s) below the last target's; rising, or with no last
+        target, as it is.  Its swing, reach and bucket angle as they were.
+        """
+        h = float(target[1])
+        if self._last is not None and h < self._last:
+            room = max(-self.gap(float(target[2]), self._last, lift), 0.0)
+            lowest = self._last - dt * (room / GRADE_APPROACH_TIME + GRADE_APPROACH_SPEED)
+            if h < lowest:
+                target = target.copy()
+                target[1] = h = lowest
+        self._last = h
+        return target
 
     def gap(self, reach: float, height: float, lift: float = 0.0) -> float:
         """
