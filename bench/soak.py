@@ -43,7 +43,7 @@ import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
-from ros2run import add_rate_arguments, loop_nodes, process_cpu_s, ros2_run, stop  # noqa: E402
+from ros2run import add_rate_arguments, loop_nodes, processes_cpu_s, ros2_run, stop  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 
@@ -172,7 +172,7 @@ def main() -> int:
             time.sleep(0.1)
         mon.window()
         t_start = last_t = time.monotonic()
-        last_cpu = {n: process_cpu_s(p.pid) for n, p in procs.items()}
+        last_cpu = processes_cpu_s(procs)
         t_end = t_start + args.minutes * 60
         next_window = t_start + args.window
         while time.monotonic() < t_end:
@@ -185,7 +185,7 @@ def main() -> int:
                 w = mon.window()
                 w['minute'] = round((time.monotonic() - t_start) / 60, 1)
                 w['rss_mb'] = {n: rss_mb(p.pid) for n, p in procs.items()}
-                now, cpu = time.monotonic(), {n: process_cpu_s(p.pid) for n, p in procs.items()}
+                now, cpu = time.monotonic(), processes_cpu_s(procs)
                 w['cpu_share'] = {n: round((cpu[n] - last_cpu[n]) / (now - last_t), 3)
                                   for n in procs}
                 last_t, last_cpu = now, cpu

@@ -37,7 +37,7 @@ import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
-from ros2run import (add_rate_arguments, loop_nodes, process_cpu_s, ros2_run,  # noqa: E402
+from ros2run import (add_rate_arguments, loop_nodes, processes_cpu_s, ros2_run,  # noqa: E402
                      stop)
 from sensor_msgs.msg import JointState  # noqa: E402
 
@@ -191,15 +191,9 @@ def _cpu_while(procs: dict, name: str, timeout: float) -> tuple:
     From /proc twice a second, the last reading of the one that ends taken as it ended
     (before Popen.poll reaps it).  subprocess.TimeoutExpired after timeout s.
     """
-    def cpu(p):
-        try:
-            return process_cpu_s(p.pid)
-        except OSError:  # reaped
-            return float('nan')
-
-    start, first = time.monotonic(), {n: cpu(p) for n, p in procs.items()}
+    start, first = time.monotonic(), processes_cpu_s(procs)
     while True:
-        now, last = time.monotonic(), {n: cpu(p) for n, p in procs.items()}
+        now, last = time.monotonic(), processes_cpu_s(procs)
         if procs[name].poll() is not None:
             return now - start, {n: last[n] - first[n] for n in procs}
         if now - start > timeout:

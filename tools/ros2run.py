@@ -6,7 +6,8 @@ PKG>/lib/PKG/EXE, which this does too, so what the tests, the demo and the bench
 is exactly what `ros2 run` would start on the lab PC.  ``loop_nodes`` starts the machine's
 side and the teleop the way the demo and the tests across processes do; ``wait_for``
 polls a condition with a generous limit (the tests' too, through conftest);
-``process_cpu_s`` reads the CPU a process has taken (the demo's and the benchmarks');
+``process_cpu_s`` reads the CPU a process has taken, ``processes_cpu_s`` that of each
+of several (the demo's and the benchmarks');
 ``add_rate_arguments`` gives the demo and the soak the loop's rates.
 """
 from __future__ import annotations
@@ -81,6 +82,16 @@ def process_cpu_s(pid: int) -> float:
     """
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def processes_cpu_s(procs: dict) -> dict:
+    """Return :func:`process_cpu_s` of each of procs (name -> Popen); NaN for one reaped."""
+    def one(proc):
+        try:
+            return process_cpu_s(proc.pid)
+        except OSError:  # reaped: its /proc entry is gone
+            return float('nan')
+    return {name: one(proc) for name, proc in procs.items()}
 
 
 def stop(proc: subprocess.Popen, grace: float = 5.0) -> int:
