@@ -16,8 +16,8 @@ from backhoe_teleop.force import compression_force, rendered_magnitude
 from backhoe_teleop.hand import cycle_in_device_space, load_operator_params
 from backhoe_teleop.metrics import r_squared, soil_contact, step_figures
 from conftest import machine_share
-from lockstep import (closed_loop, DT, goal_figures, hand_range, LOOP_GOALS, step_response,
-                      Transport, unsettled)
+from lockstep import (closed_loop, DT, goal_figures, hand_range, LINGER, LOOP_GOALS,
+                      step_response, Transport, unsettled)
 import numpy as np
 import pytest
 
@@ -53,8 +53,9 @@ DIGS = {'position-2ms': ('position', 0.002), 'position-20ms': ('position', 0.020
 def dig(request):
     """Run the cycle in a mode, with a delay on the force path or through a link."""
     mode, delay = request.param
-    with machine_share():
-        return mode, delay, closed_loop(mode=mode, **_delayed(delay))
+    with machine_share():  # to the end of what goal_figures judges
+        return mode, delay, closed_loop(mode=mode, until_done=True, linger=LINGER,
+                                        **_delayed(delay))
 
 
 def test_the_closed_loop_digs_the_cycle_on_its_targets(dig):

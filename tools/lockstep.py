@@ -148,13 +148,14 @@ class Run:
 
 def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, operator=None,
                 intent=None, material='', cycles=1, until_done=False, mode='position',
-                transport=Transport(), core=None) -> Run:
+                transport=Transport(), core=None, linger=0.0) -> Run:
     """
     Run the loop; intent(phase) -> (device position, pitch), default the report's cycle.
 
     material: a named soil (soils.yaml) instead of the machine file's; cycles: the
     operator starts the cycle again when done, this many times in all; until_done: stop
-    when the last cycle is done (duration is then the limit).  Run.sim is the simulator
+    linger s after the last cycle is done (duration is then the limit; LINGER is the span
+    goal_figures judges).  Run.sim is the simulator
     at the end (its terrain).  mode 'rate': the teleop in rate mode and the operator a
     RateIntent that sees the bucket every step, or as transport says; 'hybrid' a
     HybridIntent; 'position' with the cycle, an operator who watches the bucket too
@@ -182,6 +183,7 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
         core.set_params(tp)
     n = int(round((duration or cycles * 1.5 * cycle.duration + 1.0) / DT))
     left = cycles
+    stop_at = None
     rec = {k: [] for k in ('tip', 'target', 'stylus', 'force', 'soil', 'rendered_soil',
                            'energy', 'damping', 'phase', 'load', 'dumped', 'pump_power',
                            'hold')}
@@ -248,7 +250,9 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
             if left:
                 hand.phase = 0.0  # again, from where the machine is: the cycle's start
             elif until_done:
-                break
+                stop_at = t + linger
+        if stop_at is not None and t >= stop_at:
+            break
     return Run(np.arange(len(rec['tip'])) * DT, sim=sim,
                **{k: np.array(v) for k, v in rec.items()})
 
