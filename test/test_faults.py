@@ -96,9 +96,15 @@ class Bench(Node):
 
     def said_at(self, who, text, since=0):
         """Return the index after the first status of who saying text, from since on; or None."""
+        said = self.first_said(who, (text,), since)
+        return None if said is None else said[1]
+
+    def first_said(self, who, texts, since=0):
+        """Return (the text, the index after it) of who's first status saying one of texts."""
         for i, (n, _, msg) in enumerate(self.diag[since:], start=since):
-            if who in n and text in msg:
-                return i + 1
+            for text in texts:
+                if who in n and text in msg:
+                    return text, i + 1
         return None
 
 
@@ -312,7 +318,11 @@ def test_a_link_that_drops_holds_the_machine_and_the_loop_resumes_on_the_next_pr
         assert wait_for(lambda: len(b.cmd) > 50 and b.said('teleop', 'driving'), timeout=180)
         d, k = len(b.diag), len(b.state)
         assert wait_for(lambda: len(b.state) > k + 400, timeout=120)  # 2 s through it
-        assert not b.said('teleop', 'holding', d), [m for _, _, m in b.diag[d:]]
+        # No hold but the bench's own stylus' (its timer in this process, which a busy
+        # machine can stall past pose_timeout): the link's delay is no fault.
+        held = [m for n, _, m in b.diag[d:] if 'teleop' in n and 'holding' in m
+                and 'device pose' not in m]
+        assert not held, held
 
         def connected(up):
             return all(r.successful for r in link.set_parameters([
@@ -348,10 +358,20 @@ def test_a_stylus_that_stops_sends_nan_or_jumps_holds_the_machine(ros):
         for fault, reason in [((float('nan'), 0.0, 0.0), 'NaN'),
                               ((0.0, 1.0, 0.0), 'jumped'),  # a metre in one sample
                               (None, 'too old')]:  # the stream stops
-            d = len(b.diag)
-            b.hand = fault
-            d = wait_for(lambda r=reason: b.said_at('teleop', r, d), timeout=60)
-            assert d, reason
+            # The bench's stylus (its timer in this process) can stall on a busy machine:
+            # a hold for that before the fault's clears the last pose, and the clutch
+            # then takes the fault's first pose.  Such a trial is tried again once driving.
+            for _ in range(5):
+                d = len(b.diag)
+                b.hand = fault
+                said = wait_for(lambda r=reason: b.first_said('teleop', (r, 'too old'), d),
+                                timeout=60)
+                if said is None or said[0] == reason:
+                    break
+                b.hand = (0.0, 0.0, 0.0)
+                assert wait_for(lambda: b.said('teleop', 'driving', said[1]), timeout=60)
+            assert said is not None and said[0] == reason, (reason, said)
+            d = said[1]
             n = len(b.force)
             if fault is not None:
                 assert wait_for(lambda: len(b.force) > n + 20, timeout=60)
