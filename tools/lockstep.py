@@ -155,12 +155,12 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
     material: a named soil (soils.yaml) instead of the machine file's; cycles: the
     operator starts the cycle again when done, this many times in all; until_done: stop
     linger s after the last cycle is done (duration is then the limit; LINGER is the span
-    goal_figures judges).  Run.sim is the simulator
-    at the end (its terrain).  mode 'rate': the teleop in rate mode and the operator a
-    RateIntent that sees the bucket every step, or as transport says; 'hybrid' a
-    HybridIntent; 'position' with the cycle, an operator who watches the bucket too
-    (BucketWatcher; an intent given is played as it is).  core: the Teleop to drive (its
-    parameters replaced by the mode's), default a new one of teleop's.
+    goal_figures judges).  Run.sim is the simulator at the end (its terrain).  mode
+    'rate': the teleop in rate mode and the operator a RateIntent that sees the bucket
+    every step, or as transport says; 'hybrid' a HybridIntent; 'position' with the cycle,
+    an operator who watches the bucket too (BucketWatcher; an intent given is played as
+    it is).  core: the Teleop to drive (its parameters replaced by the mode's), default a
+    new one of teleop's.
     """
     geom = bk.load_geometry('jd47')
     tp = teleop or load_teleop_params('touch_jd47')
