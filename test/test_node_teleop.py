@@ -369,6 +369,7 @@ def test_a_design_grade_set_while_running_floors_the_commands_and_is_drawn(ros):
     end = time.monotonic() + 1.0
     k = 0
     while time.monotonic() < end:  # 12 mm of stylus down: 13 cm of tip, 8 below the grade
+        msg.header.stamp = st.get_clock().now().to_msg()  # a live reading, no link's delay
         st.state.publish(msg)
         st.enable.publish(Bool(data=True))
         st.send_pose(0.0, -0.012 * min(k / 100, 1.0), 0.0)

@@ -699,11 +699,12 @@ def test_the_grade_s_lift_through_a_link_does_not_ring_with_its_delay(setup):
 
     The machine's height is its target's (the grade + the lift) of 100 ms before, less
     the sag; the lift is the integral of how far the reading is below the grade.  Told the
-    round trip, it comes up to the sag without overshooting it (the lift of the last round
-    trip taken off the reading's gap) and the machine rests on the grade; not told, the
-    same integral runs past the sag and rings.
+    round trip, it comes up to the sag and the standoff for the round trip
+    (GRADE_SAG_SPEED) without overshooting them (the lift of the last round trip taken
+    off the reading's gap) and the machine rests the standoff above the grade; not told,
+    the same integral runs past the sag and rings.
     """
-    from backhoe_teleop.floor import GradeFloor
+    from backhoe_teleop.floor import GRADE_SAG_SPEED, GradeFloor
 
     geom = setup[0]
     dt, round_trip, sag = 1e-3, 0.1, 0.02
@@ -721,8 +722,26 @@ def test_the_grade_s_lift_through_a_link_does_not_ring_with_its_delay(setup):
     told, blind = lifts(round_trip), lifts(0.0)
     print(f'lift at most {told.max() * 1e3:.1f} mm told the round trip, '
           f'{blind.max() * 1e3:.1f} mm not; at 3 s {told[-1] * 1e3:.2f} mm')
-    assert told.max() <= sag * 1.02 and abs(told[-1] - sag) < 0.001
+    rest = sag + GRADE_SAG_SPEED * round_trip
+    assert told.max() <= rest * 1.02 and abs(told[-1] - rest) < 0.001
     assert blind.max() > sag * 1.2  # the ringing the round trip takes away
+
+
+def test_a_clock_s_offset_taken_for_a_link_lifts_the_target_a_centimetre_at_most(setup):
+    """
+    GradeFloor.lift told a round trip of seconds (an unstamped reading, clocks apart).
+
+    A machine that rests where its target is: the lift settles on the standoff, which is
+    GRADE_MAX_STANDOFF and no more, not GRADE_SAG_SPEED times the round trip.
+    """
+    from backhoe_teleop.floor import GRADE_MAX_STANDOFF, GradeFloor
+
+    floor = GradeFloor(setup[0], -0.6, 0.0)
+    lift, dt = 0.0, 1e-3
+    for k in range(5000):
+        lift = floor.lift((0.0, -0.6 + lift, 1.5, 0.0), dt, k * dt, 5.0)
+    print(f'the lift at rest {lift * 1e3:.2f} mm')
+    assert abs(lift - GRADE_MAX_STANDOFF) < 1e-4
 
 
 def test_the_teleop_file_has_the_schemas_keys_and_no_other():

@@ -38,6 +38,14 @@ GRADE_APPROACH_TIME, GRADE_APPROACH_SPEED = 0.6, 0.02  # s, m/s
 # s: a round trip longer than this is a clock's offset, not a link (the link's goals go
 # to 400 ms): the lift (GradeFloor.lift) looks back no further.
 MAX_ROUND_TRIP = 1.0
+# m/s: through a link the lift (GradeFloor.lift) holds the target this much per second
+# of round trip above the grade, for the tip's sag before a reading can show it: at a
+# curl's onset the soil pulls the tip about 10 mm down in 120 ms, faster than a round
+# trip lets the lift answer (estimate, lockstep: rate mode through 100 ms over-dug 13 mm
+# without it, 4 mm with it; 7 mm at 0.05 m/s).  At most GRADE_MAX_STANDOFF (m): a
+# clock's offset or an unstamped reading taken for a link costs no more of the cut than
+# the over-dig allowed.
+GRADE_SAG_SPEED, GRADE_MAX_STANDOFF = 0.08, 0.01
 
 
 class GradeFloor:
@@ -113,11 +121,15 @@ class GradeFloor:
         show the lift of the last round trip yet: the gap is taken less that lift (a
         Smith predictor, the machine taken to follow its target a round trip late), or
         the integral would wind past the machine's lag and ring with the link's delay
-        (over-dig 17-30 mm through 100 ms in lockstep, 9-13 mm with it).
+        (over-dig 17-30 mm through 100 ms in lockstep, 9-13 mm with it).  The integral
+        keeps the predicted pose GRADE_SAG_SPEED times the round trip (at most
+        GRADE_MAX_STANDOFF) above the grade, and that standoff is part of the lift
+        returned (added to the lift alone, the integral would take it back).
         """
-        gap = self.gap(float(ahead[2]), float(ahead[1]))
-        lifts = self._lifts
         round_trip = min(round_trip, MAX_ROUND_TRIP)
+        standoff = min(GRADE_SAG_SPEED * round_trip, GRADE_MAX_STANDOFF)
+        gap = self.gap(float(ahead[2]), float(ahead[1]), standoff)
+        lifts = self._lifts
         if round_trip > 0.0:
             while len(lifts) > 1 and lifts[1][0] <= t - round_trip:
                 lifts.popleft()
@@ -128,7 +140,7 @@ class GradeFloor:
             lifts.append((t, self._lift))
         else:
             lifts.clear()
-        return self._lift
+        return self._lift + standoff
 
     def below(self, y, lift: float) -> float:
         """Return how far (m) the tip of cylinder lengths y is below the grade + lift."""
