@@ -222,7 +222,8 @@ def closed_loop(duration=None, force_delay=0.0, stiffness=None, teleop=None, ope
                 out = core.step(t, (pos, pitch), t, True, False, reading[1], reading[0],
                                 reading[2])
             else:
-                out = core.step_levers(t, hand.axes, t, True, False, reading[1], reading[0])
+                out = core.step_levers(t, hand.axes, t, True, False, reading[1], reading[0],
+                                       reading[2])
             if out.length is not None:
                 commands.put(t, Command(out.length, out.velocity))
             hand.receive(t, out.wrench)

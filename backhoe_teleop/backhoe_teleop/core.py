@@ -328,26 +328,28 @@ class Teleop:
         return within(F_dev, p.max_force), alpha
 
     def step_levers(self, t, axes=None, axes_time=None, enable=False, estop=False,
-                    state=None, state_time=None) -> Output:
+                    state=None, state_time=None, state_late=0.0) -> Output:
         """
         Return the Output of one step at t (s) in levers mode: a gamepad's sticks as levers.
 
-        axes: a Joy's axes, or None; axes_time: when they came, in t's clock.  Holds as
-        :meth:`step` for the machine's state, the estop and the deadman, and for no Joy,
-        one older than joy_timeout, one without an axis of the pattern, a NaN axis.  Each
-        function's target runs at its lever's rate (:func:`backhoe_teleop.levers.
-        lever_rates`), the swing's as a joint: no coordinated motion.  It leads the
-        machine by at most lever_lead of its full rate, so a function that cannot follow
-        (the bucket stalled in the soil) does not wind up, and a released lever stops the
-        machine near where it is.  The setpoints follow the targets through the limits
-        of every mode (:class:`backhoe_teleop.limits.SetpointLimits`: acceleration, the
-        strokes less the margins, the pump's flow shared).  With a grade, a lever that
-        would take the tip below it stops at it (:meth:`backhoe_teleop.floor.GradeFloor.
-        stop_levers`), coming down onto it no faster than the stylus modes' targets
+        axes: a Joy's axes, or None; axes_time: when they came, in t's clock; state,
+        state_time and state_late as for :meth:`step`.  Holds as :meth:`step` for the
+        machine's state, the estop and the deadman, and for no Joy, one older than
+        joy_timeout, one without an axis of the pattern, a NaN axis.  Each function's
+        target runs at its lever's rate (:func:`backhoe_teleop.levers.lever_rates`), the
+        swing's as a joint: no coordinated motion.  It leads the machine by at most
+        lever_lead of its full rate, so a function that cannot follow (the bucket stalled
+        in the soil) does not wind up, and a released lever stops the machine near where
+        it is.  The setpoints follow the targets through the limits of every mode
+        (:class:`backhoe_teleop.limits.SetpointLimits`: acceleration, the strokes less the
+        margins, the pump's flow shared).  With a grade, a lever that would take the tip
+        below it stops at it (:meth:`backhoe_teleop.floor.GradeFloor.stop_levers`), coming
+        down onto it no faster than the stylus modes' targets
         (:meth:`~backhoe_teleop.floor.GradeFloor.approach_levers`), and where the
-        machine is held below targets on it the boom's target rises with the floor's
-        lift (:meth:`~backhoe_teleop.floor.GradeFloor.raise_boom`).  No force on a
-        stylus: Output.soil is the soil's force mapped as for one, for a pad's rumble.
+        machine is held below targets on it the boom's target rises
+        with the floor's lift (:meth:`~backhoe_teleop.floor.GradeFloor.raise_boom`), the
+        link's delay taken as in :meth:`step`.  No force on a stylus: Output.soil is the
+        soil's force mapped as for one, for a pad's rumble.
         """
         p = self.p
         age, held = self._machine_hold(t, state, state_time)
@@ -397,7 +399,7 @@ class Teleop:
         if self.floor is not None:  # where the setpoints stop, braking gently
             v = self.last_v
             brake = v * np.abs(v) / (2.0 * GRADE_BRAKE * np.asarray(self.limits.a_limit))
-            lift = self.floor.lift(target_ahead, dt)
+            lift = self.floor.lift(target_ahead, dt, t, 2.0 * state_late)
             floor = self.floor.approach_levers(self._levers, lift, dt)
             y = self.floor.stop_levers(self._levers, y, floor, brake)
             y = self.floor.raise_boom(y, lift, self._senses[0], self.y_lo, self.y_hi)

@@ -339,7 +339,8 @@ class TeleopNode(Node):
         try:
             if levers:
                 out = self.core.step_levers(time.monotonic(), self.sticks, self.sticks_time,
-                                            self.enable, self.estop, self.state, self.state_time)
+                                            self.enable, self.estop, self.state, self.state_time,
+                                            self.state_late)
             else:
                 out = self.core.step(time.monotonic(), self.pose, self.pose_time, self.enable,
                                      self.estop, self.state, self.state_time, self.state_late)
