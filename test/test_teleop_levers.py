@@ -199,6 +199,30 @@ def test_a_boom_running_up_does_not_let_the_stick_take_its_target_below_the_grad
     assert np.array_equal(np.delete(y, stick), np.delete(y0, stick))
 
 
+def test_a_machine_below_the_grade_is_taken_no_lower_by_any_lever(setup):
+    """
+    GradeFloor.hold_levers: the machine's tip 1 cm under the grade (a bucket curling in the soil).
+
+    A target that would take it lower (the stick's step) is held at the machine's length;
+    one that lifts it (the boom's) passes as it is; with the tip above, nothing is held.
+    """
+    from backhoe_teleop.floor import GradeFloor
+    from backhoe_teleop.levers import CYLINDER
+
+    geom, _, _, y_now = setup
+    boom, stick = CYLINDER[:2]
+    probe = GradeFloor(geom, 0.0, 0.0)
+    ways = {i: np.sign(probe.below(y_now + 0.01 * np.eye(5)[i], 0.0) - probe.below(y_now, 0.0))
+            for i in (boom, stick)}  # +1: lengthening it lowers the tip
+    floor = GradeFloor(geom, -probe.below(y_now, 0.0) + 0.01, 0.0)  # the tip 1 cm under it
+    y = y_now + 0.02 * (ways[stick] * np.eye(5)[stick] - ways[boom] * np.eye(5)[boom])
+    held = floor.hold_levers(y_now, y, 0.0)
+    assert held[stick] == y_now[stick]  # lowering: held where the machine is
+    assert held[boom] == y[boom]  # lifting: as the lever put it
+    assert floor.below(held, 0.0) < floor.below(y_now, 0.0)
+    assert np.array_equal(floor.hold_levers(y_now, y, -0.02), y)  # 1 cm above: free
+
+
 def test_a_pattern_with_two_functions_on_one_axis_or_no_name_is_refused(tmp_path, setup):
     geom, params, theta, y = setup
     raw = yaml.safe_load(params_path('levers_iso', 'backhoe_teleop').read_text())

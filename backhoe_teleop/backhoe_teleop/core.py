@@ -345,8 +345,9 @@ class Teleop:
         margins, the pump's flow shared).  With a grade, a lever that would take the tip
         below it stops at it (:meth:`backhoe_teleop.floor.GradeFloor.stop_levers`), coming
         down onto it no faster than the stylus modes' targets
-        (:meth:`~backhoe_teleop.floor.GradeFloor.approach_levers`), and where the
-        machine is held below targets on it the boom's target rises
+        (:meth:`~backhoe_teleop.floor.GradeFloor.approach_levers`); while the machine is
+        below it no lever takes it lower (:meth:`~backhoe_teleop.floor.GradeFloor.
+        hold_levers`), and where it is held below targets on it the boom's target rises
         with the floor's lift (:meth:`~backhoe_teleop.floor.GradeFloor.raise_boom`), the
         link's delay taken as in :meth:`step`.  No force on a stylus: Output.soil is the
         soil's force mapped as for one, for a pad's rumble.
@@ -402,6 +403,7 @@ class Teleop:
             lift = self.floor.lift(target_ahead, dt, t, 2.0 * state_late)
             floor = self.floor.approach_levers(self._levers, lift, dt)
             y = self.floor.stop_levers(self._levers, y, floor, brake)
+            y = self.floor.hold_levers(y_now, y, lift)
             y = self.floor.raise_boom(y, lift, self._senses[0], self.y_lo, self.y_hi)
         self._levers = y
         y_cmd, v_cmd = self._limit(y, dt)

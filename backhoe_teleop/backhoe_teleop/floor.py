@@ -184,6 +184,27 @@ class GradeFloor:
                 lo = mid
         return rest + lo * lower
 
+    def hold_levers(self, y_now, y, lift: float):
+        """
+        Return the lever targets y, those that would sink the machine further held where it is.
+
+        While the machine's tip (cylinder lengths y_now, m) is below the grade + lift (m),
+        a function whose target would take it lower stays at the machine's length: a
+        bucket curled at full lever in the soil drives the arm down past a boom at its
+        relief, whatever the targets' tip says (the lever operator's curl over-dug 28 mm
+        without it, 6-9 mm with it, lockstep).
+        """
+        start = self.below(y_now, lift)
+        if not start > 0.0:
+            return y
+        out = y.copy()
+        for i in CYLINDER:
+            one = y_now.copy()
+            one[i] = y[i]
+            if self.below(one, lift) > start:
+                out[i] = y_now[i]
+        return out
+
     def approach_levers(self, y0, lift: float, dt: float) -> float:
         """
         Return the lift (m) under the lever targets' next step: down no faster than allowed.
