@@ -207,26 +207,31 @@ def test_two_cycles_along_a_design_grade_leave_their_floor_on_the_grade():
     assert run.dumped[-1] > 0.06  # it still dug, twice
 
 
-def test_the_lever_operator_on_a_design_grade_stays_above_it():
+def test_the_lever_operator_cuts_along_a_design_grade_and_stays_above_it():
     """
-    Levers (ISO), the same grade, the rule-based lever operator through the cycle.
+    Levers (ISO), the same grade, the rule-based lever operator through two cycles.
 
-    It pushes the boom down toward the plunge's waypoint below the grade and curls the
-    bucket in the soil on it: the levers stop at the grade, and where the soil holds the
-    machine below targets that are on it the boom's target rises with the floor's lift
-    (GradeFloor.raise_boom), as the stylus modes' targets do.  Over-dig within 1 cm.
+    It pushes the boom down toward the plunge's waypoint below the grade and drags and
+    curls the bucket in the soil on it: the levers stop at the grade, none takes a machine
+    below it lower (GradeFloor.hold_levers), where the soil holds the machine below
+    targets on it the boom's target rises with the floor's lift (GradeFloor.raise_boom),
+    and the operator feathers the boom up where the grade holds the tip, so the cut runs
+    on along it.  Over-dig within 1 cm, under-dig within 3 cm over a cut of a metre.
     """
     from backhoe_kinematics.grade import DesignGrade
     from backhoe_teleop.metrics import grade_figures
 
     grade = DesignGrade(-0.6, 0.0)
     tp = dataclasses.replace(TELEOP, grade_enabled=True, grade_height=grade.height)
-    run = closed_loop(force_delay=0.002, teleop=tp, mode='levers', until_done=True,
-                      duration=3.0 * CYCLE.duration)
+    run = closed_loop(force_delay=0.002, teleop=tp, mode='levers', cycles=2, until_done=True,
+                      duration=6.0 * CYCLE.duration)
     g = grade_figures(run.tip, grade)
-    print(f"levers: over-dig {g['over_dig_m'] * 1e3:.1f} mm; {run.dumped[-1] * 1e3:.0f} L moved")
+    print(f"levers: over-dig {g['over_dig_m'] * 1e3:.1f} mm, under-dig "
+          f"{g['under_dig_m'] * 1e3:.1f} mm over a cut of {g['cut_length_m']:.2f} m; "
+          f'{run.dumped[-1] * 1e3:.0f} L moved')
     assert g['over_dig_m'] <= 0.01
-    assert run.dumped[-1] > 0.01  # it dug
+    assert g['under_dig_m'] <= 0.03 and g['cut_length_m'] >= 1.0
+    assert run.dumped[-1] > 0.06  # it dug, twice
 
 
 def test_a_late_link_is_no_fault_and_one_that_drops_holds_then_resumes():
