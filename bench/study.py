@@ -67,25 +67,26 @@ def figures(run, cycle, grade) -> dict:
            'felt_force_peak_n': float(felt.max()), 'felt_force_mean_n': float(felt.mean()),
            'pump_energy_kj': energy * 1e-3,
            'pump_energy_mj_per_m3': energy / moved * 1e-6 if moved > 0 else None,
-           'over_dig_mm': None, 'under_dig_mm': None}
+           'over_dig_mm': None, 'under_dig_mm': None, 'cut_length_m': None}
     if grade is not None:
         g = grade_figures(run.tip, grade)
         out['over_dig_mm'] = g['over_dig_m'] * 1e3
         out['under_dig_mm'] = None if g['under_dig_m'] is None else g['under_dig_m'] * 1e3
+        out['cut_length_m'] = g['cut_length_m']
     return out
 
 
 def table(results: dict) -> str:
     """Return the Markdown table, a row per mode."""
     rows = ['| mode | link ms | cycle s | soil m^3/h | tip vs path RMS / max mm '
-            '| felt force peak / mean N | pump MJ/m^3 | over / under-dig mm |',
+            '| felt force peak / mean N | pump MJ/m^3 | over / under-dig mm (cut m) |',
             '|---|---|---|---|---|---|---|---|']
     for (name, link), f in results.items():
         felt = ('rumble only' if name.startswith('levers')
                 else f"{f['felt_force_peak_n']:.2f} / {f['felt_force_mean_n']:.2f}")
         energy, over, under = f['pump_energy_mj_per_m3'], f['over_dig_mm'], f['under_dig_mm']
         energy = '-' if energy is None else f'{energy:.2f}'
-        under = '-' if under is None else f'{under:.0f}'
+        under = '-' if under is None else f"{under:.0f} ({f['cut_length_m']:.2f})"
         over = '-' if over is None else f'{over:.1f} / {under}'
         rows.append(f"| {name} | {link * 1e3:.0f} | {f['cycle_time_mean_s']:.1f} | "
                     f"{f['soil_per_hour_m3']:.2f} | "
