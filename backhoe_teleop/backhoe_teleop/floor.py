@@ -165,13 +165,9 @@ class GradeFloor:
 
         if not under(y1):
             return y1
-        step, lower = y1 - y0, np.zeros(5)
-        start = self.below(y0, lift)
-        for i in CYLINDER:
-            one = y0.copy()
-            one[i] += step[i]
-            if self.below(one, lift) > start:
-                lower[i] = step[i]
+        lower = np.zeros(5)
+        for i in self._lowering(y0, y1, lift, self.below(y0, lift)):
+            lower[i] = y1[i] - y0[i]
         rest = y1 - lower
         if under(rest):
             return rest
@@ -198,11 +194,23 @@ class GradeFloor:
         if not start > 0.0:
             return y
         out = y.copy()
+        for i in self._lowering(y_now, y, lift, start):
+            out[i] = y_now[i]
+        return out
+
+    def _lowering(self, y0, y1, lift: float, start: float) -> list:
+        """
+        Return the indices of the cylinders (CYLINDER) whose own move from y0 to y1 lowers the tip.
+
+        start: :meth:`below` of y0 (m, lift m above the grade); each cylinder alone at its
+        length in y1, the others at y0's.
+        """
+        out = []
         for i in CYLINDER:
-            one = y_now.copy()
-            one[i] = y[i]
+            one = y0.copy()
+            one[i] = y1[i]
             if self.below(one, lift) > start:
-                out[i] = y_now[i]
+                out.append(i)
         return out
 
     def approach_levers(self, y0, lift: float, dt: float) -> float:
