@@ -31,6 +31,11 @@ from .mapping import AXIS_SIGN, device_to_machine, target_tip, tip_gap
 from .params import check_teleop_params, TeleopParams
 
 
+def _round_trip(state_late: float) -> float:
+    """Return the link's round trip (s), taken as twice how late the readings come (s)."""
+    return 2.0 * state_late
+
+
 def _clip(x: float, lo: float, hi: float) -> float:
     return lo if x < lo else hi if x > hi else x
 
@@ -222,7 +227,7 @@ class Teleop:
         device = (*map(float, pose[0]), float(pose[1]))
         dt = self._clutch(t, device, measured_target, y_meas)
         wanted, below = self._wanted(device, dt, measured_target)
-        round_trip = 2.0 * state_late  # the link's, taken as twice the readings' lateness
+        round_trip = _round_trip(state_late)
         memory = 0.0 if self.p.mode == 'rate' else self.p.leash_memory * round_trip
         leashed, feed_forward = self._leash(wanted, measured_target, v_tip, t, memory)
         # The target above the grade by the integral of how far the machine's pose in
@@ -400,7 +405,7 @@ class Teleop:
         if self.floor is not None:  # where the setpoints stop, braking gently
             v = self.last_v
             brake = v * np.abs(v) / (2.0 * GRADE_BRAKE * np.asarray(self.limits.a_limit))
-            lift = self.floor.lift(target_ahead, dt, t, 2.0 * state_late)
+            lift = self.floor.lift(target_ahead, dt, t, _round_trip(state_late))
             floor = self.floor.approach_levers(self._levers, lift, dt)
             y = self.floor.stop_levers(self._levers, y, floor, brake)
             y = self.floor.hold_levers(y_now, y, lift)
