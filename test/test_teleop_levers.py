@@ -174,6 +174,17 @@ def test_a_lever_that_would_take_the_tip_below_the_grade_stops_at_it(setup):
     assert below[-1] < -0.05
 
 
+def _lowering_ways(geom, y):
+    """Return ({boom, stick index: +1 where lengthening it lowers the tip}, the tip's height m)."""
+    from backhoe_teleop.floor import GradeFloor
+    from backhoe_teleop.levers import CYLINDER
+
+    probe = GradeFloor(geom, 0.0, 0.0)  # below(): the tip's depth under height 0
+    ways = {i: np.sign(probe.below(y + 0.01 * np.eye(5)[i], 0.0) - probe.below(y, 0.0))
+            for i in CYLINDER[:2]}
+    return ways, -probe.below(y, 0.0)
+
+
 def test_a_boom_running_up_does_not_let_the_stick_take_its_target_below_the_grade(setup):
     """
     GradeFloor.stop_levers keeps the targets above the grade, not only where they brake to.
@@ -186,10 +197,8 @@ def test_a_boom_running_up_does_not_let_the_stick_take_its_target_below_the_grad
 
     geom, _, _, y0 = setup
     boom, stick = CYLINDER[:2]
-    probe = GradeFloor(geom, 0.0, 0.0)
-    ways = {i: np.sign(probe.below(y0 + 0.01 * np.eye(5)[i], 0.0) - probe.below(y0, 0.0))
-            for i in (boom, stick)}  # +1: lengthening it lowers the tip
-    floor = GradeFloor(geom, -probe.below(y0, 0.0) - 0.01, 0.0)  # the tip 1 cm above it
+    ways, tip = _lowering_ways(geom, y0)
+    floor = GradeFloor(geom, tip - 0.01, 0.0)  # the tip 1 cm above it
     y1 = y0 + ways[stick] * 0.05 * np.eye(5)[stick]  # a stick step well past the grade
     brake = -ways[boom] * 0.2 * np.eye(5)[boom]  # the boom's run-on lifting the tip
     assert floor.below(y1, 0.0) > 0.01 and floor.below(y1 + brake, 0.0) < 0.0
@@ -211,10 +220,8 @@ def test_a_machine_below_the_grade_is_taken_no_lower_by_any_lever(setup):
 
     geom, _, _, y_now = setup
     boom, stick = CYLINDER[:2]
-    probe = GradeFloor(geom, 0.0, 0.0)
-    ways = {i: np.sign(probe.below(y_now + 0.01 * np.eye(5)[i], 0.0) - probe.below(y_now, 0.0))
-            for i in (boom, stick)}  # +1: lengthening it lowers the tip
-    floor = GradeFloor(geom, -probe.below(y_now, 0.0) + 0.01, 0.0)  # the tip 1 cm under it
+    ways, tip = _lowering_ways(geom, y_now)
+    floor = GradeFloor(geom, tip + 0.01, 0.0)  # the tip 1 cm under it
     y = y_now + 0.02 * (ways[stick] * np.eye(5)[stick] - ways[boom] * np.eye(5)[boom])
     held = floor.hold_levers(y_now, y, 0.0)
     assert held[stick] == y_now[stick]  # lowering: held where the machine is
