@@ -134,9 +134,10 @@ levers:
 # A design grade (grade control): the tip's target never goes below the plane z = height
 # + reach tan(slope) in the base frame (m, rad; the same at every swing angle), and the
 # stylus meets it as a floor of force.wall_stiffness.  Off unless enabled; height and
-# slope are a user's choice, not the machine's: here an example, a level cut 0.4 m below
-# the ground of backhoe_dynamics' jd47.yaml (-0.3556 m).
+# slope are a user's choice, not the machine's: here an example, the grade that
+# docs/benchmarks.md's study measures, a level cut 0.2444 m below the ground of
+# backhoe_dynamics' jd47.yaml (-0.3556 m).
 grade:
   enabled: false
-  height: -0.7556  # m (example)
+  height: -0.6  # m (example)
   slope: 0.0  # rad (example)
